@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.20)
+project(tsrl VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# No -march=native: tables must be identical on every machine of the cluster.
+# -Wno-restrict: GCC 12 false positives inside std::string operator+ (GCC bug 105329).
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict)
+
+option(TSRL_WITH_TORCH "Build the torch library (networks, PPO) and its tests" ON)
+option(TSRL_BUILD_TESTS "Build the test binaries" ON)
+option(TSRL_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CURL REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+if(TSRL_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
+
+# Version, git commit and build type, regenerated on every build (written only when changed).
+set(TSRL_BUILD_INFO_CPP ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
+add_custom_target(tsrl_build_info
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${TSRL_BUILD_INFO_CPP}
+          -DVERSION=${PROJECT_VERSION} -DBUILD_TYPE=${CMAKE_BUILD_TYPE}
+          -P ${CMAKE_SOURCE_DIR}/cmake/build_info.cmake
+  BYPRODUCTS ${TSRL_BUILD_INFO_CPP}
+  COMMENT "build info")
+
+add_subdirectory(lib/core)
+if(TSRL_WITH_TORCH)
+  add_subdirectory(lib/learn)
+endif()
+add_subdirectory(apps/tsrl)
+
+if(TSRL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(TSRL_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

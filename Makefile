@@ -1,0 +1,32 @@
+# tsrl: `make demo` and `make test` work as the first commands on a fresh Debian 12 machine.
+BUILD ?= build
+JOBS ?= 2
+CMAKE_FLAGS ?=
+
+.PHONY: all setup build test demo bench format clean
+
+all: build
+
+setup:
+	@scripts/setup-debian.sh
+
+$(BUILD)/CMakeCache.txt:
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+build: setup $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j$(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --no-tests=error --output-on-failure -j$(JOBS)
+
+demo: build
+	experiments/scripts/demo.sh $(BUILD)
+
+bench: build
+	experiments/scripts/bench.sh $(BUILD)
+
+format:
+	clang-format -i $$(git ls-files '*.cpp' '*.h')
+
+clean:
+	rm -rf $(BUILD)

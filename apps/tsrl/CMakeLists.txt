@@ -1,0 +1,8 @@
+file(GLOB TSRL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(tsrl ${TSRL_APP_SOURCES})
+target_link_libraries(tsrl PRIVATE tsrl_core CLI11::CLI11)
+if(TSRL_WITH_TORCH)
+  target_link_libraries(tsrl PRIVATE tsrl_learn)
+  target_compile_definitions(tsrl PRIVATE TSRL_WITH_TORCH=1)
+endif()
+set_target_properties(tsrl PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

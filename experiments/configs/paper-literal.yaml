@@ -1,0 +1,97 @@
+# tsrl preset: Hangzhou with the energy constants exactly as the paper prints them
+# (K1 = 1e-5, K2 = 1e-9). With these a UAV draws ~2.6 J/min, so battery and speed stop
+# mattering; SPEC 3.4 explains why the default preset calibrates the scale instead.
+city:
+  name: "hangzhou"
+  bbox: [30.11, 30.44, 120.04, 120.37]   # lat_min, lat_max, lng_min, lng_max (paper Table 1)
+  start_date: 2022-05-01
+  end_date: 2022-07-31
+  timezone: "Asia/Shanghai"              # UTC+8, no DST
+  depot: null                            # [lng, lat]; null = median of accept GPS
+
+data:
+  orders_per_day: 248        # real: per-day cap (0 keeps all); synthetic: Poisson mean (22772/92)
+  avg_od_km: 7.72            # synthetic generator target (paper Table 1)
+  split: [72, 10, 10]        # train/val/test days, chronological
+  seed: 0
+  synthetic:
+    clusters: 12             # destination clusters around the depot
+    cluster_spread: 0.25     # cluster radius / avg_od_km
+    delay_median_min: 100    # courier delivery delay, log-normal median
+    delay_sigma: 0.55
+    depot_jitter: 0.15       # depot offset from the bbox centre (fraction of half-span)
+
+orders:
+  min_window_min: 60         # deadline window = clamp(delivery - accept, min, max)
+  max_window_min: 480
+
+episode:
+  start: "06:00"
+  end: "22:00"
+
+sim:
+  micro_step_min: 5
+  K: 5                       # micro steps per dispatcher decision
+
+uav:
+  count: 20
+  battery_kj: 1000
+  reserve_fraction: 0.2
+  max_speed_kmh: 30          # paper 4.2
+  charge_kw: 0.277778        # 16.7 kJ/min: a full charge in an hour
+  ready_fraction: 0.8        # a force-returned UAV charges to this before flying again
+
+sensing:
+  count: 20
+  window_min_h: 10
+  window_max_h: 15
+  duration_min: 1
+
+energy:
+  model: paper               # paper | rotary-wing
+  k1: 1.0e-5                 # J*min^2/m^2, as printed in the paper
+  k2: 1.0e-9                 # J*min^3/m^3, as printed in the paper
+  rotary:                    # Zeng, Xu & Zhang 2019 (BASELINES.md 4.1)
+    weight_n: 20
+    air_density: 1.225
+    rotor_radius_m: 0.4
+    disc_area_m2: 0.503
+    blade_omega_rad_s: 300
+    tip_speed_ms: 120
+    solidity: 0.05
+    fuselage_drag_ratio: 0.6
+    induced_correction: 0.1
+    profile_drag_coeff: 0.012
+
+objective:
+  w_z: 2000                  # cents per unit of coverage phi
+  w_o: 200                   # cents per completed order
+  w_e: 1.0e-5                # cents per joule
+
+coverage:
+  grid: [20, 20]             # rows (lat) x cols (lng), uniform in degrees over the bbox
+  slot_min: 60
+  levels: [[1, 1, 1], [2, 2, 2], [4, 4, 4]]   # block sizes (rows, cols, slots)
+  alpha: 0.5
+
+reward:                      # training signals only; evaluation reports J
+  timeout_penalty: 200
+  lambda_shape: 2.0e-4
+
+weather:
+  base_url: "https://archive-api.open-meteo.com"
+  timeout_s: 60
+  retries: 4
+  backoff_s: 1.0
+  max_gap_h: 3               # gaps up to this many hours are linearly filled
+  synthetic:
+    seed: 0
+    weibull_shape: 2
+    mean_speed_ms: 5.5       # at 100 m
+    ar1: 0.9
+    diurnal_amplitude: 0.2
+    direction_step_deg: 8
+
+low:
+  plan_speed_fraction: 0.7   # the learned controller plans feasibility at 0.7 v_max
+  min_speed_fraction: 0.3    # and flies in [0.3, 1] v_max

@@ -1,0 +1,25 @@
+# The presets are embedded so `tsrl` runs without the source tree; experiments/configs stays
+# the one place the defaults are written down.
+set(TSRL_PRESETS hangzhou shanghai paper-literal)
+set(TSRL_EMBEDDED_CPP ${CMAKE_BINARY_DIR}/generated/embedded_presets.cpp)
+set(TSRL_PRESET_FILES)
+foreach(preset ${TSRL_PRESETS})
+  list(APPEND TSRL_PRESET_FILES ${CMAKE_SOURCE_DIR}/experiments/configs/${preset}.yaml)
+endforeach()
+string(REPLACE ";" "," TSRL_PRESET_LIST "${TSRL_PRESETS}")
+add_custom_command(OUTPUT ${TSRL_EMBEDDED_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${TSRL_EMBEDDED_CPP} -DPRESETS=${TSRL_PRESET_LIST}
+          -DCONFIG_DIR=${CMAKE_SOURCE_DIR}/experiments/configs
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_presets.cmake
+  DEPENDS ${TSRL_PRESET_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_presets.cmake
+  COMMENT "embedding config presets")
+
+# tsrl_core: everything that does not need libtorch (data, config, weather, simulator,
+# heuristic and exported-network dispatchers, evaluation, tables). Its test binary is fast.
+file(GLOB_RECURSE TSRL_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(tsrl_core STATIC ${TSRL_CORE_SOURCES} ${TSRL_BUILD_INFO_CPP} ${TSRL_EMBEDDED_CPP})
+add_dependencies(tsrl_core tsrl_build_info)
+target_include_directories(tsrl_core PUBLIC ${CMAKE_SOURCE_DIR}/lib)
+target_link_libraries(tsrl_core
+  PUBLIC yaml-cpp Eigen3::Eigen Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json CURL::libcurl ${CMAKE_DL_LIBS})

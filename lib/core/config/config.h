@@ -1,0 +1,167 @@
+#pragma once
+// The typed configuration every command reads. Values come from the presets in
+// experiments/configs (embedded in the binary; hangzhou.yaml is the default), then from
+// `--config FILE.yaml`, then from `--set dotted.key=value` (later wins). Past loading, code reads
+// these structs, never raw YAML. The schema (keys, types, ranges, docs) is in schema.cpp.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/util/civil_time.h"
+#include "core/util/geo.h"
+
+namespace tsrl {
+
+struct Bbox {
+  double lat_min = 0, lat_max = 0, lng_min = 0, lng_max = 0;
+  bool Contains(LngLat p) const {
+    return p.lat >= lat_min && p.lat <= lat_max && p.lng >= lng_min && p.lng <= lng_max;
+  }
+  LngLat Centre() const { return {(lng_min + lng_max) / 2, (lat_min + lat_max) / 2}; }
+};
+
+struct CityConfig {
+  std::string name;
+  Bbox bbox;
+  Date start_date, end_date;
+  std::string timezone;
+  std::optional<LngLat> depot;  // overrides the median of the accept GPS
+};
+
+// Parameters of the synthetic LaDe-format generator (SPEC 2.4).
+struct SyntheticOrdersConfig {
+  int clusters = 0;
+  double cluster_spread = 0;  // cluster radius as a fraction of avg_od_km
+  double delay_median_min = 0;
+  double delay_sigma = 0;
+  double depot_jitter = 0;  // depot offset from the bbox centre, fraction of the half-span
+};
+
+struct DataConfig {
+  int orders_per_day = 0;      // 0 keeps every real order; Poisson mean for synthetic days
+  double avg_od_km = 0;        // synthetic generator target
+  std::array<int, 3> split{};  // train/val/test days, chronological
+  uint64_t seed = 0;
+  SyntheticOrdersConfig synthetic;
+};
+
+struct OrdersConfig {
+  double min_window_min = 0, max_window_min = 0;
+};
+
+struct EpisodeConfig {
+  int start_min = 0, end_min = 0;  // minutes after local midnight
+};
+
+struct SimConfig {
+  double micro_step_min = 0;
+  int K = 0;  // micro steps per macro step
+};
+
+struct UavConfig {
+  int count = 0;
+  double battery_kj = 0, reserve_fraction = 0, max_speed_kmh = 0, charge_kw = 0, ready_fraction = 0;
+};
+
+struct SensingConfig {
+  int count = 0;
+  double window_min_h = 0, window_max_h = 0, duration_min = 0;
+};
+
+enum class EnergyModel { kPaper, kRotaryWing };
+
+// Zeng, Xu & Zhang (2019) rotary-wing constants (BASELINES.md 4.1).
+struct RotaryWingConfig {
+  double weight_n = 0, air_density = 0, rotor_radius_m = 0, disc_area_m2 = 0, blade_omega_rad_s = 0,
+         tip_speed_ms = 0, solidity = 0, fuselage_drag_ratio = 0, induced_correction = 0,
+         profile_drag_coeff = 0;
+};
+
+struct EnergyConfig {
+  EnergyModel model = EnergyModel::kPaper;
+  double k1 = 0, k2 = 0;  // J*min^2/m^2, J*min^3/m^3
+  RotaryWingConfig rotary;
+};
+
+struct ObjectiveConfig {
+  double w_z = 0, w_o = 0, w_e = 0;
+};
+
+struct CoverageConfig {
+  std::array<int, 2> grid{};  // rows (latitude), cols (longitude)
+  double slot_min = 0;
+  std::vector<std::array<int, 3>> levels;  // block sizes (rows, cols, slots) per level
+  double alpha = 0;
+};
+
+struct RewardConfig {
+  double timeout_penalty = 0, lambda_shape = 0;
+};
+
+struct SyntheticWeatherConfig {
+  uint64_t seed = 0;
+  double weibull_shape = 0, mean_speed_ms = 0, ar1 = 0, diurnal_amplitude = 0,
+         direction_step_deg = 0;
+};
+
+struct WeatherConfig {
+  std::string base_url;
+  double timeout_s = 0;
+  int retries = 0;
+  double backoff_s = 0;
+  int max_gap_h = 0;
+  SyntheticWeatherConfig synthetic;
+};
+
+struct LowConfig {
+  double plan_speed_fraction = 0, min_speed_fraction = 0;
+};
+
+struct Config {
+  CityConfig city;
+  DataConfig data;
+  OrdersConfig orders;
+  EpisodeConfig episode;
+  SimConfig sim;
+  UavConfig uav;
+  SensingConfig sensing;
+  EnergyConfig energy;
+  ObjectiveConfig objective;
+  CoverageConfig coverage;
+  RewardConfig reward;
+  WeatherConfig weather;
+  LowConfig low;
+};
+
+// Where the values of one load came from, for provenance.
+struct ConfigSources {
+  std::vector<std::string> config_files;
+  std::vector<std::string> overrides;  // "key=value" as given
+};
+
+// Loads the default preset, then every file in `files`, then every "key=value" in `sets`.
+// A file may also name an embedded preset ("shanghai"). Throws UsageError naming the file and
+// line, or the --set, and the key with its allowed values, on any unknown key, wrong type or
+// out-of-range value.
+Config LoadConfig(const std::vector<std::string>& files, const std::vector<std::string>& sets);
+
+// Like LoadConfig but starting from a resolved config.yaml (e.g. a city folder's) instead of the
+// default preset.
+Config LoadConfigOver(const std::string& base_file, const std::vector<std::string>& files,
+                      const std::vector<std::string>& sets);
+
+// The fully resolved config as YAML, every key present, in schema order.
+std::string ConfigToYaml(const Config& config);
+
+// Every key of the schema, dotted, in schema order.
+std::vector<std::string> ConfigKeys();
+// The value of one key as YAML text (flow style), e.g. for tables and messages.
+std::string ConfigValueText(const Config& config, const std::string& key);
+
+// km/h -> m/min.
+inline double KmhToMpm(double kmh) { return kmh * 1000.0 / 60.0; }
+
+}  // namespace tsrl

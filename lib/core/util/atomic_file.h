@@ -1,0 +1,40 @@
+#pragma once
+// Output files are written under a temporary name and renamed into place, so a killed run
+// never leaves a half-written table that looks complete.
+
+#include <cstdio>
+#include <string>
+#include <string_view>
+
+namespace tsrl {
+
+// Writes `content` to `path` atomically (temp file in the same folder, fsync, rename).
+// Throws RuntimeError naming the path on failure.
+void WriteFileAtomically(const std::string& path, std::string_view content);
+
+// Streams a large file to a temporary name; Commit() renames it into place. If the object is
+// destroyed without Commit() (an exception, a crash), the temporary file is removed.
+class AtomicFileWriter {
+ public:
+  explicit AtomicFileWriter(std::string path);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+
+  void Write(std::string_view data);
+  void Commit();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_, temp_path_;
+  std::FILE* file_ = nullptr;
+};
+
+// Creates the folder and its parents; throws UsageError naming it if that is impossible.
+void EnsureDirectory(const std::string& dir);
+bool FileExists(const std::string& path);
+// Reads a whole (small) file; throws UsageError naming it if it cannot be read.
+std::string ReadFile(const std::string& path);
+std::string JoinPath(const std::string& dir, const std::string& name);
+
+}  // namespace tsrl

@@ -1,0 +1,39 @@
+#pragma once
+// Calendar dates and clock times without time zones: every time in tsrl is local time of the
+// city (Asia/Shanghai has no DST), counted in minutes.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace tsrl {
+
+// A calendar day as days since 1970-01-01.
+struct Date {
+  int32_t days = 0;
+  auto operator<=>(const Date&) const = default;
+  Date operator+(int n) const { return Date{days + n}; }
+  int operator-(const Date& o) const { return days - o.days; }
+};
+
+Date DateFromYmd(int year, int month, int day);
+void YmdFromDate(Date d, int* year, int* month, int* day);
+bool IsValidYmd(int year, int month, int day);
+
+// "YYYY-MM-DD".
+std::optional<Date> ParseIsoDate(std::string_view s);
+std::string FormatIsoDate(Date d);    // 2022-05-01
+std::string FormatSlashDate(Date d);  // 2022/05/01 (the paper's Table 1)
+
+// "HH:MM" -> minutes after midnight (00:00..24:00).
+std::optional<int> ParseClock(std::string_view s);
+std::string FormatClock(int minutes);
+
+// "YYYY-MM-DDTHH:MM" (Open-Meteo's hourly labels) -> minutes since 1970-01-01 00:00 local.
+std::optional<int64_t> ParseIsoMinute(std::string_view s);
+std::string FormatIsoMinute(int64_t minutes);
+
+inline int64_t MinutesAtMidnight(Date d) { return int64_t{d.days} * 1440; }
+
+}  // namespace tsrl

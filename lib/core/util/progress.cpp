@@ -1,0 +1,107 @@
+#include "core/util/progress.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+namespace tsrl {
+
+namespace {
+
+std::atomic<bool> g_quiet{false};
+
+bool QuietFromEnv() {
+  const char* v = std::getenv("TSRL_QUIET");
+  return v && *v && *v != '0';
+}
+
+std::string FormatSeconds(double s) {
+  char buf[32];
+  if (s < 60)
+    std::snprintf(buf, sizeof buf, "%.0fs", s);
+  else if (s < 3600)
+    std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%dh%02dm", int(s) / 3600, (int(s) / 60) % 60);
+  return buf;
+}
+
+}  // namespace
+
+void Progress::SetQuiet(bool quiet) { g_quiet = quiet; }
+
+Progress::Progress(std::string label, int64_t total, std::string unit)
+    : label_(std::move(label)),
+      unit_(std::move(unit)),
+      total_(total),
+      start_(std::chrono::steady_clock::now()),
+      last_draw_(start_),
+      tty_(::isatty(STDERR_FILENO)) {}
+
+Progress::~Progress() { Finish(); }
+
+void Progress::Advance(int64_t n) {
+  done_ += n;
+  MaybeDraw(false);
+}
+
+void Progress::Set(int64_t done) {
+  done_ = done;
+  MaybeDraw(false);
+}
+
+void Progress::SetNote(std::string note) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  note_ = std::move(note);
+}
+
+void Progress::Finish() {
+  MaybeDraw(true);
+  std::lock_guard<std::mutex> lock(mutex_);
+  finished_ = true;
+}
+
+void Progress::MaybeDraw(bool force) {
+  if (g_quiet || QuietFromEnv()) return;
+  auto now = std::chrono::steady_clock::now();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (finished_) return;
+  double since = std::chrono::duration<double>(now - last_draw_).count();
+  if (!force && since < (tty_ ? 0.2 : 5.0)) return;
+  if (force && !drew_ && std::chrono::duration<double>(now - start_).count() < 0.5 && !tty_)
+    return;  // short work: no noise in logs
+  last_draw_ = now;
+  drew_ = true;
+  int64_t done = done_;
+  double elapsed = std::chrono::duration<double>(now - start_).count();
+  char line[512];
+  std::string counts;
+  if (total_ > 0) {
+    double frac = std::min(1.0, double(done) / double(total_));
+    std::string eta = done > 0 && frac < 1 ? " eta " + FormatSeconds(elapsed / frac - elapsed) : "";
+    if (tty_) {
+      int width = 24, filled = int(frac * width);
+      std::string bar = std::string(filled, '#') + std::string(width - filled, '.');
+      std::snprintf(line, sizeof line, "[%s] %3.0f%% %lld/%lld%s%s %s%s", bar.c_str(), 100 * frac,
+                    (long long)done, (long long)total_, unit_.empty() ? "" : " ", unit_.c_str(),
+                    FormatSeconds(elapsed).c_str(), eta.c_str());
+    } else {
+      std::snprintf(line, sizeof line, "%3.0f%% %lld/%lld%s%s %s%s", 100 * frac, (long long)done,
+                    (long long)total_, unit_.empty() ? "" : " ", unit_.c_str(),
+                    FormatSeconds(elapsed).c_str(), eta.c_str());
+    }
+  } else {
+    std::snprintf(line, sizeof line, "%lld%s%s %s", (long long)done, unit_.empty() ? "" : " ",
+                  unit_.c_str(), FormatSeconds(elapsed).c_str());
+  }
+  std::string text = label_ + " " + line + (note_.empty() ? "" : "  " + note_);
+  if (tty_) {
+    std::fprintf(stderr, "\r\033[K%s%s", text.c_str(), force ? "\n" : "");
+  } else {
+    std::fprintf(stderr, "%s\n", text.c_str());
+  }
+  std::fflush(stderr);
+}
+
+}  // namespace tsrl

@@ -1,0 +1,42 @@
+#pragma once
+// Progress of long work on stderr: a redrawn bar on a terminal, otherwise one line every few
+// seconds (Slurm logs stay readable). Safe to advance from several worker threads.
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <string>
+
+namespace tsrl {
+
+class Progress {
+ public:
+  // `total` units of work; 0 means unknown (counts only).
+  Progress(std::string label, int64_t total, std::string unit = "");
+  ~Progress();
+
+  void Advance(int64_t n = 1);
+  void Set(int64_t done);
+  // Extra text shown after the counts, such as the latest episode return.
+  void SetNote(std::string note);
+  // Prints the final line (idempotent).
+  void Finish();
+
+  // Disables all output (tests); the environment variable TSRL_QUIET=1 does the same.
+  static void SetQuiet(bool quiet);
+
+ private:
+  void MaybeDraw(bool force);
+
+  std::string label_, unit_;
+  int64_t total_;
+  std::atomic<int64_t> done_{0};
+  std::mutex mutex_;
+  std::string note_;
+  std::chrono::steady_clock::time_point start_, last_draw_;
+  bool tty_;
+  bool finished_ = false;
+  bool drew_ = false;
+};
+
+}  // namespace tsrl

@@ -1,0 +1,141 @@
+#include "core/weather/fetch.h"
+
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/sha256.h"
+#include "core/util/strings.h"
+#include "core/weather/http.h"
+#include "core/weather/weather.h"
+
+namespace tsrl {
+
+namespace {
+
+std::string ReasonFromBody(const std::string& body) {
+  try {
+    auto j = nlohmann::json::parse(body);
+    if (j.contains("reason")) return j["reason"].get<std::string>();
+  } catch (const std::exception&) {
+  }
+  std::string text(Trim(body.substr(0, 200)));
+  return text.empty() ? "no reason given" : text;
+}
+
+// Fetches `url` with retries on 5xx, 429 and network errors. Returns the body of a 200.
+std::string FetchWithRetries(const std::string& url, const WeatherConfig& w, int* attempts) {
+  std::string last_error;
+  for (int attempt = 0; attempt <= w.retries; ++attempt) {
+    if (attempt > 0) {
+      double delay = w.backoff_s * (1 << std::min(attempt - 1, 20));
+      std::fprintf(stderr, "fetch-weather: %s; retry %d/%d in %.1f s\n", last_error.c_str(),
+                   attempt, w.retries, delay);
+      std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+    }
+    *attempts = attempt + 1;
+    HttpResponse r = HttpGet(url, w.timeout_s);
+    if (!r.transport_ok()) {
+      last_error = "network error: " + r.error;
+      continue;
+    }
+    if (r.status == 200) return r.body;
+    if (r.status >= 500 || r.status == 429) {
+      last_error = "HTTP " + std::to_string(r.status) + " (" + ReasonFromBody(r.body) + ")";
+      continue;
+    }
+    throw RuntimeError("Open-Meteo rejected the request with HTTP " + std::to_string(r.status) +
+                       ": " + ReasonFromBody(r.body) + " (" + url + ")");
+  }
+  throw RuntimeError("giving up on " + url + " after " + std::to_string(w.retries + 1) +
+                     " attempts; last: " + last_error);
+}
+
+}  // namespace
+
+std::string OpenMeteoArchiveUrl(const Config& c) {
+  LngLat centre = c.city.bbox.Centre();
+  char coords[96];
+  std::snprintf(coords, sizeof coords, "latitude=%.4f&longitude=%.4f", centre.lat, centre.lng);
+  std::string base = c.weather.base_url;
+  while (!base.empty() && base.back() == '/') base.pop_back();
+  return base + "/v1/archive?" + coords + "&start_date=" + FormatIsoDate(c.city.start_date) +
+         "&end_date=" + FormatIsoDate(c.city.end_date) +
+         "&hourly=wind_speed_100m,wind_direction_100m&wind_speed_unit=ms&timezone=" +
+         UrlEncode(c.city.timezone);
+}
+
+FetchWeatherResult RunFetchWeather(const FetchWeatherOptions& opt) {
+  const Config& config = opt.config;
+  int sources = (opt.synthetic ? 1 : 0) + (opt.from_file.empty() ? 0 : 1);
+  if (sources > 1)
+    throw UsageError("fetch-weather takes at most one of --from-file and --synthetic");
+  if (opt.out_dir.empty()) throw UsageError("fetch-weather needs --out DIR (the city folder)");
+  RunInfo run = opt.run;
+  if (opt.synthetic)
+    run.seeds["weather.synthetic.seed"] = std::to_string(config.weather.synthetic.seed);
+  RunFolder folder(opt.out_dir, config, run, "weather_");
+
+  FetchWeatherResult result;
+  WeatherSeries series;
+  if (opt.synthetic) {
+    result.source = "synthetic";
+    series = SyntheticWeather(config);
+  } else {
+    std::string body, source;
+    if (!opt.from_file.empty()) {
+      source = opt.from_file;
+      body = ReadFile(opt.from_file);
+    } else {
+      source = OpenMeteoArchiveUrl(config);
+      std::string cache_dir = JoinPath(opt.out_dir, "weather_cache");
+      std::string cache = JoinPath(cache_dir, Sha256Hex(source).substr(0, 16) + ".raw");
+      if (!opt.refresh && FileExists(cache)) {
+        body = ReadFile(cache);
+        result.from_cache = true;
+        std::fprintf(stderr, "fetch-weather: using the cached response %s (--refresh refetches)\n",
+                     cache.c_str());
+      } else {
+        std::fprintf(stderr, "fetch-weather: GET %s\n", source.c_str());
+        body = FetchWithRetries(source, config.weather, &result.attempts);
+        try {
+          ParseOpenMeteo(body, source);
+        } catch (const UsageError& e) {
+          throw RuntimeError(std::string("Open-Meteo returned an unusable body: ") + e.what());
+        }
+        EnsureDirectory(cache_dir);
+        WriteFileAtomically(cache, body);
+      }
+    }
+    result.source = source;
+    RawWeather raw = ParseOpenMeteo(body, source);
+    if (!raw.timezone.empty() && raw.timezone != config.city.timezone)
+      std::fprintf(stderr,
+                   "fetch-weather: warning: %s is in time zone %s, the city in %s; its hour "
+                   "labels are used as local time\n",
+                   source.c_str(), raw.timezone.c_str(), config.city.timezone.c_str());
+    series = BuildHourlySeries(raw, config.city.start_date, config.city.end_date,
+                               config.weather.max_gap_h, source);
+  }
+  WriteWeatherCsv(series, folder.Path("weather.csv"));
+  result.hours = static_cast<int>(series.hours.size());
+  result.filled = series.filled;
+  result.duplicates = series.duplicates;
+  double sum = 0;
+  for (const auto& h : series.hours) sum += h.speed_ms;
+  result.mean_speed_ms = series.hours.empty() ? 0 : sum / series.hours.size();
+  if (series.filled)
+    std::fprintf(stderr, "fetch-weather: filled %d missing hour(s) by interpolation\n",
+                 series.filled);
+  if (series.duplicates)
+    std::fprintf(stderr, "fetch-weather: ignored %d repeated hour label(s)\n", series.duplicates);
+  folder.Complete({{"source", result.source},
+                   {"hours", std::to_string(result.hours)},
+                   {"filled_hours", std::to_string(result.filled)}});
+  return result;
+}
+
+}  // namespace tsrl

@@ -1,0 +1,6 @@
+# tsrl_learn: the torch library (networks, PPO, the two training stages). Only files in here
+# include torch headers.
+file(GLOB_RECURSE TSRL_LEARN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(tsrl_learn STATIC ${TSRL_LEARN_SOURCES})
+target_include_directories(tsrl_learn PUBLIC ${CMAKE_SOURCE_DIR}/lib)
+target_link_libraries(tsrl_learn PUBLIC tsrl_core ${TORCH_LIBRARIES})

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Installs every Debian package tsrl needs. Idempotent and non-interactive: packages that are
+# already installed are skipped, so a second run does nothing and takes well under a second.
+# Needs root (or sudo) only when something is missing.
+set -euo pipefail
+
+packages=(
+  build-essential cmake git ca-certificates pkg-config
+  libtorch-dev          # the torch library (networks, PPO); CPU-only 1.13
+  libopenblas0-openmp   # without it libtorch falls back to netlib BLAS (~10x slower); the
+                        # -pthread flavour ignores torch's thread setting and oversubscribes
+  libeigen3-dev         # torch-free inference and simulator maths
+  libcli11-dev          # command line
+  libyaml-cpp-dev       # configs
+  nlohmann-json3-dev    # Open-Meteo JSON
+  libcurl4-openssl-dev  # fetch-weather
+  libgtest-dev libgmock-dev  # tests
+  libbenchmark-dev      # make bench
+)
+
+missing=()
+for pkg in "${packages[@]}"; do
+  status=$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null || true)
+  [[ "$status" == "install ok installed" ]] || missing+=("$pkg")
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "setup: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "setup: installing ${missing[*]}"
+sudo_cmd=()
+if [[ $(id -u) -ne 0 ]]; then
+  if command -v sudo >/dev/null 2>&1; then
+    sudo_cmd=(sudo)
+  else
+    echo "setup: missing packages (${missing[*]}) and not root; rerun as root" >&2
+    exit 1
+  fi
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"

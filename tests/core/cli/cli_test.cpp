@@ -1,0 +1,81 @@
+// End-to-end runs of the built `tsrl` binary on small data.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/data/city.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::RunTsrl;
+
+TEST(Cli, PreprocessSyntheticThenWeatherWritesACityFolder) {
+  testing::TempDir tmp;
+  auto r = RunTsrl({"preprocess", "--synthetic", "--config", "shanghai", "--set",
+                    "city.end_date=2022-08-10", "--out", tmp.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("Table 1: shanghai (synthetic)"));
+  EXPECT_THAT(r.out, HasSubstr("2022/08/01-2022/08/10"));
+  auto w = RunTsrl({"fetch-weather", "--synthetic", "--out", tmp.path()});
+  ASSERT_EQ(w.exit_code, 0) << w.err;
+  EXPECT_THAT(w.out, HasSubstr("240 hours"));  // inherits the city's 10 days from its config.yaml
+  City city = LoadCity(tmp.path());
+  EXPECT_EQ(city.days.size(), 10u);
+  EXPECT_THAT(testing::ReadText(tmp.File("overrides.txt")),
+              HasSubstr("--set city.end_date=2022-08-10"));
+  EXPECT_THAT(testing::ReadText(tmp.File("config.yaml")), HasSubstr("max_speed_kmh: 36"));
+}
+
+TEST(Cli, BadInputExitsTwoNamingTheProblem) {
+  testing::TempDir tmp;
+  auto missing = RunTsrl({"preprocess", "--lade", testing::FixturePath("lade_missing_column.csv"),
+                          "--out", tmp.path()});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, HasSubstr("missing required columns accept_gps_lat, delivery_time"));
+  auto key = RunTsrl({"preprocess", "--synthetic", "--set", "uav.cuont=3", "--out", tmp.path()});
+  EXPECT_EQ(key.exit_code, 2);
+  EXPECT_THAT(key.err, HasSubstr("did you mean 'uav.count'"));
+  auto both = RunTsrl({"preprocess", "--synthetic", "--lade", "x.csv", "--out", tmp.path()});
+  EXPECT_EQ(both.exit_code, 2);
+  auto no_out = RunTsrl({"preprocess", "--synthetic"});
+  EXPECT_EQ(no_out.exit_code, 2);
+  EXPECT_THAT(no_out.err, HasSubstr("--out"));
+  auto unknown = RunTsrl({"frobnicate"});
+  EXPECT_EQ(unknown.exit_code, 2);
+}
+
+TEST(Cli, NetworkFailureExitsOne) {
+  testing::TempDir tmp;
+  auto r = RunTsrl({"fetch-weather", "--base-url", "http://127.0.0.1:9", "--set",
+                    "weather.retries=0", "--set", "city.end_date=2022-05-01", "--out", tmp.path()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("network error"));
+}
+
+TEST(Cli, ConfigPrintsTheResolvedYaml) {
+  auto r = RunTsrl({"config", "--config", "paper-literal", "--set", "uav.count=30"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("k1: 1e-05"));
+  EXPECT_THAT(r.out, HasSubstr("count: 30"));
+}
+
+TEST(Cli, RealShanghaiFileReportsWhatItKeptAndRejected) {
+  std::string dir = testing::SharedDataDir();
+  if (dir.empty()) GTEST_SKIP() << "../shared/data not present";
+  testing::TempDir tmp;
+  auto r = RunTsrl({"preprocess", "--lade", dir + "/lade/delivery_sh_0501-0515_lade17.csv",
+                    "--config", testing::SourceDir() + "/experiments/configs/shanghai.yaml",
+                    "--set", "city.start_date=2022-05-01", "--set", "city.end_date=2022-05-15",
+                    "--set", "data.orders_per_day=0", "--out", tmp.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("Total Orders         3230"));
+  EXPECT_THAT(r.out, HasSubstr("rows read 5457, kept 3230, rejected 0, filtered 2227"));
+  EXPECT_THAT(testing::ReadText(tmp.File("preprocess_report.csv")),
+              HasSubstr("filtered,outside_bbox,2227,"));
+}
+
+}  // namespace
+}  // namespace tsrl

@@ -1,0 +1,55 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/util/civil_time.h"
+#include "core/util/geo.h"
+
+namespace tsrl {
+namespace {
+
+TEST(CivilTime, DatesRoundTripAndCount) {
+  Date d = *ParseIsoDate("2022-05-01");
+  EXPECT_EQ(FormatIsoDate(d), "2022-05-01");
+  EXPECT_EQ(*ParseIsoDate("2022-07-31") - d, 91);  // 92 days inclusive
+  EXPECT_EQ(FormatIsoDate(*ParseIsoDate("2024-02-28") + 1), "2024-02-29");
+  EXPECT_EQ(DateFromYmd(1970, 1, 1).days, 0);
+  EXPECT_FALSE(ParseIsoDate("2022-02-30"));
+  EXPECT_FALSE(ParseIsoDate("2022-5-1"));
+}
+
+TEST(CivilTime, ClockAndIsoMinutes) {
+  EXPECT_EQ(*ParseClock("06:00"), 360);
+  EXPECT_EQ(*ParseClock("24:00"), 1440);
+  EXPECT_FALSE(ParseClock("25:00"));
+  EXPECT_FALSE(ParseClock("6:0"));
+  int64_t t = *ParseIsoMinute("2022-05-01T13:00");
+  EXPECT_EQ(FormatIsoMinute(t), "2022-05-01T13:00");
+  EXPECT_EQ(t - MinutesAtMidnight(*ParseIsoDate("2022-05-01")), 780);
+}
+
+TEST(Haversine, OneDegreeOfLatitudeIsRTimesPiOver180) {
+  EXPECT_NEAR(HaversineM({120, 30}, {120, 31}), kEarthRadiusM * M_PI / 180, 1e-6);
+  EXPECT_NEAR(HaversineM({0, 0}, {1, 0}), 111195.0797, 1e-3);
+  // Beijing - Shanghai, ~1067 km.
+  EXPECT_NEAR(HaversineM({116.4074, 39.9042}, {121.4737, 31.2304}) / 1000, 1067.3, 1.0);
+}
+
+TEST(Projection, IsEquirectangularAboutTheOriginAndInverts) {
+  Projection proj({120.225, 30.295});
+  double x, y;
+  proj.ToXY({120.2, 30.3}, &x, &y);
+  const double k = kEarthRadiusM * M_PI / 180;
+  EXPECT_NEAR(x, k * (120.2 - 120.225) * std::cos(30.295 * M_PI / 180), 1e-9);
+  EXPECT_NEAR(y, k * (30.3 - 30.295), 1e-9);
+  LngLat back = proj.ToLngLat(x, y);
+  EXPECT_NEAR(back.lng, 120.2, 1e-12);
+  EXPECT_NEAR(back.lat, 30.3, 1e-12);
+  // At city scale the planar distance agrees with haversine to well under 0.5 %.
+  proj.ToXY({120.37, 30.44}, &x, &y);
+  EXPECT_NEAR(std::hypot(x, y), HaversineM({120.225, 30.295}, {120.37, 30.44}),
+              0.005 * std::hypot(x, y));
+}
+
+}  // namespace
+}  // namespace tsrl

@@ -1,0 +1,40 @@
+#pragma once
+// Helpers shared by the test binaries: temporary folders, the shared real-data folder, fixture
+// files, and running the built `tsrl` binary.
+
+#include <string>
+#include <vector>
+
+namespace tsrl::testing {
+
+// A fresh folder under /tmp, removed (with its contents) on destruction.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+  std::string File(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+// ../shared/data relative to the source tree, or "" when it is absent (tests then GTEST_SKIP).
+std::string SharedDataDir();
+std::string SourceDir();
+std::string FixturePath(const std::string& name);  // tests/fixtures/<name>
+
+void WriteText(const std::string& path, const std::string& text);
+std::string ReadText(const std::string& path);
+std::vector<std::vector<std::string>> ReadCsvRows(const std::string& path);  // header included
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+// Runs build/tsrl with `args` (each shell-quoted), capturing stdout and stderr.
+CommandResult RunTsrl(const std::vector<std::string>& args);
+
+}  // namespace tsrl::testing
