@@ -8,4 +8,7 @@ add_executable(tsrl_bench_preprocess preprocess_bench.cpp)
 target_link_libraries(tsrl_bench_preprocess PRIVATE tsrl_bench_results)
 add_dependencies(tsrl_bench_preprocess tsrl)
 
-set_target_properties(tsrl_bench_preprocess PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_executable(tsrl_bench_core core_sim_bench.cpp)
+target_link_libraries(tsrl_bench_core PRIVATE tsrl_bench_results benchmark::benchmark)
+
+set_target_properties(tsrl_bench_preprocess tsrl_bench_core PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

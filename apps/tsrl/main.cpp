@@ -9,8 +9,10 @@
 
 #include "cli_common.h"
 #include "core/data/preprocess.h"
+#include "core/eval/eval.h"
 #include "core/util/build_info.h"
 #include "core/util/error.h"
+#include "core/util/strings.h"
 #include "core/weather/fetch.h"
 #ifdef TSRL_WITH_TORCH
 #include "learn/torch_runtime.h"
@@ -69,6 +71,68 @@ void AddFetchWeather(CLI::App& root, std::function<void()>* run) {
   });
 }
 
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> out;
+  for (const auto& part : Split(text, ','))
+    if (!Trim(part).empty()) out.emplace_back(Trim(part));
+  return out;
+}
+
+template <class T>
+std::vector<T> NumberList(const std::string& text, const char* option) {
+  std::vector<T> out;
+  for (const auto& part : SplitList(text)) {
+    auto v = ParseInt(part);
+    if (!v || *v < 0)
+      throw UsageError(std::string(option) + ": '" + part + "' is not a non-negative integer");
+    out.push_back(static_cast<T>(*v));
+  }
+  return out;
+}
+
+void AddEval(CLI::App& root, std::function<void()>* run) {
+  auto* app =
+      root.add_subcommand("eval", "evaluate methods on a city folder -> results.csv, summary.csv");
+  static CommonOptions common;
+  static EvalOptions options;
+  static std::string baselines, uavs, seeds = "0", split = "test";
+  app->add_option("--data", options.data_dir, "city folder")->required();
+  app->add_option("--model", options.model_dir,
+                  "trained dispatcher folder (its method comes from model.yaml)");
+  app->add_option("--baseline", baselines,
+                  "methods, comma-separated (case-insensitive): Random,SFG,DFG,...");
+  app->add_option("--low", options.low_dir,
+                  "trained velocity controller folder, for methods flying `learned`");
+  app->add_option("--speed", options.speed,
+                  "override every method's speed controller: max or learned");
+  app->add_option("--uavs", uavs, "fleet sizes, e.g. 20,25,30 (default uav.count)");
+  app->add_option("--split", split, "days to evaluate: test, val or train");
+  app->add_option("--days", options.days, "only the first N days of the split")
+      ->check(CLI::NonNegativeNumber);
+  app->add_option("--seeds", seeds, "episode seeds, e.g. 0,1,2 (sensing tasks and random choices)");
+  app->add_option("--trace", options.trace_dir,
+                  "also write steps.csv and events.csv per method and fleet size");
+  app->add_flag("--sample", options.sample,
+                "learned dispatchers sample instead of taking the argmax");
+  AddCommonOptions(app, &common, "output folder");
+  app->callback([run] {
+    *run = [] {
+      options.config = ResolveConfig(common, options.data_dir);
+      options.baselines = SplitList(baselines);
+      options.uavs = NumberList<int>(uavs, "--uavs");
+      options.seeds = NumberList<uint64_t>(seeds, "--seeds");
+      options.split = ParseSplit(split);
+      options.out_dir = common.out;
+      options.threads = common.threads;
+      options.run = MakeRunInfo("eval", common);
+      EvalResult r = RunEval(options);
+      std::printf("%s", r.table.c_str());
+      std::printf("%zu episodes in %.1f s -> %s/results.csv, summary.csv\n", r.results.size(),
+                  r.seconds, options.out_dir.c_str());
+    };
+  });
+}
+
 void AddConfig(CLI::App& root, std::function<void()>* run) {
   auto* app = root.add_subcommand("config", "print the fully resolved config");
   static CommonOptions common;
@@ -99,6 +163,7 @@ int main(int argc, char** argv) {
   std::function<void()> run;
   tsrl::cli::AddPreprocess(app, &run);
   tsrl::cli::AddFetchWeather(app, &run);
+  tsrl::cli::AddEval(app, &run);
   tsrl::cli::AddConfig(app, &run);
   try {
     app.parse(argc, argv);

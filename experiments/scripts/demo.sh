@@ -13,4 +13,8 @@ echo
 echo "== 2. synthetic 100 m wind"
 "$TSRL" fetch-weather --synthetic --out "$CITY"
 echo
+echo "== 3. heuristic baselines on the test days (Table 2 layout)"
+"$TSRL" eval --data "$CITY" --baseline Random,SFG,DFG --uavs 20,25,30 --seeds 0,1,2 --threads 2 \
+  --out "$OUT/eval/heuristics"
+echo
 echo "demo outputs: $OUT"

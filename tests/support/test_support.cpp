@@ -9,8 +9,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/config/config.h"
+#include "core/data/preprocess.h"
 #include "core/util/csv.h"
+#include "core/util/progress.h"
 #include "core/util/strings.h"
+#include "core/weather/fetch.h"
 
 namespace tsrl::testing {
 
@@ -56,6 +60,25 @@ std::vector<std::vector<std::string>> ReadCsvRows(const std::string& path) {
     rows.push_back(std::move(row));
   }
   return rows;
+}
+
+void MakeSyntheticCity(const std::string& dir, int days, const std::string& preset,
+                       std::vector<std::string> sets) {
+  Progress::SetQuiet(true);
+  Config base = LoadConfig({preset}, {});
+  sets.push_back("city.end_date=" + FormatIsoDate(base.city.start_date + (days - 1)));
+  PreprocessOptions pre;
+  pre.synthetic = true;
+  pre.out_dir = dir;
+  pre.config = LoadConfig({preset}, sets);
+  pre.run.command = "preprocess";
+  RunPreprocess(pre);
+  FetchWeatherOptions weather;
+  weather.synthetic = true;
+  weather.out_dir = dir;
+  weather.config = LoadConfigOver(dir + "/config.yaml", {}, {});
+  weather.run.command = "fetch-weather";
+  RunFetchWeather(weather);
 }
 
 CommandResult RunTsrl(const std::vector<std::string>& args) {

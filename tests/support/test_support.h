@@ -30,6 +30,11 @@ void WriteText(const std::string& path, const std::string& text);
 std::string ReadText(const std::string& path);
 std::vector<std::vector<std::string>> ReadCsvRows(const std::string& path);  // header included
 
+// Writes a synthetic city folder (orders + synthetic wind) for `days` days starting at the
+// preset's start date, quietly. `preset` is an embedded preset name.
+void MakeSyntheticCity(const std::string& dir, int days, const std::string& preset = "hangzhou",
+                       std::vector<std::string> sets = {});
+
 struct CommandResult {
   int exit_code = -1;
   std::string out, err;

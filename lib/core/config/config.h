@@ -71,7 +71,7 @@ struct SensingConfig {
   double window_min_h = 0, window_max_h = 0, duration_min = 0;
 };
 
-enum class EnergyModel { kPaper, kRotaryWing };
+enum class EnergyModelKind { kPaper, kRotaryWing };
 
 // Zeng, Xu & Zhang (2019) rotary-wing constants (BASELINES.md 4.1).
 struct RotaryWingConfig {
@@ -81,7 +81,7 @@ struct RotaryWingConfig {
 };
 
 struct EnergyConfig {
-  EnergyModel model = EnergyModel::kPaper;
+  EnergyModelKind model = EnergyModelKind::kPaper;
   double k1 = 0, k2 = 0;  // J*min^2/m^2, J*min^3/m^3
   RotaryWingConfig rotary;
 };

@@ -298,9 +298,9 @@ const std::vector<Field>& Schema() {
       Positive(TSRL_KEY(sensing.window_max_h), 1e3, "longest task window (hours)"),
       Real(TSRL_KEY(sensing.duration_min), 0, 1e3, "hover time at a task (minutes)"),
       // energy
-      Choice<EnergyModel>(
+      Choice<EnergyModelKind>(
           TSRL_KEY(energy.model),
-          {{"paper", EnergyModel::kPaper}, {"rotary-wing", EnergyModel::kRotaryWing}},
+          {{"paper", EnergyModelKind::kPaper}, {"rotary-wing", EnergyModelKind::kRotaryWing}},
           "paper: P = k1 g^2 + k2 a^3; rotary-wing: Zeng 2019 at airspeed"),
       Real(TSRL_KEY(energy.k1), 0, kInf, "paper model ground-speed coefficient (J min^2/m^2)"),
       Real(TSRL_KEY(energy.k2), 0, kInf, "paper model airspeed coefficient (J min^3/m^3)"),

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "core/data/city.h"
+#include "core/util/atomic_file.h"
 #include "support/test_support.h"
 
 namespace tsrl {
@@ -75,6 +76,37 @@ TEST(Cli, RealShanghaiFileReportsWhatItKeptAndRejected) {
   EXPECT_THAT(r.out, HasSubstr("rows read 5457, kept 3230, rejected 0, filtered 2227"));
   EXPECT_THAT(testing::ReadText(tmp.File("preprocess_report.csv")),
               HasSubstr("filtered,outside_bbox,2227,"));
+}
+
+}  // namespace
+}  // namespace tsrl
+
+namespace tsrl {
+namespace {
+
+TEST(CliEval, EvaluatesTwoDaysAndPrintsTheTable) {
+  testing::TempDir city, out, trace;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai");  // 1 train, 1 val, 1 test day
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "random,SFG", "--split",
+                             "val", "--uavs", "20", "--seeds", "0,1", "--out", out.path(),
+                             "--trace", trace.path(), "--threads", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, ::testing::HasSubstr("shanghai (synthetic)"));
+  EXPECT_THAT(r.out, ::testing::HasSubstr("SFG"));
+  EXPECT_EQ(testing::ReadCsvRows(out.File("results.csv")).size(), 1u + 2 * 2);
+  EXPECT_TRUE(FileExists(trace.File("Random_u20/events.csv")));
+  EXPECT_TRUE(FileExists(trace.File("SFG_u20/steps.csv")));
+  // The city's preset (Shanghai: 36 km/h) carries over from the city folder.
+  EXPECT_THAT(testing::ReadText(out.File("config.yaml")),
+              ::testing::HasSubstr("max_speed_kmh: 36"));
+
+  auto bad = testing::RunTsrl(
+      {"eval", "--data", city.path(), "--baseline", "SFG", "--uavs", "20,x", "--out", out.path()});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, ::testing::HasSubstr("--uavs"));
+  auto no_weather =
+      testing::RunTsrl({"eval", "--data", out.path(), "--baseline", "SFG", "--out", out.path()});
+  EXPECT_EQ(no_weather.exit_code, 2);
 }
 
 }  // namespace

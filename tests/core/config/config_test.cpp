@@ -51,7 +51,7 @@ TEST(Config, DefaultsAreTheSpecValues) {
   EXPECT_NEAR(c.uav.charge_kw * 60, 16.67, 0.01);
   EXPECT_EQ(c.uav.ready_fraction, 0.8);
   EXPECT_EQ(c.sensing.count, 20);
-  EXPECT_EQ(c.energy.model, EnergyModel::kPaper);
+  EXPECT_EQ(c.energy.model, EnergyModelKind::kPaper);
   EXPECT_EQ(c.energy.k1, 0.04);
   EXPECT_EQ(c.energy.k2, 4e-6);
   EXPECT_EQ(c.objective.w_z, 2000);
@@ -143,7 +143,7 @@ TEST(Config, ResolvedYamlRoundTrips) {
   WriteText(tmp.File("config.yaml"), ConfigToYaml(c));
   Config back = LoadConfigOver(tmp.File("config.yaml"), {}, {});
   EXPECT_EQ(ConfigToYaml(back), ConfigToYaml(c));
-  EXPECT_EQ(back.energy.model, EnergyModel::kRotaryWing);
+  EXPECT_EQ(back.energy.model, EnergyModelKind::kRotaryWing);
 }
 
 TEST(Config, UnknownKeyInAFileNamesFileLineAndSuggests) {

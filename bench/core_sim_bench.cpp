@@ -1,0 +1,148 @@
+// Simulator benchmarks (make bench):
+//   sim_uav_steps_per_s  UAV micro-steps per second, one core: 30 UAVs, SFG, max speed, full days
+//   obs_build_us         dispatcher observation + masks at 30 UAVs with all 20 tasks active
+//   eval_heuristics_s    `eval` of Random, SFG, DFG x 20/25/30 UAVs x 10 test days x 3 seeds
+// on synthetic Hangzhou (built once into build/bench/hangzhou).
+
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+
+#include "bench_results.h"
+#include "core/config/config.h"
+#include "core/data/preprocess.h"
+#include "core/eval/episode.h"
+#include "core/eval/eval.h"
+#include "core/policy/heuristics.h"
+#include "core/policy/registry.h"
+#include "core/sim/scenario.h"
+#include "core/util/atomic_file.h"
+#include "core/util/progress.h"
+#include "core/weather/fetch.h"
+
+namespace tsrl {
+namespace {
+
+std::string CityDir() {
+  namespace fs = std::filesystem;
+  std::string dir = (fs::path(bench::ResultsPath()).parent_path() / "hangzhou").string();
+  if (!FileExists(JoinPath(dir, "weather.csv"))) {
+    Progress::SetQuiet(true);
+    PreprocessOptions pre;
+    pre.synthetic = true;
+    pre.out_dir = dir;
+    pre.config = LoadConfig({}, {});
+    pre.run.command = "preprocess";
+    RunPreprocess(pre);
+    FetchWeatherOptions w;
+    w.synthetic = true;
+    w.out_dir = dir;
+    w.config = pre.config;
+    w.run.command = "fetch-weather";
+    RunFetchWeather(w);
+  }
+  return dir;
+}
+
+const ScenarioSource& Source() {
+  static ScenarioSource* source = [] {
+    return new ScenarioSource(ScenarioSource::FromCityFolder(LoadConfig({}, {}), CityDir()));
+  }();
+  return *source;
+}
+
+// Never assigns sensing: used to reach mid-day states with every task still open.
+class NullDispatcher : public Dispatcher {
+ public:
+  MacroAction Decide(const DispatchObservation& obs) override { return NullActionFor(obs); }
+};
+
+void BM_FullDaySfg30(benchmark::State& state) {
+  Config config = Source().config();
+  config.uav.count = 30;
+  std::vector<DayScenario> days;
+  for (Date d : Source().Days(DaySplit::kTrain, 20)) days.push_back(Source().Make(d, 0));
+  SensingEnv env(config);
+  SensingFirstGreedy sfg;
+  MaxSpeedController max;
+  EpisodeRunner runner(&env, &sfg, &max);
+  int64_t uav_steps = 0;
+  size_t k = 0;
+  for (auto _ : state) {
+    EpisodeOutcome out = runner.Run(days[k++ % days.size()]);
+    benchmark::DoNotOptimize(out.metrics.profit);
+    uav_steps += int64_t(env.num_steps()) * env.num_uavs();
+  }
+  state.counters["uav_steps_per_s"] =
+      benchmark::Counter(double(uav_steps), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_FullDaySfg30)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+void BM_ObsBuild30x20(benchmark::State& state) {
+  Config config = Source().config();
+  config.uav.count = 30;
+  std::vector<DayScenario> days;
+  for (Date d : Source().Days(DaySplit::kTrain, 8)) days.push_back(Source().Make(d, 1));
+  // Snapshots at 12:00 of days played without sensing: mixed UAV states, all 20 tasks active.
+  std::vector<SensingEnv> snapshots;
+  std::vector<double> airspeed(30, KmhToMpm(config.uav.max_speed_kmh));
+  for (const auto& day : days) {
+    SensingEnv env(config);
+    env.Reset(day);
+    while (env.now() < 12 * 60) env.MicroStep(airspeed);
+    snapshots.push_back(env);
+  }
+  DispatchObservation obs;
+  int active = 0;
+  snapshots[0].BuildDispatchObservation(&obs);
+  for (auto m : obs.task_mask) active += m;
+  size_t k = 0;
+  for (auto _ : state) {
+    snapshots[k++ % snapshots.size()].BuildDispatchObservation(&obs);
+    benchmark::DoNotOptimize(obs.any_valid);
+  }
+  state.counters["active_tasks"] = active;
+}
+BENCHMARK(BM_ObsBuild30x20)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+
+class Recorder : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const auto& r : runs) {
+      if (r.benchmark_name().find("BM_FullDaySfg30") == 0)
+        bench::RecordResult("sim_uav_steps_per_s", r.counters.at("uav_steps_per_s").value,
+                            "steps/s");
+      if (r.benchmark_name().find("BM_ObsBuild30x20") == 0)
+        bench::RecordResult("obs_build_us", r.GetAdjustedRealTime(), "us");
+    }
+  }
+};
+
+void MeasureEval() {
+  Progress::SetQuiet(true);
+  EvalOptions o;
+  o.data_dir = CityDir();
+  o.baselines = {"Random", "SFG", "DFG"};
+  o.uavs = {20, 25, 30};
+  o.seeds = {0, 1, 2};
+  o.out_dir = JoinPath(std::filesystem::path(bench::ResultsPath()).parent_path().string(),
+                       "eval_heuristics");
+  o.threads = 1;
+  o.config = LoadConfigOver(JoinPath(o.data_dir, "config.yaml"), {}, {});
+  o.run.command = "eval";
+  EvalResult r = RunEval(o);
+  std::printf("eval: %zu episodes, one worker\n%s", r.results.size(), r.table.c_str());
+  bench::RecordResult("eval_heuristics_s", r.seconds, "s");
+}
+
+}  // namespace
+}  // namespace tsrl
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  tsrl::Recorder recorder;
+  benchmark::RunSpecifiedBenchmarks(&recorder);
+  tsrl::MeasureEval();
+  return 0;
+}

@@ -1,0 +1,245 @@
+#include "core/eval/eval.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "core/eval/episode.h"
+#include "core/eval/trace.h"
+#include "core/policy/registry.h"
+#include "core/sim/scenario.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/progress.h"
+#include "core/util/strings.h"
+
+namespace tsrl {
+
+namespace {
+
+struct MethodRun {
+  std::string name;
+  std::string dispatcher, speed;
+  bool baseline = true;
+  ComponentContext context;
+};
+
+struct Job {
+  size_t method;
+  int uavs;
+  Date date;
+  uint64_t seed;
+};
+
+std::string FolderName(const std::string& method) {
+  std::string out;
+  for (char c : method)
+    out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '-';
+  return out;
+}
+
+}  // namespace
+
+ModelInfo ReadModelInfo(const std::string& dir) {
+  std::string path = JoinPath(dir, "model.yaml");
+  if (!FileExists(path))
+    throw UsageError(
+        "'" + dir +
+        "' is not a trained dispatcher folder (no model.yaml); train one with tsrl train-high");
+  try {
+    YAML::Node n = YAML::LoadFile(path);
+    ModelInfo info;
+    info.method = n["method"].as<std::string>();
+    info.dispatcher = n["dispatcher"].as<std::string>();
+    info.speed = n["speed"].as<std::string>();
+    info.low_dir = n["low_dir"] ? n["low_dir"].as<std::string>("") : "";
+    info.baseline = n["baseline"] ? n["baseline"].as<bool>() : false;
+    return info;
+  } catch (const YAML::Exception& e) {
+    throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+EvalResult RunEval(const EvalOptions& opt) {
+  auto t_start = std::chrono::steady_clock::now();
+  if (opt.data_dir.empty()) throw UsageError("eval needs --data DIR (a city folder)");
+  if (opt.out_dir.empty()) throw UsageError("eval needs --out DIR");
+  if (opt.baselines.empty() && opt.model_dir.empty())
+    throw UsageError("eval needs --baseline NAMES and/or --model DIR");
+  if (!opt.speed.empty() && opt.speed != "max" && opt.speed != "learned")
+    throw UsageError("--speed must be max or learned, not '" + opt.speed + "'");
+  const Config& base = opt.config;
+
+  // Methods, in command-line order, then the trained model.
+  std::vector<MethodRun> methods;
+  for (const auto& name : opt.baselines) {
+    const MethodSpec& spec = FindMethod(name);
+    MethodRun m{spec.name, spec.dispatcher, spec.speed, spec.baseline, {}};
+    m.context.low_dir = opt.low_dir;
+    methods.push_back(m);
+  }
+  if (!opt.model_dir.empty()) {
+    ModelInfo info = ReadModelInfo(opt.model_dir);
+    MethodRun m{info.method, info.dispatcher, info.speed, info.baseline, {}};
+    m.context.model_dir = opt.model_dir;
+    m.context.low_dir = opt.low_dir.empty() ? info.low_dir : opt.low_dir;
+    methods.push_back(m);
+  }
+  for (auto& m : methods) {
+    if (!opt.speed.empty()) m.speed = opt.speed;
+    if (m.speed == "learned" && m.context.low_dir.empty())
+      throw UsageError("method " + m.name +
+                       " flies the learned velocity controller: give --low DIR");
+  }
+
+  ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
+  std::vector<Date> days = source.Days(opt.split, opt.days);
+  if (days.empty()) throw UsageError(opt.data_dir + " has no " + SplitName(opt.split) + " days");
+  std::vector<int> fleets = opt.uavs.empty() ? std::vector<int>{base.uav.count} : opt.uavs;
+  std::vector<uint64_t> seeds = opt.seeds.empty() ? std::vector<uint64_t>{0} : opt.seeds;
+
+  RunInfo run = opt.run;
+  run.threads = opt.threads;
+  std::vector<std::string> seed_text;
+  for (auto s : seeds) seed_text.push_back(std::to_string(s));
+  run.seeds["episode_seeds"] = "[" + Join(seed_text, ", ") + "]";
+  RunFolder folder(opt.out_dir, base, run);
+
+  std::vector<Job> jobs;
+  for (size_t m = 0; m < methods.size(); ++m)
+    for (int n : fleets)
+      for (Date d : days)
+        for (uint64_t s : seeds) jobs.push_back({m, n, d, s});
+
+  std::vector<ResultRow> rows(jobs.size());
+  std::vector<std::string> trace_steps(jobs.size()), trace_events(jobs.size());
+  std::atomic<size_t> next{0};
+  std::mutex error_mutex;
+  std::string first_error;
+  bool usage_error = false;
+  Progress progress("eval", static_cast<int64_t>(jobs.size()), "episodes");
+  const bool tracing = !opt.trace_dir.empty();
+  const City& city = source.city();
+
+  auto worker = [&] {
+    while (true) {
+      size_t k = next++;
+      if (k >= jobs.size()) return;
+      const Job& job = jobs[k];
+      const MethodRun& method = methods[job.method];
+      try {
+        Config config = base;
+        config.uav.count = job.uavs;
+        ComponentContext context = method.context;
+        context.config = &config;
+        auto dispatcher = MakeDispatcher(method.dispatcher, context);
+        auto speed = MakeSpeedController(method.speed, context);
+        SensingEnv env(config);
+        EpisodeRunner runner(&env, dispatcher.get(), speed.get());
+        DayScenario day = source.Make(job.date, job.seed);
+        std::unique_ptr<TraceRecorder> trace;
+        if (tracing) trace = std::make_unique<TraceRecorder>(day);
+        EpisodeOutcome outcome = runner.Run(day, trace.get());
+        if (trace) {
+          trace_steps[k] = trace->steps();
+          trace_events[k] = trace->events();
+        }
+        const EpisodeMetrics& m = outcome.metrics;
+        ResultRow& r = rows[k];
+        r.city = city.meta.city;
+        r.synthetic = city.meta.synthetic;
+        r.method = method.name;
+        r.baseline = method.baseline;
+        r.uavs = job.uavs;
+        r.date = FormatIsoDate(job.date);
+        r.seed = job.seed;
+        r.profit = m.profit;
+        r.sensing_profit = m.sensing_profit;
+        r.delivery_profit = m.delivery_profit;
+        r.energy_cost = m.energy_cost;
+        r.orders_total = m.orders_total;
+        r.orders_done = m.orders_done;
+        r.orders_late = m.orders_late;
+        r.orders_unserved = m.orders_unserved();
+        r.sensing_total = m.sensing_total;
+        r.sensing_done = m.sensing_done;
+        r.sensing_expired = m.sensing_expired();
+        r.energy_kj = m.energy_j / 1000;
+        r.upper_bound = m.upper_bound;
+        r.forced_returns = m.forced_returns;
+        r.uavs_stranded = m.uavs_stranded;
+        for (double us : outcome.decision_us) r.decision_ms.push_back(us / 1000);
+        r.decision_ms_p50 = Percentile(r.decision_ms, 50);
+        r.decision_ms_p99 = Percentile(r.decision_ms, 99);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (first_error.empty()) {
+          first_error = method.name + " on " + FormatIsoDate(job.date) + " seed " +
+                        std::to_string(job.seed) + ": " + e.what();
+          usage_error = dynamic_cast<const UsageError*>(&e) != nullptr;
+        }
+        next = jobs.size();  // stop handing out work
+      }
+      progress.Advance();
+    }
+  };
+  std::vector<std::thread> pool;
+  int threads = std::max(1, std::min<int>(opt.threads, static_cast<int>(jobs.size())));
+  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  progress.Finish();
+  if (!first_error.empty()) {
+    if (usage_error) throw UsageError(first_error);
+    throw RuntimeError(first_error);
+  }
+
+  int stranded = 0, stranded_runs = 0;
+  for (const auto& r : rows) {
+    stranded += r.uavs_stranded;
+    stranded_runs += r.uavs_stranded > 0;
+  }
+  if (stranded)
+    std::fprintf(
+        stderr,
+        "eval: note: in %d of %zu episodes, %d UAV(s) in all ran out of battery in flight (stuck "
+        "against wind stronger than their airspeed); they stayed out for the rest of the day\n",
+        stranded_runs, rows.size(), stranded);
+
+  EvalResult result;
+  result.results = rows;
+  result.summary = Summarise(rows);
+  result.table = FormatSummaryTable(result.summary);
+  WriteFileAtomically(folder.Path("results.csv"), ResultsCsv(result.results));
+  WriteFileAtomically(folder.Path("summary.csv"), SummaryCsv(result.summary));
+  if (tracing) {
+    // One folder per (method, fleet size), since the SPEC's trace columns name neither.
+    std::map<std::string, std::pair<std::string, std::string>> files;
+    for (size_t k = 0; k < jobs.size(); ++k) {
+      std::string sub =
+          FolderName(methods[jobs[k].method].name) + "_u" + std::to_string(jobs[k].uavs);
+      auto& [steps, events] = files[sub];
+      steps += trace_steps[k];
+      events += trace_events[k];
+    }
+    for (auto& [sub, content] : files) {
+      std::string dir = JoinPath(opt.trace_dir, sub);
+      EnsureDirectory(dir);
+      WriteFileAtomically(JoinPath(dir, "steps.csv"), TraceRecorder::StepsHeader() + content.first);
+      WriteFileAtomically(JoinPath(dir, "events.csv"),
+                          TraceRecorder::EventsHeader() + content.second);
+    }
+  }
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  folder.Complete(
+      {{"episodes", std::to_string(jobs.size())}, {"seconds", FormatFixed(result.seconds, 2)}});
+  return result;
+}
+
+}  // namespace tsrl

@@ -1,0 +1,53 @@
+#pragma once
+// `tsrl eval`: every method x fleet size x day x seed on a city folder -> results.csv,
+// summary.csv and optional traces. Runs of independent (method, fleet, day, seed) are spread
+// over --threads workers; the tables are identical for any worker count (apart from the
+// measured decision times).
+
+#include <string>
+#include <vector>
+
+#include "core/config/config.h"
+#include "core/config/run_folder.h"
+#include "core/data/city.h"
+#include "core/eval/tables.h"
+
+namespace tsrl {
+
+struct EvalOptions {
+  std::string data_dir;
+  std::string model_dir;               // a trained dispatcher; its method comes from model.yaml
+  std::vector<std::string> baselines;  // method names (case-insensitive)
+  std::string low_dir;                 // velocity controller for methods that use `learned`
+  std::string speed;                   // "", "max" or "learned": overrides every method's default
+  std::vector<int> uavs;               // empty = uav.count
+  DaySplit split = DaySplit::kTest;
+  int days = 0;  // first N days of the split; 0 = all
+  std::vector<uint64_t> seeds = {0};
+  bool sample = false;  // learned dispatchers sample instead of argmax
+  std::string out_dir, trace_dir;
+  int threads = 1;
+  Config config;
+  RunInfo run;
+};
+
+struct EvalResult {
+  std::vector<ResultRow> results;
+  std::vector<SummaryRow> summary;
+  std::string table;  // the readable summary
+  double seconds = 0;
+};
+
+EvalResult RunEval(const EvalOptions& options);
+
+// What a trained dispatcher folder declares about itself (model.yaml).
+struct ModelInfo {
+  std::string method;      // e.g. "TSRL"
+  std::string dispatcher;  // registered dispatcher name
+  std::string speed;       // its default speed controller
+  std::string low_dir;     // the velocity controller it was trained over (may be empty)
+  bool baseline = false;
+};
+ModelInfo ReadModelInfo(const std::string& model_dir);
+
+}  // namespace tsrl

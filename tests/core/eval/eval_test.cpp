@@ -1,0 +1,181 @@
+#include "core/eval/eval.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "core/eval/tables.h"
+#include "core/sim/coverage.h"
+#include "core/util/error.h"
+#include "core/util/progress.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+using ::testing::HasSubstr;
+
+class EvalOnSyntheticCity : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    city_ = new testing::TempDir;
+    testing::MakeSyntheticCity(city_->path(), 15, "hangzhou");  // 11 train, 2 val, 2 test days
+  }
+  static void TearDownTestSuite() { delete city_; }
+
+  EvalOptions Options(const std::string& out, int threads) {
+    Progress::SetQuiet(true);
+    EvalOptions o;
+    o.data_dir = city_->path();
+    o.baselines = {"Random", "sfg", "DFG"};
+    o.uavs = {10, 20};
+    o.seeds = {0, 1};
+    o.out_dir = out;
+    o.threads = threads;
+    o.config = LoadConfigOver(city_->File("config.yaml"), {}, {});
+    o.run.command = "eval";
+    return o;
+  }
+  static testing::TempDir* city_;
+};
+testing::TempDir* EvalOnSyntheticCity::city_ = nullptr;
+
+TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCount) {
+  testing::TempDir a, b;
+  EvalResult one = RunEval(Options(a.path(), 1));
+  EvalResult two = RunEval(Options(b.path(), 2));
+  ASSERT_EQ(one.results.size(), 3u * 2 * 2 * 2);  // methods x fleets x test days x seeds
+  auto rows_a = testing::ReadCsvRows(a.File("results.csv"));
+  auto rows_b = testing::ReadCsvRows(b.File("results.csv"));
+  ASSERT_EQ(rows_a.size(), rows_b.size());
+  EXPECT_EQ(rows_a[0], (std::vector<std::string>{"city",
+                                                 "synthetic",
+                                                 "method",
+                                                 "uavs",
+                                                 "date",
+                                                 "seed",
+                                                 "profit",
+                                                 "sensing_profit",
+                                                 "delivery_profit",
+                                                 "energy_cost",
+                                                 "orders_total",
+                                                 "orders_done",
+                                                 "orders_late",
+                                                 "orders_unserved",
+                                                 "sensing_total",
+                                                 "sensing_done",
+                                                 "sensing_expired",
+                                                 "energy_kj",
+                                                 "upper_bound",
+                                                 "decision_ms_p50",
+                                                 "decision_ms_p99"}));
+  for (size_t r = 1; r < rows_a.size(); ++r)
+    for (size_t c = 0; c < 19; ++c)
+      EXPECT_EQ(rows_a[r][c], rows_b[r][c]) << "row " << r << " col " << c;
+  auto summary = testing::ReadCsvRows(a.File("summary.csv"));
+  EXPECT_EQ(summary[0],
+            (std::vector<std::string>{"city", "synthetic", "method", "uavs", "profit_mean",
+                                      "profit_std", "delta_vs_best_baseline", "decision_ms",
+                                      "profit_over_ub", "days", "seeds"}));
+  EXPECT_EQ(summary.size(), 1u + 3 * 2);
+  EXPECT_EQ(summary[1][0], "hangzhou");
+  EXPECT_EQ(summary[1][1], "true");
+  EXPECT_EQ(summary[1][9], "2");
+  EXPECT_EQ(summary[1][10], "2");
+  EXPECT_THAT(one.table, HasSubstr("uavs=10"));
+  EXPECT_THAT(testing::ReadText(a.File("manifest.yaml")), HasSubstr("status: complete"));
+}
+
+// SPEC 6: the profit in results.csv is recomputable from the trace alone.
+TEST_F(EvalOnSyntheticCity, ProfitIsRecomputableFromTheTrace) {
+  testing::TempDir out, trace;
+  EvalOptions o = Options(out.path(), 2);
+  o.baselines = {"SFG"};
+  o.uavs = {10};
+  o.trace_dir = trace.path();
+  EvalResult r = RunEval(o);
+  const Config& c = o.config;
+  CoverageGrid grid(c.coverage, c.city.bbox, c.episode.end_min - c.episode.start_min);
+  std::map<std::string, double> energy;
+  std::map<std::string, int> delivered;
+  std::map<std::string, std::vector<int>> cells;
+  auto steps = testing::ReadCsvRows(trace.File("SFG_u10/steps.csv"));
+  ASSERT_EQ(steps[0][14], "energy_j");
+  ASSERT_EQ(steps.size(), 1u + 2 * 2 * 192 * 10);  // days x seeds x steps x uavs
+  for (size_t k = 1; k < steps.size(); ++k)
+    energy[steps[k][0] + "/" + steps[k][1]] += std::stod(steps[k][14]);
+  auto events = testing::ReadCsvRows(trace.File("SFG_u10/events.csv"));
+  for (size_t k = 1; k < events.size(); ++k) {
+    std::string key = events[k][0] + "/" + events[k][1];
+    if (events[k][4] == "order_delivered") ++delivered[key];
+    if (events[k][4] == "sensing_done")
+      cells[key].push_back(grid.Cell({std::stod(events[k][9]), std::stod(events[k][10])},
+                                     std::stod(events[k][2]) - c.episode.start_min));
+  }
+  ASSERT_EQ(r.results.size(), 4u);
+  for (const auto& row : r.results) {
+    std::string key = row.date + "/" + std::to_string(row.seed);
+    double profit = c.objective.w_z * grid.PhiOfCells(cells[key]) +
+                    c.objective.w_o * delivered[key] - c.objective.w_e * energy[key];
+    EXPECT_NEAR(profit, row.profit, 1e-3) << key;
+    EXPECT_EQ(delivered[key], row.orders_done);
+    EXPECT_EQ(static_cast<int>(cells[key].size()), row.sensing_done);
+  }
+}
+
+TEST_F(EvalOnSyntheticCity, BadRequestsAreUsageErrors) {
+  testing::TempDir out;
+  EvalOptions o = Options(out.path(), 1);
+  o.baselines = {"Greedy"};
+  EXPECT_THROW(RunEval(o), UsageError);
+  o.baselines = {"TSRL-not-registered"};
+  EXPECT_THROW(RunEval(o), UsageError);
+  o = Options(out.path(), 1);
+  o.split = DaySplit::kVal;
+  o.days = 1;
+  EXPECT_EQ(RunEval(o).results.size(), 3u * 2 * 1 * 2);
+  o.model_dir = out.path();  // no model.yaml
+  EXPECT_THROW(RunEval(o), UsageError);
+}
+
+TEST(Summarise, DeltaIsAgainstTheBestBaselineAndStdIsOverDaysAndSeeds) {
+  auto row = [](std::string method, bool baseline, double profit, std::string date) {
+    ResultRow r;
+    r.city = "c";
+    r.method = method;
+    r.baseline = baseline;
+    r.uavs = 20;
+    r.date = date;
+    r.profit = profit;
+    r.upper_bound = 2 * profit;
+    r.decision_ms = {1, 2, 3};
+    return r;
+  };
+  std::vector<ResultRow> rows = {row("A", true, 100, "d1"),  row("A", true, 300, "d2"),
+                                 row("B", true, 100, "d1"),  row("B", true, 100, "d2"),
+                                 row("T", false, 250, "d1"), row("T", false, 250, "d2")};
+  auto s = Summarise(rows);
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s[0].profit_mean, 200);
+  EXPECT_EQ(s[0].profit_std, 100);  // population std of {100, 300}
+  EXPECT_FALSE(s[0].has_delta);     // A is the best baseline
+  EXPECT_TRUE(s[1].has_delta);
+  EXPECT_DOUBLE_EQ(s[1].delta_vs_best_baseline, -0.5);
+  EXPECT_DOUBLE_EQ(s[2].delta_vs_best_baseline, 0.25);
+  EXPECT_DOUBLE_EQ(s[2].profit_over_ub, 0.5);
+  EXPECT_EQ(s[2].decision_ms, 2);
+  EXPECT_EQ(s[2].days, 2);
+  EXPECT_THAT(SummaryCsv(s), HasSubstr("c,false,A,20,200.0000,100.0000,,2.00000,0.500000,2,1"));
+}
+
+TEST(Percentile, InterpolatesLikeNumpy) {
+  EXPECT_EQ(Percentile({}, 50), 0);
+  EXPECT_EQ(Percentile({3, 1, 2}, 50), 2);
+  EXPECT_DOUBLE_EQ(Percentile({1, 2, 3, 4}, 50), 2.5);
+  EXPECT_DOUBLE_EQ(Percentile({0, 10}, 99), 9.9);
+}
+
+}  // namespace
+}  // namespace tsrl
