@@ -11,4 +11,11 @@ add_dependencies(tsrl_bench_preprocess tsrl)
 add_executable(tsrl_bench_core core_sim_bench.cpp)
 target_link_libraries(tsrl_bench_core PRIVATE tsrl_bench_results benchmark::benchmark)
 
-set_target_properties(tsrl_bench_preprocess tsrl_bench_core PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+set(TSRL_BENCH_TARGETS tsrl_bench_preprocess tsrl_bench_core)
+if(TSRL_WITH_TORCH)
+  add_executable(tsrl_bench_learn learn_bench.cpp)
+  target_link_libraries(tsrl_bench_learn PRIVATE tsrl_bench_results tsrl_learn benchmark::benchmark)
+  list(APPEND TSRL_BENCH_TARGETS tsrl_bench_learn)
+endif()
+
+set_target_properties(${TSRL_BENCH_TARGETS} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -9,8 +9,12 @@
 #include <sstream>
 #include <vector>
 
+#include "core/config/config.h"
+#include "core/data/preprocess.h"
 #include "core/util/atomic_file.h"
+#include "core/util/progress.h"
 #include "core/util/strings.h"
+#include "core/weather/fetch.h"
 
 namespace tsrl::bench {
 
@@ -38,6 +42,26 @@ void RecordResult(const std::string& name, double value, const std::string& unit
   out += name + "," + FormatDouble(value) + "," + unit + "\n";
   WriteFileAtomically(path, out);
   std::printf("%-32s %14.6g %s\n", name.c_str(), value, unit.c_str());
+}
+
+std::string SyntheticCityDir() {
+  std::string dir = (std::filesystem::path(ResultsPath()).parent_path() / "hangzhou").string();
+  if (!FileExists(JoinPath(dir, "weather.csv"))) {
+    Progress::SetQuiet(true);
+    PreprocessOptions pre;
+    pre.synthetic = true;
+    pre.out_dir = dir;
+    pre.config = LoadConfig({}, {});
+    pre.run.command = "preprocess";
+    RunPreprocess(pre);
+    FetchWeatherOptions w;
+    w.synthetic = true;
+    w.out_dir = dir;
+    w.config = pre.config;
+    w.run.command = "fetch-weather";
+    RunFetchWeather(w);
+  }
+  return dir;
 }
 
 }  // namespace tsrl::bench

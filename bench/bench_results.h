@@ -10,4 +10,7 @@ namespace tsrl::bench {
 std::string ResultsPath();
 void RecordResult(const std::string& name, double value, const std::string& unit);
 
+// Synthetic Hangzhou (orders + wind) in bench/hangzhou next to the results, built on first use.
+std::string SyntheticCityDir();
+
 }  // namespace tsrl::bench

@@ -23,30 +23,10 @@
 namespace tsrl {
 namespace {
 
-std::string CityDir() {
-  namespace fs = std::filesystem;
-  std::string dir = (fs::path(bench::ResultsPath()).parent_path() / "hangzhou").string();
-  if (!FileExists(JoinPath(dir, "weather.csv"))) {
-    Progress::SetQuiet(true);
-    PreprocessOptions pre;
-    pre.synthetic = true;
-    pre.out_dir = dir;
-    pre.config = LoadConfig({}, {});
-    pre.run.command = "preprocess";
-    RunPreprocess(pre);
-    FetchWeatherOptions w;
-    w.synthetic = true;
-    w.out_dir = dir;
-    w.config = pre.config;
-    w.run.command = "fetch-weather";
-    RunFetchWeather(w);
-  }
-  return dir;
-}
-
 const ScenarioSource& Source() {
   static ScenarioSource* source = [] {
-    return new ScenarioSource(ScenarioSource::FromCityFolder(LoadConfig({}, {}), CityDir()));
+    return new ScenarioSource(
+        ScenarioSource::FromCityFolder(LoadConfig({}, {}), bench::SyntheticCityDir()));
   }();
   return *source;
 }
@@ -122,7 +102,7 @@ class Recorder : public benchmark::ConsoleReporter {
 void MeasureEval() {
   Progress::SetQuiet(true);
   EvalOptions o;
-  o.data_dir = CityDir();
+  o.data_dir = bench::SyntheticCityDir();
   o.baselines = {"Random", "SFG", "DFG"};
   o.uavs = {20, 25, 30};
   o.seeds = {0, 1, 2};

@@ -16,6 +16,7 @@
 #include "core/weather/fetch.h"
 #ifdef TSRL_WITH_TORCH
 #include "learn/torch_runtime.h"
+#include "learn/train_low.h"
 #endif
 
 namespace tsrl::cli {
@@ -95,7 +96,7 @@ void AddEval(CLI::App& root, std::function<void()>* run) {
       root.add_subcommand("eval", "evaluate methods on a city folder -> results.csv, summary.csv");
   static CommonOptions common;
   static EvalOptions options;
-  static std::string baselines, uavs, seeds = "0", split = "test";
+  static std::string baselines, uavs, seeds = "0", split = "test", speeds;
   app->add_option("--data", options.data_dir, "city folder")->required();
   app->add_option("--model", options.model_dir,
                   "trained dispatcher folder (its method comes from model.yaml)");
@@ -103,8 +104,10 @@ void AddEval(CLI::App& root, std::function<void()>* run) {
                   "methods, comma-separated (case-insensitive): Random,SFG,DFG,...");
   app->add_option("--low", options.low_dir,
                   "trained velocity controller folder, for methods flying `learned`");
-  app->add_option("--speed", options.speed,
-                  "override every method's speed controller: max or learned");
+  app->add_option(
+      "--speed", speeds,
+      "fly every method with these speed controllers instead of its own, comma-separated "
+      "(max, learned, fixed)");
   app->add_option("--uavs", uavs, "fleet sizes, e.g. 20,25,30 (default uav.count)");
   app->add_option("--split", split, "days to evaluate: test, val or train");
   app->add_option("--days", options.days, "only the first N days of the split")
@@ -119,6 +122,7 @@ void AddEval(CLI::App& root, std::function<void()>* run) {
     *run = [] {
       options.config = ResolveConfig(common, options.data_dir);
       options.baselines = SplitList(baselines);
+      options.speeds = SplitList(speeds);
       options.uavs = NumberList<int>(uavs, "--uavs");
       options.seeds = NumberList<uint64_t>(seeds, "--seeds");
       options.split = ParseSplit(split);
@@ -132,6 +136,36 @@ void AddEval(CLI::App& root, std::function<void()>* run) {
     };
   });
 }
+
+#ifdef TSRL_WITH_TORCH
+void AddTrainLow(CLI::App& root, std::function<void()>* run) {
+  auto* app =
+      root.add_subcommand("train-low", "Stage I: train the wind-aware velocity controller (PPO)");
+  static CommonOptions common;
+  static TrainLowOptions options;
+  static int64_t steps = 0;
+  static int64_t seed = -1;
+  app->add_option("--data", options.data_dir, "city folder")->required();
+  app->add_option("--steps", steps, "UAV transitions to train on (low.train.total_steps)")
+      ->check(CLI::PositiveNumber);
+  app->add_option("--seed", seed, "training seed (low.train.seed)")->check(CLI::NonNegativeNumber);
+  app->add_flag("--resume", options.resume, "continue the checkpoint in --out");
+  AddCommonOptions(app, &common, "output folder (policy.bin, low.yaml, curve.csv, checkpoint.pt)");
+  app->callback([run] {
+    *run = [] {
+      CommonOptions resolved = common;
+      if (steps > 0) resolved.sets.push_back("low.train.total_steps=" + std::to_string(steps));
+      if (seed >= 0) resolved.sets.push_back("low.train.seed=" + std::to_string(seed));
+      options.config = ResolveConfig(resolved, options.data_dir);
+      options.out_dir = common.out;
+      options.run = MakeRunInfo("train-low", resolved);
+      InitTorchRuntime(common.threads);
+      TrainLowResult r = RunTrainLow(options);
+      std::printf("%s", r.summary.c_str());
+    };
+  });
+}
+#endif
 
 void AddConfig(CLI::App& root, std::function<void()>* run) {
   auto* app = root.add_subcommand("config", "print the fully resolved config");
@@ -164,6 +198,9 @@ int main(int argc, char** argv) {
   tsrl::cli::AddPreprocess(app, &run);
   tsrl::cli::AddFetchWeather(app, &run);
   tsrl::cli::AddEval(app, &run);
+#ifdef TSRL_WITH_TORCH
+  tsrl::cli::AddTrainLow(app, &run);
+#endif
   tsrl::cli::AddConfig(app, &run);
   try {
     app.parse(argc, argv);

@@ -95,3 +95,42 @@ weather:
 low:
   plan_speed_fraction: 0.7   # the learned controller plans feasibility at 0.7 v_max
   min_speed_fraction: 0.3    # and flies in [0.3, 1] v_max
+  plan_ground_floor_fraction: 0.35  # into headwinds, legs are planned fast enough to keep 0.35 v_max
+  safety_cap: true           # no faster than planned while the battery cannot pay for v_max
+  fixed_speed_fraction: 0.7  # the `fixed` speed controller: constant airspeed, planned at the same
+  hidden: 256
+  reward:                    # per UAV and micro step, in cents (see config.h LowRewardConfig)
+    progress_per_km: 0.0
+    energy_per_kj: 0.3         # 30x the profit's 1e-5 cents/J: the operator's price of energy
+    time_per_min: 2.0          # a UAV-minute is worth ~2 cents of deliveries on average
+    queue_time_per_min: 2.0    # more per pending order per UAV: time is dear when orders wait
+    late_per_min: 2.0          # per minute a carried order is past its deadline
+    delivery_bonus: 200        # w_o
+    sensing_bonus: 50
+    landing_bonus: 0
+    forced_return_penalty: 200 # a delivery lost
+    stranded_penalty: 1000
+    deficit_per_kj: 0.0        # per step, per kJ behind the planned energy
+  train:
+    total_steps: 1500000     # UAV transitions (--steps)
+    num_envs: 4
+    seed: 0                  # (--seed)
+    dispatcher: sfg          # scripted dispatcher producing delivery, sensing and return legs
+    eval_every: 50           # updates between validations (model selection on val days)
+    val_days: 4
+    checkpoint_every: 50
+    init_log_std: -1.0
+  ppo:
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip: 0.2
+    lr: 3.0e-4
+    anneal_lr: true
+    rollout: 256             # transitions per update, in 4 minibatches of 64 (SPEC 5)
+    minibatches: 4
+    epochs: 2                # see README: per-sample cost of a 256-wide MLP on one core
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+    clip_value: false
+    normalize_rewards: true

@@ -116,8 +116,56 @@ struct WeatherConfig {
   SyntheticWeatherConfig synthetic;
 };
 
+// PPO hyperparameters (SPEC 5), one set per stage.
+struct PpoConfig {
+  double gamma = 0, gae_lambda = 0, clip = 0, lr = 0;
+  int rollout = 0, minibatches = 0, epochs = 0;
+  bool anneal_lr = false, clip_value = false, normalize_rewards = false;
+  double ent_coef = 0, vf_coef = 0, max_grad_norm = 0;
+};
+
+// The micro reward of the velocity controller, per UAV and micro step (SPEC leaves it open):
+//   + progress_per_km * ground km flown toward its waypoints
+//   - energy_per_kj * kJ drawn
+//   - (time_per_min + queue_time_per_min * pending orders / fleet) * minutes away from the depot
+//   - late_per_min * minutes a carried order spends past its deadline
+//   + delivery_bonus per delivery, sensing_bonus per sensing task, landing_bonus on landing
+//   - forced_return_penalty when forced home, - stranded_penalty when the battery runs out
+//   - deficit_per_kj * kJ the UAV is behind its plan (battery below reserve + planned route), a
+//     dense warning that it is flying faster than the energy it was planned with allows.
+// In the paper's energy model the energy per metre is almost proportional to the ground speed,
+// so energy is saved only by flying slower, which costs UAV time. The time price therefore
+// grows with the orders waiting at the depot: a UAV flies economically when nobody needs it
+// and fast when orders queue; the deadline term makes it hurry a late order.
+struct LowRewardConfig {
+  double progress_per_km = 0, energy_per_kj = 0, time_per_min = 0, queue_time_per_min = 0,
+         late_per_min = 0;
+  double delivery_bonus = 0, sensing_bonus = 0, landing_bonus = 0;
+  double forced_return_penalty = 0, stranded_penalty = 0, deficit_per_kj = 0;
+};
+
+struct LowTrainConfig {
+  int64_t total_steps = 0;  // UAV transitions
+  int num_envs = 0;
+  uint64_t seed = 0;
+  std::string dispatcher;  // scripted dispatcher producing the legs
+  int eval_every = 0;      // updates between validations
+  int val_days = 0;
+  int checkpoint_every = 0;  // updates between checkpoints
+  double init_log_std = 0;
+};
+
 struct LowConfig {
   double plan_speed_fraction = 0, min_speed_fraction = 0;
+  double fixed_speed_fraction =
+      0;  // the `fixed` speed controller's airspeed (and planning) fraction
+  double plan_ground_floor_fraction = 0;  // legs are planned fast enough to keep this ground speed
+  bool safety_cap =
+      false;  // cap the learned airspeed at the planning airspeed when v_max is unaffordable
+  int hidden = 0;
+  LowRewardConfig reward;
+  LowTrainConfig train;
+  PpoConfig ppo;
 };
 
 struct Config {

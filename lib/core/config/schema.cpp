@@ -252,97 +252,207 @@ Field LevelsField(const char* key, const char* doc) {
 #define TSRL_KEY(path) \
 #path, [](Config & c) -> auto& { return c.path; }
 
-const std::vector<Field>& Schema() {
-  static const std::vector<Field> fields = {
-      // city
-      Text(TSRL_KEY(city.name), "city label used in every table"),
-      BboxField("city.bbox", "region kept and simulated: [lat_min, lat_max, lng_min, lng_max]"),
-      DateField(TSRL_KEY(city.start_date), "first day kept (also gives LaDe's missing year)"),
-      DateField(TSRL_KEY(city.end_date), "last day kept"),
-      Text(TSRL_KEY(city.timezone), "IANA time zone of all local times (Open-Meteo request)"),
-      DepotField("city.depot", "depot [lng, lat]; null = median of accept GPS"),
-      // data
-      Int(TSRL_KEY(data.orders_per_day), 0, 1e7,
-          "real data: per-day down-sampling cap (0 keeps all); synthetic: Poisson mean"),
-      Positive(TSRL_KEY(data.avg_od_km), 1e4, "synthetic generator's mean depot-to-stop distance"),
-      IntArray<3>(TSRL_KEY(data.split), 0, 1e5, "train/val/test days, chronological"),
-      Seed(TSRL_KEY(data.seed), "seed of down-sampling and of the synthetic city"),
-      Int(TSRL_KEY(data.synthetic.clusters), 1, 1000, "destination clusters"),
-      Positive(TSRL_KEY(data.synthetic.cluster_spread), 10, "cluster radius / avg_od_km"),
-      Positive(TSRL_KEY(data.synthetic.delay_median_min), 1e4, "courier delay median (log-normal)"),
-      Real(TSRL_KEY(data.synthetic.delay_sigma), 0, 5, "courier delay log-normal sigma"),
-      Real(TSRL_KEY(data.synthetic.depot_jitter), 0, 0.9,
-           "depot offset from the bbox centre, fraction of the half-span"),
-      // orders
-      Real(TSRL_KEY(orders.min_window_min), 0, 1e5, "shortest delivery window (minutes)"),
-      Real(TSRL_KEY(orders.max_window_min), 0, 1e5, "longest delivery window (minutes)"),
-      // episode and time
-      Clock(
-          "episode.start", [](Config & c) -> auto& { return c.episode.start_min; },
-          "episode start, local time"),
-      Clock(
-          "episode.end", [](Config & c) -> auto& { return c.episode.end_min; },
-          "episode end, local time"),
-      Positive(TSRL_KEY(sim.micro_step_min), 1440, "micro step (minutes)"),
-      Int(TSRL_KEY(sim.K), 1, 1000, "micro steps per dispatcher decision"),
-      // fleet
-      Int(TSRL_KEY(uav.count), 1, 1000, "fleet size"),
-      Positive(TSRL_KEY(uav.battery_kj), 1e9, "battery capacity (kJ)"),
-      Real(TSRL_KEY(uav.reserve_fraction), 0, 0.99, "battery kept in reserve for the return"),
-      Positive(TSRL_KEY(uav.max_speed_kmh), 1000, "maximum airspeed (km/h)"),
-      Positive(TSRL_KEY(uav.charge_kw), 1e6, "charging power (kW); kJ/min = 60 x kW"),
-      Real(TSRL_KEY(uav.ready_fraction), 0, 1, "battery a force-returned UAV charges to"),
-      // sensing
-      Int(TSRL_KEY(sensing.count), 0, 10000, "sensing tasks per episode"),
-      Positive(TSRL_KEY(sensing.window_min_h), 1e3, "shortest task window (hours)"),
-      Positive(TSRL_KEY(sensing.window_max_h), 1e3, "longest task window (hours)"),
-      Real(TSRL_KEY(sensing.duration_min), 0, 1e3, "hover time at a task (minutes)"),
-      // energy
-      Choice<EnergyModelKind>(
-          TSRL_KEY(energy.model),
-          {{"paper", EnergyModelKind::kPaper}, {"rotary-wing", EnergyModelKind::kRotaryWing}},
-          "paper: P = k1 g^2 + k2 a^3; rotary-wing: Zeng 2019 at airspeed"),
-      Real(TSRL_KEY(energy.k1), 0, kInf, "paper model ground-speed coefficient (J min^2/m^2)"),
-      Real(TSRL_KEY(energy.k2), 0, kInf, "paper model airspeed coefficient (J min^3/m^3)"),
-      Positive(TSRL_KEY(energy.rotary.weight_n), 1e6, "aircraft weight W (N)"),
-      Positive(TSRL_KEY(energy.rotary.air_density), 10, "air density rho (kg/m^3)"),
-      Positive(TSRL_KEY(energy.rotary.rotor_radius_m), 100, "rotor radius R (m)"),
-      Positive(TSRL_KEY(energy.rotary.disc_area_m2), 1e4, "rotor disc area A (m^2)"),
-      Positive(TSRL_KEY(energy.rotary.blade_omega_rad_s), 1e5, "blade angular velocity (rad/s)"),
-      Positive(TSRL_KEY(energy.rotary.tip_speed_ms), 1e4, "blade tip speed U_tip (m/s)"),
-      Positive(TSRL_KEY(energy.rotary.solidity), 1, "rotor solidity s"),
-      Real(TSRL_KEY(energy.rotary.fuselage_drag_ratio), 0, 100, "fuselage drag ratio d0"),
-      Real(TSRL_KEY(energy.rotary.induced_correction), 0, 10, "induced power correction k"),
-      Real(TSRL_KEY(energy.rotary.profile_drag_coeff), 0, 1, "profile drag coefficient delta"),
-      // objective
-      Real(TSRL_KEY(objective.w_z), 0, kInf, "cents per unit of coverage phi"),
-      Real(TSRL_KEY(objective.w_o), 0, kInf, "cents per completed order"),
-      Real(TSRL_KEY(objective.w_e), 0, kInf, "cents per joule"),
-      // coverage
-      IntArray<2>(TSRL_KEY(coverage.grid), 1, 1e5, "coverage grid [rows, cols] over the bbox"),
-      Positive(TSRL_KEY(coverage.slot_min), 1440, "coverage time slot (minutes)"),
-      LevelsField("coverage.levels", "hierarchy levels: block sizes [rows, cols, slots]"),
-      Real(TSRL_KEY(coverage.alpha), 0, 1, "weight of entropy vs amount in phi"),
-      // rewards (training signals only)
-      Real(TSRL_KEY(reward.timeout_penalty), 0, kInf, "penalty per order passing its deadline"),
-      Real(TSRL_KEY(reward.lambda_shape), 0, kInf, "shaping weight per metre of progress"),
-      // weather
-      Text(TSRL_KEY(weather.base_url), "Open-Meteo archive base URL"),
-      Positive(TSRL_KEY(weather.timeout_s), 3600, "HTTP timeout per attempt (s)"),
-      Int(TSRL_KEY(weather.retries), 0, 100, "retries after a 5xx or network error"),
-      Real(TSRL_KEY(weather.backoff_s), 0, 3600, "first retry delay (s), doubled each retry"),
-      Int(TSRL_KEY(weather.max_gap_h), 0, 1000, "longest hourly gap filled by interpolation"),
-      Seed(TSRL_KEY(weather.synthetic.seed), "seed of the synthetic wind series"),
-      Positive(TSRL_KEY(weather.synthetic.weibull_shape), 100, "Weibull shape of wind speed"),
-      Positive(TSRL_KEY(weather.synthetic.mean_speed_ms), 100, "mean wind speed at 100 m (m/s)"),
-      Real(TSRL_KEY(weather.synthetic.ar1), 0, 0.999, "hour-to-hour persistence"),
-      Real(TSRL_KEY(weather.synthetic.diurnal_amplitude), 0, 0.9, "relative diurnal swing"),
-      Real(TSRL_KEY(weather.synthetic.direction_step_deg), 0, 180, "hourly direction wander (deg)"),
-      // velocity controller
-      Real(TSRL_KEY(low.plan_speed_fraction), 0.01, 1,
-           "learned controller: planning airspeed / v_max for feasibility"),
-      Real(TSRL_KEY(low.min_speed_fraction), 0, 1, "learned controller: lowest airspeed / v_max"),
+template <class T>
+Field Flag(const char* key, T get, const char* doc) {
+  return {
+      key, doc,
+      [=](Config& c, const YAML::Node& n) {
+        std::string v = n.IsScalar() ? ToLower(Trim(n.Scalar())) : "";
+        if (v == "true" || v == "yes" || v == "on")
+          get(c) = true;
+        else if (v == "false" || v == "no" || v == "off")
+          get(c) = false;
+        else
+          Bad("true or false", n);
+      },
+      [=](const Config& c) { return std::string(get(const_cast<Config&>(c)) ? "true" : "false"); }};
+}
+
+// The PPO block shared by both stages, under `prefix` (low.ppo, high.ppo).
+template <class Get>
+std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
+  auto k = [&](const char* name) { return prefix + "." + name; };
+  std::vector<Field> f;
+  auto real = [&](const char* name, double lo, double hi, const char* doc, auto member) {
+    std::string key = k(name);
+    std::string exp = RangeText("number", lo, hi, false);
+    f.push_back(
+        {key, doc,
+         [=](Config& c, const YAML::Node& n) { get(c).*member = ParseReal(n, lo, hi, false, exp); },
+         [=](const Config& c) { return FormatDouble(get(const_cast<Config&>(c)).*member); }});
   };
+  auto integer = [&](const char* name, double lo, double hi, const char* doc, auto member) {
+    std::string key = k(name);
+    std::string exp = RangeText("integer", lo, hi, false);
+    f.push_back(
+        {key, doc,
+         [=](Config& c, const YAML::Node& n) {
+           get(c).*member = static_cast<int>(ParseInteger(n, lo, hi, exp));
+         },
+         [=](const Config& c) { return std::to_string(get(const_cast<Config&>(c)).*member); }});
+  };
+  auto flag = [&](const char* name, const char* doc, auto member) {
+    f.push_back(Flag(
+        k(name).c_str(), [=](Config& c) -> bool& { return get(c).*member; }, doc));
+  };
+  real("gamma", 0, 1, "discount per transition", &PpoConfig::gamma);
+  real("gae_lambda", 0, 1, "GAE lambda", &PpoConfig::gae_lambda);
+  real("clip", 0, 10, "clipped-surrogate epsilon", &PpoConfig::clip);
+  real("lr", 0, 10, "Adam learning rate (actor and critic)", &PpoConfig::lr);
+  flag("anneal_lr", "anneal the learning rate linearly to 0", &PpoConfig::anneal_lr);
+  integer("rollout", 1, 1e8, "transitions per update", &PpoConfig::rollout);
+  integer("minibatches", 1, 1e6, "minibatches per epoch", &PpoConfig::minibatches);
+  integer("epochs", 1, 1000, "epochs over each rollout", &PpoConfig::epochs);
+  real("ent_coef", 0, 100, "entropy bonus", &PpoConfig::ent_coef);
+  real("vf_coef", 0, 100, "value loss weight", &PpoConfig::vf_coef);
+  real("max_grad_norm", 0, 1e6, "global gradient-norm clip", &PpoConfig::max_grad_norm);
+  flag("clip_value", "clip the value loss like the policy", &PpoConfig::clip_value);
+  flag("normalize_rewards", "scale rewards by the running std of returns",
+       &PpoConfig::normalize_rewards);
+  return f;
+}
+
+#define PpoFields(prefix, get) PpoFieldList(prefix, get)
+
+std::vector<Field> Concat(std::initializer_list<std::vector<Field>> parts) {
+  std::vector<Field> all;
+  for (const auto& p : parts) all.insert(all.end(), p.begin(), p.end());
+  return all;
+}
+
+const std::vector<Field>& Schema() {
+  static const std::vector<Field> fields = Concat(
+      {{
+           // city
+           Text(TSRL_KEY(city.name), "city label used in every table"),
+           BboxField("city.bbox",
+                     "region kept and simulated: [lat_min, lat_max, lng_min, lng_max]"),
+           DateField(TSRL_KEY(city.start_date), "first day kept (also gives LaDe's missing year)"),
+           DateField(TSRL_KEY(city.end_date), "last day kept"),
+           Text(TSRL_KEY(city.timezone), "IANA time zone of all local times (Open-Meteo request)"),
+           DepotField("city.depot", "depot [lng, lat]; null = median of accept GPS"),
+           // data
+           Int(TSRL_KEY(data.orders_per_day), 0, 1e7,
+               "real data: per-day down-sampling cap (0 keeps all); synthetic: Poisson mean"),
+           Positive(TSRL_KEY(data.avg_od_km), 1e4,
+                    "synthetic generator's mean depot-to-stop distance"),
+           IntArray<3>(TSRL_KEY(data.split), 0, 1e5, "train/val/test days, chronological"),
+           Seed(TSRL_KEY(data.seed), "seed of down-sampling and of the synthetic city"),
+           Int(TSRL_KEY(data.synthetic.clusters), 1, 1000, "destination clusters"),
+           Positive(TSRL_KEY(data.synthetic.cluster_spread), 10, "cluster radius / avg_od_km"),
+           Positive(TSRL_KEY(data.synthetic.delay_median_min), 1e4,
+                    "courier delay median (log-normal)"),
+           Real(TSRL_KEY(data.synthetic.delay_sigma), 0, 5, "courier delay log-normal sigma"),
+           Real(TSRL_KEY(data.synthetic.depot_jitter), 0, 0.9,
+                "depot offset from the bbox centre, fraction of the half-span"),
+           // orders
+           Real(TSRL_KEY(orders.min_window_min), 0, 1e5, "shortest delivery window (minutes)"),
+           Real(TSRL_KEY(orders.max_window_min), 0, 1e5, "longest delivery window (minutes)"),
+           // episode and time
+           Clock(
+               "episode.start", [](Config & c) -> auto& { return c.episode.start_min; },
+               "episode start, local time"),
+           Clock(
+               "episode.end", [](Config & c) -> auto& { return c.episode.end_min; },
+               "episode end, local time"),
+           Positive(TSRL_KEY(sim.micro_step_min), 1440, "micro step (minutes)"),
+           Int(TSRL_KEY(sim.K), 1, 1000, "micro steps per dispatcher decision"),
+           // fleet
+           Int(TSRL_KEY(uav.count), 1, 1000, "fleet size"),
+           Positive(TSRL_KEY(uav.battery_kj), 1e9, "battery capacity (kJ)"),
+           Real(TSRL_KEY(uav.reserve_fraction), 0, 0.99, "battery kept in reserve for the return"),
+           Positive(TSRL_KEY(uav.max_speed_kmh), 1000, "maximum airspeed (km/h)"),
+           Positive(TSRL_KEY(uav.charge_kw), 1e6, "charging power (kW); kJ/min = 60 x kW"),
+           Real(TSRL_KEY(uav.ready_fraction), 0, 1, "battery a force-returned UAV charges to"),
+           // sensing
+           Int(TSRL_KEY(sensing.count), 0, 10000, "sensing tasks per episode"),
+           Positive(TSRL_KEY(sensing.window_min_h), 1e3, "shortest task window (hours)"),
+           Positive(TSRL_KEY(sensing.window_max_h), 1e3, "longest task window (hours)"),
+           Real(TSRL_KEY(sensing.duration_min), 0, 1e3, "hover time at a task (minutes)"),
+           // energy
+           Choice<EnergyModelKind>(
+               TSRL_KEY(energy.model),
+               {{"paper", EnergyModelKind::kPaper}, {"rotary-wing", EnergyModelKind::kRotaryWing}},
+               "paper: P = k1 g^2 + k2 a^3; rotary-wing: Zeng 2019 at airspeed"),
+           Real(TSRL_KEY(energy.k1), 0, kInf, "paper model ground-speed coefficient (J min^2/m^2)"),
+           Real(TSRL_KEY(energy.k2), 0, kInf, "paper model airspeed coefficient (J min^3/m^3)"),
+           Positive(TSRL_KEY(energy.rotary.weight_n), 1e6, "aircraft weight W (N)"),
+           Positive(TSRL_KEY(energy.rotary.air_density), 10, "air density rho (kg/m^3)"),
+           Positive(TSRL_KEY(energy.rotary.rotor_radius_m), 100, "rotor radius R (m)"),
+           Positive(TSRL_KEY(energy.rotary.disc_area_m2), 1e4, "rotor disc area A (m^2)"),
+           Positive(TSRL_KEY(energy.rotary.blade_omega_rad_s), 1e5,
+                    "blade angular velocity (rad/s)"),
+           Positive(TSRL_KEY(energy.rotary.tip_speed_ms), 1e4, "blade tip speed U_tip (m/s)"),
+           Positive(TSRL_KEY(energy.rotary.solidity), 1, "rotor solidity s"),
+           Real(TSRL_KEY(energy.rotary.fuselage_drag_ratio), 0, 100, "fuselage drag ratio d0"),
+           Real(TSRL_KEY(energy.rotary.induced_correction), 0, 10, "induced power correction k"),
+           Real(TSRL_KEY(energy.rotary.profile_drag_coeff), 0, 1, "profile drag coefficient delta"),
+           // objective
+           Real(TSRL_KEY(objective.w_z), 0, kInf, "cents per unit of coverage phi"),
+           Real(TSRL_KEY(objective.w_o), 0, kInf, "cents per completed order"),
+           Real(TSRL_KEY(objective.w_e), 0, kInf, "cents per joule"),
+           // coverage
+           IntArray<2>(TSRL_KEY(coverage.grid), 1, 1e5, "coverage grid [rows, cols] over the bbox"),
+           Positive(TSRL_KEY(coverage.slot_min), 1440, "coverage time slot (minutes)"),
+           LevelsField("coverage.levels", "hierarchy levels: block sizes [rows, cols, slots]"),
+           Real(TSRL_KEY(coverage.alpha), 0, 1, "weight of entropy vs amount in phi"),
+           // rewards (training signals only)
+           Real(TSRL_KEY(reward.timeout_penalty), 0, kInf,
+                "penalty per order passing its deadline"),
+           Real(TSRL_KEY(reward.lambda_shape), 0, kInf, "shaping weight per metre of progress"),
+           // weather
+           Text(TSRL_KEY(weather.base_url), "Open-Meteo archive base URL"),
+           Positive(TSRL_KEY(weather.timeout_s), 3600, "HTTP timeout per attempt (s)"),
+           Int(TSRL_KEY(weather.retries), 0, 100, "retries after a 5xx or network error"),
+           Real(TSRL_KEY(weather.backoff_s), 0, 3600, "first retry delay (s), doubled each retry"),
+           Int(TSRL_KEY(weather.max_gap_h), 0, 1000, "longest hourly gap filled by interpolation"),
+           Seed(TSRL_KEY(weather.synthetic.seed), "seed of the synthetic wind series"),
+           Positive(TSRL_KEY(weather.synthetic.weibull_shape), 100, "Weibull shape of wind speed"),
+           Positive(TSRL_KEY(weather.synthetic.mean_speed_ms), 100,
+                    "mean wind speed at 100 m (m/s)"),
+           Real(TSRL_KEY(weather.synthetic.ar1), 0, 0.999, "hour-to-hour persistence"),
+           Real(TSRL_KEY(weather.synthetic.diurnal_amplitude), 0, 0.9, "relative diurnal swing"),
+           Real(TSRL_KEY(weather.synthetic.direction_step_deg), 0, 180,
+                "hourly direction wander (deg)"),
+           // velocity controller
+           Real(TSRL_KEY(low.plan_speed_fraction), 0.01, 1,
+                "learned controller: planning airspeed / v_max for feasibility"),
+           Real(TSRL_KEY(low.min_speed_fraction), 0, 1,
+                "learned controller: lowest airspeed / v_max"),
+           Real(TSRL_KEY(low.plan_ground_floor_fraction), 0, 1,
+                "planning raises the airspeed into headwinds to keep this ground speed / v_max"),
+           Flag(
+               "low.safety_cap", [](Config& c) -> bool& { return c.low.safety_cap; },
+               "cap the learned airspeed at the planning airspeed while v_max is unaffordable"),
+           Real(TSRL_KEY(low.fixed_speed_fraction), 0.01, 1,
+                "`fixed` controller: constant airspeed / v_max"),
+           Int(TSRL_KEY(low.hidden), 8, 4096, "hidden width of the actor and critic MLPs"),
+           Real(TSRL_KEY(low.reward.progress_per_km), 0, kInf,
+                "reward per km flown toward waypoints"),
+           Real(TSRL_KEY(low.reward.energy_per_kj), 0, kInf, "cost per kJ drawn"),
+           Real(TSRL_KEY(low.reward.time_per_min), 0, kInf, "cost per minute away from the depot"),
+           Real(TSRL_KEY(low.reward.queue_time_per_min), 0, kInf,
+                "extra cost per minute away, per pending order per UAV of the fleet"),
+           Real(TSRL_KEY(low.reward.late_per_min), 0, kInf,
+                "cost per minute a carried order is late"),
+           Real(TSRL_KEY(low.reward.delivery_bonus), 0, kInf, "reward per delivery"),
+           Real(TSRL_KEY(low.reward.sensing_bonus), 0, kInf, "reward per sensing task done"),
+           Real(TSRL_KEY(low.reward.landing_bonus), 0, kInf, "reward on landing at the depot"),
+           Real(TSRL_KEY(low.reward.forced_return_penalty), 0, kInf, "cost of a forced return"),
+           Real(TSRL_KEY(low.reward.stranded_penalty), 0, kInf, "cost of running out of battery"),
+           Real(TSRL_KEY(low.reward.deficit_per_kj), 0, kInf,
+                "cost per kJ the battery is behind the plan, per step"),
+           Int(TSRL_KEY(low.train.total_steps), 1, 1e12, "UAV transitions to train on (--steps)"),
+           Int(TSRL_KEY(low.train.num_envs), 1, 256, "environments stepped together"),
+           Seed(TSRL_KEY(low.train.seed), "training seed (--seed)"),
+           Text(TSRL_KEY(low.train.dispatcher), "scripted dispatcher producing the legs"),
+           Int(TSRL_KEY(low.train.eval_every), 1, 1e9,
+               "updates between validations (model selection)"),
+           Int(TSRL_KEY(low.train.val_days), 1, 1000, "validation days used for model selection"),
+           Int(TSRL_KEY(low.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
+           Real(TSRL_KEY(low.train.init_log_std), -10, 5, "initial log std of the Gaussian policy"),
+       },
+       PpoFields("low.ppo", [](Config& c) -> PpoConfig& { return c.low.ppo; })});
   return fields;
 }
 

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -72,8 +73,12 @@ EvalResult RunEval(const EvalOptions& opt) {
   if (opt.out_dir.empty()) throw UsageError("eval needs --out DIR");
   if (opt.baselines.empty() && opt.model_dir.empty())
     throw UsageError("eval needs --baseline NAMES and/or --model DIR");
-  if (!opt.speed.empty() && opt.speed != "max" && opt.speed != "learned")
-    throw UsageError("--speed must be max or learned, not '" + opt.speed + "'");
+  for (const auto& speed : opt.speeds) {
+    auto names = SpeedControllerNames();
+    if (std::find(names.begin(), names.end(), speed) == names.end())
+      throw UsageError("--speed '" + speed + "' is not a registered speed controller (" +
+                       Join(names, ", ") + ")");
+  }
   const Config& base = opt.config;
 
   // Methods, in command-line order, then the trained model.
@@ -91,12 +96,23 @@ EvalResult RunEval(const EvalOptions& opt) {
     m.context.low_dir = opt.low_dir.empty() ? info.low_dir : opt.low_dir;
     methods.push_back(m);
   }
-  for (auto& m : methods) {
-    if (!opt.speed.empty()) m.speed = opt.speed;
+  if (!opt.speeds.empty()) {
+    std::vector<MethodRun> flown;
+    for (const auto& m : methods)
+      for (const auto& speed : opt.speeds) {
+        MethodRun r = m;
+        if (speed != m.speed) {
+          r.speed = speed;
+          r.name += "+" + speed;  // e.g. SFG+learned: keeps tables from different speeds apart
+        }
+        flown.push_back(r);
+      }
+    methods = flown;
+  }
+  for (const auto& m : methods)
     if (m.speed == "learned" && m.context.low_dir.empty())
       throw UsageError("method " + m.name +
                        " flies the learned velocity controller: give --low DIR");
-  }
 
   ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
   std::vector<Date> days = source.Days(opt.split, opt.days);

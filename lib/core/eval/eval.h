@@ -19,8 +19,10 @@ struct EvalOptions {
   std::string model_dir;               // a trained dispatcher; its method comes from model.yaml
   std::vector<std::string> baselines;  // method names (case-insensitive)
   std::string low_dir;                 // velocity controller for methods that use `learned`
-  std::string speed;                   // "", "max" or "learned": overrides every method's default
-  std::vector<int> uavs;               // empty = uav.count
+  // Speed controllers overriding every method's default, each evaluated in turn (empty: the
+  // method's own). A method flown with another controller is named "<method>+<speed>".
+  std::vector<std::string> speeds;
+  std::vector<int> uavs;  // empty = uav.count
   DaySplit split = DaySplit::kTest;
   int days = 0;  // first N days of the split; 0 = all
   std::vector<uint64_t> seeds = {0};

@@ -166,7 +166,7 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
     char buf[256];
     out += city + (synthetic ? " (synthetic)" : "") +
            ": profit (x10^4 cents/day, mean +- std), Δ vs best baseline, T = decision ms\n";
-    std::snprintf(buf, sizeof buf, "  %-10s", "method");
+    std::snprintf(buf, sizeof buf, "  %-14s", "method");
     out += buf;
     for (int n : fleets) {
       std::snprintf(buf, sizeof buf, " | %-28s", ("uavs=" + std::to_string(n)).c_str());
@@ -174,7 +174,7 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
     }
     out += "\n";
     for (const auto& m : methods) {
-      std::snprintf(buf, sizeof buf, "  %-10s", m.c_str());
+      std::snprintf(buf, sizeof buf, "  %-14s", m.c_str());
       out += buf;
       for (int n : fleets) {
         const SummaryRow* s = nullptr;

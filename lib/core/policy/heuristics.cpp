@@ -2,6 +2,8 @@
 
 #include <limits>
 
+#include "core/policy/learned_speed.h"
+#include "core/util/error.h"
 #include "core/util/rng.h"
 
 namespace tsrl {
@@ -59,8 +61,8 @@ MacroAction DeliveryFirstGreedy::Decide(const DispatchObservation& obs) {
   return best;
 }
 
-void MaxSpeedController::Act(const SpeedObservation& obs, std::span<double> fraction) {
-  for (int r = 0; r < obs.rows; ++r) fraction[r] = 1.0;
+void ConstantSpeedController::Act(const SpeedObservation& obs, std::span<double> fraction) {
+  for (int r = 0; r < obs.rows; ++r) fraction[r] = fraction_;
 }
 
 void RegisterHeuristics(std::map<std::string, DispatcherFactory>* dispatchers,
@@ -76,6 +78,14 @@ void RegisterHeuristics(std::map<std::string, DispatcherFactory>* dispatchers,
     return std::make_unique<DeliveryFirstGreedy>();
   };
   (*speeds)["max"] = [](const ComponentContext&) { return std::make_unique<MaxSpeedController>(); };
+  (*speeds)["fixed"] = [](const ComponentContext& c) {
+    return std::make_unique<ConstantSpeedController>(c.config->low.fixed_speed_fraction);
+  };
+  (*speeds)["learned"] = [](const ComponentContext& c) -> std::unique_ptr<SpeedController> {
+    if (c.low_dir.empty())
+      throw UsageError("the learned speed controller needs a train-low folder (--low DIR)");
+    return std::make_unique<LearnedSpeedController>(LowModel::Load(c.low_dir));
+  };
   methods->push_back({"Random", "random", "max", true, "uniform over valid (UAV, task) pairs", {}});
   methods->push_back({"SFG", "sfg", "max", true, "sensing-first greedy: least added distance", {}});
   methods->push_back(

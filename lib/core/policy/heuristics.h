@@ -6,6 +6,7 @@
 //        including ones carrying an order, are allowed.
 //   DFG (delivery-first greedy): only UAVs not carrying an order; the nearest task.
 //   max: always v_max, planning at v_max.
+// The registry also gets `learned` (learned_speed.h) from here.
 
 #include <map>
 #include <string>
@@ -35,10 +36,21 @@ class DeliveryFirstGreedy : public Dispatcher {
   MacroAction Decide(const DispatchObservation& obs) override;
 };
 
-class MaxSpeedController : public SpeedController {
+// A constant airspeed fraction, planned at the same fraction: `max` is fraction 1, `fixed`
+// is low.fixed_speed_fraction (a reference for what a learned controller adds).
+class ConstantSpeedController : public SpeedController {
  public:
-  double planning_fraction() const override { return 1.0; }
+  explicit ConstantSpeedController(double fraction) : fraction_(fraction) {}
+  double planning_fraction() const override { return fraction_; }
   void Act(const SpeedObservation& obs, std::span<double> fraction) override;
+
+ private:
+  double fraction_;
+};
+
+class MaxSpeedController : public ConstantSpeedController {
+ public:
+  MaxSpeedController() : ConstantSpeedController(1.0) {}
 };
 
 // The first valid UAV with the null action (what a dispatcher returns when it declines).

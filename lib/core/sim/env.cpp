@@ -61,6 +61,7 @@ SensingEnv::SensingEnv(const Config& config)
   ready_j_ = config.uav.ready_fraction * capacity_j_;
   charge_rate_ = config.uav.charge_kw * 1000 * 60;  // kW -> J/min
   hover_min_ = config.sensing.duration_min;
+  plan_ground_floor_ = config.low.plan_ground_floor_fraction * v_max_;
   set_planning_airspeed(v_max_);
   // Region half-size: half the larger side of the bbox, for scaling positions.
   Projection p(config.city.bbox.Centre());
@@ -150,8 +151,50 @@ bool SensingEnv::TaskActive(int j) const {
   return tasks_[j].state == TaskState::kOpen && t.window_start <= now_ && now_ < t.window_end;
 }
 
-double SensingEnv::DirectReturnEnergy(Vec2 from) const {
-  return EstimateLeg(energy_, from, {0, 0}, wind_mpm(), plan_airspeed_, plan_air_power_).energy_j;
+LegCost SensingEnv::PlanLeg(Vec2 d, double len) const {
+  if (len <= 0) return {};
+  const Vec2 wind = wind_mpm();
+  double along, cross;
+  WindComponents(wind, d.x / len, d.y / len, &along, &cross);
+  double a = plan_airspeed_, air = plan_air_power_;
+  double g = GroundSpeed(a, along, cross);
+  if (g < plan_ground_floor_ && a < v_max_) {
+    const double need = plan_ground_floor_ - along;
+    a = std::min(v_max_, std::sqrt(need * need + cross * cross));
+    air = energy_.AirPower(a);
+    g = GroundSpeed(a, along, cross);
+  }
+  if (g <= 1e-9) return {kInf, kInf};
+  const double t = len / g;
+  return {t, (energy_.ground_coef() * g * g + air) * t};
+}
+
+LegCost SensingEnv::PlanLeg(Vec2 from, Vec2 to) const {
+  Vec2 d = to - from;
+  return PlanLeg(d, d.Norm());
+}
+
+double SensingEnv::DirectReturnEnergy(Vec2 from) const { return PlanLeg(from, {0, 0}).energy_j; }
+
+double SensingEnv::MarginAtMaxJ(int i) const {
+  const Uav& u = uavs_[i];
+  if (u.route.empty()) return 0;
+  const Vec2 wind = wind_mpm();
+  const double air = energy_.AirPower(v_max_);
+  double energy = EstimateLeg(energy_, u.pos, u.route.front().pos, wind, v_max_, air).energy_j;
+  for (size_t k = 1; k < u.route.size(); ++k)
+    energy += EstimateLeg(energy_, u.route[k - 1].pos, u.route[k].pos, wind, v_max_, air).energy_j;
+  return std::max(u.battery_j - reserve_j_ - energy, -capacity_j_);
+}
+
+double SensingEnv::PlannedMarginJ(int i) const {
+  const Uav& u = uavs_[i];
+  if (u.route.empty()) return 0;
+  double energy = PlanLeg(u.pos, u.route.front().pos).energy_j;
+  for (size_t k = 1; k < u.route.size(); ++k)
+    energy += PlanLeg(u.route[k - 1].pos, u.route[k].pos).energy_j;
+  // A leg the wind blocks costs "everything": report a full battery short, not -infinity.
+  return std::max(u.battery_j - reserve_j_ - energy, -capacity_j_);
 }
 
 double SensingEnv::TotalTargetDistance() const {
@@ -181,8 +224,7 @@ void SensingEnv::PlanRoute(int i, RoutePlan* plan) const {
   double t = now_, energy = 0, length = 0;
   plan->depart_time[0] = t;
   for (int k = 0; k + 1 < n; ++k) {
-    LegCost leg = EstimateLeg(energy_, plan->points[k], plan->points[k + 1], wind, plan_airspeed_,
-                              plan_air_power_);
+    LegCost leg = PlanLeg(plan->points[k], plan->points[k + 1]);
     double len = Distance(plan->points[k], plan->points[k + 1]);
     plan->leg_length[k] = len;
     plan->leg_energy[k] = leg.energy_j;
@@ -225,12 +267,8 @@ bool SensingEnv::EvaluateInsertion(int i, const RoutePlan& plan, int j, int* pos
   *position = best;
   *added = best_added;
   if (best < 0) return false;
-  const Vec2 wind = wind_mpm();
-  const double k1 = energy_.ground_coef();
-  LegCost in = EstimateLegVector(k1, target - plan.points[best], best_in, wind, plan_airspeed_,
-                                 plan_air_power_);
-  LegCost out = EstimateLegVector(k1, plan.points[best + 1] - target, best_out, wind,
-                                  plan_airspeed_, plan_air_power_);
+  LegCost in = PlanLeg(target - plan.points[best], best_in);
+  LegCost out = PlanLeg(plan.points[best + 1] - target, best_out);
   double energy =
       plan.total_energy - plan.leg_energy[best] + in.energy_j + out.energy_j + plan.hover_energy;
   double arrival = plan.depart_time[best] + in.time_min;
@@ -268,14 +306,13 @@ void SensingEnv::BuildDispatchObservation(DispatchObservation* obs) {
   // Insertions for idle UAVs (all at the depot): a round trip to the task.
   bool depot_costed = false;
   auto cost_depot_insertions = [&] {
-    const double k1 = energy_.ground_coef();
     const double hover = energy_.HoverPower(wind.Norm()) * hover_min_;
     for (int j = 0; j < m; ++j) {
       if (!obs->task_mask[j]) continue;
       const Vec2 t = day_->tasks[j].pos;
       const double d = t.Norm();
-      LegCost out = EstimateLegVector(k1, t, d, wind, plan_airspeed_, plan_air_power_);
-      LegCost back = EstimateLegVector(k1, t * -1.0, d, wind, plan_airspeed_, plan_air_power_);
+      LegCost out = PlanLeg(t, d);
+      LegCost back = PlanLeg(t * -1.0, d);
       depot_insertions_[j] = {d, out.energy_j + back.energy_j + hover, now_ + out.time_min};
     }
     depot_costed = true;
@@ -746,10 +783,8 @@ void SensingEnv::ReleaseOrders(double t) {
 
 double SensingEnv::TripEnergy(int o) {
   if (trip_energy_step_[o] != step_) {
-    const Vec2 dest = day_->orders[o].pos, wind = wind_mpm();
-    trip_energy_[o] =
-        EstimateLeg(energy_, {0, 0}, dest, wind, plan_airspeed_, plan_air_power_).energy_j +
-        EstimateLeg(energy_, dest, {0, 0}, wind, plan_airspeed_, plan_air_power_).energy_j;
+    const Vec2 dest = day_->orders[o].pos;
+    trip_energy_[o] = PlanLeg({0, 0}, dest).energy_j + PlanLeg(dest, {0, 0}).energy_j;
     trip_energy_step_[o] = step_;
   }
   return trip_energy_[o];
@@ -810,6 +845,10 @@ void SensingEnv::BuildSpeedObservation(SpeedObservation* obs) const {
   obs->features.clear();
   const Vec2 wind = wind_mpm();
   const double inv_half = 1.0 / half_size_m_, episode_len = end_ - start_;
+  int idle = 0;
+  for (const auto& u : uavs_) idle += u.status == UavStatus::kIdle;
+  const float pending = static_cast<float>(double(pending_.size()) / num_uavs());
+  const float idle_fraction = static_cast<float>(double(idle) / num_uavs());
   for (int i = 0; i < num_uavs(); ++i) {
     const Uav& u = uavs_[i];
     if (u.route.empty() || u.stranded) continue;
@@ -820,12 +859,7 @@ void SensingEnv::BuildSpeedObservation(SpeedObservation* obs) const {
     double rest = 0;
     for (size_t k = 1; k < u.route.size(); ++k)
       rest += Distance(u.route[k - 1].pos, u.route[k].pos);
-    double route_energy =
-        EstimateLeg(energy_, u.pos, w.pos, wind, plan_airspeed_, plan_air_power_).energy_j;
-    for (size_t k = 1; k < u.route.size(); ++k)
-      route_energy += EstimateLeg(energy_, u.route[k - 1].pos, u.route[k].pos, wind, plan_airspeed_,
-                                  plan_air_power_)
-                          .energy_j;
+    const double route_margin = PlannedMarginJ(i);
     obs->uav.push_back(i);
     float f[SpeedObservation::kFeatures];
     f[0] = static_cast<float>(len * inv_half);
@@ -834,7 +868,7 @@ void SensingEnv::BuildSpeedObservation(SpeedObservation* obs) const {
     f[3] = static_cast<float>(cross / v_max_);
     f[4] = static_cast<float>(u.battery_j / capacity_j_);
     f[5] = Clip((u.battery_j - reserve_j_ - DirectReturnEnergy(u.pos)) / capacity_j_, -1, 1);
-    f[6] = Clip((u.battery_j - reserve_j_ - route_energy) / capacity_j_, -1, 1);
+    f[6] = Clip(route_margin / capacity_j_, -1, 1);
     f[7] = u.carried >= 0;
     f[8] =
         u.carried >= 0 ? Clip((day_->orders[u.carried].deadline_min - now_) / 480.0, -1, 1) : 0.f;
@@ -843,6 +877,9 @@ void SensingEnv::BuildSpeedObservation(SpeedObservation* obs) const {
     f[11] = w.kind == WaypointKind::kDepot;
     f[12] = static_cast<float>((now_ - start_) / episode_len);
     f[13] = static_cast<float>(rest * inv_half);
+    f[14] = pending;
+    f[15] = idle_fraction;
+    f[16] = Clip(MarginAtMaxJ(i) / capacity_j_, -1, 1);
     obs->features.insert(obs->features.end(), f, f + SpeedObservation::kFeatures);
     ++obs->rows;
   }

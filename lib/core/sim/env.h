@@ -151,9 +151,19 @@ class SensingEnv {
   double reserve_j() const { return reserve_j_; }
   const Config& config() const { return config_; }
 
-  // The feasibility estimator (C4): energy to fly from `from` through `points` at the planning
-  // airspeed under the current wind (hover at sensing waypoints included).
+  // The feasibility estimator (C4), one leg at a time: time and energy at the planning
+  // airspeed under the current wind. Into a headwind that would hold the UAV below
+  // low.plan_ground_floor_fraction x v_max, the leg is planned at the airspeed that keeps that
+  // ground speed (at most v_max), since the controller can fly faster where it must.
+  LegCost PlanLeg(Vec2 from, Vec2 to) const;
+  LegCost PlanLeg(Vec2 delta, double length) const;
   double DirectReturnEnergy(Vec2 from) const;
+  // Battery left above the reserve after flying UAV i's remaining route as planned (J); negative
+  // when it is behind its plan (at least -capacity, also when the wind blocks a leg). 0 when
+  // landed.
+  double PlannedMarginJ(int uav) const;
+  // The same if the rest of the route were flown at v_max.
+  double MarginAtMaxJ(int uav) const;
 
  private:
   enum class OrderState : uint8_t { kNotReleased, kPending, kCarried, kDelivered };
@@ -229,7 +239,7 @@ class SensingEnv {
   double dt_, start_, end_, v_max_, capacity_j_, reserve_j_, ready_j_, charge_rate_, hover_min_;
   double half_size_m_;
   int num_steps_;
-  double plan_airspeed_, plan_air_power_;
+  double plan_airspeed_, plan_air_power_, plan_ground_floor_;
 
   int step_ = 0;
   double now_ = 0;

@@ -51,8 +51,13 @@ struct SpeedObservation {
   // requirement ((battery - reserve - direct return energy) / capacity), margin over the planned
   // route (likewise), has a deadline, slack to it (/ 480 min, clipped to [-1, 1]), leg type
   // one-hot (delivery, sensing, return), time of day (fraction of the episode), remaining route
-  // length after the next waypoint (/ half-size).
-  static constexpr int kFeatures = 14;
+  // length after the next waypoint (/ half-size), and two facts about the depot the SPEC's
+  // list lacks but the value of a UAV's time depends on: pending orders (/ fleet) and the
+  // fraction of the fleet idle at the depot; last, the margin if the rest of the route were
+  // flown at v_max ((battery - reserve - that energy) / capacity), which the learned
+  // controller's safety cap reads.
+  static constexpr int kFeatures = 17;
+  static constexpr int kMarginAtMax = 16;
 
   int rows = 0;
   std::vector<int> uav;         // the UAV of each row

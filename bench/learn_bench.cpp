@@ -1,0 +1,122 @@
+// Stage I benchmarks (make bench):
+//   low_forward_us          learned controller (normalise + actor + mapping) for 30 UAVs, one
+//   thread low_forward_torch_us    the same actor forward in libtorch (InferenceMode), for
+//   comparison ppo_low_samples_per_s   end-to-end train-low UAV transitions per second (rollout +
+//   update)
+
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "bench_results.h"
+#include "core/config/config.h"
+#include "core/data/preprocess.h"
+#include "core/infer/dense.h"
+#include "core/infer/low_model.h"
+#include "core/infer/weights.h"
+#include "core/policy/learned_speed.h"
+#include "core/util/atomic_file.h"
+#include "core/util/csv.h"
+#include "core/util/progress.h"
+#include "core/util/strings.h"
+#include "core/weather/fetch.h"
+#include "learn/low_policy.h"
+#include "learn/torch_runtime.h"
+#include "learn/train_low.h"
+
+namespace tsrl {
+namespace {
+
+constexpr int kF = SpeedObservation::kFeatures;
+
+LowPolicy& Policy() {
+  static LowPolicy policy = [] {
+    torch::manual_seed(0);
+    return LowPolicy(kF, 256, -1.0);
+  }();
+  return policy;
+}
+
+SpeedObservation Observation(int rows) {
+  SpeedObservation obs;
+  obs.rows = rows;
+  torch::manual_seed(1);
+  auto x = torch::randn({rows, kF});
+  obs.features.assign(x.data_ptr<float>(), x.data_ptr<float>() + x.numel());
+  for (int r = 0; r < rows; ++r) obs.uav.push_back(r);
+  return obs;
+}
+
+void BM_LowForwardEigen30(benchmark::State& state) {
+  WeightFile w;
+  RunningMeanStd norm(kF);
+  ExportLowPolicy(Policy(), norm, &w);
+  LearnedSpeedController controller(LowModel::FromWeights(w, {kF, 256, 0.3, 0.7, true}));
+  SpeedObservation obs = Observation(30);
+  std::vector<double> fraction(30);
+  for (auto _ : state) {
+    controller.Act(obs, fraction);
+    benchmark::DoNotOptimize(fraction.data());
+  }
+  state.SetLabel(DenseKernelIsa());
+}
+BENCHMARK(BM_LowForwardEigen30)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+
+void BM_LowForwardTorch30(benchmark::State& state) {
+  auto x = torch::randn({30, kF});
+  for (auto _ : state) {
+    c10::InferenceMode guard;
+    auto m = Policy()->Mean(x);
+    benchmark::DoNotOptimize(m.data_ptr<float>());
+  }
+}
+BENCHMARK(BM_LowForwardTorch30)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+
+class Recorder : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const auto& r : runs) {
+      if (r.benchmark_name().find("BM_LowForwardEigen30") == 0)
+        bench::RecordResult("low_forward_us", r.GetAdjustedRealTime(), "us");
+      if (r.benchmark_name().find("BM_LowForwardTorch30") == 0)
+        bench::RecordResult("low_forward_torch_us", r.GetAdjustedRealTime(), "us");
+    }
+  }
+};
+
+void MeasureTrainLow() {
+  Progress::SetQuiet(true);
+  TrainLowOptions o;
+  o.data_dir = bench::SyntheticCityDir();
+  o.out_dir = (std::filesystem::path(bench::ResultsPath()).parent_path() / "train_low").string();
+  std::filesystem::remove_all(o.out_dir);
+  o.config = LoadConfigOver(JoinPath(o.data_dir, "config.yaml"), {},
+                            {"low.train.total_steps=150000", "low.train.eval_every=1000000"});
+  o.run.command = "train-low";
+  RunTrainLow(o);
+  // The curve's sps column: transitions per second of rollout + update, per update.
+  auto lines = Split(ReadFile(JoinPath(o.out_dir, "curve.csv")), '\n');
+  double sum = 0;
+  int n = 0;
+  for (size_t k = 2; k < lines.size(); ++k) {  // skip the header and the warm-up update
+    auto f = Split(lines[k], ',');
+    if (f.size() < 11) continue;
+    sum += std::stod(f[10]);
+    ++n;
+  }
+  bench::RecordResult("ppo_low_samples_per_s", n ? sum / n : 0, "transitions/s");
+}
+
+}  // namespace
+}  // namespace tsrl
+
+int main(int argc, char** argv) {
+  tsrl::InitTorchRuntime(1);
+  benchmark::Initialize(&argc, argv);
+  tsrl::Recorder recorder;
+  benchmark::RunSpecifiedBenchmarks(&recorder);
+  tsrl::MeasureTrainLow();
+  return 0;
+}

@@ -1,0 +1,176 @@
+// The multi-versioned dense kernel. GCC's generic vectors of 16 floats become one AVX-512
+// register, two AVX2 registers or four SSE registers, depending on the clone.
+#pragma GCC optimize("O3", "fp-contract=fast")
+#pragma GCC diagnostic ignored "-Wpsabi"  // vector arguments of always-inline helpers only
+
+#include "core/infer/dense.h"
+
+#include <cstring>
+#include <stdexcept>
+
+#include "core/infer/weights.h"
+#include "core/util/error.h"
+
+namespace tsrl {
+
+namespace {
+
+typedef float V16 __attribute__((vector_size(64), aligned(4)));
+constexpr int kLanes = 16;
+
+#define TSRL_INLINE inline __attribute__((always_inline))
+#define TSRL_MULTIVERSION \
+  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+
+TSRL_INLINE V16 Load(const float* p) {
+  V16 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+TSRL_INLINE void Store(float* p, V16 v) { std::memcpy(p, &v, sizeof v); }
+TSRL_INLINE V16 Splat(float x) { return V16{} + x; }
+
+// tanh as Eigen computes it for float: a clamped 13/6 rational approximation (~3e-7 absolute).
+TSRL_INLINE V16 Tanh(V16 x) {
+  const V16 lim = Splat(7.90531110763549805f);
+  x = x > lim ? lim : x;
+  x = x < -lim ? -lim : x;
+  const V16 x2 = x * x;
+  V16 p = Splat(-2.76076847742355e-16f);
+  p = p * x2 + Splat(2.00018790482477e-13f);
+  p = p * x2 + Splat(-8.60467152213735e-11f);
+  p = p * x2 + Splat(5.12229709037114e-08f);
+  p = p * x2 + Splat(1.48572235717979e-05f);
+  p = p * x2 + Splat(6.37261928875436e-04f);
+  p = p * x2 + Splat(4.89352455891786e-03f);
+  p = x * p;
+  V16 q = Splat(1.19825839466702e-06f);
+  q = q * x2 + Splat(1.18534705686654e-04f);
+  q = q * x2 + Splat(2.26843463243900e-03f);
+  q = q * x2 + Splat(4.89352518554385e-03f);
+  return p / q;
+}
+
+TSRL_INLINE V16 Activate(V16 v, int act) {
+  if (act == 1) return Tanh(v);
+  if (act == 2) return v > 0 ? v : V16{};
+  return v;
+}
+
+// Columns in blocks of 32 (two vectors), rows in blocks of 4: 8 accumulators per tile.
+TSRL_MULTIVERSION void DenseBlocked(const float* x, int rows, int in, const float* w,
+                                    const float* bias, int out, int act, float* y) {
+  int r = 0;
+  for (; r + 4 <= rows; r += 4) {
+    for (int j = 0; j < out; j += 2 * kLanes) {
+      const V16 b0 = Load(bias + j), b1 = Load(bias + j + kLanes);
+      V16 acc[4][2] = {{b0, b1}, {b0, b1}, {b0, b1}, {b0, b1}};
+      for (int k = 0; k < in; ++k) {
+        const V16 w0 = Load(w + size_t(k) * out + j), w1 = Load(w + size_t(k) * out + j + kLanes);
+        for (int i = 0; i < 4; ++i) {
+          const V16 a = Splat(x[size_t(r + i) * in + k]);
+          acc[i][0] += a * w0;
+          acc[i][1] += a * w1;
+        }
+      }
+      for (int i = 0; i < 4; ++i) {
+        Store(y + size_t(r + i) * out + j, Activate(acc[i][0], act));
+        Store(y + size_t(r + i) * out + j + kLanes, Activate(acc[i][1], act));
+      }
+    }
+  }
+  for (; r < rows; ++r) {
+    for (int j = 0; j < out; j += 2 * kLanes) {
+      V16 a0 = Load(bias + j), a1 = Load(bias + j + kLanes);
+      for (int k = 0; k < in; ++k) {
+        const V16 a = Splat(x[size_t(r) * in + k]);
+        a0 += a * Load(w + size_t(k) * out + j);
+        a1 += a * Load(w + size_t(k) * out + j + kLanes);
+      }
+      Store(y + size_t(r) * out + j, Activate(a0, act));
+      Store(y + size_t(r) * out + j + kLanes, Activate(a1, act));
+    }
+  }
+}
+
+// Any width (heads with one or a few outputs): plain loops.
+void DenseScalar(const float* x, int rows, int in, const float* w, const float* bias, int out,
+                 int act, float* y) {
+  for (int r = 0; r < rows; ++r)
+    for (int j = 0; j < out; ++j) {
+      float s = bias[j];
+      for (int k = 0; k < in; ++k) s += x[size_t(r) * in + k] * w[size_t(k) * out + j];
+      if (act == 1) s = Tanh(Splat(s))[0];
+      if (act == 2) s = s > 0 ? s : 0;
+      y[size_t(r) * out + j] = s;
+    }
+}
+
+// The clone the resolver picks (the same feature tests).
+int IsaLevel() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("x86-64-v4")) return 4;
+  if (__builtin_cpu_supports("x86-64-v3")) return 3;
+  return 1;
+}
+
+}  // namespace
+
+void DenseForward(const DenseLayer& l, const float* x, int rows, float* y) {
+  const int act = static_cast<int>(l.act);
+  if (l.out % (2 * kLanes) == 0)
+    DenseBlocked(x, rows, l.in, l.weight.data(), l.bias.data(), l.out, act, y);
+  else
+    DenseScalar(x, rows, l.in, l.weight.data(), l.bias.data(), l.out, act, y);
+}
+
+std::string DenseKernelIsa() {
+  switch (IsaLevel()) {
+    case 4:
+      return "x86-64-v4";
+    case 3:
+      return "x86-64-v3";
+    default:
+      return "x86-64";
+  }
+}
+
+Mlp Mlp::FromWeights(const WeightFile& file, const std::string& prefix, Activation act) {
+  Mlp mlp;
+  for (int k = 0;; ++k) {
+    std::string name = prefix + "." + std::to_string(k);
+    if (!file.Has(name + ".weight")) break;
+    const NamedTensor& w = file.Get(name + ".weight");
+    const NamedTensor& b = file.Get(name + ".bias", {w.rows()});
+    DenseLayer layer;
+    layer.out = static_cast<int>(w.rows());
+    layer.in = static_cast<int>(w.cols());
+    layer.weight.resize(w.data.size());
+    for (int o = 0; o < layer.out; ++o)  // torch's out x in -> in x out
+      for (int i = 0; i < layer.in; ++i)
+        layer.weight[size_t(i) * layer.out + o] = w.data[size_t(o) * layer.in + i];
+    layer.bias = b.data;
+    layer.act = act;
+    if (!mlp.layers_.empty() && mlp.layers_.back().out != layer.in)
+      throw UsageError("layer " + name + " takes " + std::to_string(layer.in) +
+                       " inputs, the previous gives " + std::to_string(mlp.layers_.back().out));
+    mlp.layers_.push_back(std::move(layer));
+  }
+  if (mlp.layers_.empty()) throw UsageError("no layers named " + prefix + ".0.weight");
+  mlp.layers_.back().act = Activation::kNone;
+  return mlp;
+}
+
+const float* Mlp::Forward(const float* x, int rows) {
+  const float* in = x;
+  for (size_t k = 0; k < layers_.size(); ++k) {
+    std::vector<float>& out = k % 2 ? b_ : a_;
+    size_t need = size_t(rows) * layers_[k].out;
+    if (out.size() < need) out.resize(need);
+    DenseForward(layers_[k], in, rows, out.data());
+    in = out.data();
+  }
+  return in;
+}
+
+}  // namespace tsrl

@@ -1,0 +1,50 @@
+#pragma once
+// Running mean and variance (Chan et al.'s parallel update), the observation normaliser of PPO;
+// its statistics are saved with the weights and frozen at evaluation.
+
+#include <cstdint>
+#include <vector>
+
+namespace tsrl {
+
+class RunningMeanStd {
+ public:
+  explicit RunningMeanStd(int dims = 0, double epsilon_count = 1e-4);
+  int dims() const { return static_cast<int>(mean_.size()); }
+  // Folds in a batch of rows x dims() values.
+  void Update(const float* batch, int rows);
+  // Merges another accumulator (same dims) as if its samples had been seen here.
+  void Merge(const RunningMeanStd& other);
+  // (x - mean) / sqrt(var + eps), clipped to [-clip, clip], in place.
+  void Normalize(float* rows_x_dims, int rows, double clip = 10.0) const;
+
+  const std::vector<double>& mean() const { return mean_; }
+  const std::vector<double>& var() const { return var_; }
+  double count() const { return count_; }
+  void Set(std::vector<double> mean, std::vector<double> var, double count);
+
+ private:
+  std::vector<double> mean_, var_;
+  double count_;
+  std::vector<double> batch_mean_, batch_var_;
+};
+
+// Return-based reward scaling: rewards are divided by the running std of each agent's
+// discounted return (as in CleanRL's NormalizeReward).
+class RewardScaler {
+ public:
+  RewardScaler(int agents = 0, double gamma = 0.99);
+  // Scales `reward` of `agent`; `terminal` resets that agent's return afterwards.
+  float Scale(int agent, double reward, bool terminal);
+  double scale() const;
+  RunningMeanStd& stats() { return stats_; }
+  const RunningMeanStd& stats() const { return stats_; }
+  void Resize(int agents) { returns_.assign(agents, 0.0); }
+
+ private:
+  double gamma_;
+  std::vector<double> returns_;
+  RunningMeanStd stats_;
+};
+
+}  // namespace tsrl

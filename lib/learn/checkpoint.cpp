@@ -1,0 +1,114 @@
+#include "learn/checkpoint.h"
+
+#include <cstdio>
+#include <cstring>
+
+#include "core/util/error.h"
+
+namespace tsrl {
+
+void CheckpointWriter::Module(const std::string& key, torch::nn::Module& module) {
+  torch::serialize::OutputArchive sub;
+  module.save(sub);
+  archive_.write(key, sub);
+}
+
+void CheckpointWriter::Optimizer(const std::string& key, FlatAdam& optimizer) {
+  archive_.write(key + ".m", optimizer.first_moment());
+  archive_.write(key + ".v", optimizer.second_moment());
+  Int(key + ".t", optimizer.steps());
+}
+
+void CheckpointWriter::Int(const std::string& key, int64_t value) {
+  archive_.write(key, torch::tensor({value}, torch::kInt64));
+}
+
+void CheckpointWriter::Double(const std::string& key, double value) {
+  archive_.write(key, torch::tensor({value}, torch::kFloat64));
+}
+
+void CheckpointWriter::Normalizer(const std::string& key, const RunningMeanStd& s) {
+  archive_.write(key + ".mean", torch::tensor(s.mean(), torch::kFloat64));
+  archive_.write(key + ".var", torch::tensor(s.var(), torch::kFloat64));
+  Double(key + ".count", s.count());
+}
+
+void CheckpointWriter::RngState(const std::string& key, const Rng& rng) {
+  Rng::State st = rng.state();
+  int64_t words[4];
+  std::memcpy(words, st.s, sizeof words);
+  archive_.write(key + ".s", torch::tensor(std::vector<int64_t>(words, words + 4), torch::kInt64));
+  Int(key + ".has_spare", st.has_spare);
+  Double(key + ".spare", st.spare);
+}
+
+void CheckpointWriter::Save(const std::string& path) {
+  std::string temp = path + ".tmp";
+  archive_.save_to(temp);
+  if (std::rename(temp.c_str(), path.c_str()) != 0)
+    throw RuntimeError("cannot rename checkpoint into '" + path + "'");
+}
+
+CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
+  try {
+    archive_.load_from(path);
+  } catch (const c10::Error& e) {
+    throw UsageError("cannot read checkpoint '" + path + "': " + e.what_without_backtrace());
+  }
+}
+
+void CheckpointReader::Module(const std::string& key, torch::nn::Module& module) {
+  torch::serialize::InputArchive sub;
+  archive_.read(key, sub);
+  module.load(sub);
+}
+
+void CheckpointReader::Optimizer(const std::string& key, FlatAdam* optimizer) {
+  torch::Tensor m, v;
+  archive_.read(key + ".m", m);
+  archive_.read(key + ".v", v);
+  if (m.numel() != optimizer->first_moment().numel())
+    throw UsageError(path_ + ": optimiser state has " + std::to_string(m.numel()) +
+                     " values, the network " + std::to_string(optimizer->first_moment().numel()) +
+                     " (was the config changed?)");
+  torch::NoGradGuard no_grad;
+  optimizer->first_moment().copy_(m);
+  optimizer->second_moment().copy_(v);
+  optimizer->set_steps(Int(key + ".t"));
+}
+
+int64_t CheckpointReader::Int(const std::string& key) {
+  torch::Tensor t;
+  archive_.read(key, t);
+  return t.item<int64_t>();
+}
+
+double CheckpointReader::Double(const std::string& key) {
+  torch::Tensor t;
+  archive_.read(key, t);
+  return t.item<double>();
+}
+
+void CheckpointReader::Normalizer(const std::string& key, RunningMeanStd* s) {
+  torch::Tensor mean, var;
+  archive_.read(key + ".mean", mean);
+  archive_.read(key + ".var", var);
+  mean = mean.contiguous();
+  var = var.contiguous();
+  s->Set(std::vector<double>(mean.data_ptr<double>(), mean.data_ptr<double>() + mean.numel()),
+         std::vector<double>(var.data_ptr<double>(), var.data_ptr<double>() + var.numel()),
+         Double(key + ".count"));
+}
+
+void CheckpointReader::RngState(const std::string& key, Rng* rng) {
+  torch::Tensor words;
+  archive_.read(key + ".s", words);
+  words = words.contiguous();
+  Rng::State st;
+  std::memcpy(st.s, words.data_ptr<int64_t>(), sizeof st.s);
+  st.has_spare = Int(key + ".has_spare") != 0;
+  st.spare = Double(key + ".spare");
+  rng->set_state(st);
+}
+
+}  // namespace tsrl

@@ -1,0 +1,61 @@
+#pragma once
+// The PPO update (SPEC 5, ENGINEERING.md 3), independent of the policy: the policy supplies
+// log-probabilities, entropies and values for any set of rollout rows.
+//
+// Old log-probabilities and values are recomputed with libtorch at the start of the update,
+// minibatch by minibatch in the first epoch's order, so the importance ratio of the first
+// minibatch is exactly 1 even though rollouts are collected with the faster torch-free forward.
+
+#include <torch/torch.h>
+
+#include <functional>
+#include <vector>
+
+#include "core/config/config.h"
+#include "core/util/rng.h"
+#include "learn/flat_adam.h"
+
+namespace tsrl {
+
+struct PolicyEval {
+  torch::Tensor logp, entropy, value;  // [rows]
+};
+// Evaluates the stored actions of rollout rows `index` (int64 [rows]) with the current weights.
+using EvaluateFn = std::function<PolicyEval(const torch::Tensor& index)>;
+// Fills advantages and returns from the old values of all rows (GAE, with bootstraps).
+using AdvantageFn = std::function<void(
+    const std::vector<float>& values, std::vector<float>* advantages, std::vector<float>* returns)>;
+
+struct PpoStats {
+  double policy_loss = 0, value_loss = 0, entropy = 0, approx_kl = 0, clipfrac = 0,
+         explained_var = 0;
+  double first_ratio_max_deviation = 0;  // max |ratio - 1| on the first minibatch (0 by design)
+  double lr = 0;
+  int gradient_steps = 0;
+};
+
+class Ppo {
+ public:
+  Ppo(const PpoConfig& config, std::vector<torch::Tensor> parameters, uint64_t seed);
+
+  // One update over rows 0..n-1. `progress` in [0, 1] anneals the learning rate when enabled.
+  PpoStats Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages,
+                  double progress);
+
+  FlatAdam& optimizer() { return optimizer_; }
+  Rng& shuffle_rng() { return rng_; }
+  const PpoConfig& config() const { return config_; }
+
+ private:
+  std::vector<std::vector<int64_t>> Minibatches(int n);
+
+  PpoConfig config_;
+  std::vector<torch::Tensor> parameters_;
+  FlatAdam optimizer_;
+  Rng rng_;
+};
+
+// Orthogonal initialisation of a linear layer (weight gain `gain`, bias 0).
+void OrthogonalInit(torch::nn::Linear& layer, double gain);
+
+}  // namespace tsrl

@@ -1,0 +1,637 @@
+#include "learn/train_low.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "core/infer/low_model.h"
+#include "core/infer/weights.h"
+#include "core/policy/registry.h"
+#include "core/sim/env.h"
+#include "core/sim/scenario.h"
+#include "core/util/atomic_file.h"
+#include "core/util/csv.h"
+#include "core/util/error.h"
+#include "core/util/progress.h"
+#include "core/util/strings.h"
+#include "learn/checkpoint.h"
+#include "learn/gae.h"
+#include "learn/low_policy.h"
+#include "learn/ppo.h"
+
+namespace tsrl {
+
+namespace {
+
+constexpr int kF = SpeedObservation::kFeatures;
+
+// Exact delivery / return times inside the current micro step, per UAV.
+class StepEvents : public EventSink {
+ public:
+  void Resize(int n) { end_of_carry_.assign(n, -1); }
+  void Clear() { std::fill(end_of_carry_.begin(), end_of_carry_.end(), -1.0); }
+  void OnEvent(const SimEvent& e) override {
+    if ((e.type == EventType::kOrderDelivered || e.type == EventType::kOrderReturned) && e.uav >= 0)
+      end_of_carry_[e.uav] = e.t_min;
+  }
+  double end_of_carry(int uav) const { return end_of_carry_[uav]; }
+
+ private:
+  std::vector<double> end_of_carry_;
+};
+
+// What the micro reward needs to know about a UAV before the step.
+struct BeforeStep {
+  double deadline = -1;  // of the carried order, -1 when not carrying
+  bool stranded = false;
+  double queue = 0;  // pending orders per UAV of the fleet
+};
+
+// The micro reward of one UAV for the step just taken (config.h, LowRewardConfig).
+double MicroReward(const LowRewardConfig& w, const SensingEnv& env, int i, const BeforeStep& before,
+                   double t0, double end_of_carry) {
+  const UavStepStats& s = env.uav_step(i);
+  double r = w.progress_per_km * s.distance_m / 1000 - w.energy_per_kj * s.energy_j / 1000 -
+             (w.time_per_min + w.queue_time_per_min * before.queue) * s.flight_min;
+  if (before.deadline >= 0) {
+    double t1 = env.now();
+    double until = end_of_carry >= 0 ? end_of_carry : t1;
+    double late = std::max(0.0, until - std::max(t0, before.deadline));
+    r -= w.late_per_min * late;
+  }
+  r += w.delivery_bonus * s.delivered + w.sensing_bonus * s.sensed;
+  if (env.uav_route(i).empty()) r += w.landing_bonus;
+  if (s.forced_return) r -= w.forced_return_penalty;
+  if (env.uav_stranded(i) && !before.stranded) r -= w.stranded_penalty;
+  if (!env.uav_route(i).empty())
+    r -= w.deficit_per_kj * std::max(0.0, -env.PlannedMarginJ(i)) / 1000;
+  return r;
+}
+
+struct LowEnv {
+  std::unique_ptr<SensingEnv> env;
+  std::unique_ptr<Dispatcher> dispatcher;
+  std::unique_ptr<DayScenario> day;
+  DispatchObservation obs;
+  SpeedObservation speed_obs;
+  StepEvents events;
+  std::vector<double> airspeed;
+  std::vector<BeforeStep> before;
+};
+
+// The policy's view shared by rollouts and validation: normaliser + torch-free actor.
+struct Actor {
+  LowModel model;
+  double min_fraction;
+};
+
+struct ValScore {
+  double low_return = 0, profit = 0, energy_kwh = 0, orders_on_time = 0, orders_done = 0,
+         forced = 0;
+};
+
+// Plays the validation days with the deterministic policy (or `max` when actor is null).
+ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, const Config& config,
+                  LowModel* model) {
+  ValScore total;
+  const LowRewardConfig& w = config.low.reward;
+  for (Date date : days) {
+    DayScenario day = source.Make(date, 0);
+    SensingEnv env(config);
+    ComponentContext ctx;
+    ctx.config = &config;
+    auto dispatcher = MakeDispatcher(config.low.train.dispatcher, ctx);
+    StepEvents events;
+    events.Resize(env.num_uavs());
+    env.set_event_sink(&events);
+    const double vmax = env.max_airspeed_mpm();
+    env.set_planning_airspeed((model ? config.low.plan_speed_fraction : 1.0) * vmax);
+    env.Reset(day);
+    dispatcher->Reset(day.seed);
+    DispatchObservation obs;
+    SpeedObservation sobs;
+    std::vector<double> airspeed(env.num_uavs());
+    std::vector<BeforeStep> before(env.num_uavs());
+    std::vector<float> raw;
+    while (!env.done()) {
+      if (env.at_macro_step()) {
+        env.BuildDispatchObservation(&obs);
+        if (obs.any_valid) env.ApplyDispatch(dispatcher->Decide(obs));
+      }
+      env.BuildSpeedObservation(&sobs);
+      std::fill(airspeed.begin(), airspeed.end(), 0.0);
+      if (model && sobs.rows) {
+        raw.assign(sobs.features.begin(), sobs.features.end());
+        const float* means = model->Means(raw.data(), sobs.rows);
+        for (int r = 0; r < sobs.rows; ++r) {
+          double f = LowActionToFraction(means[r], config.low.min_speed_fraction);
+          if (config.low.safety_cap)
+            f = CapFraction(f, sobs.features[size_t(r) * kF + SpeedObservation::kMarginAtMax],
+                            config.low.plan_speed_fraction);
+          airspeed[sobs.uav[r]] = f * vmax;
+        }
+      } else {
+        for (int r = 0; r < sobs.rows; ++r) airspeed[sobs.uav[r]] = vmax;
+      }
+      for (int r = 0; r < sobs.rows; ++r) {
+        int i = sobs.uav[r];
+        int o = env.uav_carried_order(i);
+        before[i] = {o >= 0 ? day.orders[o].deadline_min : -1.0, env.uav_stranded(i),
+                     double(env.pending_orders()) / env.num_uavs()};
+      }
+      const double t0 = env.now();
+      events.Clear();
+      env.MicroStep(airspeed);
+      for (int r = 0; r < sobs.rows; ++r) {
+        int i = sobs.uav[r];
+        total.low_return += MicroReward(w, env, i, before[i], t0, events.end_of_carry(i));
+      }
+    }
+    const EpisodeMetrics& m = env.metrics();
+    total.profit += m.profit;
+    total.energy_kwh += m.energy_j / 3.6e6;
+    total.orders_done += m.orders_done;
+    total.orders_on_time += m.orders_done - m.orders_late;
+    total.forced += m.forced_returns;
+  }
+  const double n = std::max<size_t>(1, days.size());
+  total.low_return /= n;
+  total.profit /= n;
+  total.energy_kwh /= n;
+  total.orders_on_time /= n;
+  total.orders_done /= n;
+  total.forced /= n;
+  return total;
+}
+
+// The initial weights depend only on the training seed (torch's generator is process-global).
+LowPolicy MakeLowPolicy(const Config& c) {
+  torch::manual_seed(DeriveSeed(c.low.train.seed, {HashString("low-init")}) & 0x7fffffffffffull);
+  return LowPolicy(kF, c.low.hidden, c.low.train.init_log_std);
+}
+
+class LowTrainer {
+ public:
+  LowTrainer(const TrainLowOptions& opt)
+      : opt_(opt),
+        config_(opt.config),
+        source_(ScenarioSource::FromCityFolder(opt.config, opt.data_dir)),
+        policy_(MakeLowPolicy(opt.config)),
+        ppo_(opt.config.low.ppo, policy_->parameters(), opt.config.low.train.seed),
+        norm_(kF),
+        scaler_(opt.config.low.train.num_envs * opt.config.uav.count, opt.config.low.ppo.gamma),
+        rng_(DeriveSeed(opt.config.low.train.seed, {HashString("train-low")})) {
+    train_days_ = source_.Days(DaySplit::kTrain);
+    val_days_ = source_.Days(DaySplit::kVal, config_.low.train.val_days);
+    if (train_days_.empty()) throw UsageError(opt.data_dir + " has no train days");
+    if (val_days_.empty()) val_days_ = {train_days_.back()};
+  }
+
+  TrainLowResult Run();
+
+ private:
+  void SetUpEnvs();
+  void ResetEnv(int e);
+  int CollectRollout();  // returns rows
+  // Flights of env e still waiting for a successor bootstrap from their current observation.
+  void BootstrapOpenFlights(int e);
+  PpoStats Update(int rows);
+  void SyncActor();
+  void SaveCheckpoint();
+  void LoadCheckpoint();
+  void WriteCurve();
+  void ExportTo(const std::string& file);
+
+  const TrainLowOptions& opt_;
+  Config config_;
+  ScenarioSource source_;
+  std::vector<Date> train_days_, val_days_;
+  LowPolicy policy_;
+  Ppo ppo_;
+  RunningMeanStd norm_;
+  RewardScaler scaler_;
+  Rng rng_;
+  std::unique_ptr<LowModel> actor_;  // the torch-free copy used for acting
+  std::vector<LowEnv> envs_;
+
+  // Rollout storage (rows = transitions).
+  std::vector<float> obs_, act_, rew_;
+  std::vector<uint8_t> term_;
+  std::vector<int> next_, agent_;
+  std::vector<int> open_row_;  // per agent: its last transition still waiting for a successor
+  std::vector<int> boot_row_;  // rows bootstrapped from boot_obs_
+  std::vector<float> boot_obs_;
+  std::vector<double> flight_return_;  // per agent, raw, for episode_return
+
+  // Counters and statistics (checkpointed where they matter).
+  int64_t steps_ = 0;
+  int updates_ = 0;
+  double best_score_ = -1e300;
+  int best_update_ = -1;
+  double sum_energy_j_ = 0, sum_km_ = 0;
+  int deliveries_ = 0, late_deliveries_ = 0;
+  double returns_sum_ = 0;
+  int returns_n_ = 0;
+  std::vector<std::string> curve_rows_, val_rows_;
+};
+
+void LowTrainer::SetUpEnvs() {
+  const int n = config_.low.train.num_envs;
+  envs_.resize(n);
+  for (int e = 0; e < n; ++e) {
+    LowEnv& slot = envs_[e];
+    slot.env = std::make_unique<SensingEnv>(config_);
+    ComponentContext ctx;
+    ctx.config = &config_;
+    slot.dispatcher = MakeDispatcher(config_.low.train.dispatcher, ctx);
+    slot.events.Resize(config_.uav.count);
+    slot.env->set_event_sink(&slot.events);
+    slot.env->set_planning_airspeed(config_.low.plan_speed_fraction * slot.env->max_airspeed_mpm());
+    slot.speed_obs.Reserve(config_.uav.count);
+    slot.airspeed.assign(config_.uav.count, 0);
+    slot.before.assign(config_.uav.count, {});
+    ResetEnv(e);
+  }
+  open_row_.assign(size_t(n) * config_.uav.count, -1);
+  flight_return_.assign(size_t(n) * config_.uav.count, 0);
+}
+
+void LowTrainer::ResetEnv(int e) {
+  LowEnv& slot = envs_[e];
+  Date date = train_days_[rng_.UniformInt(train_days_.size())];
+  uint64_t seed = rng_.UniformInt(1u << 30);
+  slot.day = std::make_unique<DayScenario>(source_.Make(date, seed));
+  slot.env->Reset(*slot.day);
+  slot.dispatcher->Reset(seed);
+}
+
+void LowTrainer::BootstrapOpenFlights(int e) {
+  LowEnv& s = envs_[e];
+  s.env->BuildSpeedObservation(&s.speed_obs);
+  for (int r = 0; r < s.speed_obs.rows; ++r) {
+    const int agent = e * config_.uav.count + s.speed_obs.uav[r];
+    if (open_row_[agent] < 0) continue;
+    boot_row_.push_back(open_row_[agent]);
+    boot_obs_.insert(boot_obs_.end(), s.speed_obs.features.begin() + size_t(r) * kF,
+                     s.speed_obs.features.begin() + size_t(r + 1) * kF);
+  }
+}
+
+int LowTrainer::CollectRollout() {
+  const int target = config_.low.ppo.rollout;
+  const int n_uavs = config_.uav.count;
+  obs_.clear();
+  act_.clear();
+  rew_.clear();
+  term_.clear();
+  next_.clear();
+  agent_.clear();
+  boot_row_.clear();
+  boot_obs_.clear();
+  std::fill(open_row_.begin(), open_row_.end(), -1);
+  const double sigma = std::exp(actor_->log_std());
+  const double min_fraction = config_.low.min_speed_fraction;
+  std::vector<float> raw;
+  std::vector<int> step_rows;  // rows created this micro step, in env order
+
+  while (static_cast<int>(obs_.size() / kF) < target) {
+    // Decisions and observations of every environment.
+    raw.clear();
+    step_rows.clear();
+    std::vector<std::pair<int, int>> who;  // (env, uav) per new row
+    for (size_t e = 0; e < envs_.size(); ++e) {
+      LowEnv& s = envs_[e];
+      if (s.env->at_macro_step()) {
+        s.env->BuildDispatchObservation(&s.obs);
+        if (s.obs.any_valid) s.env->ApplyDispatch(s.dispatcher->Decide(s.obs));
+      }
+      s.env->BuildSpeedObservation(&s.speed_obs);
+      raw.insert(raw.end(), s.speed_obs.features.begin(), s.speed_obs.features.end());
+      for (int r = 0; r < s.speed_obs.rows; ++r)
+        who.push_back({static_cast<int>(e), s.speed_obs.uav[r]});
+    }
+    const int rows = static_cast<int>(who.size());
+    norm_.Update(raw.data(), rows);
+    std::vector<float> normalized = raw;
+    norm_.Normalize(normalized.data(), rows);
+    const float* means = actor_->MeansOfNormalized(normalized.data(), rows);
+    const int base = static_cast<int>(obs_.size() / kF);
+    for (int k = 0; k < rows; ++k) {
+      auto [e, i] = who[k];
+      LowEnv& s = envs_[e];
+      const int agent = e * n_uavs + i;
+      const int row = base + k;
+      if (open_row_[agent] >= 0) next_[open_row_[agent]] = row;
+      const double u = means[k] + sigma * rng_.Normal();
+      double fraction = LowActionToFraction(u, min_fraction);
+      if (config_.low.safety_cap)
+        fraction = CapFraction(fraction, raw[size_t(k) * kF + SpeedObservation::kMarginAtMax],
+                               config_.low.plan_speed_fraction);
+      s.airspeed[i] = fraction * s.env->max_airspeed_mpm();
+      obs_.insert(obs_.end(), normalized.begin() + size_t(k) * kF,
+                  normalized.begin() + size_t(k + 1) * kF);
+      act_.push_back(static_cast<float>(u));
+      rew_.push_back(0.f);
+      term_.push_back(0);
+      next_.push_back(-1);
+      agent_.push_back(agent);
+      int o = s.env->uav_carried_order(i);
+      s.before[i] = {o >= 0 ? s.day->orders[o].deadline_min : -1.0, s.env->uav_stranded(i),
+                     double(s.env->pending_orders()) / s.env->num_uavs()};
+    }
+    // Step every environment, then score each new row.
+    for (auto& s : envs_) {
+      s.events.Clear();
+      s.env->MicroStep(s.airspeed);
+      std::fill(s.airspeed.begin(), s.airspeed.end(), 0.0);
+    }
+    for (int k = 0; k < rows; ++k) {
+      auto [e, i] = who[k];
+      LowEnv& s = envs_[e];
+      const SensingEnv& env = *s.env;
+      const int agent = e * n_uavs + i;
+      const int row = base + k;
+      const double t0 = env.now() - config_.sim.micro_step_min;
+      const double reward =
+          MicroReward(config_.low.reward, env, i, s.before[i], t0, s.events.end_of_carry(i));
+      if (!std::isfinite(reward))
+        throw RuntimeError("non-finite micro reward for UAV " + std::to_string(i) + " on " +
+                           FormatIsoDate(s.day->date) + " at minute " + FormatDouble(env.now()));
+      const bool terminal = env.uav_route(i).empty() || env.uav_stranded(i);
+      const UavStepStats& st = env.uav_step(i);
+      sum_energy_j_ += st.energy_j;
+      sum_km_ += st.distance_m / 1000;
+      deliveries_ += st.delivered;
+      late_deliveries_ += st.delivered_late;
+      flight_return_[agent] += reward;
+      rew_[row] = config_.low.ppo.normalize_rewards ? scaler_.Scale(agent, reward, terminal)
+                                                    : static_cast<float>(reward);
+      term_[row] = terminal;
+      open_row_[agent] = terminal ? -1 : row;
+      if (terminal) {
+        returns_sum_ += flight_return_[agent];
+        ++returns_n_;
+        flight_return_[agent] = 0;
+      }
+    }
+    steps_ += rows;
+    // Days that ended: bootstrap the flights still in the air, start a new day.
+    for (size_t e = 0; e < envs_.size(); ++e) {
+      if (!envs_[e].env->done()) continue;
+      BootstrapOpenFlights(static_cast<int>(e));
+      for (int i = 0; i < n_uavs; ++i) {
+        open_row_[e * n_uavs + i] = -1;
+        flight_return_[e * n_uavs + i] = 0;
+      }
+      ResetEnv(static_cast<int>(e));
+    }
+  }
+  // Rollout boundary: flights still open bootstrap from their next observation.
+  for (size_t e = 0; e < envs_.size(); ++e) BootstrapOpenFlights(static_cast<int>(e));
+  norm_.Normalize(boot_obs_.data(), static_cast<int>(boot_row_.size()));
+  return static_cast<int>(obs_.size() / kF);
+}
+
+PpoStats LowTrainer::Update(int rows) {
+  auto obs = torch::from_blob(obs_.data(), {rows, kF}, torch::kFloat32);
+  auto act = torch::from_blob(act_.data(), {rows, 1}, torch::kFloat32);
+  EvaluateFn evaluate = [&](const torch::Tensor& index) {
+    return policy_->Evaluate(obs.index_select(0, index), act.index_select(0, index));
+  };
+  AdvantageFn advantages = [&](const std::vector<float>& values, std::vector<float>* adv,
+                               std::vector<float>* ret) {
+    GaeInput in;
+    in.rewards = rew_;
+    in.values = values;
+    in.terminal = term_;
+    in.next_index = next_;
+    in.next_values.assign(rows, 0.f);
+    if (!boot_row_.empty()) {
+      torch::NoGradGuard no_grad;
+      auto boot = torch::from_blob(boot_obs_.data(), {static_cast<int64_t>(boot_row_.size()), kF},
+                                   torch::kFloat32);
+      auto v = policy_->Value(boot).contiguous();
+      for (size_t k = 0; k < boot_row_.size(); ++k)
+        in.next_values[boot_row_[k]] = v.data_ptr<float>()[k];
+    }
+    ComputeGae(in, config_.low.ppo.gamma, config_.low.ppo.gae_lambda, adv, ret);
+  };
+  double progress = double(steps_) / double(config_.low.train.total_steps);
+  return ppo_.Update(rows, evaluate, advantages, progress);
+}
+
+void LowTrainer::ExportTo(const std::string& file) {
+  WeightFile w;
+  ExportLowPolicy(policy_, norm_, &w);
+  w.Save(file);
+}
+
+void LowTrainer::SyncActor() {
+  WeightFile w;
+  ExportLowPolicy(policy_, norm_, &w);
+  LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction,
+                    config_.low.plan_speed_fraction, config_.low.safety_cap};
+  actor_ = std::make_unique<LowModel>(LowModel::FromWeights(w, info));
+}
+
+void LowTrainer::SaveCheckpoint() {
+  CheckpointWriter ck;
+  ck.Module("policy", *policy_);
+  ck.Optimizer("optimizer", ppo_.optimizer());
+  ck.Normalizer("obs_norm", norm_);
+  ck.Normalizer("reward_norm", scaler_.stats());
+  ck.RngState("rng", rng_);
+  ck.RngState("shuffle_rng", ppo_.shuffle_rng());
+  ck.Int("steps", steps_);
+  ck.Int("updates", updates_);
+  ck.Double("best_score", best_score_);
+  ck.Int("best_update", best_update_);
+  ck.Save(JoinPath(opt_.out_dir, "checkpoint.pt"));
+}
+
+void LowTrainer::LoadCheckpoint() {
+  CheckpointReader ck(JoinPath(opt_.out_dir, "checkpoint.pt"));
+  ck.Module("policy", *policy_);
+  ck.Optimizer("optimizer", &ppo_.optimizer());
+  ck.Normalizer("obs_norm", &norm_);
+  ck.Normalizer("reward_norm", &scaler_.stats());
+  ck.RngState("rng", &rng_);
+  ck.RngState("shuffle_rng", &ppo_.shuffle_rng());
+  steps_ = ck.Int("steps");
+  updates_ = static_cast<int>(ck.Int("updates"));
+  best_score_ = ck.Double("best_score");
+  best_update_ = static_cast<int>(ck.Int("best_update"));
+  // The curve and validation history so far.
+  for (auto [file, rows] :
+       {std::pair{"curve.csv", &curve_rows_}, std::pair{"val.csv", &val_rows_}}) {
+    std::string path = JoinPath(opt_.out_dir, file);
+    if (!FileExists(path)) continue;
+    auto lines = Split(ReadFile(path), '\n');
+    for (size_t k = 1; k < lines.size(); ++k)
+      if (!lines[k].empty()) rows->push_back(lines[k] + "\n");
+  }
+}
+
+void LowTrainer::WriteCurve() {
+  std::string out =
+      CsvHeader(std::vector<std::string>(std::begin(kLowCurveColumns), std::end(kLowCurveColumns)));
+  for (const auto& r : curve_rows_) out += r;
+  WriteFileAtomically(JoinPath(opt_.out_dir, "curve.csv"), out);
+  std::string val = CsvHeader({"update", "step", "low_return", "profit", "energy_kwh",
+                               "orders_on_time", "orders_done", "forced_returns", "best"});
+  for (const auto& r : val_rows_) val += r;
+  WriteFileAtomically(JoinPath(opt_.out_dir, "val.csv"), val);
+}
+
+TrainLowResult LowTrainer::Run() {
+  auto t_start = std::chrono::steady_clock::now();
+  const std::string checkpoint = JoinPath(opt_.out_dir, "checkpoint.pt");
+  if (FileExists(checkpoint) && !opt_.resume)
+    throw UsageError(
+        opt_.out_dir +
+        " already holds a checkpoint: pass --resume to continue it or choose another --out");
+  RunInfo run = opt_.run;
+  run.seeds["low.train.seed"] = std::to_string(config_.low.train.seed);
+  RunFolder folder(opt_.out_dir, config_, run);
+  bool resumed = false;
+  if (opt_.resume && FileExists(checkpoint)) {
+    LoadCheckpoint();
+    resumed = true;
+    std::fprintf(stderr, "train-low: resuming at step %lld (update %d)\n",
+                 static_cast<long long>(steps_), updates_);
+  }
+  SyncActor();
+  SetUpEnvs();
+  LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction,
+                    config_.low.plan_speed_fraction, config_.low.safety_cap};
+
+  // The max-speed reference on the validation days, for the summary.
+  ValScore reference = Validate(source_, val_days_, config_, nullptr);
+  Progress progress("train-low", config_.low.train.total_steps, "steps");
+  progress.Set(steps_);
+  auto window_start = std::chrono::steady_clock::now();
+  int64_t window_steps = steps_;
+  const int64_t first_step = steps_;
+  while (steps_ < config_.low.train.total_steps) {
+    int rows = CollectRollout();
+    PpoStats st = Update(rows);
+    ++updates_;
+    SyncActor();
+    auto now = std::chrono::steady_clock::now();
+    double secs = std::chrono::duration<double>(now - window_start).count();
+    double sps = secs > 0 ? double(steps_ - window_steps) / secs : 0;
+    window_start = now;
+    window_steps = steps_;
+    double episode_return = returns_n_ ? returns_sum_ / returns_n_ : 0;
+    double energy_per_km = sum_km_ > 0 ? sum_energy_j_ / sum_km_ : 0;
+    curve_rows_.push_back(CsvLine()
+                              .Add(steps_)
+                              .AddFixed(episode_return, 4)
+                              .AddFixed(st.policy_loss, 6)
+                              .AddFixed(st.value_loss, 6)
+                              .AddFixed(st.entropy, 6)
+                              .AddFixed(st.approx_kl, 7)
+                              .AddFixed(st.clipfrac, 5)
+                              .AddFixed(st.explained_var, 5)
+                              .AddFixed(energy_per_km, 2)
+                              .AddFixed(deliveries_ ? double(late_deliveries_) / deliveries_ : 0, 5)
+                              .AddFixed(sps, 1)
+                              .Finish());
+    returns_sum_ = 0;
+    returns_n_ = 0;
+    sum_energy_j_ = sum_km_ = 0;
+    deliveries_ = late_deliveries_ = 0;
+    progress.Set(steps_);
+    char note[160];
+    std::snprintf(note, sizeof note, "flight return %.2f  J/m %.1f  %.0f transitions/s",
+                  episode_return, energy_per_km / 1000, sps);
+    progress.SetNote(note);
+
+    const bool last = steps_ >= config_.low.train.total_steps;
+    if (updates_ % config_.low.train.eval_every == 0 || last) {
+      ValScore v = Validate(source_, val_days_, config_, actor_.get());
+      bool best = v.low_return > best_score_;
+      if (best) {
+        best_score_ = v.low_return;
+        best_update_ = updates_;
+        ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
+        WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
+                          "selected_update: " + std::to_string(updates_) +
+                              "\nselected_step: " + std::to_string(steps_) +
+                              "\nval_low_return: " + FormatDouble(v.low_return) + "\n");
+      }
+      val_rows_.push_back(CsvLine()
+                              .Add(updates_)
+                              .Add(steps_)
+                              .AddFixed(v.low_return, 3)
+                              .AddFixed(v.profit, 2)
+                              .AddFixed(v.energy_kwh, 3)
+                              .AddFixed(v.orders_on_time, 2)
+                              .AddFixed(v.orders_done, 2)
+                              .AddFixed(v.forced, 2)
+                              .Add(best ? 1 : 0)
+                              .Finish());
+    }
+    if (updates_ % config_.low.train.checkpoint_every == 0 || last) {
+      WriteCurve();
+      SaveCheckpoint();
+    }
+  }
+  progress.Finish();
+  WriteCurve();
+  ExportTo(JoinPath(opt_.out_dir, "last_policy.bin"));
+  if (!FileExists(
+          JoinPath(opt_.out_dir, "policy.bin"))) {  // resumed after the budget: keep the last
+    ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
+    WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
+                      "selected_update: " + std::to_string(updates_) + "\n");
+  }
+  LowModel best = LowModel::Load(opt_.out_dir);
+  ValScore learned = Validate(source_, val_days_, config_, &best);
+
+  TrainLowResult result;
+  result.steps = steps_;
+  result.updates = updates_;
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  result.samples_per_s = result.seconds > 0 ? double(steps_ - first_step) / result.seconds : 0;
+  result.best_val_score = best_score_;
+  result.best_update = best_update_;
+  char buf[1024];
+  std::snprintf(buf, sizeof buf,
+                "train-low: %lld UAV transitions, %d updates in %.0f s (%.0f transitions/s)%s; "
+                "best on val at update %d\n"
+                "validation (%zu days, dispatcher %s)   max speed    learned\n"
+                "  energy (kWh/day)                    %10.1f %10.1f  (%+.1f%%)\n"
+                "  orders delivered on time / day      %10.1f %10.1f  (%+.1f%%)\n"
+                "  orders delivered / day              %10.1f %10.1f\n"
+                "  forced returns / day                %10.1f %10.1f\n"
+                "  profit J (cents/day)                %10.0f %10.0f\n",
+                static_cast<long long>(steps_), updates_, result.seconds, result.samples_per_s,
+                resumed ? " (resumed)" : "", best_update_, val_days_.size(),
+                config_.low.train.dispatcher.c_str(), reference.energy_kwh, learned.energy_kwh,
+                100 * (learned.energy_kwh / std::max(1e-9, reference.energy_kwh) - 1),
+                reference.orders_on_time, learned.orders_on_time,
+                100 * (learned.orders_on_time / std::max(1e-9, reference.orders_on_time) - 1),
+                reference.orders_done, learned.orders_done, reference.forced, learned.forced,
+                reference.profit, learned.profit);
+  result.summary = buf;
+  folder.Complete({{"steps", std::to_string(steps_)},
+                   {"updates", std::to_string(updates_)},
+                   {"best_update", std::to_string(best_update_)},
+                   {"seconds", FormatFixed(result.seconds, 1)}});
+  return result;
+}
+
+}  // namespace
+
+TrainLowResult RunTrainLow(const TrainLowOptions& options) {
+  if (options.data_dir.empty()) throw UsageError("train-low needs --data DIR (a city folder)");
+  if (options.out_dir.empty()) throw UsageError("train-low needs --out DIR");
+  LowTrainer trainer(options);
+  return trainer.Run();
+}
+
+}  // namespace tsrl

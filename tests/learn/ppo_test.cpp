@@ -1,0 +1,158 @@
+// PPO building blocks against closed forms and hand-computed examples.
+
+#include "learn/ppo.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "core/infer/normalizer.h"
+#include "learn/distributions.h"
+#include "learn/gae.h"
+#include "learn/low_policy.h"
+
+namespace tsrl {
+namespace {
+
+// Agent A: rows 0, 2, 3 (row 3 terminal). Agent B: rows 1, 4; row 4 is cut by the time limit
+// (not terminal) and bootstraps from next_value 10. gamma 0.9, lambda 0.8.
+TEST(Gae, MatchesAHandComputedExampleWithATerminalAndATruncation) {
+  GaeInput in;
+  in.rewards = {1, 2, 0, 3, 1};
+  in.values = {0.5f, 1, 2, 1, 4};
+  in.next_values = {0, 0, 0, 99, 10};  // 99 must be ignored: row 3 is terminal
+  in.terminal = {0, 0, 0, 1, 0};
+  in.next_index = {2, 4, 3, -1, -1};
+  std::vector<float> adv, ret;
+  ComputeGae(in, 0.9, 0.8, &adv, &ret);
+  // Agent A: d3 = 3 - 1 = 2; d2 = 0 + 0.9*1 - 2 = -1.1; d0 = 1 + 0.9*2 - 0.5 = 2.3
+  //   A3 = 2; A2 = -1.1 + 0.72*2 = 0.34; A0 = 2.3 + 0.72*0.34 = 2.5448
+  // Agent B: d4 = 1 + 0.9*10 - 4 = 6; d1 = 2 + 0.9*4 - 1 = 4.6; A4 = 6; A1 = 4.6 + 0.72*6 = 8.92
+  EXPECT_NEAR(adv[3], 2.0, 1e-6);
+  EXPECT_NEAR(adv[2], 0.34, 1e-6);
+  EXPECT_NEAR(adv[0], 2.5448, 1e-5);
+  EXPECT_NEAR(adv[4], 6.0, 1e-6);
+  EXPECT_NEAR(adv[1], 8.92, 1e-5);
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(ret[i], adv[i] + in.values[i], 1e-6);
+}
+
+TEST(Gaussian, LogProbAndEntropyMatchTheClosedForm) {
+  auto mean = torch::tensor({{0.5f}, {-1.0f}});
+  auto log_std = torch::tensor({std::log(0.3f)});
+  auto action = torch::tensor({{0.2f}, {0.0f}});
+  auto lp = GaussianLogProb(mean, log_std, action);
+  auto expect = [](double x, double mu, double sd) {
+    return -0.5 * std::pow((x - mu) / sd, 2) - std::log(sd) - 0.5 * std::log(2 * M_PI);
+  };
+  EXPECT_NEAR(lp[0].item<double>(), expect(0.2, 0.5, 0.3), 1e-5);
+  EXPECT_NEAR(lp[1].item<double>(), expect(0.0, -1.0, 0.3), 1e-5);
+  auto h = GaussianEntropy(log_std, 2);
+  EXPECT_NEAR(h[1].item<double>(), 0.5 * std::log(2 * M_PI * M_E * 0.09), 1e-5);
+}
+
+TEST(MaskedCategorical, IgnoresMaskedEntriesAndNeverGivesNaN) {
+  auto logits = torch::tensor(
+      {{1.0f, 2.0f, 3.0f, 50.0f}, {0.0f, 0.0f, 0.0f, 0.0f}, {1.0f, 1.0f, 1.0f, 1.0f}});
+  auto mask = torch::tensor({{1, 1, 1, 0}, {0, 1, 0, 0}, {0, 0, 0, 0}}).to(torch::kBool);
+  MaskedCategorical d(logits, mask);
+  // Row 0: softmax over (1, 2, 3); the masked 50 contributes nothing.
+  double z = std::exp(1.0) + std::exp(2.0) + std::exp(3.0);
+  EXPECT_NEAR(d.LogProb(torch::tensor({2, 1, 0}))[0].item<double>(), 3 - std::log(z), 1e-5);
+  double h = 0;
+  for (double l : {1.0, 2.0, 3.0}) h -= std::exp(l) / z * (l - std::log(z));
+  EXPECT_NEAR(d.Entropy()[0].item<double>(), h, 1e-5);
+  EXPECT_NEAR(d.Probs()[0][3].item<double>(), 0.0, 1e-12);
+  // Row 1: a single valid entry: probability 1, entropy 0.
+  EXPECT_NEAR(d.LogProb(torch::tensor({2, 1, 0}))[1].item<double>(), 0.0, 1e-6);
+  EXPECT_NEAR(d.Entropy()[1].item<double>(), 0.0, 1e-6);
+  EXPECT_EQ(d.Argmax()[1].item<int64_t>(), 1);
+  // Row 2: nothing valid: finite everywhere.
+  EXPECT_TRUE(torch::isfinite(d.log_probs()).all().item<bool>());
+  EXPECT_TRUE(torch::isfinite(d.Entropy()).all().item<bool>());
+}
+
+TEST(RunningMeanStd, MergeEqualsOneShot) {
+  torch::manual_seed(0);
+  auto data = torch::randn({1000, 3}) * 2 + 5;
+  std::vector<float> all(data.data_ptr<float>(), data.data_ptr<float>() + data.numel());
+  RunningMeanStd one(3, 0), a(3, 0), b(3, 0), c(3, 0);
+  one.Update(all.data(), 1000);
+  a.Update(all.data(), 300);
+  b.Update(all.data() + 300 * 3, 650);
+  c.Update(all.data() + 950 * 3, 50);
+  a.Merge(b);
+  a.Merge(c);
+  auto mean = data.to(torch::kFloat64).mean(0),
+       var = data.to(torch::kFloat64).var(0, /*unbiased=*/false);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(a.mean()[k], one.mean()[k], 1e-9);
+    EXPECT_NEAR(a.var()[k], one.var()[k], 1e-9);
+    EXPECT_NEAR(one.mean()[k], mean[k].item<double>(), 1e-5);
+    EXPECT_NEAR(one.var()[k], var[k].item<double>(), 1e-4);
+  }
+  EXPECT_EQ(a.count(), 1000);
+}
+
+TEST(Ppo, ImportanceRatioIsExactlyOneOnTheFirstMinibatchOfTheFirstEpoch) {
+  torch::manual_seed(1);
+  LowPolicy policy(5, 32, -0.5);
+  PpoConfig config;
+  config.gamma = 0.99;
+  config.gae_lambda = 0.95;
+  config.clip = 0.2;
+  config.lr = 1e-3;
+  config.minibatches = 4;
+  config.epochs = 3;
+  config.vf_coef = 0.5;
+  config.max_grad_norm = 0.5;
+  Ppo ppo(config, policy->parameters(), 7);
+  const int n = 256;
+  auto obs = torch::randn({n, 5});
+  auto act = torch::randn({n, 1});
+  auto rewards = torch::randn({n});
+  EvaluateFn evaluate = [&](const torch::Tensor& index) {
+    return policy->Evaluate(obs.index_select(0, index), act.index_select(0, index));
+  };
+  AdvantageFn advantages = [&](const std::vector<float>& values, std::vector<float>* adv,
+                               std::vector<float>* ret) {
+    adv->resize(n);
+    ret->resize(n);
+    for (int i = 0; i < n; ++i) {
+      (*adv)[i] = rewards[i].item<float>() - values[i];
+      (*ret)[i] = rewards[i].item<float>();
+    }
+  };
+  auto before = policy->Mean(obs).detach().clone();
+  PpoStats s = ppo.Update(n, evaluate, advantages, 0.0);
+  EXPECT_EQ(s.first_ratio_max_deviation, 0.0);
+  EXPECT_EQ(s.gradient_steps, 12);
+  EXPECT_GT((policy->Mean(obs) - before).abs().max().item<double>(),
+            0.0);  // it did learn something
+  EXPECT_TRUE(std::isfinite(s.approx_kl));
+  // A second update starts from new weights and is again exactly on-policy.
+  EXPECT_EQ(ppo.Update(n, evaluate, advantages, 0.5).first_ratio_max_deviation, 0.0);
+}
+
+TEST(Ppo, AnnealsTheLearningRate) {
+  LowPolicy policy(2, 8, 0);
+  PpoConfig config;
+  config.lr = 1e-3;
+  config.anneal_lr = true;
+  config.minibatches = 1;
+  config.epochs = 1;
+  config.clip = 0.2;
+  Ppo ppo(config, policy->parameters(), 0);
+  auto obs = torch::randn({8, 2}), act = torch::randn({8, 1});
+  EvaluateFn evaluate = [&](const torch::Tensor& i) {
+    return policy->Evaluate(obs.index_select(0, i), act.index_select(0, i));
+  };
+  AdvantageFn adv = [](const std::vector<float>& v, std::vector<float>* a, std::vector<float>* r) {
+    a->assign(v.size(), 1.f);
+    *r = v;
+  };
+  EXPECT_DOUBLE_EQ(ppo.Update(8, evaluate, adv, 0.25).lr, 0.75e-3);
+}
+
+}  // namespace
+}  // namespace tsrl

@@ -1,0 +1,91 @@
+// train-low end to end on a small synthetic city: outputs, resume, refusal to overwrite.
+
+#include "learn/train_low.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/infer/low_model.h"
+#include "core/policy/registry.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/progress.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+class TrainLowSmall : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    city_ = new testing::TempDir;
+    testing::MakeSyntheticCity(city_->path(), 6, "hangzhou");
+  }
+  static void TearDownTestSuite() { delete city_; }
+  TrainLowOptions Options(const std::string& out, int64_t steps) {
+    Progress::SetQuiet(true);
+    TrainLowOptions o;
+    o.data_dir = city_->path();
+    o.out_dir = out;
+    o.config =
+        LoadConfigOver(city_->File("config.yaml"), {},
+                       {"low.train.total_steps=" + std::to_string(steps), "low.train.eval_every=4",
+                        "low.train.checkpoint_every=4", "low.train.num_envs=2", "low.hidden=64"});
+    o.run.command = "train-low";
+    return o;
+  }
+  static testing::TempDir* city_;
+};
+testing::TempDir* TrainLowSmall::city_ = nullptr;
+
+TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
+  testing::TempDir out;
+  TrainLowResult first = RunTrainLow(Options(out.path(), 3000));
+  EXPECT_GE(first.steps, 3000);
+  for (const char* f : {"policy.bin", "low.yaml", "curve.csv", "val.csv", "checkpoint.pt",
+                        "config.yaml", "manifest.yaml", "overrides.txt"})
+    EXPECT_TRUE(FileExists(out.File(f))) << f;
+  auto curve = testing::ReadCsvRows(out.File("curve.csv"));
+  EXPECT_EQ(curve[0],
+            (std::vector<std::string>{"step", "episode_return", "policy_loss", "value_loss",
+                                      "entropy", "approx_kl", "clipfrac", "explained_var",
+                                      "energy_per_km", "late_rate", "sps"}));
+  EXPECT_EQ(static_cast<int>(curve.size()) - 1, first.updates);
+
+  // The exported controller is what `eval --speed learned` flies.
+  ComponentContext ctx;
+  Config config = LoadConfig({}, {});
+  ctx.config = &config;
+  ctx.low_dir = out.path();
+  auto speed = MakeSpeedController("learned", ctx);
+  EXPECT_DOUBLE_EQ(speed->planning_fraction(), 0.7);
+
+  // Without --resume an existing checkpoint is never overwritten.
+  EXPECT_THROW(RunTrainLow(Options(out.path(), 6000)), UsageError);
+  // --resume continues the step counter and the curve.
+  TrainLowOptions resume = Options(out.path(), 6000);
+  resume.resume = true;
+  TrainLowResult second = RunTrainLow(resume);
+  EXPECT_GE(second.steps, 6000);
+  EXPECT_GT(second.updates, first.updates);
+  auto resumed = testing::ReadCsvRows(out.File("curve.csv"));
+  ASSERT_EQ(static_cast<int>(resumed.size()) - 1, second.updates);
+  EXPECT_EQ(resumed[first.updates][0], curve[first.updates][0]);  // the old rows are kept
+  EXPECT_GT(std::stoll(resumed[first.updates + 1][0]), std::stoll(curve.back()[0]));
+}
+
+TEST_F(TrainLowSmall, IsDeterministicForASeed) {
+  testing::TempDir a, b;
+  RunTrainLow(Options(a.path(), 1500));
+  RunTrainLow(Options(b.path(), 1500));
+  auto ca = testing::ReadCsvRows(a.File("curve.csv")),
+       cb = testing::ReadCsvRows(b.File("curve.csv"));
+  ASSERT_EQ(ca.size(), cb.size());
+  for (size_t r = 1; r < ca.size(); ++r)
+    for (size_t c = 0; c < 10; ++c)
+      EXPECT_EQ(ca[r][c], cb[r][c]) << "row " << r << " col " << c;  // not sps
+  EXPECT_EQ(testing::ReadText(a.File("policy.bin")), testing::ReadText(b.File("policy.bin")));
+}
+
+}  // namespace
+}  // namespace tsrl
