@@ -7,20 +7,27 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <chrono>
 #include <filesystem>
 
 #include "bench_results.h"
 #include "core/config/config.h"
 #include "core/data/preprocess.h"
+#include "core/eval/tables.h"
 #include "core/infer/dense.h"
+#include "core/infer/dispatch_model.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/heuristics.h"
 #include "core/policy/learned_speed.h"
+#include "core/sim/env.h"
+#include "core/sim/scenario.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 #include "core/weather/fetch.h"
+#include "learn/dispatch_net.h"
 #include "learn/low_policy.h"
 #include "learn/torch_runtime.h"
 #include "learn/train_low.h"
@@ -109,6 +116,54 @@ void MeasureTrainLow() {
   bench::RecordResult("ppo_low_samples_per_s", n ? sum / n : 0, "transitions/s");
 }
 
+// Decision latency: observation build + forward + action choice (greedy), one thread, over
+// mid-day states of synthetic Hangzhou (every sensing task still active), median of 3000.
+void MeasureDecisions() {
+  Config base = LoadConfigOver(JoinPath(bench::SyntheticCityDir(), "config.yaml"), {}, {});
+  ScenarioSource source = ScenarioSource::FromCityFolder(base, bench::SyntheticCityDir());
+  std::vector<DayScenario> days;
+  for (Date d : source.Days(DaySplit::kTrain, 6)) days.push_back(source.Make(d, 1));
+  for (auto variant : {DispatchVariant::kFactorised, DispatchVariant::kSingleStage}) {
+    torch::manual_seed(0);
+    DispatchModelInfo info;
+    info.variant = variant;
+    DispatchNet net(info);
+    RunningMeanStd nu(DispatchObservation::kUavFeatures), nz(DispatchObservation::kTaskFeatures),
+        ng(DispatchObservation::kGlobalFeatures);
+    WeightFile w;
+    ExportDispatchNet(net, nu, nz, ng, &w);
+    DispatchModel model = DispatchModel::FromWeights(w, info);
+    for (int uavs : {20, 25, 30}) {
+      Config config = base;
+      config.uav.count = uavs;
+      std::vector<SensingEnv> states;
+      std::vector<double> airspeed(uavs, KmhToMpm(config.uav.max_speed_kmh));
+      for (const auto& day : days) {
+        SensingEnv env(config);
+        env.Reset(day);
+        while (env.now() < 12 * 60) env.MicroStep(airspeed);
+        states.push_back(env);
+      }
+      DispatchObservation obs;
+      std::vector<double> us;
+      Rng rng(0);
+      for (int k = 0; k < 3300; ++k) {
+        SensingEnv& env = states[k % states.size()];
+        auto t0 = std::chrono::steady_clock::now();
+        env.BuildDispatchObservation(&obs);
+        MacroAction a = obs.any_valid ? model.Decide(obs, true, &rng) : MacroAction{};
+        auto t1 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(a);
+        if (k >= 300) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+      }
+      std::string name = std::string(variant == DispatchVariant::kFactorised ? "tsrl" : "wo_sd") +
+                         "_decision_us_" + std::to_string(uavs);
+      bench::RecordResult(name, Percentile(us, 50), "us");
+      bench::RecordResult(name + "_p99", Percentile(us, 99), "us");
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tsrl
 
@@ -117,6 +172,7 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   tsrl::Recorder recorder;
   benchmark::RunSpecifiedBenchmarks(&recorder);
+  tsrl::MeasureDecisions();
   tsrl::MeasureTrainLow();
   return 0;
 }

@@ -16,6 +16,7 @@
 #include "core/weather/fetch.h"
 #ifdef TSRL_WITH_TORCH
 #include "learn/torch_runtime.h"
+#include "learn/train_high.h"
 #include "learn/train_low.h"
 #endif
 
@@ -138,30 +139,69 @@ void AddEval(CLI::App& root, std::function<void()>* run) {
 }
 
 #ifdef TSRL_WITH_TORCH
+// --steps, --seed and --resume of a training stage; `stage` is "low" or "high".
+struct TrainingFlags {
+  int64_t steps = 0, seed = -1;
+  void Add(CLI::App* app, const std::string& stage, const char* what, bool* resume) {
+    app->add_option("--steps", steps,
+                    std::string(what) + " to train on (" + stage + ".train.total_steps)")
+        ->check(CLI::PositiveNumber);
+    app->add_option("--seed", seed, "training seed (" + stage + ".train.seed)")
+        ->check(CLI::NonNegativeNumber);
+    app->add_flag("--resume", *resume, "continue the checkpoint in --out");
+  }
+  // The flags as --set overrides, after the user's own.
+  CommonOptions Resolve(const CommonOptions& common, const std::string& stage) const {
+    CommonOptions resolved = common;
+    if (steps > 0) resolved.sets.push_back(stage + ".train.total_steps=" + std::to_string(steps));
+    if (seed >= 0) resolved.sets.push_back(stage + ".train.seed=" + std::to_string(seed));
+    return resolved;
+  }
+};
+
 void AddTrainLow(CLI::App& root, std::function<void()>* run) {
   auto* app =
       root.add_subcommand("train-low", "Stage I: train the wind-aware velocity controller (PPO)");
   static CommonOptions common;
   static TrainLowOptions options;
-  static int64_t steps = 0;
-  static int64_t seed = -1;
+  static TrainingFlags flags;
   app->add_option("--data", options.data_dir, "city folder")->required();
-  app->add_option("--steps", steps, "UAV transitions to train on (low.train.total_steps)")
-      ->check(CLI::PositiveNumber);
-  app->add_option("--seed", seed, "training seed (low.train.seed)")->check(CLI::NonNegativeNumber);
-  app->add_flag("--resume", options.resume, "continue the checkpoint in --out");
+  flags.Add(app, "low", "UAV transitions", &options.resume);
   AddCommonOptions(app, &common, "output folder (policy.bin, low.yaml, curve.csv, checkpoint.pt)");
   app->callback([run] {
     *run = [] {
-      CommonOptions resolved = common;
-      if (steps > 0) resolved.sets.push_back("low.train.total_steps=" + std::to_string(steps));
-      if (seed >= 0) resolved.sets.push_back("low.train.seed=" + std::to_string(seed));
+      CommonOptions resolved = flags.Resolve(common, "low");
       options.config = ResolveConfig(resolved, options.data_dir);
       options.out_dir = common.out;
       options.run = MakeRunInfo("train-low", resolved);
       InitTorchRuntime(common.threads);
-      TrainLowResult r = RunTrainLow(options);
-      std::printf("%s", r.summary.c_str());
+      std::printf("%s", RunTrainLow(options).summary.c_str());
+    };
+  });
+}
+
+void AddTrainHigh(CLI::App& root, std::function<void()>* run) {
+  auto* app = root.add_subcommand(
+      "train-high", "Stage II: train the sensing dispatcher (PPO) over a frozen Stage I");
+  static CommonOptions common;
+  static TrainHighOptions options;
+  static TrainingFlags flags;
+  app->add_option("--data", options.data_dir, "city folder")->required();
+  app->add_option("--low", options.low_dir, "the frozen velocity controller (a train-low folder)")
+      ->required();
+  app->add_option("--variant", options.variant,
+                  "tsrl (default), wo-sd (single-stage) or wo-sr (no shaping)");
+  flags.Add(app, "high", "dispatcher decisions", &options.resume);
+  AddCommonOptions(app, &common,
+                   "output folder (policy.bin, model.yaml, curve.csv, checkpoint.pt)");
+  app->callback([run] {
+    *run = [] {
+      CommonOptions resolved = flags.Resolve(common, "high");
+      options.config = ResolveConfig(resolved, options.data_dir);
+      options.out_dir = common.out;
+      options.run = MakeRunInfo("train-high", resolved);
+      InitTorchRuntime(common.threads);
+      std::printf("%s", RunTrainHigh(options).summary.c_str());
     };
   });
 }
@@ -200,6 +240,7 @@ int main(int argc, char** argv) {
   tsrl::cli::AddEval(app, &run);
 #ifdef TSRL_WITH_TORCH
   tsrl::cli::AddTrainLow(app, &run);
+  tsrl::cli::AddTrainHigh(app, &run);
 #endif
   tsrl::cli::AddConfig(app, &run);
   try {

@@ -93,7 +93,8 @@ weather:
     direction_step_deg: 8
 
 low:
-  plan_speed_fraction: 0.7   # the learned controller plans feasibility at 0.7 v_max
+  plan_speed_fraction: 0.7   # the learned controller plans feasibility at 0.7 v_max ...
+  plan_speed_mode: range     # ... for routes beyond v_max's full-battery range (fixed: for all)
   min_speed_fraction: 0.3    # and flies in [0.3, 1] v_max
   plan_ground_floor_fraction: 0.35  # into headwinds, legs are planned fast enough to keep 0.35 v_max
   safety_cap: true           # no faster than planned while the battery cannot pay for v_max
@@ -130,6 +131,32 @@ low:
     minibatches: 4
     epochs: 2                # see README: per-sample cost of a 256-wide MLP on one core
     ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+    clip_value: false
+    normalize_rewards: true
+high:                        # Stage II: the TSRL sensing dispatcher
+  embed: 128
+  hidden: 256
+  head_hidden: 128
+  heads: 4
+  train:
+    total_steps: 120000      # dispatcher decisions (--steps)
+    num_envs: 4
+    seed: 0                  # (--seed)
+    eval_every: 25           # updates between validations (model selection on val days)
+    val_days: 4
+    checkpoint_every: 25
+  ppo:
+    gamma: 0.99              # per macro step
+    gae_lambda: 0.95
+    clip: 0.2
+    lr: 3.0e-4
+    anneal_lr: true
+    rollout: 256
+    minibatches: 4
+    epochs: 4
+    ent_coef: 0.01
     vf_coef: 0.5
     max_grad_norm: 0.5
     clip_value: false

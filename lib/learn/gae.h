@@ -21,6 +21,9 @@ struct GaeInput {
   std::vector<float> rewards, values, next_values;
   std::vector<uint8_t> terminal;
   std::vector<int> next_index;
+  // Optional per-row discount to the next state, replacing gamma (a macro transition that spans
+  // several macro steps without a decision is discounted gamma^steps).
+  std::vector<float> discounts;
 };
 
 void ComputeGae(const GaeInput& in, double gamma, double lambda, std::vector<float>* advantages,

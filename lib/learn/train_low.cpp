@@ -20,6 +20,7 @@
 #include "learn/gae.h"
 #include "learn/low_policy.h"
 #include "learn/ppo.h"
+#include "learn/training_log.h"
 
 namespace tsrl {
 
@@ -182,7 +183,12 @@ class LowTrainer {
         ppo_(opt.config.low.ppo, policy_->parameters(), opt.config.low.train.seed),
         norm_(kF),
         scaler_(opt.config.low.train.num_envs * opt.config.uav.count, opt.config.low.ppo.gamma),
-        rng_(DeriveSeed(opt.config.low.train.seed, {HashString("train-low")})) {
+        rng_(DeriveSeed(opt.config.low.train.seed, {HashString("train-low")})),
+        curve_(JoinPath(opt.out_dir, "curve.csv"),
+               std::vector<std::string>(std::begin(kLowCurveColumns), std::end(kLowCurveColumns))),
+        val_(JoinPath(opt.out_dir, "val.csv"),
+             {"update", "step", "low_return", "profit", "energy_kwh", "orders_on_time",
+              "orders_done", "forced_returns", "best"}) {
     train_days_ = source_.Days(DaySplit::kTrain);
     val_days_ = source_.Days(DaySplit::kVal, config_.low.train.val_days);
     if (train_days_.empty()) throw UsageError(opt.data_dir + " has no train days");
@@ -226,15 +232,12 @@ class LowTrainer {
   std::vector<double> flight_return_;  // per agent, raw, for episode_return
 
   // Counters and statistics (checkpointed where they matter).
-  int64_t steps_ = 0;
-  int updates_ = 0;
-  double best_score_ = -1e300;
-  int best_update_ = -1;
+  TrainingProgress progress_;
   double sum_energy_j_ = 0, sum_km_ = 0;
   int deliveries_ = 0, late_deliveries_ = 0;
   double returns_sum_ = 0;
   int returns_n_ = 0;
-  std::vector<std::string> curve_rows_, val_rows_;
+  TrainingTable curve_, val_;
 };
 
 void LowTrainer::SetUpEnvs() {
@@ -376,7 +379,7 @@ int LowTrainer::CollectRollout() {
         flight_return_[agent] = 0;
       }
     }
-    steps_ += rows;
+    progress_.steps += rows;
     // Days that ended: bootstrap the flights still in the air, start a new day.
     for (size_t e = 0; e < envs_.size(); ++e) {
       if (!envs_[e].env->done()) continue;
@@ -418,7 +421,7 @@ PpoStats LowTrainer::Update(int rows) {
     }
     ComputeGae(in, config_.low.ppo.gamma, config_.low.ppo.gae_lambda, adv, ret);
   };
-  double progress = double(steps_) / double(config_.low.train.total_steps);
+  double progress = double(progress_.steps) / double(config_.low.train.total_steps);
   return ppo_.Update(rows, evaluate, advantages, progress);
 }
 
@@ -439,50 +442,25 @@ void LowTrainer::SyncActor() {
 void LowTrainer::SaveCheckpoint() {
   CheckpointWriter ck;
   ck.Module("policy", *policy_);
-  ck.Optimizer("optimizer", ppo_.optimizer());
   ck.Normalizer("obs_norm", norm_);
   ck.Normalizer("reward_norm", scaler_.stats());
-  ck.RngState("rng", rng_);
-  ck.RngState("shuffle_rng", ppo_.shuffle_rng());
-  ck.Int("steps", steps_);
-  ck.Int("updates", updates_);
-  ck.Double("best_score", best_score_);
-  ck.Int("best_update", best_update_);
+  SaveTrainingState(&ck, ppo_, rng_, progress_);
   ck.Save(JoinPath(opt_.out_dir, "checkpoint.pt"));
 }
 
 void LowTrainer::LoadCheckpoint() {
   CheckpointReader ck(JoinPath(opt_.out_dir, "checkpoint.pt"));
   ck.Module("policy", *policy_);
-  ck.Optimizer("optimizer", &ppo_.optimizer());
   ck.Normalizer("obs_norm", &norm_);
   ck.Normalizer("reward_norm", &scaler_.stats());
-  ck.RngState("rng", &rng_);
-  ck.RngState("shuffle_rng", &ppo_.shuffle_rng());
-  steps_ = ck.Int("steps");
-  updates_ = static_cast<int>(ck.Int("updates"));
-  best_score_ = ck.Double("best_score");
-  best_update_ = static_cast<int>(ck.Int("best_update"));
-  // The curve and validation history so far.
-  for (auto [file, rows] :
-       {std::pair{"curve.csv", &curve_rows_}, std::pair{"val.csv", &val_rows_}}) {
-    std::string path = JoinPath(opt_.out_dir, file);
-    if (!FileExists(path)) continue;
-    auto lines = Split(ReadFile(path), '\n');
-    for (size_t k = 1; k < lines.size(); ++k)
-      if (!lines[k].empty()) rows->push_back(lines[k] + "\n");
-  }
+  LoadTrainingState(&ck, &ppo_, &rng_, &progress_);
+  curve_.Reload();
+  val_.Reload();
 }
 
 void LowTrainer::WriteCurve() {
-  std::string out =
-      CsvHeader(std::vector<std::string>(std::begin(kLowCurveColumns), std::end(kLowCurveColumns)));
-  for (const auto& r : curve_rows_) out += r;
-  WriteFileAtomically(JoinPath(opt_.out_dir, "curve.csv"), out);
-  std::string val = CsvHeader({"update", "step", "low_return", "profit", "energy_kwh",
-                               "orders_on_time", "orders_done", "forced_returns", "best"});
-  for (const auto& r : val_rows_) val += r;
-  WriteFileAtomically(JoinPath(opt_.out_dir, "val.csv"), val);
+  curve_.Write();
+  val_.Write();
 }
 
 TrainLowResult LowTrainer::Run() {
@@ -500,7 +478,7 @@ TrainLowResult LowTrainer::Run() {
     LoadCheckpoint();
     resumed = true;
     std::fprintf(stderr, "train-low: resuming at step %lld (update %d)\n",
-                 static_cast<long long>(steps_), updates_);
+                 static_cast<long long>(progress_.steps), progress_.updates);
   }
   SyncActor();
   SetUpEnvs();
@@ -510,71 +488,71 @@ TrainLowResult LowTrainer::Run() {
   // The max-speed reference on the validation days, for the summary.
   ValScore reference = Validate(source_, val_days_, config_, nullptr);
   Progress progress("train-low", config_.low.train.total_steps, "steps");
-  progress.Set(steps_);
+  progress.Set(progress_.steps);
   auto window_start = std::chrono::steady_clock::now();
-  int64_t window_steps = steps_;
-  const int64_t first_step = steps_;
-  while (steps_ < config_.low.train.total_steps) {
+  int64_t window_steps = progress_.steps;
+  const int64_t first_step = progress_.steps;
+  while (progress_.steps < config_.low.train.total_steps) {
     int rows = CollectRollout();
     PpoStats st = Update(rows);
-    ++updates_;
+    ++progress_.updates;
     SyncActor();
     auto now = std::chrono::steady_clock::now();
     double secs = std::chrono::duration<double>(now - window_start).count();
-    double sps = secs > 0 ? double(steps_ - window_steps) / secs : 0;
+    double sps = secs > 0 ? double(progress_.steps - window_steps) / secs : 0;
     window_start = now;
-    window_steps = steps_;
+    window_steps = progress_.steps;
     double episode_return = returns_n_ ? returns_sum_ / returns_n_ : 0;
     double energy_per_km = sum_km_ > 0 ? sum_energy_j_ / sum_km_ : 0;
-    curve_rows_.push_back(CsvLine()
-                              .Add(steps_)
-                              .AddFixed(episode_return, 4)
-                              .AddFixed(st.policy_loss, 6)
-                              .AddFixed(st.value_loss, 6)
-                              .AddFixed(st.entropy, 6)
-                              .AddFixed(st.approx_kl, 7)
-                              .AddFixed(st.clipfrac, 5)
-                              .AddFixed(st.explained_var, 5)
-                              .AddFixed(energy_per_km, 2)
-                              .AddFixed(deliveries_ ? double(late_deliveries_) / deliveries_ : 0, 5)
-                              .AddFixed(sps, 1)
-                              .Finish());
+    curve_.Append(CsvLine()
+                      .Add(progress_.steps)
+                      .AddFixed(episode_return, 4)
+                      .AddFixed(st.policy_loss, 6)
+                      .AddFixed(st.value_loss, 6)
+                      .AddFixed(st.entropy, 6)
+                      .AddFixed(st.approx_kl, 7)
+                      .AddFixed(st.clipfrac, 5)
+                      .AddFixed(st.explained_var, 5)
+                      .AddFixed(energy_per_km, 2)
+                      .AddFixed(deliveries_ ? double(late_deliveries_) / deliveries_ : 0, 5)
+                      .AddFixed(sps, 1)
+                      .Finish());
     returns_sum_ = 0;
     returns_n_ = 0;
     sum_energy_j_ = sum_km_ = 0;
     deliveries_ = late_deliveries_ = 0;
-    progress.Set(steps_);
+    progress.Set(progress_.steps);
     char note[160];
     std::snprintf(note, sizeof note, "flight return %.2f  J/m %.1f  %.0f transitions/s",
                   episode_return, energy_per_km / 1000, sps);
     progress.SetNote(note);
 
-    const bool last = steps_ >= config_.low.train.total_steps;
-    if (updates_ % config_.low.train.eval_every == 0 || last) {
+    const bool last = progress_.steps >= config_.low.train.total_steps;
+    if (progress_.updates % config_.low.train.eval_every == 0 || last) {
       ValScore v = Validate(source_, val_days_, config_, actor_.get());
-      bool best = v.low_return > best_score_;
+      bool best = v.low_return > progress_.best_score;
       if (best) {
-        best_score_ = v.low_return;
-        best_update_ = updates_;
+        progress_.best_score = v.low_return;
+        progress_.best_update = progress_.updates;
         ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
         WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
-                          "selected_update: " + std::to_string(updates_) +
-                              "\nselected_step: " + std::to_string(steps_) +
+                          "selected_update: " + std::to_string(progress_.updates) +
+                              "\nselected_step: " + std::to_string(progress_.steps) +
                               "\nval_low_return: " + FormatDouble(v.low_return) + "\n");
       }
-      val_rows_.push_back(CsvLine()
-                              .Add(updates_)
-                              .Add(steps_)
-                              .AddFixed(v.low_return, 3)
-                              .AddFixed(v.profit, 2)
-                              .AddFixed(v.energy_kwh, 3)
-                              .AddFixed(v.orders_on_time, 2)
-                              .AddFixed(v.orders_done, 2)
-                              .AddFixed(v.forced, 2)
-                              .Add(best ? 1 : 0)
-                              .Finish());
+      val_.Append(CsvLine()
+                      .Add(progress_.updates)
+                      .Add(progress_.steps)
+                      .AddFixed(v.low_return, 3)
+                      .AddFixed(v.profit, 2)
+                      .AddFixed(v.energy_kwh, 3)
+                      .AddFixed(v.orders_on_time, 2)
+                      .AddFixed(v.orders_done, 2)
+                      .AddFixed(v.forced, 2)
+                      .Add(best ? 1 : 0)
+                      .Finish());
     }
-    if (updates_ % config_.low.train.checkpoint_every == 0 || last) {
+    if (progress_.updates % config_.low.train.checkpoint_every == 0 || last) {
       WriteCurve();
       SaveCheckpoint();
     }
@@ -586,19 +564,20 @@ TrainLowResult LowTrainer::Run() {
           JoinPath(opt_.out_dir, "policy.bin"))) {  // resumed after the budget: keep the last
     ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
     WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
-                      "selected_update: " + std::to_string(updates_) + "\n");
+                      "selected_update: " + std::to_string(progress_.updates) + "\n");
   }
   LowModel best = LowModel::Load(opt_.out_dir);
   ValScore learned = Validate(source_, val_days_, config_, &best);
 
   TrainLowResult result;
-  result.steps = steps_;
-  result.updates = updates_;
+  result.steps = progress_.steps;
+  result.updates = progress_.updates;
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  result.samples_per_s = result.seconds > 0 ? double(steps_ - first_step) / result.seconds : 0;
-  result.best_val_score = best_score_;
-  result.best_update = best_update_;
+  result.samples_per_s =
+      result.seconds > 0 ? double(progress_.steps - first_step) / result.seconds : 0;
+  result.best_val_score = progress_.best_score;
+  result.best_update = progress_.best_update;
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "train-low: %lld UAV transitions, %d updates in %.0f s (%.0f transitions/s)%s; "
@@ -609,18 +588,19 @@ TrainLowResult LowTrainer::Run() {
                 "  orders delivered / day              %10.1f %10.1f\n"
                 "  forced returns / day                %10.1f %10.1f\n"
                 "  profit J (cents/day)                %10.0f %10.0f\n",
-                static_cast<long long>(steps_), updates_, result.seconds, result.samples_per_s,
-                resumed ? " (resumed)" : "", best_update_, val_days_.size(),
-                config_.low.train.dispatcher.c_str(), reference.energy_kwh, learned.energy_kwh,
+                static_cast<long long>(progress_.steps), progress_.updates, result.seconds,
+                result.samples_per_s, resumed ? " (resumed)" : "", progress_.best_update,
+                val_days_.size(), config_.low.train.dispatcher.c_str(), reference.energy_kwh,
+                learned.energy_kwh,
                 100 * (learned.energy_kwh / std::max(1e-9, reference.energy_kwh) - 1),
                 reference.orders_on_time, learned.orders_on_time,
                 100 * (learned.orders_on_time / std::max(1e-9, reference.orders_on_time) - 1),
                 reference.orders_done, learned.orders_done, reference.forced, learned.forced,
                 reference.profit, learned.profit);
   result.summary = buf;
-  folder.Complete({{"steps", std::to_string(steps_)},
-                   {"updates", std::to_string(updates_)},
-                   {"best_update", std::to_string(best_update_)},
+  folder.Complete({{"steps", std::to_string(progress_.steps)},
+                   {"updates", std::to_string(progress_.updates)},
+                   {"best_update", std::to_string(progress_.best_update)},
                    {"seconds", FormatFixed(result.seconds, 1)}});
   return result;
 }

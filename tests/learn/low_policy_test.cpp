@@ -184,7 +184,7 @@ TEST(PpoLearns, ToPaceItselfToATargetUnderAnEnergyPrice) {
     };
     AdvantageFn advantages = [&](const std::vector<float>& values, std::vector<float>* adv,
                                  std::vector<float>* ret) {
-      GaeInput in{rew, values, std::vector<float>(n, 0.f), term, next};
+      GaeInput in{rew, values, std::vector<float>(n, 0.f), term, next, {}};
       // Rows still open at the boundary bootstrap from their own value (a fair approximation).
       for (int i = 0; i < n; ++i)
         if (!term[i] && next[i] < 0) in.next_values[i] = values[i];

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -11,8 +12,13 @@
 
 #include "core/config/config.h"
 #include "core/data/preprocess.h"
+#include "core/infer/low_model.h"
+#include "core/infer/weights.h"
+#include "core/sim/observation.h"
+#include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/progress.h"
+#include "core/util/rng.h"
 #include "core/util/strings.h"
 #include "core/weather/fetch.h"
 
@@ -79,6 +85,73 @@ void MakeSyntheticCity(const std::string& dir, int days, const std::string& pres
   weather.config = LoadConfigOver(dir + "/config.yaml", {}, {});
   weather.run.command = "fetch-weather";
   RunFetchWeather(weather);
+}
+
+namespace {
+
+void PutRandomLinear(WeightFile* w, Rng* rng, const std::string& name, int out, int in) {
+  std::vector<float> weight(size_t(out) * in), bias(out);
+  const double scale = 1.0 / std::sqrt(double(in));
+  for (auto& x : weight) x = static_cast<float>(rng->Normal() * scale);
+  for (auto& x : bias) x = static_cast<float>(rng->Normal() * 0.01);
+  w->Put(name + ".weight", {out, in}, weight);
+  w->Put(name + ".bias", {out}, bias);
+}
+
+void PutIdentityNorm(WeightFile* w, const std::string& name, int dims) {
+  w->Put(name + ".mean", {dims}, std::vector<float>(dims, 0.f));
+  w->Put(name + ".var", {dims}, std::vector<float>(dims, 1.f));
+  w->Put(name + ".count", {1}, {1.f});
+}
+
+}  // namespace
+
+void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
+                       const std::string& variant, uint64_t seed) {
+  Rng rng(seed);
+  constexpr int kF = SpeedObservation::kFeatures;
+  EnsureDirectory(low_dir);
+  WeightFile low;
+  PutRandomLinear(&low, &rng, "actor.0", 64, kF);
+  PutRandomLinear(&low, &rng, "actor.1", 64, 64);
+  PutRandomLinear(&low, &rng, "actor.2", 1, 64);
+  low.Put("log_std", {1}, {-1.f});
+  low.Put("obs_mean", {kF}, std::vector<float>(kF, 0.f));
+  low.Put("obs_var", {kF}, std::vector<float>(kF, 1.f));
+  low.Put("obs_count", {1}, {1.f});
+  low.Save(low_dir + "/policy.bin");
+  WriteLowModelInfo(low_dir + "/low.yaml", {kF, 64, 0.3, 0.7, true}, "");
+
+  EnsureDirectory(model_dir);
+  constexpr int kFu = DispatchObservation::kUavFeatures, kFz = DispatchObservation::kTaskFeatures,
+                kFg = DispatchObservation::kGlobalFeatures;
+  const int e = 32, h = 64, hh = 32;
+  WeightFile w;
+  PutRandomLinear(&w, &rng, "uav_enc.0", h, kFu + kFg);
+  PutRandomLinear(&w, &rng, "uav_enc.1", e, h);
+  PutRandomLinear(&w, &rng, "task_enc.0", h, kFz + kFg);
+  PutRandomLinear(&w, &rng, "task_enc.1", e, h);
+  for (const char* n : {"attn_q.0", "attn_k.0", "attn_v.0", "attn_o.0"})
+    PutRandomLinear(&w, &rng, n, e, e);
+  PutRandomLinear(&w, &rng, "fuse.0", e, 2 * e);
+  PutRandomLinear(&w, &rng, "uav_head.0", hh, 2 * e + kFg);
+  PutRandomLinear(&w, &rng, "uav_head.1", 1, hh);
+  PutRandomLinear(&w, &rng, "task_head.0", hh, 3 * e + 1);
+  PutRandomLinear(&w, &rng, "task_head.1", 1, hh);
+  PutRandomLinear(&w, &rng, "critic.0", hh, 2 * e + kFg);
+  PutRandomLinear(&w, &rng, "critic.1", 1, hh);
+  std::vector<float> null_key(e);
+  for (auto& x : null_key) x = static_cast<float>(rng.Normal() * 0.1);
+  w.Put("null_key", {e}, null_key);
+  PutIdentityNorm(&w, "norm_uav", kFu);
+  PutIdentityNorm(&w, "norm_task", kFz);
+  PutIdentityNorm(&w, "norm_global", kFg);
+  w.Save(model_dir + "/policy.bin");
+  WriteText(model_dir + "/model.yaml",
+            std::string("method: \"") + (variant == "wo-sd" ? "w/o SD" : "TSRL") +
+                "\"\ndispatcher: " + variant + "\nspeed: learned\nlow_dir: \"" + low_dir +
+                "\"\nbaseline: false\nembed: 32\nhidden: 64\n"
+                "head_hidden: 32\nheads: 4\n");
 }
 
 CommandResult RunTsrl(const std::vector<std::string>& args) {

@@ -2,6 +2,7 @@
 // Helpers shared by the test binaries: temporary folders, the shared real-data folder, fixture
 // files, and running the built `tsrl` binary.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,12 @@ std::vector<std::vector<std::string>> ReadCsvRows(const std::string& path);  // 
 // preset's start date, quietly. `preset` is an embedded preset name.
 void MakeSyntheticCity(const std::string& dir, int days, const std::string& preset = "hangzhou",
                        std::vector<std::string> sets = {});
+
+// Writes a randomly initialised velocity controller (train-low layout) into low_dir and a TSRL
+// dispatcher (train-high layout, `variant` tsrl or wo-sd) into model_dir, torch-free, so tests of
+// the core library can fly every registered method.
+void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
+                       const std::string& variant, uint64_t seed);
 
 struct CommandResult {
   int exit_code = -1;

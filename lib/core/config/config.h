@@ -155,8 +155,14 @@ struct LowTrainConfig {
   double init_log_std = 0;
 };
 
+// How the learned controller's routes are costed: `fixed` plans every route at
+// plan_speed_fraction (SPEC 3.5 literally); `range` plans routes a full battery covers at v_max
+// at v_max, and only longer ones at plan_speed_fraction.
+enum class PlanSpeedMode { kFixed, kRange };
+
 struct LowConfig {
   double plan_speed_fraction = 0, min_speed_fraction = 0;
+  PlanSpeedMode plan_speed_mode = PlanSpeedMode::kRange;
   double fixed_speed_fraction =
       0;  // the `fixed` speed controller's airspeed (and planning) fraction
   double plan_ground_floor_fraction = 0;  // legs are planned fast enough to keep this ground speed
@@ -165,6 +171,20 @@ struct LowConfig {
   int hidden = 0;
   LowRewardConfig reward;
   LowTrainConfig train;
+  PpoConfig ppo;
+};
+
+struct HighTrainConfig {
+  int64_t total_steps = 0;  // macro decisions
+  int num_envs = 0;
+  uint64_t seed = 0;
+  int eval_every = 0, val_days = 0, checkpoint_every = 0;
+};
+
+// Stage II: the TSRL dispatcher (SPEC 4-5).
+struct HighConfig {
+  int embed = 0, hidden = 0, head_hidden = 0, heads = 0;
+  HighTrainConfig train;
   PpoConfig ppo;
 };
 
@@ -182,6 +202,7 @@ struct Config {
   RewardConfig reward;
   WeatherConfig weather;
   LowConfig low;
+  HighConfig high;
 };
 
 // Where the values of one load came from, for provenance.

@@ -419,6 +419,11 @@ const std::vector<Field>& Schema() {
                 "learned controller: planning airspeed / v_max for feasibility"),
            Real(TSRL_KEY(low.min_speed_fraction), 0, 1,
                 "learned controller: lowest airspeed / v_max"),
+           Choice<PlanSpeedMode>(
+               TSRL_KEY(low.plan_speed_mode),
+               {{"range", PlanSpeedMode::kRange}, {"fixed", PlanSpeedMode::kFixed}},
+               "range: routes a full battery covers at v_max are planned at v_max; fixed: all at "
+               "plan_speed_fraction"),
            Real(TSRL_KEY(low.plan_ground_floor_fraction), 0, 1,
                 "planning raises the airspeed into headwinds to keep this ground speed / v_max"),
            Flag(
@@ -452,7 +457,22 @@ const std::vector<Field>& Schema() {
            Int(TSRL_KEY(low.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
            Real(TSRL_KEY(low.train.init_log_std), -10, 5, "initial log std of the Gaussian policy"),
        },
-       PpoFields("low.ppo", [](Config& c) -> PpoConfig& { return c.low.ppo; })});
+       PpoFields("low.ppo", [](Config& c) -> PpoConfig& { return c.low.ppo; }),
+       {
+           Int(TSRL_KEY(high.embed), 8, 4096, "embedding width of the dispatcher's encoders"),
+           Int(TSRL_KEY(high.hidden), 8, 4096, "hidden width of the encoders"),
+           Int(TSRL_KEY(high.head_hidden), 8, 4096, "hidden width of the heads and the critic"),
+           Int(TSRL_KEY(high.heads), 1, 64, "attention heads (must divide embed)"),
+           Int(TSRL_KEY(high.train.total_steps), 1, 1e12,
+               "dispatcher decisions to train on (--steps)"),
+           Int(TSRL_KEY(high.train.num_envs), 1, 256, "environments stepped together"),
+           Seed(TSRL_KEY(high.train.seed), "training seed (--seed)"),
+           Int(TSRL_KEY(high.train.eval_every), 1, 1e9,
+               "updates between validations (model selection)"),
+           Int(TSRL_KEY(high.train.val_days), 1, 1000, "validation days used for model selection"),
+           Int(TSRL_KEY(high.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
+       },
+       PpoFields("high.ppo", [](Config& c) -> PpoConfig& { return c.high.ppo; })});
   return fields;
 }
 
@@ -609,6 +629,7 @@ void Validate(const Config& c) {
             "coverage.levels[" + std::to_string(k) + "] block " + names[d] + " " +
                 std::to_string(c.coverage.levels[k][d]) + " does not divide " + names[d] + " " +
                 std::to_string(dims[d]));
+  Check(c.high.embed % c.high.heads == 0, "high.heads must divide high.embed");
   Check(c.coverage.levels[0] == (std::array<int, 3>{1, 1, 1}),
         "coverage.levels[0] must be the finest level [1, 1, 1]");
 }

@@ -87,6 +87,7 @@ EvalResult RunEval(const EvalOptions& opt) {
     const MethodSpec& spec = FindMethod(name);
     MethodRun m{spec.name, spec.dispatcher, spec.speed, spec.baseline, {}};
     m.context.low_dir = opt.low_dir;
+    m.context.sample = opt.sample;
     methods.push_back(m);
   }
   if (!opt.model_dir.empty()) {
@@ -94,6 +95,7 @@ EvalResult RunEval(const EvalOptions& opt) {
     MethodRun m{info.method, info.dispatcher, info.speed, info.baseline, {}};
     m.context.model_dir = opt.model_dir;
     m.context.low_dir = opt.low_dir.empty() ? info.low_dir : opt.low_dir;
+    m.context.sample = opt.sample;
     methods.push_back(m);
   }
   if (!opt.speeds.empty()) {

@@ -4,6 +4,7 @@
 #include <mutex>
 
 #include "core/policy/heuristics.h"
+#include "core/policy/learned_dispatch.h"
 #include "core/util/error.h"
 #include "core/util/strings.h"
 
@@ -22,6 +23,7 @@ Registry& Get() {
   static Registry* registry = [] {
     auto* r = new Registry;
     RegisterHeuristics(&r->dispatchers, &r->speeds, &r->methods);
+    RegisterLearnedDispatchers(&r->dispatchers, &r->methods);
     return r;
   }();
   return *registry;

@@ -18,6 +18,7 @@ struct ComponentContext {
   const Config* config = nullptr;
   std::string model_dir;  // a trained dispatcher (eval --model)
   std::string low_dir;    // a trained velocity controller (eval --low)
+  bool sample = false;    // learned dispatchers sample instead of taking the argmax
 };
 
 using DispatcherFactory = std::function<std::unique_ptr<Dispatcher>(const ComponentContext&)>;

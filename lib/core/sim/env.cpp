@@ -77,8 +77,10 @@ SensingEnv::SensingEnv(const Config& config)
   for (auto& plan : plans_) {
     plan.points.resize(max_route + 1);
     plan.leg_length.resize(max_route + 1);
-    plan.leg_energy.resize(max_route + 1);
-    plan.depart_time.resize(max_route + 1);
+    for (int f = 0; f < 2; ++f) {
+      plan.leg_energy[f].resize(max_route + 1);
+      plan.depart_time[f].resize(max_route + 1);
+    }
   }
   tasks_.resize(config.sensing.count);
   depot_insertions_.resize(config.sensing.count);
@@ -88,6 +90,8 @@ SensingEnv::SensingEnv(const Config& config)
 void SensingEnv::set_planning_airspeed(double airspeed_mpm) {
   plan_airspeed_ = std::clamp(airspeed_mpm, 1e-6, v_max_);
   plan_air_power_ = energy_.AirPower(plan_airspeed_);
+  vmax_air_power_ = energy_.AirPower(v_max_);
+  two_speed_plan_ = config_.low.plan_speed_mode == PlanSpeedMode::kRange && plan_airspeed_ < v_max_;
 }
 
 void SensingEnv::Reset(const DayScenario& day) {
@@ -174,6 +178,12 @@ LegCost SensingEnv::PlanLeg(Vec2 from, Vec2 to) const {
   return PlanLeg(d, d.Norm());
 }
 
+LegCost SensingEnv::FastLeg(Vec2 d, double len) const {
+  return EstimateLegVector(energy_.ground_coef(), d, len, wind_mpm(), v_max_, vmax_air_power_);
+}
+
+// The least energy home: at the planning airspeed (a UAV short of energy flies home slowly, and
+// the safety cap keeps the learned controller to that).
 double SensingEnv::DirectReturnEnergy(Vec2 from) const { return PlanLeg(from, {0, 0}).energy_j; }
 
 double SensingEnv::MarginAtMaxJ(int i) const {
@@ -190,9 +200,15 @@ double SensingEnv::MarginAtMaxJ(int i) const {
 double SensingEnv::PlannedMarginJ(int i) const {
   const Uav& u = uavs_[i];
   if (u.route.empty()) return 0;
-  double energy = PlanLeg(u.pos, u.route.front().pos).energy_j;
-  for (size_t k = 1; k < u.route.size(); ++k)
-    energy += PlanLeg(u.route[k - 1].pos, u.route[k].pos).energy_j;
+  double slow = 0, fast = 0;
+  for (size_t k = 0; k < u.route.size(); ++k) {
+    Vec2 from = k == 0 ? u.pos : u.route[k - 1].pos;
+    Vec2 d = u.route[k].pos - from;
+    double len = d.Norm();
+    slow += PlanLeg(d, len).energy_j;
+    if (two_speed_plan_) fast += FastLeg(d, len).energy_j;
+  }
+  double energy = two_speed_plan_ && PlansFast(fast) ? fast : slow;
   // A leg the wind blocks costs "everything": report a full battery short, not -infinity.
   return std::max(u.battery_j - reserve_j_ - energy, -capacity_j_);
 }
@@ -221,25 +237,29 @@ void SensingEnv::PlanRoute(int i, RoutePlan* plan) const {
   plan->num_points = n;
   const bool hovering = u.hover_left > 0;
   plan->first_insert = hovering ? 1 : 0;
-  double t = now_, energy = 0, length = 0;
-  plan->depart_time[0] = t;
+  double t[2] = {now_, now_}, energy[2] = {0, 0}, length = 0;
+  plan->depart_time[0][0] = plan->depart_time[1][0] = now_;
+  const int plans = two_speed_plan_ ? 2 : 1;
   for (int k = 0; k + 1 < n; ++k) {
-    LegCost leg = PlanLeg(plan->points[k], plan->points[k + 1]);
-    double len = Distance(plan->points[k], plan->points[k + 1]);
+    Vec2 d = plan->points[k + 1] - plan->points[k];
+    double len = d.Norm();
     plan->leg_length[k] = len;
-    plan->leg_energy[k] = leg.energy_j;
-    energy += leg.energy_j;
     length += len;
-    t += leg.time_min;
     // Hover at a sensing waypoint before leaving it.
-    if (!u.route.empty() && u.route[k].kind == WaypointKind::kSensing) {
-      double minutes = (k == 0 && hovering) ? u.hover_left : hover_min_;
-      t += minutes;
-      energy += hover_power * minutes;
+    double hover_minutes = 0;
+    if (!u.route.empty() && u.route[k].kind == WaypointKind::kSensing)
+      hover_minutes = (k == 0 && hovering) ? u.hover_left : hover_min_;
+    for (int f = 0; f < plans; ++f) {
+      LegCost leg = f == 0 ? PlanLeg(d, len) : FastLeg(d, len);
+      plan->leg_energy[f][k] = leg.energy_j;
+      energy[f] += leg.energy_j + hover_power * hover_minutes;
+      t[f] += leg.time_min + hover_minutes;
+      plan->depart_time[f][k + 1] = t[f];
     }
-    plan->depart_time[k + 1] = t;
   }
-  plan->total_energy = energy;
+  plan->total[0] = energy[0];
+  plan->total[1] = plans == 2 ? energy[1] : energy[0];
+  plan->chosen = plans == 2 && PlansFast(energy[1]) ? 1 : 0;
   plan->total_length = length;
   plan->hover_energy = hover_power * hover_min_;
 }
@@ -267,11 +287,20 @@ bool SensingEnv::EvaluateInsertion(int i, const RoutePlan& plan, int j, int* pos
   *position = best;
   *added = best_added;
   if (best < 0) return false;
-  LegCost in = PlanLeg(target - plan.points[best], best_in);
-  LegCost out = PlanLeg(plan.points[best + 1] - target, best_out);
-  double energy =
-      plan.total_energy - plan.leg_energy[best] + in.energy_j + out.energy_j + plan.hover_energy;
-  double arrival = plan.depart_time[best] + in.time_min;
+  const Vec2 d_in = target - plan.points[best], d_out = plan.points[best + 1] - target;
+  auto cost_with = [&](int f, double* arrival) {
+    LegCost in = f == 0 ? PlanLeg(d_in, best_in) : FastLeg(d_in, best_in);
+    LegCost out = f == 0 ? PlanLeg(d_out, best_out) : FastLeg(d_out, best_out);
+    *arrival = plan.depart_time[f][best] + in.time_min;
+    return plan.total[f] - plan.leg_energy[f][best] + in.energy_j + out.energy_j +
+           plan.hover_energy;
+  };
+  double arrival;
+  double energy = cost_with(0, &arrival);
+  if (two_speed_plan_) {
+    double fast_arrival, fast = cost_with(1, &fast_arrival);
+    if (PlansFast(fast)) energy = fast, arrival = fast_arrival;
+  }
   return energy + reserve_j_ <= uavs_[i].battery_j && arrival < task.window_end;
 }
 
@@ -311,8 +340,12 @@ void SensingEnv::BuildDispatchObservation(DispatchObservation* obs) {
       if (!obs->task_mask[j]) continue;
       const Vec2 t = day_->tasks[j].pos;
       const double d = t.Norm();
-      LegCost out = PlanLeg(t, d);
-      LegCost back = PlanLeg(t * -1.0, d);
+      LegCost out = PlanLeg(t, d), back = PlanLeg(t * -1.0, d);
+      if (two_speed_plan_) {
+        LegCost fast_out = FastLeg(t, d), fast_back = FastLeg(t * -1.0, d);
+        if (PlansFast(fast_out.energy_j + fast_back.energy_j + hover))
+          out = fast_out, back = fast_back;
+      }
       depot_insertions_[j] = {d, out.energy_j + back.energy_j + hover, now_ + out.time_min};
     }
     depot_costed = true;
@@ -393,7 +426,7 @@ void SensingEnv::BuildDispatchObservation(DispatchObservation* obs) {
     int queued = 0;
     for (const auto& w : u.route) queued += w.kind == WaypointKind::kSensing;
     f[15] = static_cast<float>(queued / 5.0);
-    double route_energy = u.route.empty() ? 0.0 : plan.total_energy;
+    double route_energy = u.route.empty() ? 0.0 : plan.total[plan.chosen];
     f[16] = Clip((u.battery_j - reserve_j_ - route_energy) / capacity_j_, -1, 1);
   }
   plan_version_ = state_version_;
@@ -784,7 +817,13 @@ void SensingEnv::ReleaseOrders(double t) {
 double SensingEnv::TripEnergy(int o) {
   if (trip_energy_step_[o] != step_) {
     const Vec2 dest = day_->orders[o].pos;
-    trip_energy_[o] = PlanLeg({0, 0}, dest).energy_j + PlanLeg(dest, {0, 0}).energy_j;
+    const double len = dest.Norm();
+    double energy = PlanLeg(dest, len).energy_j + PlanLeg(dest * -1.0, len).energy_j;
+    if (two_speed_plan_) {
+      double fast = FastLeg(dest, len).energy_j + FastLeg(dest * -1.0, len).energy_j;
+      if (PlansFast(fast)) energy = fast;
+    }
+    trip_energy_[o] = energy;
     trip_energy_step_[o] = step_;
   }
   return trip_energy_[o];

@@ -155,8 +155,19 @@ class SensingEnv {
   // airspeed under the current wind. Into a headwind that would hold the UAV below
   // low.plan_ground_floor_fraction x v_max, the leg is planned at the airspeed that keeps that
   // ground speed (at most v_max), since the controller can fly faster where it must.
+  //
+  // With low.plan_speed_mode = range (the default), a route a full battery could fly at v_max
+  // is planned at v_max and only longer routes at the planning airspeed: the slower plan is for
+  // trips v_max can never make, not a reason to leave under-charged on ordinary ones. The
+  // forced-return check always uses the planning airspeed: the least energy that gets it home.
   LegCost PlanLeg(Vec2 from, Vec2 to) const;
   LegCost PlanLeg(Vec2 delta, double length) const;
+  // One leg at v_max (the fast plan).
+  LegCost FastLeg(Vec2 delta, double length) const;
+  // Which plan a route with this energy at v_max gets.
+  bool PlansFast(double energy_at_max) const {
+    return two_speed_plan_ && energy_at_max + reserve_j_ <= capacity_j_;
+  }
   double DirectReturnEnergy(Vec2 from) const;
   // Battery left above the reserve after flying UAV i's remaining route as planned (J); negative
   // when it is behind its plan (at least -capacity, also when the wind blocks a leg). 0 when
@@ -195,11 +206,15 @@ class SensingEnv {
   struct RoutePlan {
     int num_points = 0;
     int first_insert = 0;  // insertion positions start here (after a task being hovered)
-    double total_energy = 0, total_length = 0;
+    double total_length = 0;
     std::vector<Vec2> points;
-    std::vector<double> leg_length, leg_energy;  // points[k] -> points[k+1]
-    std::vector<double> depart_time;             // leaving points[k]
-    double hover_energy = 0;                     // of one sensing stop under the current wind
+    std::vector<double> leg_length;
+    // Per plan (0 = planning airspeed, 1 = v_max): leg energies points[k] -> points[k+1], the
+    // time of leaving points[k], the total.
+    std::vector<double> leg_energy[2], depart_time[2];
+    double total[2] = {0, 0};
+    double hover_energy = 0;  // of one sensing stop under the current wind
+    int chosen = 0;           // the plan the current route gets
   };
 
   void Emit(EventType type, double t, int uav, int order, int task, Vec2 pos);
@@ -239,7 +254,8 @@ class SensingEnv {
   double dt_, start_, end_, v_max_, capacity_j_, reserve_j_, ready_j_, charge_rate_, hover_min_;
   double half_size_m_;
   int num_steps_;
-  double plan_airspeed_, plan_air_power_, plan_ground_floor_;
+  double plan_airspeed_, plan_air_power_, plan_ground_floor_, vmax_air_power_;
+  bool two_speed_plan_ = false;
 
   int step_ = 0;
   double now_ = 0;
@@ -256,7 +272,7 @@ class SensingEnv {
   // Every idle UAV sits at the depot with the same virtual route, so their insertions differ
   // only in the battery check: costed once per observation.
   struct DepotInsertion {
-    double distance = 0, energy = 0, arrival = 0;
+    double distance = 0, energy = 0, arrival = 0;  // under the plan the round trip gets
   };
   std::vector<DepotInsertion> depot_insertions_;
 

@@ -78,12 +78,14 @@ struct Played {
 };
 
 Played Play(const std::string& method_name, const ScenarioSource& source, Date date, uint64_t seed,
-            int uavs) {
+            int uavs, const std::string& models) {
   const MethodSpec& m = FindMethod(method_name);
   Config config = source.config();
   config.uav.count = uavs;
   ComponentContext context;
   context.config = &config;
+  context.low_dir = models + "/low";
+  context.model_dir = models + (m.dispatcher == "wo-sd" ? "/wo-sd" : "/tsrl");
   auto dispatcher = MakeDispatcher(m.dispatcher, context);
   auto speed = MakeSpeedController(m.speed, context);
   SensingEnv env(config);
@@ -111,6 +113,9 @@ class EveryMethod : public ::testing::TestWithParam<std::string> {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir;
     testing::MakeSyntheticCity(dir_->path(), 6, "hangzhou");
+    // Randomly initialised learned components, so every registered method can fly.
+    testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/tsrl"), "tsrl", 1);
+    testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/wo-sd"), "wo-sd", 2);
     source_ = new ScenarioSource(ScenarioSource::FromCityFolder(
         LoadConfigOver(dir_->File("config.yaml"), {}, {}), dir_->path()));
   }
@@ -133,23 +138,21 @@ TEST_P(EveryMethod, KeepsTheInvariantsOverRandomDaysAndSeeds) {
     int uavs = trial % 2 ? 30 : 5;  // a tight fleet too, to exercise queues and forced returns
     SCOPED_TRACE(FormatIsoDate(date) + " seed " + std::to_string(seed) + " uavs " +
                  std::to_string(uavs));
-    Played a = Play(GetParam(), *source_, date, seed, uavs);
-    Played b = Play(GetParam(), *source_, date, seed, uavs);
+    Played a = Play(GetParam(), *source_, date, seed, uavs, dir_->File("models"));
+    Played b = Play(GetParam(), *source_, date, seed, uavs, dir_->File("models"));
     EXPECT_EQ(a.digest, b.digest) << "rerun differs";
     EXPECT_EQ(a.metrics.profit, b.metrics.profit);
     EXPECT_GT(a.metrics.orders_done, 0);
   }
 }
 
-std::vector<std::string> RegisteredMethodsPlayableWithoutModels() {
+std::vector<std::string> AllRegisteredMethods() {
   std::vector<std::string> names;
-  for (const auto& m : Methods())
-    if (m.speed != "learned" && m.baseline) names.push_back(m.name);
+  for (const auto& m : Methods()) names.push_back(m.name);
   return names;
 }
 
-INSTANTIATE_TEST_SUITE_P(Registered, EveryMethod,
-                         ::testing::ValuesIn(RegisteredMethodsPlayableWithoutModels()),
+INSTANTIATE_TEST_SUITE_P(Registered, EveryMethod, ::testing::ValuesIn(AllRegisteredMethods()),
                          [](const auto& info) {
                            std::string n;
                            for (char c : info.param)
@@ -163,6 +166,7 @@ TEST_F(EveryMethod, ObservationMasksEqualTheDirectValidityCheck) {
   config.uav.count = 12;
   DayScenario day = source_->Make(source_->city().days[1].date, 3);
   SensingEnv env(config);
+  env.set_planning_airspeed(0.7 * env.max_airspeed_mpm());  // two-speed planning (range mode)
   env.Reset(day);
   SensingFirstGreedy sfg;
   DispatchObservation obs;

@@ -227,6 +227,41 @@ TEST(Feasibility, RoundTripPlusReserveMustFitTheBattery) {
   EXPECT_EQ(env.uav_status(0), UavStatus::kDelivering);
 }
 
+// low.plan_speed_mode = range: a trip a full battery covers at v_max is planned at v_max (so a
+// half-charged UAV waits to charge instead of leaving on a trip it could only make slowly); only
+// trips v_max can never make are planned at the planning airspeed.
+TEST(Feasibility, RangeModePlansOrdinaryTripsAtVmaxAndLongOnesSlow) {
+  for (const char* mode : {"range", "fixed"}) {
+    SCOPED_TRACE(mode);
+    Config c = SimConfig(1, 0, {std::string("low.plan_speed_mode=") + mode});
+    ScenarioBuilder b(c);
+    b.Order(10000, 0, 300, 1300).Order(10000, 0, kStart + 40, 1300);
+    SensingEnv env(c);
+    env.set_planning_airspeed(350);
+    env.Reset(b.Build());
+    for (int k = 0; k < 8; ++k) Step(env);  // out and back at v_max: 420 kJ, home at 06:40
+    ASSERT_EQ(env.metrics().orders_done, 1);
+    EXPECT_NEAR(env.uav_battery_j(0), 580000, 1);
+    // The second order's round trip: 420 kJ at v_max (fits a full battery), 290 kJ at 0.7 v_max.
+    if (std::string(mode) == "range") {
+      EXPECT_EQ(env.uav_status(0), UavStatus::kIdle);  // 420 + 200 > 580: it charges first
+      Step(env);
+      Step(env);
+      EXPECT_EQ(env.uav_status(0), UavStatus::kDelivering);  // 580 + 10 min of charging
+    } else {
+      EXPECT_EQ(env.uav_status(0), UavStatus::kDelivering);  // 290 + 200 <= 580: it goes now
+    }
+  }
+  // Beyond v_max's full-battery range the planning airspeed decides (19 100 m: see above).
+  Config c = SimConfig(1, 0, {"low.plan_speed_mode=range"});
+  ScenarioBuilder b(c);
+  b.Order(19100, 0, 300, 1300);
+  SensingEnv env(c);
+  env.set_planning_airspeed(350);
+  env.Reset(b.Build());
+  EXPECT_EQ(env.uav_status(0), UavStatus::kDelivering);
+}
+
 TEST(ForcedReturn, FlyingFasterThanPlannedBringsTheOrderBack) {
   // Planned at 0.7 v_max (0.04*350 + 4e-6*350^2 = 14.49 J/m), flown at v_max (21 J/m). The order
   // is 27 km east: 54 km * 14.49 + 200 kJ = 982 kJ fits the battery at the planning speed.

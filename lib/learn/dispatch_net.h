@@ -1,0 +1,66 @@
+#pragma once
+// The TSRL dispatcher network in libtorch, for training (see core/infer/dispatch_model.h for
+// the architecture; the two are tested to agree). Inputs are batches of normalised
+// observations; padding to the environment's fixed sizes comes from the observation itself.
+
+#include <torch/torch.h>
+
+#include "core/infer/dispatch_model.h"
+#include "core/infer/weights.h"
+#include "learn/ppo.h"
+
+namespace tsrl {
+
+class RunningMeanStd;
+
+// A batch of macro observations (already normalised), as tensors.
+struct DispatchBatch {
+  torch::Tensor uav;        // [B, N, F_u]
+  torch::Tensor task;       // [B, M, F_z]
+  torch::Tensor global;     // [B, F_g]
+  torch::Tensor uav_mask;   // [B, N] bool
+  torch::Tensor task_mask;  // [B, M] bool
+  torch::Tensor pair_mask;  // [B, N, M + 1] bool, column 0 = null
+  torch::Tensor pair_cost;  // [B, N, M] added distance / kPairCostScaleM
+};
+
+struct DispatchHeads {
+  torch::Tensor uav_logits;   // [B, N] masked (factorised), or
+  torch::Tensor pair_logits;  // [B, N * (M + 1)] masked (single-stage)
+  torch::Tensor value;        // [B]
+};
+
+struct DispatchNetImpl : torch::nn::Module {
+  explicit DispatchNetImpl(const DispatchModelInfo& info);
+
+  // Encoders, attention and pooling; returns f_u [B, N, E], keys [B, M + 1, E], p_z [B, E].
+  std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> Encode(const DispatchBatch& b);
+  // Task-head logits of the given UAV of each batch row: [B, M + 1], masked.
+  torch::Tensor TaskLogits(const DispatchBatch& b, const torch::Tensor& f_u,
+                           const torch::Tensor& keys, const torch::Tensor& p_z,
+                           const torch::Tensor& uav);
+  torch::Tensor Value(const DispatchBatch& b, const torch::Tensor& f_u, const torch::Tensor& p_z);
+
+  // Log-prob, entropy and value of actions (uav [B], key [B], key 0 = null). The factorised
+  // entropy is H(pi_u) + H(pi_z | the taken UAV), a one-sample estimate of the joint entropy
+  // that scores one task row per state instead of N.
+  PolicyEval Evaluate(const DispatchBatch& b, const torch::Tensor& uav, const torch::Tensor& key);
+  torch::Tensor Values(const DispatchBatch& b);
+
+  DispatchModelInfo info;
+  torch::nn::Linear uav_enc0{nullptr}, uav_enc1{nullptr}, task_enc0{nullptr}, task_enc1{nullptr};
+  torch::nn::Linear attn_q{nullptr}, attn_k{nullptr}, attn_v{nullptr}, attn_o{nullptr},
+      fuse{nullptr};
+  torch::nn::Linear uav_head0{nullptr}, uav_head1{nullptr}, task_head0{nullptr},
+      task_head1{nullptr};
+  torch::nn::Linear critic0{nullptr}, critic1{nullptr};
+  torch::Tensor null_key;
+};
+TORCH_MODULE(DispatchNet);
+
+// Writes the network and the three normalisers in the layout DispatchModel::FromWeights reads.
+void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& norm_uav,
+                       const RunningMeanStd& norm_task, const RunningMeanStd& norm_global,
+                       WeightFile* out);
+
+}  // namespace tsrl

@@ -1,0 +1,41 @@
+#pragma once
+// `tsrl train-high`: Stage II, the sensing dispatcher (SPEC 4-5).
+//
+// PPO on macro transitions over the frozen Stage I velocity controller: every K micro steps each
+// environment with a valid UAV asks the dispatcher for one (UAV, task | null) decision; the
+// transition's reward is dJ + timeout penalty + shaping over the K micro steps that follow
+// (macro steps without a decision add their reward to the previous transition, discounted). The
+// day's end truncates and bootstraps. Variants: tsrl (factorised UAV-then-task), wo-sd (one
+// softmax over all pairs), wo-sr (tsrl without the shaping reward). Outputs in --out:
+// policy.bin + model.yaml (what `eval --model` reads), curve.csv, val.csv, checkpoint.pt.
+
+#include <string>
+
+#include "core/config/config.h"
+#include "core/config/run_folder.h"
+
+namespace tsrl {
+
+struct TrainHighOptions {
+  std::string data_dir, low_dir, out_dir;
+  std::string variant = "tsrl";  // tsrl | wo-sd | wo-sr
+  bool resume = false;
+  Config config;
+  RunInfo run;
+};
+
+struct TrainHighResult {
+  int64_t steps = 0;
+  int updates = 0;
+  double seconds = 0, samples_per_s = 0;
+  double best_val_profit = 0;
+  int best_update = -1;
+  std::string summary;
+};
+
+TrainHighResult RunTrainHigh(const TrainHighOptions& options);
+
+// Method name of a variant as tables print it ("TSRL", "w/o SD", "w/o SR").
+std::string MethodOfVariant(const std::string& variant);
+
+}  // namespace tsrl

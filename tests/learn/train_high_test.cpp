@@ -1,0 +1,131 @@
+// train-high end to end on a tiny world: it beats the Random dispatcher, eval --model picks the
+// trained method up by name, and --resume continues.
+
+#include "learn/train_high.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/eval/eval.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/progress.h"
+#include "learn/train_low.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+// 3 UAVs, 4 sensing tasks, a 4-hour day (06:00-10:00), 30 synthetic days.
+const std::vector<std::string> kTinyWorld = {"uav.count=3",
+                                             "sensing.count=4",
+                                             "episode.end=10:00",
+                                             "data.orders_per_day=60",
+                                             "low.hidden=32",
+                                             "low.train.num_envs=2",
+                                             "high.train.num_envs=2",
+                                             "high.train.eval_every=10",
+                                             "high.train.checkpoint_every=10",
+                                             "high.train.val_days=3"};
+
+class TinyWorld : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    Progress::SetQuiet(true);
+    city_ = new testing::TempDir;
+    low_ = new testing::TempDir;
+    testing::MakeSyntheticCity(city_->path(), 30, "hangzhou", kTinyWorld);
+    TrainLowOptions low;
+    low.data_dir = city_->path();
+    low.out_dir = low_->path();
+    low.config = LoadConfigOver(city_->File("config.yaml"), {}, {"low.train.total_steps=4000"});
+    low.run.command = "train-low";
+    RunTrainLow(low);
+  }
+  static void TearDownTestSuite() {
+    delete low_;
+    delete city_;
+  }
+  TrainHighOptions Options(const std::string& out, int64_t steps) {
+    TrainHighOptions o;
+    o.data_dir = city_->path();
+    o.low_dir = low_->path();
+    o.out_dir = out;
+    o.config = LoadConfigOver(city_->File("config.yaml"), {},
+                              {"high.train.total_steps=" + std::to_string(steps)});
+    o.run.command = "train-high";
+    return o;
+  }
+  static testing::TempDir *city_, *low_;
+};
+testing::TempDir* TinyWorld::city_ = nullptr;
+testing::TempDir* TinyWorld::low_ = nullptr;
+
+TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
+  testing::TempDir out, eval_dir;
+  TrainHighResult r = RunTrainHigh(Options(out.path(), 6000));
+  EXPECT_GE(r.steps, 6000);
+  for (const char* f :
+       {"policy.bin", "model.yaml", "curve.csv", "val.csv", "checkpoint.pt", "manifest.yaml"})
+    EXPECT_TRUE(FileExists(out.File(f))) << f;
+  auto curve = testing::ReadCsvRows(out.File("curve.csv"));
+  ASSERT_GE(curve[0].size(), 13u);
+  EXPECT_EQ(curve[0][11], "macro_reward");
+  EXPECT_EQ(curve[0][12], "profit");
+
+  // Random with the same learned speed, against the trained model, on the test days.
+  EvalOptions e;
+  e.data_dir = city_->path();
+  e.model_dir = out.path();
+  e.baselines = {"Random"};
+  e.speeds = {};
+  e.low_dir = low_->path();
+  e.seeds = {0, 1, 2, 3};
+  e.out_dir = eval_dir.path();
+  e.config = LoadConfigOver(city_->File("config.yaml"), {}, {});
+  e.run.command = "eval";
+  e.speeds = {"learned"};
+  EvalResult result = RunEval(e);
+  double random = 0, tsrl = 0;
+  for (const auto& s : result.summary) {
+    if (s.method == "Random+learned") random = s.profit_mean;
+    if (s.method == "TSRL") tsrl = s.profit_mean;
+  }
+  ASSERT_NE(random, 0);
+  ASSERT_NE(tsrl, 0);
+  EXPECT_GT(tsrl, random) << "TSRL " << tsrl << " vs Random " << random;
+  std::printf("tiny world: TSRL %.0f vs Random %.0f cents/day\n", tsrl, random);
+}
+
+TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
+  testing::TempDir out;
+  TrainHighResult first = RunTrainHigh(Options(out.path(), 600));
+  EXPECT_THROW(RunTrainHigh(Options(out.path(), 1200)), UsageError);
+  TrainHighOptions resume = Options(out.path(), 1200);
+  resume.resume = true;
+  TrainHighResult second = RunTrainHigh(resume);
+  EXPECT_GE(second.steps, 1200);
+  EXPECT_GT(second.updates, first.updates);
+  EXPECT_EQ(static_cast<int>(testing::ReadCsvRows(out.File("curve.csv")).size()) - 1,
+            second.updates);
+  EXPECT_THAT(testing::ReadText(out.File("model.yaml")), ::testing::HasSubstr("method: \"TSRL\""));
+}
+
+TEST_F(TinyWorld, VariantsNameTheirMethods) {
+  testing::TempDir sd, sr;
+  TrainHighOptions a = Options(sd.path(), 300);
+  a.variant = "wo-sd";
+  RunTrainHigh(a);
+  EXPECT_THAT(testing::ReadText(sd.File("model.yaml")), ::testing::HasSubstr("method: \"w/o SD\""));
+  EXPECT_THAT(testing::ReadText(sd.File("model.yaml")), ::testing::HasSubstr("dispatcher: wo-sd"));
+  TrainHighOptions b = Options(sr.path(), 300);
+  b.variant = "wo-sr";
+  RunTrainHigh(b);
+  EXPECT_THAT(testing::ReadText(sr.File("model.yaml")), ::testing::HasSubstr("method: \"w/o SR\""));
+  TrainHighOptions bad = Options(sr.path(), 300);
+  bad.variant = "nope";
+  EXPECT_THROW(RunTrainHigh(bad), UsageError);
+}
+
+}  // namespace
+}  // namespace tsrl
