@@ -156,7 +156,7 @@ high:                        # Stage II: the TSRL sensing dispatcher
     rollout: 256
     minibatches: 4
     epochs: 4
-    ent_coef: 0.01
+    ent_coef: 0.003
     vf_coef: 0.5
     max_grad_norm: 0.5
     clip_value: false

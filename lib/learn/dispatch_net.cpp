@@ -39,13 +39,14 @@ DispatchNetImpl::DispatchNetImpl(const DispatchModelInfo& i) : info(i) {
   attn_v = register_module("attn_v", torch::nn::Linear(e, e));
   attn_o = register_module("attn_o", torch::nn::Linear(e, e));
   fuse = register_module("fuse", torch::nn::Linear(2 * e, e));
-  uav_head0 = register_module("uav_head0", torch::nn::Linear(2 * e + kFg, hh));
+  uav_head0 = register_module("uav_head0", torch::nn::Linear(2 * e + kFg + 2, hh));
   uav_head1 = register_module("uav_head1", torch::nn::Linear(hh, 1));
   task_head0 = register_module("task_head0", torch::nn::Linear(3 * e + 1, hh));
   task_head1 = register_module("task_head1", torch::nn::Linear(hh, 1));
   critic0 = register_module("critic0", torch::nn::Linear(2 * e + kFg, hh));
   critic1 = register_module("critic1", torch::nn::Linear(hh, 1));
   null_key = register_parameter("null_key", torch::randn({e}) * 0.1);
+  attn_cost = register_parameter("attn_cost", torch::full({info.heads}, -1.0));
   const double root2 = std::sqrt(2.0);
   for (auto* l : {&uav_enc0, &task_enc0, &uav_head0, &task_head0, &critic0})
     OrthogonalInit(*l, root2);
@@ -70,6 +71,9 @@ std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> DispatchNetImpl::Encode(
   auto k = attn_k(keys).view({B, M + 1, heads, dh}).transpose(1, 2);  // [B, H, M+1, dh]
   auto v = attn_v(keys).view({B, M + 1, heads, dh}).transpose(1, 2);
   auto scores = torch::matmul(q, k.transpose(-1, -2)) / std::sqrt(double(dh));  // [B, H, N, M+1]
+  // The insertion cost of each pair biases its attention score (a learned weight per head).
+  auto cost = torch::cat({torch::zeros({B, N, 1}), b.pair_cost}, 2);  // [B, N, M+1]
+  scores = scores + attn_cost.view({1, heads, 1, 1}) * cost.unsqueeze(1);
   scores = MaskedFill(scores, b.pair_mask.unsqueeze(1));
   auto attn = torch::softmax(scores, -1);
   auto ctx = torch::matmul(attn, v).transpose(1, 2).reshape({B, N, e});
@@ -124,8 +128,9 @@ PolicyEval DispatchNetImpl::Evaluate(const DispatchBatch& b, const torch::Tensor
     out.entropy = pair.Entropy();
     return out;
   }
-  auto in = torch::cat(
-      {f_u, p_z.unsqueeze(1).expand({B, N, e}), b.global.unsqueeze(1).expand({B, N, kFg})}, -1);
+  auto in = torch::cat({f_u, p_z.unsqueeze(1).expand({B, N, e}),
+                        b.global.unsqueeze(1).expand({B, N, kFg}), UavTaskSummary(b)},
+                       -1);
   auto uav_logits = uav_head1(torch::relu(uav_head0(in))).squeeze(-1);  // [B, N]
   MaskedCategorical pu(uav_logits, b.uav_mask);
   MaskedCategorical pz(TaskLogits(b, f_u, keys, p_z, uav),
@@ -133,6 +138,14 @@ PolicyEval DispatchNetImpl::Evaluate(const DispatchBatch& b, const torch::Tensor
   out.logp = pu.LogProb(uav) + pz.LogProb(key);
   out.entropy = pu.Entropy() + pz.Entropy();
   return out;
+}
+
+torch::Tensor UavTaskSummary(const DispatchBatch& b) {
+  const int64_t M = b.task.size(1);
+  auto valid = b.pair_mask.narrow(2, 1, M);  // [B, N, M]
+  auto cheapest = b.pair_cost.masked_fill(valid.logical_not(), 1.0).clamp_max(1.0).amin(-1, true);
+  auto count = valid.to(torch::kFloat32).sum(-1, true) / double(M);
+  return torch::cat({cheapest, count}, -1);  // [B, N, 2]
 }
 
 torch::Tensor DispatchNetImpl::Values(const DispatchBatch& b) {
@@ -157,6 +170,9 @@ void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& nu, const Running
   PutLinear(out, "task_head.1", net->task_head1);
   PutLinear(out, "critic.0", net->critic0);
   PutLinear(out, "critic.1", net->critic1);
+  auto ac = net->attn_cost.detach().contiguous();
+  out->Put("attn_cost", {ac.size(0)},
+           std::vector<float>(ac.data_ptr<float>(), ac.data_ptr<float>() + ac.numel()));
   auto nk = net->null_key.detach().contiguous();
   out->Put("null_key", {nk.size(0)},
            std::vector<float>(nk.data_ptr<float>(), nk.data_ptr<float>() + nk.numel()));

@@ -55,8 +55,13 @@ struct DispatchNetImpl : torch::nn::Module {
       task_head1{nullptr};
   torch::nn::Linear critic0{nullptr}, critic1{nullptr};
   torch::Tensor null_key;
+  torch::Tensor attn_cost;  // [heads]: weight of the pair's insertion cost in the attention scores
 };
 TORCH_MODULE(DispatchNet);
+
+// The UAV head's view of a UAV's options: its cheapest insertion cost (/ 10 km, 1 when it has
+// no task) and the fraction of the tasks it may take. [B, N, 2].
+torch::Tensor UavTaskSummary(const DispatchBatch& b);
 
 // Writes the network and the three normalisers in the layout DispatchModel::FromWeights reads.
 void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& norm_uav,

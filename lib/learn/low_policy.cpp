@@ -25,11 +25,11 @@ LowPolicyImpl::LowPolicyImpl(int features, int hidden, double init_log_std) {
 }
 
 torch::Tensor LowPolicyImpl::Mean(const torch::Tensor& obs) {
-  return a2(torch::tanh(a1(torch::tanh(a0(obs)))));
+  return a2(torch::relu(a1(torch::relu(a0(obs)))));
 }
 
 torch::Tensor LowPolicyImpl::Value(const torch::Tensor& obs) {
-  return c2(torch::tanh(c1(torch::tanh(c0(obs))))).squeeze(-1);
+  return c2(torch::relu(c1(torch::relu(c0(obs))))).squeeze(-1);
 }
 
 PolicyEval LowPolicyImpl::Evaluate(const torch::Tensor& obs, const torch::Tensor& actions) {

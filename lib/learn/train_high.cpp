@@ -12,6 +12,7 @@
 #include "core/policy/learned_speed.h"
 #include "core/policy/registry.h"
 #include "core/sim/env.h"
+#include "core/sim/reward.h"
 #include "core/sim/scenario.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
@@ -128,20 +129,6 @@ void RunMacroStep(HighEnv& h, int k) {
     env.MicroStep(h.airspeed);
     for (int i = 0; i < env.num_uavs(); ++i) h.km += env.uav_step(i).distance_m / 1000;
   }
-}
-
-struct MacroState {
-  double profit, timeouts, distance;
-};
-MacroState Snapshot(const SensingEnv& env) {
-  return {env.profit(), double(env.metrics().orders_timed_out), env.TotalTargetDistance()};
-}
-// r = dJ + r_timeout + r_shape (SPEC 3.7).
-double MacroReward(const Config& c, double lambda_shape, const MacroState& before,
-                   const MacroState& after) {
-  return (after.profit - before.profit) -
-         c.reward.timeout_penalty * (after.timeouts - before.timeouts) +
-         lambda_shape * (before.distance - after.distance);
 }
 
 struct ValScore {
@@ -331,12 +318,13 @@ int HighTrainer::CollectRollout() {
         env.ApplyDispatch(a);
         ++progress_.steps;
       }
-      MacroState before = Snapshot(env);
+      MacroRewardMeter meter(config_, lambda_shape_);
+      meter.Begin(env);
       double energy_before = env.metrics().energy_j;
       const double km_before = h.km;
       RunMacroStep(h, config_.sim.K);
       day_km_ += h.km - km_before;
-      double r = MacroReward(config_, lambda_shape_, before, Snapshot(env));
+      double r = meter.End(env).total();
       h.episode_return += r;
       day_energy_ += env.metrics().energy_j - energy_before;
       if (h.open_row >= 0) {

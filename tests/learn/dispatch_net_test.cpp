@@ -120,7 +120,7 @@ TEST(DispatchNet, TheTorchFreePathMatchesLibtorch) {
       EXPECT_NEAR(model.Value(obs), net->Value(b, f_u, p_z).item<double>(), 1e-4);
       if (variant == DispatchVariant::kFactorised) {
         auto in = torch::cat({f_u, p_z.unsqueeze(1).expand({1, n, net->info.embed}),
-                              b.global.unsqueeze(1).expand({1, n, kFg})},
+                              b.global.unsqueeze(1).expand({1, n, kFg}), UavTaskSummary(b)},
                              -1);
         auto pu = MaskedCategorical(net->uav_head1(torch::relu(net->uav_head0(in))).squeeze(-1),
                                     b.uav_mask)

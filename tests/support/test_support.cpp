@@ -134,7 +134,7 @@ void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
   for (const char* n : {"attn_q.0", "attn_k.0", "attn_v.0", "attn_o.0"})
     PutRandomLinear(&w, &rng, n, e, e);
   PutRandomLinear(&w, &rng, "fuse.0", e, 2 * e);
-  PutRandomLinear(&w, &rng, "uav_head.0", hh, 2 * e + kFg);
+  PutRandomLinear(&w, &rng, "uav_head.0", hh, 2 * e + kFg + 2);
   PutRandomLinear(&w, &rng, "uav_head.1", 1, hh);
   PutRandomLinear(&w, &rng, "task_head.0", hh, 3 * e + 1);
   PutRandomLinear(&w, &rng, "task_head.1", 1, hh);
@@ -143,6 +143,7 @@ void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
   std::vector<float> null_key(e);
   for (auto& x : null_key) x = static_cast<float>(rng.Normal() * 0.1);
   w.Put("null_key", {e}, null_key);
+  w.Put("attn_cost", {4}, {-1.f, -0.5f, 0.f, 0.5f});
   PutIdentityNorm(&w, "norm_uav", kFu);
   PutIdentityNorm(&w, "norm_task", kFz);
   PutIdentityNorm(&w, "norm_global", kFg);

@@ -70,9 +70,10 @@ DispatchModel DispatchModel::FromWeights(const WeightFile& w, const DispatchMode
   m.task_head_ = Mlp::FromWeights(w, "task_head", Activation::kRelu);
   m.critic_ = Mlp::FromWeights(w, "critic", Activation::kRelu);
   m.null_key_ = w.Get("null_key", {info.embed}).data;
+  m.attn_cost_ = w.Get("attn_cost", {info.heads}).data;
   const int e = info.embed;
   if (m.uav_enc_.in() != kFu + kFg || m.uav_enc_.out() != e || m.task_enc_.in() != kFz + kFg ||
-      m.task_enc_.out() != e || m.fuse_.in() != 2 * e || m.uav_head_.in() != 2 * e + kFg ||
+      m.task_enc_.out() != e || m.fuse_.in() != 2 * e || m.uav_head_.in() != 2 * e + kFg + 2 ||
       m.task_head_.in() != 3 * e + 1 || m.critic_.in() != 2 * e + kFg || e % info.heads != 0)
     throw UsageError("dispatcher weights do not match this tsrl's observation (" +
                      std::to_string(kFu) + " UAV, " + std::to_string(kFz) + " task, " +
@@ -135,11 +136,13 @@ void DispatchModel::Encode(const DispatchObservation& obs, bool all_uavs) {
     for (int a = 0; a < heads; ++a) {
       const float* qi = &q_[size_t(r) * e + a * dh];
       float hi = -1e30f;
+      const float* cost = &obs.added_distance_m[size_t(uavs_[r]) * m];
       for (int key = 0; key <= m; ++key) {
         const float* kk = &k_[size_t(key) * e + a * dh];
         float s = 0;
         for (int d = 0; d < dh; ++d) s += qi[d] * kk[d];
-        s = mask[key] ? s * scale : kMasked;
+        const float c = key == 0 ? 0.f : static_cast<float>(cost[key - 1] / kPairCostScaleM);
+        s = mask[key] ? s * scale + attn_cost_[a] * c : kMasked;
         scores_[key] = s;
         hi = std::max(hi, s);
       }
@@ -214,7 +217,7 @@ MacroAction DispatchModel::Decide(const DispatchObservation& obs, bool greedy, R
 }
 
 void DispatchModel::UavLogits(const DispatchObservation& obs) {
-  const int n = obs.num_uavs, e = info_.embed, width = 2 * e + kFg,
+  const int n = obs.num_uavs, m = obs.num_tasks, e = info_.embed, width = 2 * e + kFg + 2,
             nu = static_cast<int>(uavs_.size());
   head_in_.resize(size_t(nu) * width);
   for (int r = 0; r < nu; ++r) {
@@ -222,6 +225,18 @@ void DispatchModel::UavLogits(const DispatchObservation& obs) {
     std::copy(f_u_.begin() + size_t(r) * e, f_u_.begin() + size_t(r + 1) * e, row);
     std::copy(p_z_.begin(), p_z_.end(), row + e);
     std::copy(g_n_.begin(), g_n_.end(), row + 2 * e);
+    // The UAV's options: cheapest insertion cost (/ 10 km, 1 when none) and their share.
+    const int i = uavs_[r];
+    float cheapest = 1.f;
+    int valid = 0;
+    for (int j = 0; j < m; ++j) {
+      if (!obs.pair_mask[size_t(i) * (m + 1) + j + 1]) continue;
+      ++valid;
+      cheapest = std::min(
+          cheapest, static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM));
+    }
+    row[2 * e + kFg] = cheapest;
+    row[2 * e + kFg + 1] = static_cast<float>(double(valid) / m);
   }
   const float* u = uav_head_.Forward(head_in_.data(), nu);
   logits_.assign(n, kMasked);

@@ -7,10 +7,12 @@
 //   h_u  = UavEnc([uav_i ; g])                  N x E   (MLP: F_u+F_g -> hidden -> E)
 //   h_z  = TaskEnc([task_j ; g])                M x E
 //   keys = [null ; h_z]                         key 0 is the null action, always valid
-//   c_i  = MultiHeadAttention(q = h_u_i, keys)  over the keys UAV i may take (pair mask)
+//   c_i  = MultiHeadAttention(q = h_u_i, keys)  over the keys UAV i may take (pair mask), each
+//          score biased by a learned per-head weight times the pair's insertion cost
 //   f_u  = ReLU(Fuse([h_u ; Wo c]))             the UAV's task-aware embedding
 //   p_z  = mean of h_z over active tasks        permutation-invariant task summary
-//   UAV head   logit_i  = MLP([f_u_i ; p_z ; g])                    masked by the UAV mask
+//   UAV head   logit_i  = MLP([f_u_i ; p_z ; g ; s_i])              masked by the UAV mask,
+//              s_i = (cheapest insertion cost of UAV i / 10 km, fraction of tasks it may take)
 //   task head  logit_ik = MLP([f_u_i ; keys_k ; p_z ; cost_ik])     masked by the pair mask,
 //              cost_ik = added distance of the cheapest insertion / 10 km (0 for null)
 //   critic     V        = MLP([mean f_u ; p_z ; g])
@@ -72,7 +74,7 @@ class DispatchModel {
   RunningMeanStd norm_uav_, norm_task_, norm_global_;
   Mlp uav_enc_, task_enc_, attn_q_, attn_k_, attn_v_, attn_o_, fuse_, uav_head_, task_head_,
       critic_;
-  std::vector<float> null_key_;
+  std::vector<float> null_key_, attn_cost_;
 
   // Scratch, sized on first use (one model per worker thread).
   int n_ = 0, m_ = 0;

@@ -25,7 +25,8 @@ void WriteLowModelInfo(const std::string& path, const LowModelInfo& info,
   std::string y = "kind: velocity-controller\n";
   y += "features: " + std::to_string(info.features) + "\n";
   y += "hidden: " + std::to_string(info.hidden) + "\n";
-  y += "activation: tanh\n";
+  y +=
+      std::string("activation: ") + (info.activation == Activation::kTanh ? "tanh" : "relu") + "\n";
   y += "min_speed_fraction: " + FormatDouble(info.min_speed_fraction) + "\n";
   y += "plan_speed_fraction: " + FormatDouble(info.plan_speed_fraction) + "\n";
   y += std::string("safety_cap: ") + (info.safety_cap ? "true" : "false") + "\n";
@@ -47,6 +48,10 @@ LowModelInfo ReadLowModelInfo(const std::string& path) {
     info.min_speed_fraction = n["min_speed_fraction"].as<double>();
     info.plan_speed_fraction = n["plan_speed_fraction"].as<double>();
     info.safety_cap = n["safety_cap"] ? n["safety_cap"].as<bool>() : true;
+    std::string act = n["activation"] ? n["activation"].as<std::string>() : "relu";
+    if (act != "relu" && act != "tanh")
+      throw UsageError(path + ": activation must be relu or tanh, not " + act);
+    info.activation = act == "tanh" ? Activation::kTanh : Activation::kRelu;
     return info;
   } catch (const YAML::Exception& e) {
     throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
@@ -56,7 +61,7 @@ LowModelInfo ReadLowModelInfo(const std::string& path) {
 LowModel LowModel::FromWeights(const WeightFile& w, const LowModelInfo& info) {
   LowModel m;
   m.info_ = info;
-  m.actor_ = Mlp::FromWeights(w, "actor", Activation::kTanh);
+  m.actor_ = Mlp::FromWeights(w, "actor", info.activation);
   if (m.actor_.in() != info.features || m.actor_.out() != 1)
     throw UsageError("velocity-controller actor maps " + std::to_string(m.actor_.in()) + " -> " +
                      std::to_string(m.actor_.out()) + ", expected " +

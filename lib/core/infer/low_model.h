@@ -29,6 +29,7 @@ struct LowModelInfo {
   int features = 0, hidden = 0;
   double min_speed_fraction = 0, plan_speed_fraction = 0;
   bool safety_cap = true;
+  Activation activation = Activation::kRelu;  // of the hidden layers
 };
 
 class LowModel {

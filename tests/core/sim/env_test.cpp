@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <map>
 
+#include "core/sim/reward.h"
 #include "sim_fixture.h"
 
 namespace tsrl {
@@ -496,6 +497,36 @@ TEST(Profit, IsTheSumOfItsPartsAndTheUpperBoundHoldsIt) {
   EXPECT_DOUBLE_EQ(m.profit, m.sensing_profit + m.delivery_profit - m.energy_cost);
   EXPECT_LE(m.profit, m.upper_bound);
   EXPECT_DOUBLE_EQ(m.upper_bound, 200 * 2 + 2000 * env.coverage().PhiMax(2));
+}
+
+}  // namespace
+}  // namespace tsrl
+
+namespace tsrl {
+namespace {
+
+// SPEC 3.7: one UAV flies 2500 m toward an order (calm, v_max) during one macro interval of one
+// micro step; another order's deadline passes in the queue.
+TEST(MacroReward, IsProfitChangePlusTimeoutPlusShaping) {
+  Config c = testing::SimConfig(1, 0, {"sim.K=1"});
+  testing::ScenarioBuilder b(c);
+  b.Order(6000, 0, 300, 1300).Order(1000, 0, 300, testing::kStart + 3);
+  SensingEnv env(c);
+  env.Reset(b.Build());
+  MacroRewardMeter meter(c, 2e-4);
+  meter.Begin(env);
+  std::vector<double> a(1, 500);
+  env.MicroStep(a);
+  MacroRewardParts r = meter.End(env);
+  // No delivery yet: dJ is the energy cost, 5 min at 10 500 J/min.
+  EXPECT_NEAR(r.profit, -1e-5 * 5 * 10500, 1e-9);
+  EXPECT_DOUBLE_EQ(r.timeout, -200);        // the queued order's deadline (06:03) passed
+  EXPECT_NEAR(r.shape, 2e-4 * 2500, 1e-9);  // 6000 m to the target before, 3500 after
+  EXPECT_NEAR(r.total(), r.profit + r.timeout + r.shape, 1e-12);
+  MacroRewardMeter no_shaping(c, 0.0);  // w/o SR
+  no_shaping.Begin(env);
+  env.MicroStep(a);
+  EXPECT_EQ(no_shaping.End(env).shape, 0);
 }
 
 }  // namespace
