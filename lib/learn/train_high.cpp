@@ -33,11 +33,6 @@ constexpr int kFu = DispatchObservation::kUavFeatures;
 constexpr int kFz = DispatchObservation::kTaskFeatures;
 constexpr int kFg = DispatchObservation::kGlobalFeatures;
 
-const char* kCurveColumns[] = {"step",          "episode_return", "policy_loss", "value_loss",
-                               "entropy",       "approx_kl",      "clipfrac",    "explained_var",
-                               "energy_per_km", "late_rate",      "sps",         "macro_reward",
-                               "profit"};
-
 DispatchModelInfo InfoOf(const Config& c, const std::string& variant) {
   DispatchModelInfo info;
   info.variant = variant == "wo-sd" ? DispatchVariant::kSingleStage : DispatchVariant::kFactorised;
@@ -186,8 +181,7 @@ class HighTrainer {
         norm_global_(kFg),
         scaler_(opt.config.high.train.num_envs, opt.config.high.ppo.gamma),
         rng_(DeriveSeed(opt.config.high.train.seed, {HashString("train-high")})),
-        curve_(JoinPath(opt.out_dir, "curve.csv"),
-               std::vector<std::string>(std::begin(kCurveColumns), std::end(kCurveColumns))),
+        curve_(JoinPath(opt.out_dir, "curve.csv"), CurveColumns({"macro_reward", "profit"})),
         val_(JoinPath(opt.out_dir, "val.csv"),
              {"update", "step", "profit", "orders_done", "sensing_done", "energy_kwh", "best"}) {
     train_days_ = source_.Days(DaySplit::kTrain);
@@ -196,7 +190,7 @@ class HighTrainer {
     if (val_days_.empty()) val_days_ = {train_days_.back()};
   }
 
-  TrainHighResult Run();
+  TrainingResult Run();
 
  private:
   void ResetEnv(int e);
@@ -393,11 +387,11 @@ void HighTrainer::SaveCheckpoint() {
   ck.Normalizer("norm_global", norm_global_);
   ck.Normalizer("reward_norm", scaler_.stats());
   SaveTrainingState(&ck, ppo_, rng_, progress_);
-  ck.Save(JoinPath(opt_.out_dir, "checkpoint.pt"));
+  ck.Save(CheckpointPath(opt_.out_dir));
 }
 
 void HighTrainer::LoadCheckpoint() {
-  CheckpointReader ck(JoinPath(opt_.out_dir, "checkpoint.pt"));
+  CheckpointReader ck(CheckpointPath(opt_.out_dir));
   ck.Module("net", *net_);
   ck.Normalizer("norm_uav", &norm_uav_);
   ck.Normalizer("norm_task", &norm_task_);
@@ -413,20 +407,14 @@ void HighTrainer::WriteCurves() {
   val_.Write();
 }
 
-TrainHighResult HighTrainer::Run() {
+TrainingResult HighTrainer::Run() {
   auto t_start = std::chrono::steady_clock::now();
-  const std::string checkpoint = JoinPath(opt_.out_dir, "checkpoint.pt");
-  if (FileExists(checkpoint) && !opt_.resume)
-    throw UsageError(
-        opt_.out_dir +
-        " already holds a checkpoint: pass --resume to continue it or choose another --out");
+  const bool resumed = ContinuesCheckpoint(opt_.out_dir, opt_.resume);
   RunInfo run = opt_.run;
   run.seeds["high.train.seed"] = std::to_string(config_.high.train.seed);
   RunFolder folder(opt_.out_dir, config_, run);
-  bool resumed = false;
-  if (opt_.resume && FileExists(checkpoint)) {
+  if (resumed) {
     LoadCheckpoint();
-    resumed = true;
     std::fprintf(stderr, "train-high: resuming at step %lld (update %d)\n",
                  static_cast<long long>(progress_.steps), progress_.updates);
   }
@@ -472,18 +460,8 @@ TrainHighResult HighTrainer::Run() {
     double sps = secs > 0 ? double(progress_.steps - steps_before) / secs : 0;
     double day_return = days_done_ ? day_return_sum_ / days_done_ : 0;
     double day_profit = days_done_ ? day_profit_sum_ / days_done_ : 0;
-    curve_.Append(CsvLine()
-                      .Add(progress_.steps)
-                      .AddFixed(day_return, 2)
-                      .AddFixed(st.policy_loss, 6)
-                      .AddFixed(st.value_loss, 6)
-                      .AddFixed(st.entropy, 6)
-                      .AddFixed(st.approx_kl, 7)
-                      .AddFixed(st.clipfrac, 5)
-                      .AddFixed(st.explained_var, 5)
-                      .AddFixed(day_km_ > 0 ? day_energy_ / day_km_ : 0, 2)
-                      .AddFixed(day_orders_ ? double(day_late_) / day_orders_ : 0, 5)
-                      .AddFixed(sps, 1)
+    curve_.Append(CurveRow(progress_.steps, day_return, st, day_km_ > 0 ? day_energy_ / day_km_ : 0,
+                           day_orders_ ? double(day_late_) / day_orders_ : 0, sps)
                       .AddFixed(reward_n_ ? reward_sum_ / reward_n_ : 0, 3)
                       .AddFixed(day_profit, 2)
                       .Finish());
@@ -534,15 +512,7 @@ TrainHighResult HighTrainer::Run() {
     write_model("selected_update: " + std::to_string(progress_.updates) + "\n");
   }
 
-  TrainHighResult result;
-  result.steps = progress_.steps;
-  result.updates = progress_.updates;
-  result.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  result.samples_per_s =
-      result.seconds > 0 ? double(progress_.steps - first_step) / result.seconds : 0;
-  result.best_val_profit = progress_.best_score;
-  result.best_update = progress_.best_update;
+  TrainingResult result = FinishedRun(progress_, first_step, t_start);
   char buf[512];
   std::snprintf(
       buf, sizeof buf,
@@ -568,7 +538,7 @@ std::string MethodOfVariant(const std::string& variant) {
   throw UsageError("--variant must be tsrl, wo-sd or wo-sr, not '" + variant + "'");
 }
 
-TrainHighResult RunTrainHigh(const TrainHighOptions& options) {
+TrainingResult RunTrainHigh(const TrainHighOptions& options) {
   if (options.data_dir.empty()) throw UsageError("train-high needs --data DIR (a city folder)");
   if (options.low_dir.empty()) throw UsageError("train-high needs --low DIR (a train-low folder)");
   if (options.out_dir.empty()) throw UsageError("train-high needs --out DIR");

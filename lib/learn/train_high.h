@@ -13,6 +13,7 @@
 
 #include "core/config/config.h"
 #include "core/config/run_folder.h"
+#include "learn/training_result.h"
 
 namespace tsrl {
 
@@ -24,16 +25,7 @@ struct TrainHighOptions {
   RunInfo run;
 };
 
-struct TrainHighResult {
-  int64_t steps = 0;
-  int updates = 0;
-  double seconds = 0, samples_per_s = 0;
-  double best_val_profit = 0;
-  int best_update = -1;
-  std::string summary;
-};
-
-TrainHighResult RunTrainHigh(const TrainHighOptions& options);
+TrainingResult RunTrainHigh(const TrainHighOptions& options);
 
 // Method name of a variant as tables print it ("TSRL", "w/o SD", "w/o SR").
 std::string MethodOfVariant(const std::string& variant);

@@ -184,8 +184,7 @@ class LowTrainer {
         norm_(kF),
         scaler_(opt.config.low.train.num_envs * opt.config.uav.count, opt.config.low.ppo.gamma),
         rng_(DeriveSeed(opt.config.low.train.seed, {HashString("train-low")})),
-        curve_(JoinPath(opt.out_dir, "curve.csv"),
-               std::vector<std::string>(std::begin(kLowCurveColumns), std::end(kLowCurveColumns))),
+        curve_(JoinPath(opt.out_dir, "curve.csv"), CurveColumns()),
         val_(JoinPath(opt.out_dir, "val.csv"),
              {"update", "step", "low_return", "profit", "energy_kwh", "orders_on_time",
               "orders_done", "forced_returns", "best"}) {
@@ -195,7 +194,7 @@ class LowTrainer {
     if (val_days_.empty()) val_days_ = {train_days_.back()};
   }
 
-  TrainLowResult Run();
+  TrainingResult Run();
 
  private:
   void SetUpEnvs();
@@ -445,11 +444,11 @@ void LowTrainer::SaveCheckpoint() {
   ck.Normalizer("obs_norm", norm_);
   ck.Normalizer("reward_norm", scaler_.stats());
   SaveTrainingState(&ck, ppo_, rng_, progress_);
-  ck.Save(JoinPath(opt_.out_dir, "checkpoint.pt"));
+  ck.Save(CheckpointPath(opt_.out_dir));
 }
 
 void LowTrainer::LoadCheckpoint() {
-  CheckpointReader ck(JoinPath(opt_.out_dir, "checkpoint.pt"));
+  CheckpointReader ck(CheckpointPath(opt_.out_dir));
   ck.Module("policy", *policy_);
   ck.Normalizer("obs_norm", &norm_);
   ck.Normalizer("reward_norm", &scaler_.stats());
@@ -463,20 +462,14 @@ void LowTrainer::WriteCurve() {
   val_.Write();
 }
 
-TrainLowResult LowTrainer::Run() {
+TrainingResult LowTrainer::Run() {
   auto t_start = std::chrono::steady_clock::now();
-  const std::string checkpoint = JoinPath(opt_.out_dir, "checkpoint.pt");
-  if (FileExists(checkpoint) && !opt_.resume)
-    throw UsageError(
-        opt_.out_dir +
-        " already holds a checkpoint: pass --resume to continue it or choose another --out");
+  const bool resumed = ContinuesCheckpoint(opt_.out_dir, opt_.resume);
   RunInfo run = opt_.run;
   run.seeds["low.train.seed"] = std::to_string(config_.low.train.seed);
   RunFolder folder(opt_.out_dir, config_, run);
-  bool resumed = false;
-  if (opt_.resume && FileExists(checkpoint)) {
+  if (resumed) {
     LoadCheckpoint();
-    resumed = true;
     std::fprintf(stderr, "train-low: resuming at step %lld (update %d)\n",
                  static_cast<long long>(progress_.steps), progress_.updates);
   }
@@ -504,18 +497,8 @@ TrainLowResult LowTrainer::Run() {
     window_steps = progress_.steps;
     double episode_return = returns_n_ ? returns_sum_ / returns_n_ : 0;
     double energy_per_km = sum_km_ > 0 ? sum_energy_j_ / sum_km_ : 0;
-    curve_.Append(CsvLine()
-                      .Add(progress_.steps)
-                      .AddFixed(episode_return, 4)
-                      .AddFixed(st.policy_loss, 6)
-                      .AddFixed(st.value_loss, 6)
-                      .AddFixed(st.entropy, 6)
-                      .AddFixed(st.approx_kl, 7)
-                      .AddFixed(st.clipfrac, 5)
-                      .AddFixed(st.explained_var, 5)
-                      .AddFixed(energy_per_km, 2)
-                      .AddFixed(deliveries_ ? double(late_deliveries_) / deliveries_ : 0, 5)
-                      .AddFixed(sps, 1)
+    curve_.Append(CurveRow(progress_.steps, episode_return, st, energy_per_km,
+                           deliveries_ ? double(late_deliveries_) / deliveries_ : 0, sps)
                       .Finish());
     returns_sum_ = 0;
     returns_n_ = 0;
@@ -569,15 +552,7 @@ TrainLowResult LowTrainer::Run() {
   LowModel best = LowModel::Load(opt_.out_dir);
   ValScore learned = Validate(source_, val_days_, config_, &best);
 
-  TrainLowResult result;
-  result.steps = progress_.steps;
-  result.updates = progress_.updates;
-  result.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  result.samples_per_s =
-      result.seconds > 0 ? double(progress_.steps - first_step) / result.seconds : 0;
-  result.best_val_score = progress_.best_score;
-  result.best_update = progress_.best_update;
+  TrainingResult result = FinishedRun(progress_, first_step, t_start);
   char buf[1024];
   std::snprintf(buf, sizeof buf,
                 "train-low: %lld UAV transitions, %d updates in %.0f s (%.0f transitions/s)%s; "
@@ -607,7 +582,7 @@ TrainLowResult LowTrainer::Run() {
 
 }  // namespace
 
-TrainLowResult RunTrainLow(const TrainLowOptions& options) {
+TrainingResult RunTrainLow(const TrainLowOptions& options) {
   if (options.data_dir.empty()) throw UsageError("train-low needs --data DIR (a city folder)");
   if (options.out_dir.empty()) throw UsageError("train-low needs --out DIR");
   LowTrainer trainer(options);

@@ -13,6 +13,7 @@
 
 #include "core/config/config.h"
 #include "core/config/run_folder.h"
+#include "learn/training_result.h"
 
 namespace tsrl {
 
@@ -23,20 +24,6 @@ struct TrainLowOptions {
   RunInfo run;
 };
 
-struct TrainLowResult {
-  int64_t steps = 0;
-  int updates = 0;
-  double seconds = 0, samples_per_s = 0;
-  double best_val_score = 0;
-  int best_update = -1;
-  std::string summary;  // a few lines for stdout
-};
-
-TrainLowResult RunTrainLow(const TrainLowOptions& options);
-
-// curve.csv columns.
-inline constexpr const char* kLowCurveColumns[] = {
-    "step",     "episode_return", "policy_loss",   "value_loss", "entropy", "approx_kl",
-    "clipfrac", "explained_var",  "energy_per_km", "late_rate",  "sps"};
+TrainingResult RunTrainLow(const TrainLowOptions& options);
 
 }  // namespace tsrl

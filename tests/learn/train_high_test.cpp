@@ -63,7 +63,7 @@ testing::TempDir* TinyWorld::low_ = nullptr;
 
 TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
   testing::TempDir out, eval_dir;
-  TrainHighResult r = RunTrainHigh(Options(out.path(), 6000));
+  TrainingResult r = RunTrainHigh(Options(out.path(), 6000));
   EXPECT_GE(r.steps, 6000);
   for (const char* f :
        {"policy.bin", "model.yaml", "curve.csv", "val.csv", "checkpoint.pt", "manifest.yaml"})
@@ -99,11 +99,11 @@ TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
   testing::TempDir out;
-  TrainHighResult first = RunTrainHigh(Options(out.path(), 600));
+  TrainingResult first = RunTrainHigh(Options(out.path(), 600));
   EXPECT_THROW(RunTrainHigh(Options(out.path(), 1200)), UsageError);
   TrainHighOptions resume = Options(out.path(), 1200);
   resume.resume = true;
-  TrainHighResult second = RunTrainHigh(resume);
+  TrainingResult second = RunTrainHigh(resume);
   EXPECT_GE(second.steps, 1200);
   EXPECT_GT(second.updates, first.updates);
   EXPECT_EQ(static_cast<int>(testing::ReadCsvRows(out.File("curve.csv")).size()) - 1,

@@ -40,7 +40,7 @@ testing::TempDir* TrainLowSmall::city_ = nullptr;
 
 TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
   testing::TempDir out;
-  TrainLowResult first = RunTrainLow(Options(out.path(), 3000));
+  TrainingResult first = RunTrainLow(Options(out.path(), 3000));
   EXPECT_GE(first.steps, 3000);
   for (const char* f : {"policy.bin", "low.yaml", "curve.csv", "val.csv", "checkpoint.pt",
                         "config.yaml", "manifest.yaml", "overrides.txt"})
@@ -65,7 +65,7 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
   // --resume continues the step counter and the curve.
   TrainLowOptions resume = Options(out.path(), 6000);
   resume.resume = true;
-  TrainLowResult second = RunTrainLow(resume);
+  TrainingResult second = RunTrainLow(resume);
   EXPECT_GE(second.steps, 6000);
   EXPECT_GT(second.updates, first.updates);
   auto resumed = testing::ReadCsvRows(out.File("curve.csv"));
