@@ -28,7 +28,7 @@ EpisodeOutcome EpisodeRunner::Run(const DayScenario& day, EventSink* sink) {
         MacroAction action = dispatcher_->Decide(obs_);
         auto t1 = Clock::now();
         out.decision_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
-        env_->ApplyDispatch(action);
+        env_->ApplyDispatch(action, &obs_);
       }
     }
     env_->BuildSpeedObservation(&speed_obs_);

@@ -121,4 +121,22 @@ double CoverageGrid::PhiOfCells(const std::vector<int>& cells) const {
   return alpha_ * e + (1 - alpha_) * std::log2(1.0 + q);
 }
 
+void CoverageGrid::SaveState(ByteWriter* out) const {
+  out->Put<int32_t>(q_);
+  out->PutVector(s_);
+  for (const auto& level : counts_) out->PutVector(level);
+}
+
+void CoverageGrid::LoadState(ByteReader* in) {
+  q_ = in->Get<int32_t>();
+  std::vector<double> s = in->GetVector<double>();
+  if (s.size() != s_.size()) in->Fail();
+  s_ = std::move(s);
+  for (auto& level : counts_) {
+    std::vector<int> counts = in->GetVector<int>();
+    if (counts.size() != level.size()) in->Fail();
+    level = std::move(counts);
+  }
+}
+
 }  // namespace tsrl

@@ -1,5 +1,5 @@
 #pragma once
-// Hierarchical-entropy coverage phi (Ji et al. 2016, as implemented in SMORE; SPEC 3.7).
+// Hierarchical-entropy coverage phi (Ji et al. 2016, as implemented in SMORE; docs/model.md §10).
 //
 // The space-time cube is a rows x cols grid over the bbox (uniform in degrees) times slots over
 // the episode. Level k groups cells into blocks of (r_k, c_k, s_k). With Q samples and n_{k,b} in
@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/config/config.h"
+#include "core/util/byte_stream.h"
 
 namespace tsrl {
 
@@ -38,11 +39,15 @@ class CoverageGrid {
   // Entropy E of level `level` alone.
   double LevelEntropy(int level) const;
 
-  // phi_max for q samples: E_k <= log2 min(q, N_k) (the upper bound of SPEC 3.7).
+  // phi_max for q samples: E_k <= log2 min(q, N_k) (the upper bound, docs/model.md §10.4).
   double PhiMax(int q) const;
 
   // phi of an arbitrary sample set, by recomputation (for tests and trace checks).
   double PhiOfCells(const std::vector<int>& cells) const;
+
+  // The sample counts, for checkpoints of a running episode.
+  void SaveState(ByteWriter* out) const;
+  void LoadState(ByteReader* in);
 
  private:
   struct Level {

@@ -1,5 +1,5 @@
 #pragma once
-// Flight power and the wind triangle (SPEC 3.4).
+// Flight power and the wind triangle (docs/model.md §4, §5).
 //
 // Every model here has the form P(g, a) = ground_coef * g^2 + AirPower(a), with g the ground
 // speed and a the airspeed (m/min), P in J/min:

@@ -1,6 +1,7 @@
 #include "core/sim/env.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -9,12 +10,10 @@ namespace tsrl {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTimeEps = 1e-9;
 
-inline float Clip(double v, double lo, double hi) {
-  return static_cast<float>(std::clamp(v, lo, hi));
-}
+std::atomic<uint64_t> g_next_state_version{1};
+uint64_t NextStateVersion() { return g_next_state_version.fetch_add(1, std::memory_order_relaxed); }
 
 }  // namespace
 
@@ -48,7 +47,8 @@ const char* EventTypeName(EventType type) {
 
 SensingEnv::SensingEnv(const Config& config)
     : config_(config),
-      energy_(config.energy),
+      planner_(config),
+      scales_(FeatureScales::FromConfig(config)),
       coverage_(config.coverage, config.city.bbox,
                 config.episode.end_min - config.episode.start_min) {
   dt_ = config.sim.micro_step_min;
@@ -61,37 +61,12 @@ SensingEnv::SensingEnv(const Config& config)
   ready_j_ = config.uav.ready_fraction * capacity_j_;
   charge_rate_ = config.uav.charge_kw * 1000 * 60;  // kW -> J/min
   hover_min_ = config.sensing.duration_min;
-  plan_ground_floor_ = config.low.plan_ground_floor_fraction * v_max_;
-  set_planning_airspeed(v_max_);
-  // Region half-size: half the larger side of the bbox, for scaling positions.
-  Projection p(config.city.bbox.Centre());
-  double x0, y0, x1, y1;
-  p.ToXY({config.city.bbox.lng_min, config.city.bbox.lat_min}, &x0, &y0);
-  p.ToXY({config.city.bbox.lng_max, config.city.bbox.lat_max}, &x1, &y1);
-  half_size_m_ = std::max(x1 - x0, y1 - y0) / 2;
 
   const int n = config.uav.count, max_route = config.sensing.count + 2;
   uavs_.resize(n);
   for (auto& u : uavs_) u.route.reserve(max_route);
-  plans_.resize(n);
-  for (auto& plan : plans_) {
-    plan.points.resize(max_route + 1);
-    plan.leg_length.resize(max_route + 1);
-    for (int f = 0; f < 2; ++f) {
-      plan.leg_energy[f].resize(max_route + 1);
-      plan.depart_time[f].resize(max_route + 1);
-    }
-  }
+  apply_scratch_.Reserve(max_route);
   tasks_.resize(config.sensing.count);
-  depot_insertions_.resize(config.sensing.count);
-  insert_position_.assign(size_t(n) * config.sensing.count, -1);
-}
-
-void SensingEnv::set_planning_airspeed(double airspeed_mpm) {
-  plan_airspeed_ = std::clamp(airspeed_mpm, 1e-6, v_max_);
-  plan_air_power_ = energy_.AirPower(plan_airspeed_);
-  vmax_air_power_ = energy_.AirPower(v_max_);
-  two_speed_plan_ = config_.low.plan_speed_mode == PlanSpeedMode::kRange && plan_airspeed_ < v_max_;
 }
 
 void SensingEnv::Reset(const DayScenario& day) {
@@ -102,7 +77,7 @@ void SensingEnv::Reset(const DayScenario& day) {
         " sensing tasks, the config says sensing.count = " + std::to_string(num_tasks()));
   step_ = 0;
   now_ = start_;
-  ++state_version_;
+  state_version_ = NextStateVersion();
   for (auto& u : uavs_) {
     u.pos = {0, 0};
     u.battery_j = capacity_j_;
@@ -141,6 +116,62 @@ void SensingEnv::Reset(const DayScenario& day) {
   UpdateProfit();
 }
 
+void SensingEnv::SaveState(ByteWriter* out) const {
+  out->Put<uint32_t>(0x5e57a7e1);  // a tag, so a buffer of something else is caught early
+  out->Put<int32_t>(step_);
+  out->Put(now_);
+  out->Put<uint64_t>(uavs_.size());
+  for (const UavState& u : uavs_) {
+    out->Put(u.pos);
+    out->Put(u.battery_j);
+    out->Put(u.status);
+    out->Put<int32_t>(u.carried);
+    out->PutVector(u.route);
+    out->Put(u.hover_left);
+    out->Put(u.charging);
+    out->Put(u.stranded);
+    out->Put(u.step);
+  }
+  out->PutVector(orders_);
+  out->PutVector(tasks_);
+  out->PutVector(pending_);
+  out->Put<uint64_t>(next_release_);
+  out->Put<uint64_t>(next_deadline_);
+  out->Put(metrics_);
+  coverage_.SaveState(out);
+}
+
+void SensingEnv::LoadState(const DayScenario& day, ByteReader* in) {
+  Reset(day);  // the scenario's derived state (deadline order, caches); the rest is overwritten
+  if (in->Get<uint32_t>() != 0x5e57a7e1) in->Fail();
+  step_ = in->Get<int32_t>();
+  now_ = in->Get<double>();
+  if (in->Get<uint64_t>() != uavs_.size()) in->Fail();
+  for (UavState& u : uavs_) {
+    u.pos = in->Get<Vec2>();
+    u.battery_j = in->Get<double>();
+    u.status = in->Get<UavStatus>();
+    u.carried = in->Get<int32_t>();
+    u.route = in->GetVector<Waypoint>();
+    u.route.reserve(config_.sensing.count + 2);
+    u.hover_left = in->Get<double>();
+    u.charging = in->Get<bool>();
+    u.stranded = in->Get<bool>();
+    u.step = in->Get<UavStepStats>();
+  }
+  orders_ = in->GetVector<OrderInfo>();
+  tasks_ = in->GetVector<TaskInfo>();
+  pending_ = in->GetVector<int>();
+  next_release_ = in->Get<uint64_t>();
+  next_deadline_ = in->Get<uint64_t>();
+  metrics_ = in->Get<EpisodeMetrics>();
+  coverage_.LoadState(in);
+  if (orders_.size() != day.orders.size() || tasks_.size() != day.tasks.size() || step_ < 0 ||
+      step_ > num_steps_)
+    in->Fail();
+  state_version_ = NextStateVersion();
+}
+
 Vec2 SensingEnv::wind_mpm() const {
   if (!day_ || day_->wind_mpm.empty()) return {};
   return day_->wind_mpm[std::min<size_t>(step_, day_->wind_mpm.size() - 1)];
@@ -155,64 +186,6 @@ bool SensingEnv::TaskActive(int j) const {
   return tasks_[j].state == TaskState::kOpen && t.window_start <= now_ && now_ < t.window_end;
 }
 
-LegCost SensingEnv::PlanLeg(Vec2 d, double len) const {
-  if (len <= 0) return {};
-  const Vec2 wind = wind_mpm();
-  double along, cross;
-  WindComponents(wind, d.x / len, d.y / len, &along, &cross);
-  double a = plan_airspeed_, air = plan_air_power_;
-  double g = GroundSpeed(a, along, cross);
-  if (g < plan_ground_floor_ && a < v_max_) {
-    const double need = plan_ground_floor_ - along;
-    a = std::min(v_max_, std::sqrt(need * need + cross * cross));
-    air = energy_.AirPower(a);
-    g = GroundSpeed(a, along, cross);
-  }
-  if (g <= 1e-9) return {kInf, kInf};
-  const double t = len / g;
-  return {t, (energy_.ground_coef() * g * g + air) * t};
-}
-
-LegCost SensingEnv::PlanLeg(Vec2 from, Vec2 to) const {
-  Vec2 d = to - from;
-  return PlanLeg(d, d.Norm());
-}
-
-LegCost SensingEnv::FastLeg(Vec2 d, double len) const {
-  return EstimateLegVector(energy_.ground_coef(), d, len, wind_mpm(), v_max_, vmax_air_power_);
-}
-
-// The least energy home: at the planning airspeed (a UAV short of energy flies home slowly, and
-// the safety cap keeps the learned controller to that).
-double SensingEnv::DirectReturnEnergy(Vec2 from) const { return PlanLeg(from, {0, 0}).energy_j; }
-
-double SensingEnv::MarginAtMaxJ(int i) const {
-  const Uav& u = uavs_[i];
-  if (u.route.empty()) return 0;
-  const Vec2 wind = wind_mpm();
-  const double air = energy_.AirPower(v_max_);
-  double energy = EstimateLeg(energy_, u.pos, u.route.front().pos, wind, v_max_, air).energy_j;
-  for (size_t k = 1; k < u.route.size(); ++k)
-    energy += EstimateLeg(energy_, u.route[k - 1].pos, u.route[k].pos, wind, v_max_, air).energy_j;
-  return std::max(u.battery_j - reserve_j_ - energy, -capacity_j_);
-}
-
-double SensingEnv::PlannedMarginJ(int i) const {
-  const Uav& u = uavs_[i];
-  if (u.route.empty()) return 0;
-  double slow = 0, fast = 0;
-  for (size_t k = 0; k < u.route.size(); ++k) {
-    Vec2 from = k == 0 ? u.pos : u.route[k - 1].pos;
-    Vec2 d = u.route[k].pos - from;
-    double len = d.Norm();
-    slow += PlanLeg(d, len).energy_j;
-    if (two_speed_plan_) fast += FastLeg(d, len).energy_j;
-  }
-  double energy = two_speed_plan_ && PlansFast(fast) ? fast : slow;
-  // A leg the wind blocks costs "everything": report a full battery short, not -infinity.
-  return std::max(u.battery_j - reserve_j_ - energy, -capacity_j_);
-}
-
 double SensingEnv::TotalTargetDistance() const {
   double sum = 0;
   for (const auto& u : uavs_)
@@ -221,255 +194,136 @@ double SensingEnv::TotalTargetDistance() const {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Planning: the one feasibility estimator (SPEC 3.5) and cheapest insertion (SPEC 3.6).
+// Dispatch: observation, masks and insertion (docs/model.md §8; costing is the planner's).
 
-void SensingEnv::PlanRoute(int i, RoutePlan* plan) const {
-  const Uav& u = uavs_[i];
-  const Vec2 wind = wind_mpm();
-  const double hover_power = energy_.HoverPower(wind.Norm());
-  plan->points[0] = u.pos;
-  int n = 1;
-  if (u.route.empty()) {
-    plan->points[n++] = {0, 0};  // an idle UAV's virtual route [depot]
-  } else {
-    for (const auto& w : u.route) plan->points[n++] = w.pos;
-  }
-  plan->num_points = n;
-  const bool hovering = u.hover_left > 0;
-  plan->first_insert = hovering ? 1 : 0;
-  double t[2] = {now_, now_}, energy[2] = {0, 0}, length = 0;
-  plan->depart_time[0][0] = plan->depart_time[1][0] = now_;
-  const int plans = two_speed_plan_ ? 2 : 1;
-  for (int k = 0; k + 1 < n; ++k) {
-    Vec2 d = plan->points[k + 1] - plan->points[k];
-    double len = d.Norm();
-    plan->leg_length[k] = len;
-    length += len;
-    // Hover at a sensing waypoint before leaving it.
-    double hover_minutes = 0;
-    if (!u.route.empty() && u.route[k].kind == WaypointKind::kSensing)
-      hover_minutes = (k == 0 && hovering) ? u.hover_left : hover_min_;
-    for (int f = 0; f < plans; ++f) {
-      LegCost leg = f == 0 ? PlanLeg(d, len) : FastLeg(d, len);
-      plan->leg_energy[f][k] = leg.energy_j;
-      energy[f] += leg.energy_j + hover_power * hover_minutes;
-      t[f] += leg.time_min + hover_minutes;
-      plan->depart_time[f][k + 1] = t[f];
-    }
-  }
-  plan->total[0] = energy[0];
-  plan->total[1] = plans == 2 ? energy[1] : energy[0];
-  plan->chosen = plans == 2 && PlansFast(energy[1]) ? 1 : 0;
-  plan->total_length = length;
-  plan->hover_energy = hover_power * hover_min_;
-}
-
-bool SensingEnv::EvaluateInsertion(int i, const RoutePlan& plan, int j, int* position,
-                                   double* added, double* direct) const {
-  const SensingTask& task = day_->tasks[j];
-  const Vec2 target = task.pos;
-  // The position that adds the least distance (ties: the earliest).
-  int best = -1;
-  double best_added = kInf, best_in = 0, best_out = 0;
-  double d_prev = Distance(plan.points[plan.first_insert], target);
-  if (direct) *direct = plan.first_insert == 0 ? d_prev : Distance(plan.points[0], target);
-  for (int p = plan.first_insert; p + 1 < plan.num_points; ++p) {
-    double d_next = Distance(target, plan.points[p + 1]);
-    double a = d_prev + d_next - plan.leg_length[p];
-    if (a < best_added) {
-      best_added = a;
-      best = p;
-      best_in = d_prev;
-      best_out = d_next;
-    }
-    d_prev = d_next;
-  }
-  *position = best;
-  *added = best_added;
-  if (best < 0) return false;
-  const Vec2 d_in = target - plan.points[best], d_out = plan.points[best + 1] - target;
-  auto cost_with = [&](int f, double* arrival) {
-    LegCost in = f == 0 ? PlanLeg(d_in, best_in) : FastLeg(d_in, best_in);
-    LegCost out = f == 0 ? PlanLeg(d_out, best_out) : FastLeg(d_out, best_out);
-    *arrival = plan.depart_time[f][best] + in.time_min;
-    return plan.total[f] - plan.leg_energy[f][best] + in.energy_j + out.energy_j +
-           plan.hover_energy;
-  };
-  double arrival;
-  double energy = cost_with(0, &arrival);
-  if (two_speed_plan_) {
-    double fast_arrival, fast = cost_with(1, &fast_arrival);
-    if (PlansFast(fast)) energy = fast, arrival = fast_arrival;
-  }
-  return energy + reserve_j_ <= uavs_[i].battery_j && arrival < task.window_end;
-}
-
-void SensingEnv::BuildDispatchObservation(DispatchObservation* obs) {
+void SensingEnv::BuildDispatchObservation(DispatchObservation* obs) const {
   const int n = num_uavs(), m = num_tasks();
   if (obs->num_uavs != n || obs->num_tasks != m || obs->uav.size() != size_t(n) * obs->kUavFeatures)
     obs->Resize(n, m);
   obs->time_min = now_;
   obs->any_valid = false;
-  const double episode_len = end_ - start_;
-  const double inv_half = 1.0 / half_size_m_;
   const Vec2 wind = wind_mpm();
 
-  // Tasks.
   int active = 0;
   for (int j = 0; j < m; ++j) {
     const SensingTask& t = day_->tasks[j];
     bool is_active = TaskActive(j);
     active += is_active;
     obs->task_mask[j] = is_active;
-    float* f = &obs->task[size_t(j) * obs->kTaskFeatures];
-    f[0] = static_cast<float>(t.pos.x * inv_half);
-    f[1] = static_cast<float>(t.pos.y * inv_half);
-    f[2] = static_cast<float>((t.window_start - now_) / episode_len);
-    f[3] = static_cast<float>((t.window_end - now_) / episode_len);
-    f[4] = static_cast<float>(t.pos.Norm() * inv_half);
-    f[5] = tasks_[j].state == TaskState::kDone
-               ? 0.f
-               : static_cast<float>(coverage_.Gain(coverage_.Cell(t.lnglat, now_ - start_)));
+    const double gain = tasks_[j].state == TaskState::kDone
+                            ? 0.0
+                            : coverage_.Gain(coverage_.Cell(t.lnglat, now_ - start_));
+    EncodeTaskRow(scales_, t, now_, gain, &obs->task[size_t(j) * obs->kTaskFeatures]);
   }
 
-  // Insertions for idle UAVs (all at the depot): a round trip to the task.
+  // Every idle UAV sits at the depot with the same virtual route, so their insertions differ
+  // only in the battery check: the round trips are costed once, on the first idle UAV.
   bool depot_costed = false;
-  auto cost_depot_insertions = [&] {
-    const double hover = energy_.HoverPower(wind.Norm()) * hover_min_;
-    for (int j = 0; j < m; ++j) {
-      if (!obs->task_mask[j]) continue;
-      const Vec2 t = day_->tasks[j].pos;
-      const double d = t.Norm();
-      LegCost out = PlanLeg(t, d), back = PlanLeg(t * -1.0, d);
-      if (two_speed_plan_) {
-        LegCost fast_out = FastLeg(t, d), fast_back = FastLeg(t * -1.0, d);
-        if (PlansFast(fast_out.energy_j + fast_back.energy_j + hover))
-          out = fast_out, back = fast_back;
-      }
-      depot_insertions_[j] = {d, out.energy_j + back.energy_j + hover, now_ + out.time_min};
-    }
-    depot_costed = true;
-  };
-
-  // UAVs and pairs.
   double battery_sum = 0;
   int busy = 0;
+  RoutePlan& plan = obs->route_plan;
   for (int i = 0; i < n; ++i) {
-    const Uav& u = uavs_[i];
-    RoutePlan& plan = plans_[i];
-    PlanRoute(i, &plan);
+    const UavState& u = uavs_[i];
+    if (CanTakeSensing(u.status) && u.route.empty() && !depot_costed) {
+      for (int j = 0; j < m; ++j)
+        if (obs->task_mask[j])
+          obs->depot_insertions[j] = planner_.CostDepotInsertion(day_->tasks[j], now_, wind);
+      depot_costed = true;
+    }
+    planner_.PlanRoute(u, now_, wind, &plan);
     battery_sum += u.battery_j / capacity_j_;
     busy += !IsLanded(u.status);
-    uint8_t* pair = &obs->pair_mask[size_t(i) * (m + 1)];
-    float* added_row = &obs->added_distance_m[size_t(i) * m];
-    float* dist_row = &obs->distance_m[size_t(i) * m];
-    int* pos_row = &insert_position_[size_t(i) * m];
-    bool uav_valid = false;
-    const bool eligible = CanTakeSensing(u.status);
-    if (eligible && u.route.empty()) {  // idle at the depot
-      if (!depot_costed) cost_depot_insertions();
-      for (int j = 0; j < m; ++j) {
-        const DepotInsertion& ins = depot_insertions_[j];
-        bool ok = obs->task_mask[j] && ins.energy + reserve_j_ <= u.battery_j &&
-                  ins.arrival < day_->tasks[j].window_end;
-        pair[j + 1] = ok;
-        pos_row[j] = ok ? 0 : -1;
-        added_row[j] = ok ? static_cast<float>(2 * ins.distance) : 0.f;
-        dist_row[j] =
-            static_cast<float>(obs->task_mask[j] ? ins.distance : day_->tasks[j].pos.Norm());
-        uav_valid |= ok;
-      }
-    } else {
-      for (int j = 0; j < m; ++j) {
-        pair[j + 1] = 0;
-        pos_row[j] = -1;
-        added_row[j] = 0.f;
-        if (!eligible || !obs->task_mask[j]) {
-          dist_row[j] = static_cast<float>(Distance(u.pos, day_->tasks[j].pos));
-          continue;
-        }
-        int p;
-        double added, direct;
-        bool feasible = EvaluateInsertion(i, plan, j, &p, &added, &direct);
-        dist_row[j] = static_cast<float>(direct);
-        if (feasible) {
-          pair[j + 1] = 1;
-          pos_row[j] = p;
-          added_row[j] = static_cast<float>(added);
-          uav_valid = true;
-        }
-      }
-    }
-    pair[0] = uav_valid;
+    const bool uav_valid = FillPairRow(i, obs, &plan);
+    obs->pair_mask[size_t(i) * (m + 1)] = uav_valid;
     obs->uav_mask[i] = uav_valid;
     obs->any_valid |= uav_valid;
     obs->carrying[i] = u.carried >= 0;
-
-    float* f = &obs->uav[size_t(i) * obs->kUavFeatures];
-    f[0] = static_cast<float>(u.pos.x * inv_half);
-    f[1] = static_cast<float>(u.pos.y * inv_half);
-    f[2] = static_cast<float>(u.battery_j / capacity_j_);
-    for (int s = 0; s < kNumUavStatuses; ++s) f[3 + s] = static_cast<int>(u.status) == s;
-    f[9] = u.carried >= 0;
-    double target_dist = 0, cos_dir = 0, sin_dir = 0;
-    if (!u.route.empty()) {
-      Vec2 d = u.route.front().pos - u.pos;
-      target_dist = d.Norm();
-      if (target_dist > 0) cos_dir = d.x / target_dist, sin_dir = d.y / target_dist;
-    }
-    f[10] = static_cast<float>(target_dist * inv_half);
-    f[11] = static_cast<float>(cos_dir);
-    f[12] = static_cast<float>(sin_dir);
-    f[13] =
-        u.carried >= 0 ? Clip((day_->orders[u.carried].deadline_min - now_) / 480.0, -1, 1) : 0.f;
-    f[14] = static_cast<float>((u.route.empty() ? 0.0 : plan.total_length) * inv_half);
-    int queued = 0;
-    for (const auto& w : u.route) queued += w.kind == WaypointKind::kSensing;
-    f[15] = static_cast<float>(queued / 5.0);
-    double route_energy = u.route.empty() ? 0.0 : plan.total[plan.chosen];
-    f[16] = Clip((u.battery_j - reserve_j_ - route_energy) / capacity_j_, -1, 1);
+    const SimOrder* carried = u.carried >= 0 ? &day_->orders[u.carried] : nullptr;
+    EncodeUavRow(scales_, u, plan, carried, now_, &obs->uav[size_t(i) * obs->kUavFeatures]);
   }
-  plan_version_ = state_version_;
+  obs->state_version = state_version_;
 
-  float* g = obs->global.data();
-  g[0] = static_cast<float>((now_ - start_) / episode_len);
-  g[1] = static_cast<float>(wind.x / v_max_);
-  g[2] = static_cast<float>(wind.y / v_max_);
-  g[3] = static_cast<float>(double(pending_.size()) / n);
-  g[4] = static_cast<float>(m ? double(active) / m : 0.0);
-  g[5] = static_cast<float>(battery_sum / n);
-  g[6] = static_cast<float>(double(busy) / n);
-  double phi_max = coverage_.PhiMax(config_.sensing.count);
-  g[7] = static_cast<float>(phi_max > 0 ? coverage_.Phi() / phi_max : 0.0);
+  GlobalInputs g;
+  g.now = now_;
+  g.wind_mpm = wind;
+  g.pending_orders = static_cast<int>(pending_.size());
+  g.active_tasks = active;
+  g.busy_uavs = busy;
+  g.battery_fraction_sum = battery_sum;
+  g.phi = coverage_.Phi();
+  g.phi_max = coverage_.PhiMax(config_.sensing.count);
+  EncodeGlobal(scales_, g, obs->global.data());
 }
 
-bool SensingEnv::IsValidPair(int i, int j) {
+bool SensingEnv::FillPairRow(int i, DispatchObservation* obs, RoutePlan* plan) const {
+  const int m = num_tasks();
+  const UavState& u = uavs_[i];
+  uint8_t* pair = &obs->pair_mask[size_t(i) * (m + 1)];
+  float* added_row = &obs->added_distance_m[size_t(i) * m];
+  float* dist_row = &obs->distance_m[size_t(i) * m];
+  int* pos_row = &obs->insert_position[size_t(i) * m];
+  bool uav_valid = false;
+  const bool eligible = CanTakeSensing(u.status);
+  if (eligible && u.route.empty()) {  // idle at the depot: a round trip to the task
+    for (int j = 0; j < m; ++j) {
+      const SensingTask& task = day_->tasks[j];
+      const DepotInsertion& ins = obs->depot_insertions[j];
+      bool ok = obs->task_mask[j] && planner_.DepotInsertionFeasible(ins, task, u.battery_j);
+      pair[j + 1] = ok;
+      pos_row[j] = ok ? 0 : -1;
+      added_row[j] = ok ? static_cast<float>(2 * ins.distance) : 0.f;
+      dist_row[j] = static_cast<float>(obs->task_mask[j] ? ins.distance : task.pos.Norm());
+      uav_valid |= ok;
+    }
+    return uav_valid;
+  }
+  for (int j = 0; j < m; ++j) {
+    pair[j + 1] = 0;
+    pos_row[j] = -1;
+    added_row[j] = 0.f;
+    if (!eligible || !obs->task_mask[j]) {
+      dist_row[j] = static_cast<float>(Distance(u.pos, day_->tasks[j].pos));
+      continue;
+    }
+    Insertion ins = planner_.CheapestInsertion(u, *plan, day_->tasks[j]);
+    dist_row[j] = static_cast<float>(ins.direct_m);
+    if (ins.feasible) {
+      pair[j + 1] = 1;
+      pos_row[j] = ins.position;
+      added_row[j] = static_cast<float>(ins.added_m);
+      uav_valid = true;
+    }
+  }
+  return uav_valid;
+}
+
+int SensingEnv::InsertionPosition(int i, int j, RoutePlan* scratch) const {
+  if (!CanTakeSensing(uavs_[i].status) || !TaskActive(j)) return -1;
+  planner_.PlanRoute(uavs_[i], now_, wind_mpm(), scratch);
+  Insertion ins = planner_.CheapestInsertion(uavs_[i], *scratch, day_->tasks[j]);
+  return ins.feasible ? ins.position : -1;
+}
+
+bool SensingEnv::IsValidPair(int i, int j) const {
   if (i < 0 || i >= num_uavs() || j < 0 || j >= num_tasks()) return false;
-  if (!CanTakeSensing(uavs_[i].status) || !TaskActive(j)) return false;
-  RoutePlan& plan = plans_[i];
-  PlanRoute(i, &plan);
-  int p;
-  double added;
-  return EvaluateInsertion(i, plan, j, &p, &added);
+  RoutePlan scratch;
+  scratch.Reserve(config_.sensing.count + 2);
+  return InsertionPosition(i, j, &scratch) >= 0;
 }
 
-void SensingEnv::ApplyDispatch(MacroAction a) {
+void SensingEnv::ApplyDispatch(MacroAction a, const DispatchObservation* planned) {
   if (a.task == MacroAction::kNoTask) return;
   const int i = a.uav, j = a.task;
   if (i < 0 || i >= num_uavs() || j < 0 || j >= num_tasks())
     throw std::invalid_argument("macro action out of range");
-  int position = -1;
-  if (plan_version_ == state_version_) {
-    position = insert_position_[size_t(i) * num_tasks() + j];
-  } else if (CanTakeSensing(uavs_[i].status) && TaskActive(j)) {
-    PlanRoute(i, &plans_[i]);
-    double added;
-    if (!EvaluateInsertion(i, plans_[i], j, &position, &added)) position = -1;
-  }
+  const bool fresh = planned && planned->state_version == state_version_ &&
+                     planned->num_uavs == num_uavs() && planned->num_tasks == num_tasks();
+  const int position = fresh ? planned->insert_position[size_t(i) * num_tasks() + j]
+                             : InsertionPosition(i, j, &apply_scratch_);
   if (position < 0)
     throw std::invalid_argument("invalid macro action (uav " + std::to_string(i) + ", task " +
                                 std::to_string(j) + "): the mask does not allow it");
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   const SensingTask& task = day_->tasks[j];
   Waypoint w{task.pos, WaypointKind::kSensing, j};
   if (u.route.empty()) {  // idle at the depot
@@ -483,7 +337,7 @@ void SensingEnv::ApplyDispatch(MacroAction a) {
   tasks_[j].uav = i;
   if (u.status != UavStatus::kLowBatteryReturn) RefreshFlightStatus(i);
   Emit(EventType::kSensingAssigned, now_, i, -1, j, task.pos);
-  ++state_version_;
+  state_version_ = NextStateVersion();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -496,12 +350,12 @@ void SensingEnv::MicroStep(std::span<const double> airspeed_mpm) {
   const double t0 = now_, t1 = now_ + dt_;
   DropClosedSensingWaypoints(t0);
   for (int i = 0; i < num_uavs(); ++i) {
-    Uav& u = uavs_[i];
+    UavState& u = uavs_[i];
     u.step = {};
     if (!u.route.empty() && !u.stranded) CheckForcedReturn(i, t0);
   }
   for (int i = 0; i < num_uavs(); ++i) {
-    Uav& u = uavs_[i];
+    UavState& u = uavs_[i];
     if (u.route.empty()) {
       Charge(i, t0, dt_);
       continue;
@@ -515,7 +369,7 @@ void SensingEnv::MicroStep(std::span<const double> airspeed_mpm) {
   FlagTimeouts(t1);
   ++step_;
   now_ = t1;
-  ++state_version_;
+  state_version_ = NextStateVersion();
   if (done()) {
     FinishEpisode();
   } else {
@@ -527,7 +381,7 @@ void SensingEnv::MicroStep(std::span<const double> airspeed_mpm) {
 }
 
 double SensingEnv::Draw(int i, double power, double minutes, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   double paid = minutes;
   double joules = power * minutes;
   if (joules > u.battery_j) {
@@ -545,7 +399,7 @@ double SensingEnv::Draw(int i, double power, double minutes, double t) {
 }
 
 void SensingEnv::Strand(int i, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   if (u.status != UavStatus::kLowBatteryReturn) {
     // It was not yet heading home: it is now, for good (the same bookkeeping as a forced return).
     u.battery_j = 0;
@@ -558,11 +412,12 @@ void SensingEnv::Strand(int i, double t) {
 }
 
 void SensingEnv::Fly(int i, double a, double t0) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   u.step.airspeed_mpm = a;
   const Vec2 wind = wind_mpm();
-  const double air_power = energy_.AirPower(a);
-  const double hover_power = energy_.HoverPower(wind.Norm());
+  const EnergyModel& energy = planner_.energy_model();
+  const double air_power = energy.AirPower(a);
+  const double hover_power = energy.HoverPower(wind.Norm());
   double t = t0, left = dt_;
   while (left > kTimeEps && !u.route.empty() && !u.stranded) {
     const Waypoint w = u.route.front();
@@ -591,7 +446,7 @@ void SensingEnv::Fly(int i, double a, double t0) {
     WindComponents(wind, d.x / len, d.y / len, &along, &cross);
     double g = GroundSpeed(a, along, cross);
     u.step.groundspeed_mpm = g;
-    double power = energy_.ground_coef() * g * g + air_power;
+    double power = energy.ground_coef() * g * g + air_power;
     if (g <= 1e-9) {  // the wind wins: no progress, only the airspeed term is paid
       double h = Draw(i, power, left, t);
       u.step.flight_min += h;
@@ -621,7 +476,7 @@ void SensingEnv::Fly(int i, double a, double t0) {
 }
 
 void SensingEnv::Arrive(int i, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   const Waypoint w = u.route.front();
   switch (w.kind) {
     case WaypointKind::kDelivery: {
@@ -664,7 +519,7 @@ void SensingEnv::Arrive(int i, double t) {
 }
 
 void SensingEnv::CompleteSensing(int i, int task, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   tasks_[task].state = TaskState::kDone;
   ++metrics_.sensing_done;
   ++u.step.sensed;
@@ -676,7 +531,7 @@ void SensingEnv::CompleteSensing(int i, int task, double t) {
 }
 
 void SensingEnv::RefreshFlightStatus(int i) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   if (u.route.empty() || u.status == UavStatus::kLowBatteryReturn) return;
   if (u.carried >= 0) {
     u.status = UavStatus::kDelivering;
@@ -688,10 +543,11 @@ void SensingEnv::RefreshFlightStatus(int i) {
 }
 
 bool SensingEnv::CheckForcedReturn(int i, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   if (u.route.empty() || u.status == UavStatus::kLowBatteryReturn) return false;
   // 1 J of slack keeps rounding from forcing home a UAV that flew exactly as planned.
-  if (u.battery_j + 1.0 >= reserve_j_ + DirectReturnEnergy(u.pos)) return false;
+  if (u.battery_j + 1.0 >= reserve_j_ + planner_.DirectReturnEnergy(u.pos, wind_mpm()))
+    return false;
   // Drop the sensing waypoints (their tasks go back to the pool if still open) and fly home.
   for (const auto& w : u.route) {
     if (w.kind != WaypointKind::kSensing) continue;
@@ -716,7 +572,7 @@ bool SensingEnv::CheckForcedReturn(int i, double t) {
 }
 
 void SensingEnv::Land(int i, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   u.pos = {0, 0};
   if (u.carried >= 0) {  // brought back by a forced return: first in the queue again
     orders_[u.carried].state = OrderState::kPending;
@@ -734,7 +590,7 @@ void SensingEnv::Land(int i, double t) {
 }
 
 void SensingEnv::Charge(int i, double t, double minutes) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   u.step.airspeed_mpm = 0;
   if (u.battery_j >= capacity_j_) return;
   double before = u.battery_j;
@@ -749,7 +605,7 @@ void SensingEnv::Charge(int i, double t, double minutes) {
 }
 
 void SensingEnv::TakeOff(int i, double t) {
-  Uav& u = uavs_[i];
+  UavState& u = uavs_[i];
   if (u.charging) {
     u.charging = false;
     Emit(EventType::kChargeEnd, t, i, -1, -1, u.pos);
@@ -759,7 +615,7 @@ void SensingEnv::TakeOff(int i, double t) {
 void SensingEnv::DropClosedSensingWaypoints(double t) {
   // A task whose window has closed can no longer be done: the UAV stops flying to it.
   for (int i = 0; i < num_uavs(); ++i) {
-    Uav& u = uavs_[i];
+    UavState& u = uavs_[i];
     for (size_t k = 0; k < u.route.size();) {
       const Waypoint& w = u.route[k];
       bool hovered = k == 0 && u.hover_left > 0;
@@ -816,14 +672,7 @@ void SensingEnv::ReleaseOrders(double t) {
 
 double SensingEnv::TripEnergy(int o) {
   if (trip_energy_step_[o] != step_) {
-    const Vec2 dest = day_->orders[o].pos;
-    const double len = dest.Norm();
-    double energy = PlanLeg(dest, len).energy_j + PlanLeg(dest * -1.0, len).energy_j;
-    if (two_speed_plan_) {
-      double fast = FastLeg(dest, len).energy_j + FastLeg(dest * -1.0, len).energy_j;
-      if (PlansFast(fast)) energy = fast;
-    }
-    trip_energy_[o] = energy;
+    trip_energy_[o] = planner_.RoundTripEnergy(day_->orders[o].pos, wind_mpm());
     trip_energy_step_[o] = step_;
   }
   return trip_energy_[o];
@@ -833,7 +682,7 @@ void SensingEnv::AssignOrders(double t) {
   // FIFO: each idle UAV (in index order) takes the earliest-released pending order whose round
   // trip it can afford; orders it cannot afford stay queued for a fuller UAV.
   for (int i = 0; i < num_uavs() && !pending_.empty(); ++i) {
-    Uav& u = uavs_[i];
+    UavState& u = uavs_[i];
     if (u.status != UavStatus::kIdle) continue;
     for (size_t k = 0; k < pending_.size(); ++k) {
       int o = pending_[k];
@@ -848,7 +697,7 @@ void SensingEnv::AssignOrders(double t) {
       u.status = UavStatus::kDelivering;
       TakeOff(i, t);
       Emit(EventType::kOrderAssigned, t, i, o, -1, u.pos);
-      ++state_version_;
+      state_version_ = NextStateVersion();
       break;
     }
   }
@@ -882,44 +731,24 @@ void SensingEnv::BuildSpeedObservation(SpeedObservation* obs) const {
   obs->rows = 0;
   obs->uav.clear();
   obs->features.clear();
-  const Vec2 wind = wind_mpm();
-  const double inv_half = 1.0 / half_size_m_, episode_len = end_ - start_;
+  SpeedRowInputs in;
+  in.now = now_;
+  in.wind_mpm = wind_mpm();
   int idle = 0;
   for (const auto& u : uavs_) idle += u.status == UavStatus::kIdle;
-  const float pending = static_cast<float>(double(pending_.size()) / num_uavs());
-  const float idle_fraction = static_cast<float>(double(idle) / num_uavs());
+  in.pending_per_uav = static_cast<float>(double(pending_.size()) / num_uavs());
+  in.idle_fraction = static_cast<float>(double(idle) / num_uavs());
+  float row[speed_col::kCount];
   for (int i = 0; i < num_uavs(); ++i) {
-    const Uav& u = uavs_[i];
+    const UavState& u = uavs_[i];
     if (u.route.empty() || u.stranded) continue;
-    const Waypoint& w = u.route.front();
-    Vec2 d = w.pos - u.pos;
-    double len = d.Norm(), along = 0, cross = 0;
-    if (len > 0) WindComponents(wind, d.x / len, d.y / len, &along, &cross);
-    double rest = 0;
-    for (size_t k = 1; k < u.route.size(); ++k)
-      rest += Distance(u.route[k - 1].pos, u.route[k].pos);
-    const double route_margin = PlannedMarginJ(i);
+    in.carried = u.carried >= 0 ? &day_->orders[u.carried] : nullptr;
+    in.route_margin_j = planner_.PlannedMarginJ(u, in.wind_mpm);
+    in.return_energy_j = planner_.DirectReturnEnergy(u.pos, in.wind_mpm);
+    in.margin_at_max_j = planner_.MarginAtMaxJ(u, in.wind_mpm);
+    EncodeSpeedRow(scales_, u, in, row);
     obs->uav.push_back(i);
-    float f[SpeedObservation::kFeatures];
-    f[0] = static_cast<float>(len * inv_half);
-    f[1] = Clip(len / (v_max_ * dt_), 0, 4);
-    f[2] = static_cast<float>(along / v_max_);
-    f[3] = static_cast<float>(cross / v_max_);
-    f[4] = static_cast<float>(u.battery_j / capacity_j_);
-    f[5] = Clip((u.battery_j - reserve_j_ - DirectReturnEnergy(u.pos)) / capacity_j_, -1, 1);
-    f[6] = Clip(route_margin / capacity_j_, -1, 1);
-    f[7] = u.carried >= 0;
-    f[8] =
-        u.carried >= 0 ? Clip((day_->orders[u.carried].deadline_min - now_) / 480.0, -1, 1) : 0.f;
-    f[9] = w.kind == WaypointKind::kDelivery;
-    f[10] = w.kind == WaypointKind::kSensing;
-    f[11] = w.kind == WaypointKind::kDepot;
-    f[12] = static_cast<float>((now_ - start_) / episode_len);
-    f[13] = static_cast<float>(rest * inv_half);
-    f[14] = pending;
-    f[15] = idle_fraction;
-    f[16] = Clip(MarginAtMaxJ(i) / capacity_j_, -1, 1);
-    obs->features.insert(obs->features.end(), f, f + SpeedObservation::kFeatures);
+    obs->features.insert(obs->features.end(), row, row + speed_col::kCount);
     ++obs->rows;
   }
 }

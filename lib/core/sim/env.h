@@ -1,17 +1,19 @@
 #pragma once
-// SensUAV: the delivery-and-sensing world of SPEC 3, at both timescales.
+// SensUAV: the delivery-and-sensing world of docs/model.md, at both timescales.
 //
 //   env.Reset(day);
 //   while (!env.done()) {
 //     if (env.at_macro_step()) { env.BuildDispatchObservation(&obs); if (obs.any_valid)
-//                                  env.ApplyDispatch(dispatcher.Decide(obs)); }
+//                                  env.ApplyDispatch(dispatcher.Decide(obs), &obs); }
 //     env.BuildSpeedObservation(&speed_obs);  // rows = UAVs away from the depot
 //     ... airspeed per UAV ...
 //     env.MicroStep(airspeeds);
 //   }
 //
 // Everything is deterministic given (config, day scenario, actions). The environment never
-// allocates after construction: routes and observation buffers are sized once.
+// allocates after construction: routes and observation buffers are sized once. This file holds
+// the flight dynamics and the order/task lifecycle; route costing and insertion are the
+// RoutePlanner's (route_planner.h), and the observation columns are encoded by features.h.
 
 #include <cstdint>
 #include <span>
@@ -21,7 +23,9 @@
 #include "core/config/config.h"
 #include "core/sim/coverage.h"
 #include "core/sim/energy.h"
+#include "core/sim/features.h"
 #include "core/sim/observation.h"
+#include "core/sim/route_planner.h"
 #include "core/sim/scenario.h"
 #include "core/sim/types.h"
 
@@ -81,26 +85,15 @@ struct EpisodeMetrics {
   int sensing_expired() const { return sensing_total - sensing_done; }
 };
 
-// What one UAV did during the last micro step.
-struct UavStepStats {
-  double airspeed_mpm = 0;     // commanded
-  double groundspeed_mpm = 0;  // of the last leg flown
-  double flight_min = 0;       // minutes away from the depot (flying or hovering)
-  double energy_j = 0;
-  double distance_m = 0;  // ground distance flown
-  int delivered = 0, delivered_late = 0, sensed = 0, expired = 0;
-  bool forced_return = false;
-};
-
 class SensingEnv {
  public:
   explicit SensingEnv(const Config& config);
 
   // Starts the episode of `day` (kept by pointer: it must outlive the episode).
   void Reset(const DayScenario& day);
-  // The speed controller's planning airspeed (SPEC 3.5): v_max for `max`, a fraction of it for
-  // the learned controller. Used by the one feasibility estimator everywhere.
-  void set_planning_airspeed(double airspeed_mpm);
+  // The speed controller's planning airspeed (docs/model.md §9): v_max for `max`, a fraction of
+  // it for the learned controller. Used by the one feasibility estimator everywhere.
+  void set_planning_airspeed(double airspeed_mpm) { planner_.set_planning_airspeed(airspeed_mpm); }
   void set_event_sink(EventSink* sink) { sink_ = sink; }
 
   bool done() const { return step_ >= num_steps_; }
@@ -110,13 +103,22 @@ class SensingEnv {
   double now() const { return now_; }
   const DayScenario& day() const { return *day_; }
 
-  // Fills the dispatcher observation and masks for the current state.
-  void BuildDispatchObservation(DispatchObservation* obs);
-  // Applies (i, j): task j is inserted into UAV i's route at its cheapest position. Throws
-  // std::invalid_argument for a pair the mask does not allow; (i, kNoTask) is a no-op.
-  void ApplyDispatch(MacroAction action);
-  // Whether the pair is valid right now (same rules as the mask).
-  bool IsValidPair(int uav, int task);
+  // Fills the dispatcher observation, its masks and the insertion positions behind them
+  // (obs->insert_position, stamped with the current state) for the current state.
+  void BuildDispatchObservation(DispatchObservation* obs) const;
+  // Applies (i, j): task j is inserted into UAV i's route at its cheapest position. When
+  // `planned` is an observation of the current state, its insertion positions are reused;
+  // otherwise they are recomputed. Throws std::invalid_argument for a pair the mask does not
+  // allow; (i, kNoTask) is a no-op. Several calls per macro step are fine: each is checked
+  // against the state the previous one left.
+  void ApplyDispatch(MacroAction action, const DispatchObservation* planned = nullptr);
+  // Whether the pair is valid right now (same rules as the mask). Allocates; for checks.
+  bool IsValidPair(int uav, int task) const;
+
+  // The state of a running episode, for a training checkpoint: LoadState continues the episode
+  // of `day` (the same scenario SaveState's episode played) exactly where it was saved.
+  void SaveState(ByteWriter* out) const;
+  void LoadState(const DayScenario& day, ByteReader* in);
 
   void BuildSpeedObservation(SpeedObservation* obs) const;
   // Advances one micro step. `airspeed_mpm` has one entry per UAV (clamped to [0, v_max];
@@ -131,6 +133,7 @@ class SensingEnv {
   // Read access for dispatchers, traces and tests.
   int num_uavs() const { return static_cast<int>(uavs_.size()); }
   int num_tasks() const { return static_cast<int>(tasks_.size()); }
+  const UavState& uav(int i) const { return uavs_[i]; }
   UavStatus uav_status(int i) const { return uavs_[i].status; }
   Vec2 uav_position(int i) const { return uavs_[i].pos; }
   double uav_battery_j(int i) const { return uavs_[i].battery_j; }
@@ -144,53 +147,25 @@ class SensingEnv {
   int pending_orders() const { return static_cast<int>(pending_.size()); }
   Vec2 wind_mpm() const;
   const CoverageGrid& coverage() const { return coverage_; }
-  const EnergyModel& energy_model() const { return energy_; }
+  const RoutePlanner& planner() const { return planner_; }
+  const EnergyModel& energy_model() const { return planner_.energy_model(); }
   double max_airspeed_mpm() const { return v_max_; }
-  double planning_airspeed_mpm() const { return plan_airspeed_; }
+  double planning_airspeed_mpm() const { return planner_.planning_airspeed_mpm(); }
   double battery_capacity_j() const { return capacity_j_; }
   double reserve_j() const { return reserve_j_; }
   const Config& config() const { return config_; }
 
-  // The feasibility estimator (C4), one leg at a time: time and energy at the planning
-  // airspeed under the current wind. Into a headwind that would hold the UAV below
-  // low.plan_ground_floor_fraction x v_max, the leg is planned at the airspeed that keeps that
-  // ground speed (at most v_max), since the controller can fly faster where it must.
-  //
-  // With low.plan_speed_mode = range (the default), a route a full battery could fly at v_max
-  // is planned at v_max and only longer routes at the planning airspeed: the slower plan is for
-  // trips v_max can never make, not a reason to leave under-charged on ordinary ones. The
-  // forced-return check always uses the planning airspeed: the least energy that gets it home.
-  LegCost PlanLeg(Vec2 from, Vec2 to) const;
-  LegCost PlanLeg(Vec2 delta, double length) const;
-  // One leg at v_max (the fast plan).
-  LegCost FastLeg(Vec2 delta, double length) const;
-  // Which plan a route with this energy at v_max gets.
-  bool PlansFast(double energy_at_max) const {
-    return two_speed_plan_ && energy_at_max + reserve_j_ <= capacity_j_;
-  }
-  double DirectReturnEnergy(Vec2 from) const;
   // Battery left above the reserve after flying UAV i's remaining route as planned (J); negative
   // when it is behind its plan (at least -capacity, also when the wind blocks a leg). 0 when
   // landed.
-  double PlannedMarginJ(int uav) const;
+  double PlannedMarginJ(int uav) const { return planner_.PlannedMarginJ(uavs_[uav], wind_mpm()); }
   // The same if the rest of the route were flown at v_max.
-  double MarginAtMaxJ(int uav) const;
+  double MarginAtMaxJ(int uav) const { return planner_.MarginAtMaxJ(uavs_[uav], wind_mpm()); }
 
  private:
   enum class OrderState : uint8_t { kNotReleased, kPending, kCarried, kDelivered };
   enum class TaskState : uint8_t { kOpen, kAssigned, kDone, kExpired };
 
-  struct Uav {
-    Vec2 pos;
-    double battery_j = 0;
-    UavStatus status = UavStatus::kIdle;
-    int carried = -1;
-    std::vector<Waypoint> route;
-    double hover_left = 0;  // minutes of hovering left at route[0]
-    bool charging = false;  // between charge_start and charge_end
-    bool stranded = false;  // ran out of battery in flight
-    UavStepStats step;
-  };
   struct OrderInfo {
     OrderState state = OrderState::kNotReleased;
     double delivered_at = -1;
@@ -201,28 +176,12 @@ class SensingEnv {
     TaskState state = TaskState::kOpen;
     int uav = -1;
   };
-  // The current route of one UAV, costed at the planning airspeed: points[0] is the UAV's
-  // position, points[k] = route[k-1]; an idle UAV has the virtual route [depot].
-  struct RoutePlan {
-    int num_points = 0;
-    int first_insert = 0;  // insertion positions start here (after a task being hovered)
-    double total_length = 0;
-    std::vector<Vec2> points;
-    std::vector<double> leg_length;
-    // Per plan (0 = planning airspeed, 1 = v_max): leg energies points[k] -> points[k+1], the
-    // time of leaving points[k], the total.
-    std::vector<double> leg_energy[2], depart_time[2];
-    double total[2] = {0, 0};
-    double hover_energy = 0;  // of one sensing stop under the current wind
-    int chosen = 0;           // the plan the current route gets
-  };
 
   void Emit(EventType type, double t, int uav, int order, int task, Vec2 pos);
-  void PlanRoute(int i, RoutePlan* plan) const;
-  // Cheapest insertion of task j into plan; returns the feasibility of that insertion.
-  // `direct` (optional) receives the straight-line distance from the UAV to the task.
-  bool EvaluateInsertion(int i, const RoutePlan& plan, int j, int* position, double* added,
-                         double* direct = nullptr) const;
+  // Masks, pair costs and insertion positions of UAV i's row (its route costed into `plan`).
+  bool FillPairRow(int i, DispatchObservation* obs, RoutePlan* plan) const;
+  // The cheapest feasible insertion position of task j for UAV i now, or -1.
+  int InsertionPosition(int i, int j, RoutePlan* scratch) const;
   void Fly(int i, double airspeed, double t0);
   void Arrive(int i, double t);
   void Land(int i, double t);
@@ -245,21 +204,19 @@ class SensingEnv {
   void FinishEpisode();
 
   Config config_;
-  EnergyModel energy_;
+  RoutePlanner planner_;
+  FeatureScales scales_;
   CoverageGrid coverage_;
   const DayScenario* day_ = nullptr;
   EventSink* sink_ = nullptr;
 
   // Constants from the config, in simulator units.
   double dt_, start_, end_, v_max_, capacity_j_, reserve_j_, ready_j_, charge_rate_, hover_min_;
-  double half_size_m_;
   int num_steps_;
-  double plan_airspeed_, plan_air_power_, plan_ground_floor_, vmax_air_power_;
-  bool two_speed_plan_ = false;
 
   int step_ = 0;
   double now_ = 0;
-  std::vector<Uav> uavs_;
+  std::vector<UavState> uavs_;
   std::vector<OrderInfo> orders_;
   std::vector<TaskInfo> tasks_;
   std::vector<int> pending_;      // order indices, earliest release first
@@ -269,17 +226,11 @@ class SensingEnv {
   std::vector<int> trip_energy_step_;
   EpisodeMetrics metrics_;
 
-  // Every idle UAV sits at the depot with the same virtual route, so their insertions differ
-  // only in the battery check: costed once per observation.
-  struct DepotInsertion {
-    double distance = 0, energy = 0, arrival = 0;  // under the plan the round trip gets
-  };
-  std::vector<DepotInsertion> depot_insertions_;
-
-  // Insertion plans of the last observation, reused by ApplyDispatch.
-  std::vector<RoutePlan> plans_;
-  std::vector<int> insert_position_;  // uav x task, -1 = invalid
-  uint64_t state_version_ = 0, plan_version_ = ~uint64_t{0};
+  // Names the simulator state for the insertion positions an observation carries: a fresh,
+  // process-wide unique number after every change, so an observation of another state (or of
+  // another environment) is never mistaken for a current one.
+  uint64_t state_version_ = 0;
+  RoutePlan apply_scratch_;  // ApplyDispatch's plan when the observation is stale
 };
 
 }  // namespace tsrl

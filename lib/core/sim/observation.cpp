@@ -14,6 +14,10 @@ void DispatchObservation::Resize(int uavs, int tasks) {
   added_distance_m.assign(size_t(uavs) * tasks, 0.f);
   distance_m.assign(size_t(uavs) * tasks, 0.f);
   carrying.assign(uavs, 0);
+  insert_position.assign(size_t(uavs) * tasks, -1);
+  state_version = 0;
+  depot_insertions.assign(tasks, {});
+  route_plan.Reserve(tasks + 2);  // the longest route: every task, a delivery, the depot
 }
 
 void SpeedObservation::Reserve(int max_rows) {

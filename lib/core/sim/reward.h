@@ -1,5 +1,5 @@
 #pragma once
-// The dispatcher's macro reward (SPEC 3.7) over the micro steps after a decision:
+// The dispatcher's macro reward (docs/model.md §12.1) over the micro steps after a decision:
 //   r = dJ + r_timeout + r_shape,
 //   r_timeout = -reward.timeout_penalty per order whose deadline passed undelivered,
 //   r_shape   = lambda_shape * sum_i (d_i,t - d_i,t+1), d = distance to the UAV's current target.

@@ -5,6 +5,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/log.h"
 #include "core/util/rng.h"
 
 namespace tsrl {
@@ -42,6 +43,8 @@ ScenarioSource ScenarioSource::FromCityFolder(const Config& config, const std::s
     if (!source.wind_.Covers(day.date))
       throw UsageError(JoinPath(dir, "weather.csv") + " does not cover " + FormatIsoDate(day.date) +
                        "; rerun tsrl fetch-weather for the city's dates");
+  log::Debug("read {}: {} hours of wind ({} filled)", JoinPath(dir, "weather.csv"),
+             weather->hours.size(), weather->filled);
   return source;
 }
 

@@ -36,7 +36,7 @@ struct DayScenario {
   LngLat depot;
 };
 
-// Hourly u/v interpolated linearly in time (SPEC 2.5); clamped at the ends of the series.
+// Hourly u/v interpolated linearly in time (docs/model.md §4.1); clamped at the ends of the series.
 class WindField {
  public:
   explicit WindField(const WeatherSeries& series);
@@ -70,9 +70,9 @@ class ScenarioSource {
   WindField wind_;
 };
 
-// Sensing tasks of (date, seed), SPEC 3.2: location uniform in the bbox, window length uniform
-// in [window_min_h, window_max_h] clipped to the episode, start uniform in
-// [episode start, episode end - length].
+// Sensing tasks of (date, seed), docs/model.md §2.4: location uniform in the bbox, window length
+// uniform in [window_min_h, window_max_h] clipped to the episode, start uniform in [episode start,
+// episode end - length].
 std::vector<SensingTask> GenerateSensingTasks(const Config& config, const Projection& projection,
                                               Date date, uint64_t seed);
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace tsrl {
 
@@ -17,7 +18,7 @@ struct Vec2 {
 
 inline double Distance(Vec2 a, Vec2 b) { return (a - b).Norm(); }
 
-// SPEC 3.3.
+// docs/model.md §3.
 enum class UavStatus : uint8_t {
   kIdle,              // at the depot, can take work
   kAssigned,          // flying a sensing-only route
@@ -30,7 +31,7 @@ inline constexpr int kNumUavStatuses = 6;
 const char* UavStatusName(UavStatus s);
 
 inline bool IsLanded(UavStatus s) { return s == UavStatus::kIdle || s == UavStatus::kCharging; }
-// Statuses a sensing task may be given to (SPEC 3.6).
+// Statuses a sensing task may be given to (docs/model.md §8.3).
 inline bool CanTakeSensing(UavStatus s) {
   return s == UavStatus::kIdle || s == UavStatus::kAssigned || s == UavStatus::kDelivering ||
          s == UavStatus::kReturning;
@@ -42,6 +43,30 @@ struct Waypoint {
   Vec2 pos;
   WaypointKind kind = WaypointKind::kDepot;
   int32_t id = -1;  // order index (delivery) or task index (sensing)
+};
+
+// What one UAV did during the last micro step.
+struct UavStepStats {
+  double airspeed_mpm = 0;     // commanded
+  double groundspeed_mpm = 0;  // of the last leg flown
+  double flight_min = 0;       // minutes away from the depot (flying or hovering)
+  double energy_j = 0;
+  double distance_m = 0;  // ground distance flown
+  int delivered = 0, delivered_late = 0, sensed = 0, expired = 0;
+  bool forced_return = false;
+};
+
+// The state of one UAV. Its route always ends at the depot; an idle UAV has an empty route.
+struct UavState {
+  Vec2 pos;
+  double battery_j = 0;
+  UavStatus status = UavStatus::kIdle;
+  int carried = -1;  // order index, -1 when empty
+  std::vector<Waypoint> route;
+  double hover_left = 0;  // minutes of hovering left at route[0]
+  bool charging = false;  // between charge_start and charge_end
+  bool stranded = false;  // ran out of battery in flight
+  UavStepStats step;
 };
 
 // The dispatcher's macro action: UAV `uav` takes task `task`; task = kNoTask is the null action.

@@ -82,7 +82,7 @@ TEST(Coverage, CellsFollowLatitudeLongitudeAndTime) {
 
 TEST(Coverage, PhiMaxBoundsEverySampleSetOfThatSize) {
   CoverageGrid g(Levels({20, 20}, 60, {{1, 1, 1}, {2, 2, 2}, {4, 4, 4}}, 0.5), kBox, 960);
-  // SPEC 3.7: with 20 well-spread samples phi is about 5.2.
+  // docs/model.md §10: with 20 well-spread samples phi is about 5.2.
   EXPECT_NEAR(g.PhiMax(20), 5.23, 0.01);
   Rng rng(5);
   for (int trial = 0; trial < 50; ++trial) {

@@ -37,7 +37,7 @@ TEST(PaperPower, IsK1GroundSquaredPlusK2AirCubed) {
   EXPECT_DOUBLE_EQ(m.Power(400, 500), 6900);
   EXPECT_DOUBLE_EQ(m.Power(0, 500), 500);  // no progress against the wind: airspeed term only
   EXPECT_DOUBLE_EQ(m.HoverPower(0), 0);    // the paper's form has no hover term
-  // SPEC 3.4: 36 km/h = 600 m/min draws ~15 kJ/min (250 W).
+  // docs/model.md §5.1: 36 km/h = 600 m/min draws ~15 kJ/min (250 W).
   EXPECT_NEAR(m.Power(600, 600) / 60, 254.4, 0.1);
 }
 

@@ -1,4 +1,4 @@
-// Hand-computed cases for the SensUAV rules (SPEC 3). Constants of the default preset:
+// Hand-computed cases for the SensUAV rules (docs/model.md). Constants of the default preset:
 // v_max = 30 km/h = 500 m/min, P = 0.04 g^2 + 4e-6 a^3 J/min (500 J/min from the airspeed term
 // at v_max), battery 1000 kJ, reserve 200 kJ, charging 16 666.7 J/min, micro step 5 min.
 
@@ -505,8 +505,8 @@ TEST(Profit, IsTheSumOfItsPartsAndTheUpperBoundHoldsIt) {
 namespace tsrl {
 namespace {
 
-// SPEC 3.7: one UAV flies 2500 m toward an order (calm, v_max) during one macro interval of one
-// micro step; another order's deadline passes in the queue.
+// docs/model.md §12.1: one UAV flies 2500 m toward an order (calm, v_max) during one macro interval
+// of one micro step; another order's deadline passes in the queue.
 TEST(MacroReward, IsProfitChangePlusTimeoutPlusShaping) {
   Config c = testing::SimConfig(1, 0, {"sim.K=1"});
   testing::ScenarioBuilder b(c);
