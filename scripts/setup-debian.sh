@@ -16,6 +16,7 @@ packages=(
   libcurl4-openssl-dev  # fetch-weather
   libgtest-dev libgmock-dev  # tests
   libbenchmark-dev      # make bench
+  libspdlog-dev         # diagnostics (levels, the run folder's log.txt)
 )
 
 missing=()

@@ -17,7 +17,9 @@ add_dependencies(tsrl_core_tests tsrl)
 gtest_discover_tests(tsrl_core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 if(TSRL_WITH_TORCH)
-  # Every process linked to libtorch pays ~1 s of start-up, so the torch tests are one entry.
+  # A process linked to libtorch pays ~1 s of start-up, so the torch tests are not one entry per
+  # case: one entry per test suite (the suites are read from the sources), so a slow or hanging
+  # test is visible by name and the entries run in parallel.
   file(GLOB_RECURSE TSRL_LEARN_TEST_SOURCES CONFIGURE_DEPENDS
        ${CMAKE_CURRENT_SOURCE_DIR}/learn/*.cpp)
   if(TSRL_LEARN_TEST_SOURCES)
@@ -25,7 +27,19 @@ if(TSRL_WITH_TORCH)
     target_include_directories(tsrl_learn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_link_libraries(tsrl_learn_tests PRIVATE tsrl_learn tsrl_test_support GTest::gtest_main
                           GTest::gmock)
-    add_test(NAME tsrl_learn_tests COMMAND tsrl_learn_tests)
-    set_tests_properties(tsrl_learn_tests PROPERTIES TIMEOUT 900)
+    add_dependencies(tsrl_learn_tests tsrl)
+    set(TSRL_LEARN_SUITES)
+    foreach(source ${TSRL_LEARN_TEST_SOURCES})
+      file(STRINGS ${source} lines REGEX "^TEST(_F|_P)?\\(")
+      foreach(line ${lines})
+        string(REGEX REPLACE "^TEST(_F|_P)?\\(([A-Za-z0-9_]+),.*" "\\2" suite "${line}")
+        list(APPEND TSRL_LEARN_SUITES ${suite})
+      endforeach()
+    endforeach()
+    list(REMOVE_DUPLICATES TSRL_LEARN_SUITES)
+    foreach(suite ${TSRL_LEARN_SUITES})
+      add_test(NAME learn.${suite} COMMAND tsrl_learn_tests --gtest_filter=${suite}.*:*/${suite}.*)
+      set_tests_properties(learn.${suite} PROPERTIES TIMEOUT 600 ENVIRONMENT TSRL_QUIET=1)
+    endforeach()
   endif()
 endif()

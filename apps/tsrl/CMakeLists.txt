@@ -1,4 +1,8 @@
+# One file per subcommand (cmd_*.cpp); the training ones only with libtorch.
 file(GLOB TSRL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(NOT TSRL_WITH_TORCH)
+  list(FILTER TSRL_APP_SOURCES EXCLUDE REGEX "cmd_train_[a-z_]+\\.cpp$")
+endif()
 add_executable(tsrl ${TSRL_APP_SOURCES})
 target_link_libraries(tsrl PRIVATE tsrl_core CLI11::CLI11)
 if(TSRL_WITH_TORCH)

@@ -1,6 +1,6 @@
 # tsrl preset: Hangzhou with the energy constants exactly as the paper prints them
 # (K1 = 1e-5, K2 = 1e-9). With these a UAV draws ~2.6 J/min, so battery and speed stop
-# mattering; SPEC 3.4 explains why the default preset calibrates the scale instead.
+# mattering; docs/deviations.md §3.1 explains why the default preset calibrates the scale instead.
 city:
   name: "hangzhou"
   bbox: [30.11, 30.44, 120.04, 120.37]   # lat_min, lat_max, lng_min, lng_max (paper Table 1)
@@ -51,7 +51,7 @@ energy:
   model: paper               # paper | rotary-wing
   k1: 1.0e-5                 # J*min^2/m^2, as printed in the paper
   k2: 1.0e-9                 # J*min^3/m^3, as printed in the paper
-  rotary:                    # Zeng, Xu & Zhang 2019 (BASELINES.md 4.1)
+  rotary:                    # Zeng, Xu & Zhang 2019 (docs/model.md §5.2)
     weight_n: 20
     air_density: 1.225
     rotor_radius_m: 0.4
@@ -80,9 +80,9 @@ reward:                      # training signals only; evaluation reports J
 
 weather:
   base_url: "https://archive-api.open-meteo.com"
-  timeout_s: 60
-  retries: 4
-  backoff_s: 1.0
+  timeout_s: 15               # give up an attempt that connects or sends nothing for this long
+  retries: 3
+  backoff_s: 2.0              # first retry delay, doubled each retry (worst case ~75 s in all)
   max_gap_h: 3               # gaps up to this many hours are linearly filled
   synthetic:
     seed: 0
@@ -127,7 +127,7 @@ low:
     clip: 0.2
     lr: 3.0e-4
     anneal_lr: true
-    rollout: 256             # transitions per update, in 4 minibatches of 64 (SPEC 5)
+    rollout: 256             # transitions per update, in 4 minibatches of 64 (docs/methods.md §12)
     minibatches: 4
     epochs: 2                # see README: per-sample cost of a 256-wide MLP on one core
     ent_coef: 0.0

@@ -1,8 +1,9 @@
 #include "learn/checkpoint.h"
 
-#include <cstdio>
 #include <cstring>
+#include <sstream>
 
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
 namespace tsrl {
@@ -42,19 +43,40 @@ void CheckpointWriter::RngState(const std::string& key, const Rng& rng) {
   Double(key + ".spare", st.spare);
 }
 
+void CheckpointWriter::Bytes(const std::string& key, const std::string& bytes) {
+  auto t = torch::empty({static_cast<int64_t>(bytes.size())}, torch::kUInt8);
+  std::memcpy(t.data_ptr<uint8_t>(), bytes.data(), bytes.size());
+  archive_.write(key, t);
+}
+
 void CheckpointWriter::Save(const std::string& path) {
-  std::string temp = path + ".tmp";
-  archive_.save_to(temp);
-  if (std::rename(temp.c_str(), path.c_str()) != 0)
-    throw RuntimeError("cannot rename checkpoint into '" + path + "'");
+  // libtorch's own file writer aborts the process when a write fails inside its destructor;
+  // in memory nothing can fail, and our writer reports a full disk as an error.
+  std::ostringstream buffer;
+  archive_.save_to(buffer);
+  WriteFileAtomically(path, buffer.str());
 }
 
 CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
+  std::string bytes = ReadFile(path);
+  std::istringstream in(bytes);
   try {
-    archive_.load_from(path);
+    archive_.load_from(in);
   } catch (const c10::Error& e) {
     throw UsageError("cannot read checkpoint '" + path + "': " + e.what_without_backtrace());
   }
+}
+
+std::string CheckpointReader::Bytes(const std::string& key) {
+  torch::Tensor t;
+  archive_.read(key, t);
+  t = t.contiguous();
+  return std::string(reinterpret_cast<const char*>(t.data_ptr<uint8_t>()), t.numel());
+}
+
+bool CheckpointReader::Has(const std::string& key) {
+  torch::Tensor t;
+  return archive_.try_read(key, t);
 }
 
 void CheckpointReader::Module(const std::string& key, torch::nn::Module& module) {

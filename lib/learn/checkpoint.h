@@ -1,7 +1,8 @@
 #pragma once
-// Checkpoints (SPEC 5): weights, optimiser state, normaliser statistics, step counters and RNG
-// state in one torch archive, written to a temporary name and renamed, so `--resume`
-// continues a killed run exactly where its last checkpoint left it.
+// Checkpoints (docs/running.md §5): weights, optimiser state, normaliser statistics, step
+// counters, RNG state and the state of every environment in flight, in one torch archive written
+// to a temporary name and renamed, so `--resume` continues a killed run exactly where its last
+// checkpoint left it.
 
 #include <torch/torch.h>
 
@@ -21,6 +22,9 @@ class CheckpointWriter {
   void Double(const std::string& key, double value);
   void Normalizer(const std::string& key, const RunningMeanStd& stats);
   void RngState(const std::string& key, const Rng& rng);
+  void Bytes(const std::string& key, const std::string& bytes);
+  // Serialises in memory, then writes atomically: a full disk leaves the previous checkpoint
+  // as it was and throws RuntimeError naming the file.
   void Save(const std::string& path);
 
  private:
@@ -37,6 +41,8 @@ class CheckpointReader {
   double Double(const std::string& key);
   void Normalizer(const std::string& key, RunningMeanStd* stats);
   void RngState(const std::string& key, Rng* rng);
+  std::string Bytes(const std::string& key);
+  bool Has(const std::string& key);
 
  private:
   std::string path_;

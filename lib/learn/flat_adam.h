@@ -3,7 +3,7 @@
 //
 // The parameters are rebound as views of one flat buffer, so an update is a handful of tensor
 // ops instead of a handful per parameter: on a 2-core CPU libtorch's cost for small networks is
-// per-op overhead (ENGINEERING.md 2), and torch::optim::Adam spends most of an update there.
+// per-op overhead (docs/running.md §7), and torch::optim::Adam spends most of an update there.
 // Global gradient-norm clipping happens on the same flat gradient.
 
 #include <torch/torch.h>

@@ -5,7 +5,7 @@
 // transition in this rollout, or -1 when the rollout ends before it (then next_value[i], the
 // critic at the next state, bootstraps) or the transition was terminal. terminal[i] means the
 // agent's episode ended (no bootstrap); an episode cut by the time limit is not terminal: it
-// bootstraps from next_value (SPEC 5).
+// bootstraps from next_value (docs/methods.md §12).
 //
 //   delta_i = r_i + gamma (1 - terminal_i) V(s'_i) - V(s_i)
 //   A_i     = delta_i + gamma lambda (1 - terminal_i) A_{next_index[i]}   (0 when next_index < 0)

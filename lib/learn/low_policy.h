@@ -1,7 +1,7 @@
 #pragma once
-// The Stage I actor-critic (SPEC 4): separate ReLU MLPs (hidden 256) for the mean of a Gaussian
-// over the raw action u (mapped to an airspeed fraction by LowActionToFraction) and for the
-// value, with a state-independent log std. Orthogonal init: hidden gain sqrt(2), policy head
+// The Stage I actor-critic (docs/methods.md §11): separate ReLU MLPs (hidden 256) for the mean of a
+// Gaussian over the raw action u (mapped to an airspeed fraction by LowActionToFraction) and for
+// the value, with a state-independent log std. Orthogonal init: hidden gain sqrt(2), policy head
 // 0.01, value head 1. ReLU rather than tanh: the same returns in our runs at ~25 % more
 // training transitions per second (libtorch's tanh costs ~36 us per 64 x 256 block here).
 

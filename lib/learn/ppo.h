@@ -1,5 +1,5 @@
 #pragma once
-// The PPO update (SPEC 5, ENGINEERING.md 3), independent of the policy: the policy supplies
+// The PPO update (docs/methods.md §12), independent of the policy: the policy supplies
 // log-probabilities, entropies and values for any set of rollout rows.
 //
 // Old log-probabilities and values are recomputed with libtorch at the start of the update,

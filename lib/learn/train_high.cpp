@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -17,6 +18,8 @@
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
+#include "core/util/log.h"
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 #include "learn/checkpoint.h"
@@ -134,6 +137,7 @@ ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, c
                   const LowModel& low, DispatchModel* model) {
   ValScore v;
   for (Date date : days) {
+    CheckInterrupt();
     DayScenario day = source.Make(date, 0);
     HighEnv h;
     h.env = std::make_unique<SensingEnv>(config);
@@ -144,7 +148,8 @@ ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, c
     h.env->Reset(day);
     while (!h.env->done()) {
       h.env->BuildDispatchObservation(&h.obs);
-      if (h.obs.any_valid) h.env->ApplyDispatch(model->Decide(h.obs, /*greedy=*/true, nullptr));
+      if (h.obs.any_valid)
+        h.env->ApplyDispatch(model->Decide(h.obs, /*greedy=*/true, nullptr), &h.obs);
       RunMacroStep(h, config.sim.K);
     }
     const EpisodeMetrics& m = h.env->metrics();
@@ -199,7 +204,9 @@ class HighTrainer {
   void Sync();
   void Export(const std::string& path);
   void SaveCheckpoint();
-  void LoadCheckpoint();
+  void LoadCheckpoint(CheckpointReader* ck);
+  // Builds the environments; fresh on random train days, or restored from the checkpoint.
+  void SetUpEnvs(CheckpointReader* restore_from);
   void WriteCurves();
   void Bootstrap(int e);
 
@@ -286,6 +293,7 @@ int HighTrainer::CollectRollout() {
   raw_global_.clear();
   const double gamma = config_.high.ppo.gamma;
   while (obs_.size() < config_.high.ppo.rollout) {
+    CheckInterrupt();
     for (size_t e = 0; e < envs_.size(); ++e) {
       HighEnv& h = envs_[e];
       SensingEnv& env = *h.env;
@@ -309,7 +317,7 @@ int HighTrainer::CollectRollout() {
         }
         h.open_row = row;
         h.discount = 1;
-        env.ApplyDispatch(a);
+        env.ApplyDispatch(a, &h.obs);
         ++progress_.steps;
       }
       MacroRewardMeter meter(config_, lambda_shape_);
@@ -387,38 +395,39 @@ void HighTrainer::SaveCheckpoint() {
   ck.Normalizer("norm_global", norm_global_);
   ck.Normalizer("reward_norm", scaler_.stats());
   SaveTrainingState(&ck, ppo_, rng_, progress_);
+  std::vector<double> returns, km;
+  for (size_t e = 0; e < envs_.size(); ++e) {
+    SaveEpisode(&ck, "env" + std::to_string(e), *envs_[e].env, nullptr);
+    returns.push_back(envs_[e].episode_return);
+    km.push_back(envs_[e].km);
+  }
+  SaveDoubles(&ck, "episode_returns", returns);
+  SaveDoubles(&ck, "episode_km", km);
+  SaveDoubles(&ck, "reward_returns", scaler_.returns());
+  SaveDoubles(&ck, "day_sums",
+              {day_return_sum_, day_profit_sum_, double(days_done_), double(day_orders_),
+               double(day_late_)});
   ck.Save(CheckpointPath(opt_.out_dir));
 }
 
-void HighTrainer::LoadCheckpoint() {
-  CheckpointReader ck(CheckpointPath(opt_.out_dir));
-  ck.Module("net", *net_);
-  ck.Normalizer("norm_uav", &norm_uav_);
-  ck.Normalizer("norm_task", &norm_task_);
-  ck.Normalizer("norm_global", &norm_global_);
-  ck.Normalizer("reward_norm", &scaler_.stats());
-  LoadTrainingState(&ck, &ppo_, &rng_, &progress_);
+void HighTrainer::LoadCheckpoint(CheckpointReader* ck) {
+  ck->Module("net", *net_);
+  ck->Normalizer("norm_uav", &norm_uav_);
+  ck->Normalizer("norm_task", &norm_task_);
+  ck->Normalizer("norm_global", &norm_global_);
+  ck->Normalizer("reward_norm", &scaler_.stats());
+  LoadTrainingState(ck, &ppo_, &rng_, &progress_);
+  std::vector<double> sums = RestoreDoubles(ck, "day_sums", 5);
+  day_return_sum_ = sums[0];
+  day_profit_sum_ = sums[1];
+  days_done_ = static_cast<int>(sums[2]);
+  day_orders_ = static_cast<int>(sums[3]);
+  day_late_ = static_cast<int>(sums[4]);
   curve_.Reload();
   val_.Reload();
 }
 
-void HighTrainer::WriteCurves() {
-  curve_.Write();
-  val_.Write();
-}
-
-TrainingResult HighTrainer::Run() {
-  auto t_start = std::chrono::steady_clock::now();
-  const bool resumed = ContinuesCheckpoint(opt_.out_dir, opt_.resume);
-  RunInfo run = opt_.run;
-  run.seeds["high.train.seed"] = std::to_string(config_.high.train.seed);
-  RunFolder folder(opt_.out_dir, config_, run);
-  if (resumed) {
-    LoadCheckpoint();
-    std::fprintf(stderr, "train-high: resuming at step %lld (update %d)\n",
-                 static_cast<long long>(progress_.steps), progress_.updates);
-  }
-  Sync();
+void HighTrainer::SetUpEnvs(CheckpointReader* restore_from) {
   envs_.resize(config_.high.train.num_envs);
   for (size_t e = 0; e < envs_.size(); ++e) {
     HighEnv& h = envs_[e];
@@ -428,8 +437,43 @@ TrainingResult HighTrainer::Run() {
     h.airspeed.assign(config_.uav.count, 0);
     h.speed_obs.Reserve(config_.uav.count);
     h.env->set_planning_airspeed(h.low->planning_fraction() * h.env->max_airspeed_mpm());
-    ResetEnv(static_cast<int>(e));
+    if (restore_from)
+      RestoreEpisode(restore_from, "env" + std::to_string(e), source_, h.env.get(), nullptr,
+                     &h.day);
+    else
+      ResetEnv(static_cast<int>(e));
   }
+  if (!restore_from) return;
+  std::vector<double> returns = RestoreDoubles(restore_from, "episode_returns", envs_.size());
+  std::vector<double> km = RestoreDoubles(restore_from, "episode_km", envs_.size());
+  for (size_t e = 0; e < envs_.size(); ++e) {
+    envs_[e].episode_return = returns[e];
+    envs_[e].km = km[e];
+  }
+  scaler_.set_returns(RestoreDoubles(restore_from, "reward_returns", scaler_.returns().size()));
+}
+
+void HighTrainer::WriteCurves() {
+  curve_.Write();
+  val_.Write();
+}
+
+TrainingResult HighTrainer::Run() {
+  auto t_start = std::chrono::steady_clock::now();
+  RunInfo run = opt_.run;
+  run.seeds["high.train.seed"] = std::to_string(config_.high.train.seed);
+  TrainingRun training = OpenTrainingRun(opt_.out_dir, config_, run, opt_.resume);
+  RunFolder& folder = *training.folder;
+  const bool resumed = training.resumed;
+  std::unique_ptr<CheckpointReader> checkpoint;
+  if (resumed) {
+    checkpoint = std::make_unique<CheckpointReader>(CheckpointPath(opt_.out_dir));
+    LoadCheckpoint(checkpoint.get());
+    log::Info("resuming at step {} (update {})", progress_.steps, progress_.updates);
+  }
+  Sync();
+  SetUpEnvs(checkpoint.get());
+  checkpoint.reset();
   const std::string method = MethodOfVariant(opt_.variant);
   const std::string dispatcher = opt_.variant == "wo-sd" ? "wo-sd" : "tsrl";
   auto write_model = [&](const std::string& extra) {
@@ -449,6 +493,7 @@ TrainingResult HighTrainer::Run() {
   Progress progress("train-high", config_.high.train.total_steps, "decisions");
   progress.Set(progress_.steps);
   const int64_t first_step = progress_.steps;
+  const int interrupt_after = InjectedUpdateInterrupt();
   while (progress_.steps < config_.high.train.total_steps) {
     auto t0 = std::chrono::steady_clock::now();
     const int64_t steps_before = progress_.steps;
@@ -456,6 +501,7 @@ TrainingResult HighTrainer::Run() {
     PpoStats st = Update(rows);
     ++progress_.updates;
     Sync();
+    if (progress_.updates == interrupt_after) SetInterruptForTesting(SIGINT);
     double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     double sps = secs > 0 ? double(progress_.steps - steps_before) / secs : 0;
     double day_return = days_done_ ? day_return_sum_ / days_done_ : 0;
@@ -481,6 +527,8 @@ TrainingResult HighTrainer::Run() {
     if (progress_.updates % config_.high.train.eval_every == 0 || last) {
       ValScore v = Validate(source_, val_days_, config_, low_, model_.get());
       bool best = v.profit > progress_.best_score;
+      log::Debug("validation at update {}: profit {:.0f}, orders {:.1f}, sensing {:.1f}{}",
+                 progress_.updates, v.profit, v.orders_done, v.sensing_done, best ? " (best)" : "");
       if (best) {
         progress_.best_score = v.profit;
         progress_.best_update = progress_.updates;
@@ -502,6 +550,7 @@ TrainingResult HighTrainer::Run() {
     if (progress_.updates % config_.high.train.checkpoint_every == 0 || last) {
       WriteCurves();
       SaveCheckpoint();
+      log::Debug("checkpoint at update {} (step {})", progress_.updates, progress_.steps);
     }
   }
   progress.Finish();
@@ -542,6 +591,7 @@ TrainingResult RunTrainHigh(const TrainHighOptions& options) {
   if (options.data_dir.empty()) throw UsageError("train-high needs --data DIR (a city folder)");
   if (options.low_dir.empty()) throw UsageError("train-high needs --low DIR (a train-low folder)");
   if (options.out_dir.empty()) throw UsageError("train-high needs --out DIR");
+  RequireCompleteRun(options.low_dir, "--low", options.allow_incomplete);
   MethodOfVariant(options.variant);
   HighTrainer trainer(options);
   return trainer.Run();

@@ -1,5 +1,5 @@
 #pragma once
-// `tsrl train-high`: Stage II, the sensing dispatcher (SPEC 4-5).
+// `tsrl train-high`: Stage II, the sensing dispatcher (docs/methods.md §14).
 //
 // PPO on macro transitions over the frozen Stage I velocity controller: every K micro steps each
 // environment with a valid UAV asks the dispatcher for one (UAV, task | null) decision; the
@@ -21,6 +21,7 @@ struct TrainHighOptions {
   std::string data_dir, low_dir, out_dir;
   std::string variant = "tsrl";  // tsrl | wo-sd | wo-sr
   bool resume = false;
+  bool allow_incomplete = false;  // accept a --low folder whose training did not complete
   Config config;
   RunInfo run;
 };

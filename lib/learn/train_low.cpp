@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <memory>
 
@@ -14,6 +15,8 @@
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
+#include "core/util/log.h"
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 #include "learn/checkpoint.h"
@@ -99,6 +102,7 @@ ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, c
   ValScore total;
   const LowRewardConfig& w = config.low.reward;
   for (Date date : days) {
+    CheckInterrupt();
     DayScenario day = source.Make(date, 0);
     SensingEnv env(config);
     ComponentContext ctx;
@@ -119,7 +123,7 @@ ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, c
     while (!env.done()) {
       if (env.at_macro_step()) {
         env.BuildDispatchObservation(&obs);
-        if (obs.any_valid) env.ApplyDispatch(dispatcher->Decide(obs));
+        if (obs.any_valid) env.ApplyDispatch(dispatcher->Decide(obs), &obs);
       }
       env.BuildSpeedObservation(&sobs);
       std::fill(airspeed.begin(), airspeed.end(), 0.0);
@@ -197,7 +201,9 @@ class LowTrainer {
   TrainingResult Run();
 
  private:
-  void SetUpEnvs();
+  // Builds the environments; a fresh run starts each on a random train day, a resumed one
+  // restores them from the checkpoint (restore_from).
+  void SetUpEnvs(CheckpointReader* restore_from);
   void ResetEnv(int e);
   int CollectRollout();  // returns rows
   // Flights of env e still waiting for a successor bootstrap from their current observation.
@@ -205,7 +211,7 @@ class LowTrainer {
   PpoStats Update(int rows);
   void SyncActor();
   void SaveCheckpoint();
-  void LoadCheckpoint();
+  void LoadCheckpoint(CheckpointReader* ck);
   void WriteCurve();
   void ExportTo(const std::string& file);
 
@@ -239,9 +245,11 @@ class LowTrainer {
   TrainingTable curve_, val_;
 };
 
-void LowTrainer::SetUpEnvs() {
+void LowTrainer::SetUpEnvs(CheckpointReader* restore_from) {
   const int n = config_.low.train.num_envs;
   envs_.resize(n);
+  open_row_.assign(size_t(n) * config_.uav.count, -1);
+  flight_return_.assign(size_t(n) * config_.uav.count, 0);
   for (int e = 0; e < n; ++e) {
     LowEnv& slot = envs_[e];
     slot.env = std::make_unique<SensingEnv>(config_);
@@ -254,10 +262,16 @@ void LowTrainer::SetUpEnvs() {
     slot.speed_obs.Reserve(config_.uav.count);
     slot.airspeed.assign(config_.uav.count, 0);
     slot.before.assign(config_.uav.count, {});
-    ResetEnv(e);
+    if (restore_from)
+      RestoreEpisode(restore_from, "env" + std::to_string(e), source_, slot.env.get(),
+                     slot.dispatcher.get(), &slot.day);
+    else
+      ResetEnv(e);
   }
-  open_row_.assign(size_t(n) * config_.uav.count, -1);
-  flight_return_.assign(size_t(n) * config_.uav.count, 0);
+  if (restore_from) {
+    flight_return_ = RestoreDoubles(restore_from, "flight_return", flight_return_.size());
+    scaler_.set_returns(RestoreDoubles(restore_from, "reward_returns", scaler_.returns().size()));
+  }
 }
 
 void LowTrainer::ResetEnv(int e) {
@@ -299,6 +313,7 @@ int LowTrainer::CollectRollout() {
   std::vector<int> step_rows;  // rows created this micro step, in env order
 
   while (static_cast<int>(obs_.size() / kF) < target) {
+    CheckInterrupt();
     // Decisions and observations of every environment.
     raw.clear();
     step_rows.clear();
@@ -307,7 +322,7 @@ int LowTrainer::CollectRollout() {
       LowEnv& s = envs_[e];
       if (s.env->at_macro_step()) {
         s.env->BuildDispatchObservation(&s.obs);
-        if (s.obs.any_valid) s.env->ApplyDispatch(s.dispatcher->Decide(s.obs));
+        if (s.obs.any_valid) s.env->ApplyDispatch(s.dispatcher->Decide(s.obs), &s.obs);
       }
       s.env->BuildSpeedObservation(&s.speed_obs);
       raw.insert(raw.end(), s.speed_obs.features.begin(), s.speed_obs.features.end());
@@ -444,15 +459,18 @@ void LowTrainer::SaveCheckpoint() {
   ck.Normalizer("obs_norm", norm_);
   ck.Normalizer("reward_norm", scaler_.stats());
   SaveTrainingState(&ck, ppo_, rng_, progress_);
+  for (size_t e = 0; e < envs_.size(); ++e)
+    SaveEpisode(&ck, "env" + std::to_string(e), *envs_[e].env, envs_[e].dispatcher.get());
+  SaveDoubles(&ck, "flight_return", flight_return_);
+  SaveDoubles(&ck, "reward_returns", scaler_.returns());
   ck.Save(CheckpointPath(opt_.out_dir));
 }
 
-void LowTrainer::LoadCheckpoint() {
-  CheckpointReader ck(CheckpointPath(opt_.out_dir));
-  ck.Module("policy", *policy_);
-  ck.Normalizer("obs_norm", &norm_);
-  ck.Normalizer("reward_norm", &scaler_.stats());
-  LoadTrainingState(&ck, &ppo_, &rng_, &progress_);
+void LowTrainer::LoadCheckpoint(CheckpointReader* ck) {
+  ck->Module("policy", *policy_);
+  ck->Normalizer("obs_norm", &norm_);
+  ck->Normalizer("reward_norm", &scaler_.stats());
+  LoadTrainingState(ck, &ppo_, &rng_, &progress_);
   curve_.Reload();
   val_.Reload();
 }
@@ -464,17 +482,20 @@ void LowTrainer::WriteCurve() {
 
 TrainingResult LowTrainer::Run() {
   auto t_start = std::chrono::steady_clock::now();
-  const bool resumed = ContinuesCheckpoint(opt_.out_dir, opt_.resume);
   RunInfo run = opt_.run;
   run.seeds["low.train.seed"] = std::to_string(config_.low.train.seed);
-  RunFolder folder(opt_.out_dir, config_, run);
+  TrainingRun training = OpenTrainingRun(opt_.out_dir, config_, run, opt_.resume);
+  RunFolder& folder = *training.folder;
+  const bool resumed = training.resumed;
+  std::unique_ptr<CheckpointReader> checkpoint;
   if (resumed) {
-    LoadCheckpoint();
-    std::fprintf(stderr, "train-low: resuming at step %lld (update %d)\n",
-                 static_cast<long long>(progress_.steps), progress_.updates);
+    checkpoint = std::make_unique<CheckpointReader>(CheckpointPath(opt_.out_dir));
+    LoadCheckpoint(checkpoint.get());
+    log::Info("resuming at step {} (update {})", progress_.steps, progress_.updates);
   }
   SyncActor();
-  SetUpEnvs();
+  SetUpEnvs(checkpoint.get());
+  checkpoint.reset();
   LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction,
                     config_.low.plan_speed_fraction, config_.low.safety_cap};
 
@@ -485,11 +506,13 @@ TrainingResult LowTrainer::Run() {
   auto window_start = std::chrono::steady_clock::now();
   int64_t window_steps = progress_.steps;
   const int64_t first_step = progress_.steps;
+  const int interrupt_after = InjectedUpdateInterrupt();
   while (progress_.steps < config_.low.train.total_steps) {
     int rows = CollectRollout();
     PpoStats st = Update(rows);
     ++progress_.updates;
     SyncActor();
+    if (progress_.updates == interrupt_after) SetInterruptForTesting(SIGINT);
     auto now = std::chrono::steady_clock::now();
     double secs = std::chrono::duration<double>(now - window_start).count();
     double sps = secs > 0 ? double(progress_.steps - window_steps) / secs : 0;
@@ -514,6 +537,10 @@ TrainingResult LowTrainer::Run() {
     if (progress_.updates % config_.low.train.eval_every == 0 || last) {
       ValScore v = Validate(source_, val_days_, config_, actor_.get());
       bool best = v.low_return > progress_.best_score;
+      log::Debug(
+          "validation at update {}: flight return {:.3f}, profit {:.0f}, energy {:.2f} "
+          "kWh/day{}",
+          progress_.updates, v.low_return, v.profit, v.energy_kwh, best ? " (best)" : "");
       if (best) {
         progress_.best_score = v.low_return;
         progress_.best_update = progress_.updates;
@@ -538,6 +565,7 @@ TrainingResult LowTrainer::Run() {
     if (progress_.updates % config_.low.train.checkpoint_every == 0 || last) {
       WriteCurve();
       SaveCheckpoint();
+      log::Debug("checkpoint at update {} (step {})", progress_.updates, progress_.steps);
     }
   }
   progress.Finish();

@@ -1,5 +1,5 @@
 #pragma once
-// `tsrl train-low`: Stage I, the wind-aware velocity controller (SPEC 4-5).
+// `tsrl train-low`: Stage I, the wind-aware velocity controller (docs/methods.md §13).
 //
 // PPO on the full simulator with a scripted dispatcher (low.train.dispatcher, default SFG)
 // producing delivery, sensing and return legs. Every UAV away from the depot is one agent;

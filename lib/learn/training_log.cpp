@@ -1,8 +1,11 @@
 #include "learn/training_log.h"
 
 #include "core/util/atomic_file.h"
+#include "core/util/byte_stream.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
+#include "core/util/fault.h"
+#include "core/util/log.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -45,13 +48,105 @@ std::string CheckpointPath(const std::string& out_dir) {
   return JoinPath(out_dir, "checkpoint.pt");
 }
 
-bool ContinuesCheckpoint(const std::string& out_dir, bool resume) {
+namespace {
+
+// Keys whose change a resume accepts: the budget (the learning-rate schedule then follows the
+// new one, so the run is no longer what either budget alone would give).
+bool ResumeMayChange(const std::string& key) { return key.ends_with(".train.total_steps"); }
+
+void CheckResumedConfig(const std::string& out_dir, const Config& config) {
+  const std::string path = JoinPath(out_dir, "config.yaml");
+  if (!FileExists(path))
+    throw UsageError(out_dir + " holds a checkpoint but no config.yaml: it was not written by " +
+                     "tsrl train-*; choose another --out");
+  const Config saved = LoadConfigOver(path, {}, {});
+  std::vector<std::string> changed;
+  for (const auto& key : ConfigKeys()) {
+    std::string before = ConfigValueText(saved, key), now = ConfigValueText(config, key);
+    if (before == now) continue;
+    if (ResumeMayChange(key)) {
+      log::Warn(
+          "--resume with {} changed from {} to {}: the learning-rate schedule follows the "
+          "new budget",
+          key, before, now);
+      continue;
+    }
+    changed.push_back(key + " (" + before + " -> " + now + ")");
+  }
+  if (!changed.empty())
+    throw UsageError("--resume: the config differs from the checkpoint's run in " +
+                     Join(changed, ", ") +
+                     "; resume with the same --config and --set, or train into another --out");
+}
+
+}  // namespace
+
+TrainingRun OpenTrainingRun(const std::string& out_dir, const Config& config, RunInfo run,
+                            bool resume) {
+  FolderLock lock(out_dir, run.command);
   const bool exists = FileExists(CheckpointPath(out_dir));
   if (exists && !resume)
     throw UsageError(out_dir +
                      " already holds a checkpoint: pass --resume to continue it or choose "
                      "another --out");
-  return exists && resume;
+  if (resume && !exists) log::Info("--resume: no checkpoint in {}, starting fresh", out_dir);
+  if (exists) CheckResumedConfig(out_dir, config);
+  TrainingRun r;
+  r.resumed = exists;
+  r.folder = std::make_unique<RunFolder>(out_dir, config, std::move(run),
+                                         RunFolderOptions::InPlace(exists), std::move(lock));
+  return r;
+}
+
+void SaveEpisode(CheckpointWriter* ck, const std::string& key, const SensingEnv& env,
+                 const Dispatcher* dispatcher) {
+  ByteWriter out;
+  out.Put<int32_t>(env.day().date.days);
+  out.Put<uint64_t>(env.day().seed);
+  env.SaveState(&out);
+  if (dispatcher) dispatcher->SaveState(&out);
+  ck->Bytes(key, out.bytes());
+}
+
+void RestoreEpisode(CheckpointReader* ck, const std::string& key, const ScenarioSource& source,
+                    SensingEnv* env, Dispatcher* dispatcher, std::unique_ptr<DayScenario>* day) {
+  if (!ck->Has(key))
+    throw UsageError("the checkpoint has no state for " + key +
+                     " (written by an older tsrl, or with another num_envs); train into another "
+                     "--out");
+  const std::string bytes = ck->Bytes(key);
+  ByteReader in(bytes, "checkpoint " + key);
+  const Date date{in.Get<int32_t>()};
+  const uint64_t seed = in.Get<uint64_t>();
+  *day = std::make_unique<DayScenario>(source.Make(date, seed));
+  env->LoadState(**day, &in);
+  if (dispatcher) {
+    dispatcher->Reset(seed);
+    dispatcher->LoadState(&in);
+  }
+  if (!in.done()) in.Fail();
+}
+
+void SaveDoubles(CheckpointWriter* ck, const std::string& key, const std::vector<double>& values) {
+  ByteWriter out;
+  out.PutVector(values);
+  ck->Bytes(key, out.bytes());
+}
+
+std::vector<double> RestoreDoubles(CheckpointReader* ck, const std::string& key, size_t size) {
+  const std::string bytes = ck->Bytes(key);
+  ByteReader in(bytes, "checkpoint " + key);
+  std::vector<double> values = in.GetVector<double>();
+  if (values.size() != size) in.Fail();
+  return values;
+}
+
+int InjectedUpdateInterrupt() {
+  static const int update = [] {
+    auto arg = InjectedFault("interrupt-after-update");
+    return arg ? std::stoi(*arg) : -1;
+  }();
+  return update;
 }
 
 std::vector<std::string> CurveColumns(std::initializer_list<const char*> extra) {

@@ -7,9 +7,14 @@
 
 #include <chrono>
 #include <initializer_list>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "core/config/run_folder.h"
+#include "core/policy/policy.h"
+#include "core/sim/env.h"
+#include "core/sim/scenario.h"
 #include "core/util/csv.h"
 #include "learn/checkpoint.h"
 #include "learn/ppo.h"
@@ -46,11 +51,35 @@ void LoadTrainingState(CheckpointReader* ck, Ppo* ppo, Rng* rng, TrainingProgres
 
 std::string CheckpointPath(const std::string& out_dir);
 
-// Whether a run in `out_dir` continues the checkpoint there. Throws UsageError when a checkpoint
-// exists and `resume` is false: a finished or interrupted run is never overwritten by accident.
-bool ContinuesCheckpoint(const std::string& out_dir, bool resume);
+// A training run's folder, opened before anything is written to it: locked, then checked.
+// Without `resume` a folder holding a checkpoint is refused (a finished or interrupted run is
+// never overwritten by accident); with it, the run continues that checkpoint, refusing a config
+// that differs from the checkpoint's in anything but the budget (*.train.total_steps), and
+// starting fresh, with a note, when there is none. Throws UsageError; changes nothing then.
+struct TrainingRun {
+  std::unique_ptr<RunFolder> folder;
+  bool resumed = false;
+};
+TrainingRun OpenTrainingRun(const std::string& out_dir, const Config& config, RunInfo run,
+                            bool resume);
 
-// curve.csv: the columns of SPEC 5 both stages write, then the stage's `extra` ones.
+// One environment's episode in flight (its day, simulator and, when there is one, scripted
+// dispatcher state) under `key`, so a resumed run continues it exactly instead of starting a
+// new day.
+void SaveEpisode(CheckpointWriter* ck, const std::string& key, const SensingEnv& env,
+                 const Dispatcher* dispatcher);
+// Rebuilds the day from `source`, resets `dispatcher` for it and restores both states.
+void RestoreEpisode(CheckpointReader* ck, const std::string& key, const ScenarioSource& source,
+                    SensingEnv* env, Dispatcher* dispatcher, std::unique_ptr<DayScenario>* day);
+void SaveDoubles(CheckpointWriter* ck, const std::string& key, const std::vector<double>& values);
+// Throws UsageError when the saved vector does not have `size` values (a changed config).
+std::vector<double> RestoreDoubles(CheckpointReader* ck, const std::string& key, size_t size);
+
+// TSRL_FAULT_INJECT=interrupt-after-update:N (docs/running.md §6): the update after which a
+// training run interrupts itself as if it got SIGINT, or -1.
+int InjectedUpdateInterrupt();
+
+// curve.csv: the columns both stages write, then the stage's `extra` ones.
 std::vector<std::string> CurveColumns(std::initializer_list<const char*> extra = {});
 
 // A curve.csv row with the common columns filled; the caller adds its extra ones and Finish()es.

@@ -32,6 +32,7 @@ ScriptedHttpServer::ScriptedHttpServer(std::vector<ScriptedResponse> script)
 ScriptedHttpServer::~ScriptedHttpServer() {
   stop_ = true;
   thread_.join();
+  for (int fd : hung_) close(fd);
   close(listen_fd_);
 }
 
@@ -60,6 +61,10 @@ void ScriptedHttpServer::Serve() {
     }
     const ScriptedResponse& r = script_[std::min(next, script_.size() - 1)];
     ++next;
+    if (r.hang) {
+      hung_.push_back(fd);
+      continue;
+    }
     if (!r.drop_connection) {
       std::string reason = r.status == 200   ? "OK"
                            : r.status >= 500 ? "Server Error"

@@ -15,6 +15,7 @@ struct ScriptedResponse {
   std::string body;
   std::string content_type = "application/json";
   bool drop_connection = false;  // close without answering (a network error)
+  bool hang = false;             // read the request and never answer (a stalled server)
 };
 
 class ScriptedHttpServer {
@@ -34,6 +35,7 @@ class ScriptedHttpServer {
   std::thread thread_;
   mutable std::mutex mutex_;
   std::vector<std::string> requests_;
+  std::vector<int> hung_;  // connections left unanswered, closed at the end
 };
 
 }  // namespace tsrl::testing

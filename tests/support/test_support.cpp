@@ -1,14 +1,19 @@
 #include "support/test_support.h"
 
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "core/config/config.h"
 #include "core/data/preprocess.h"
@@ -155,17 +160,64 @@ void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
                 "head_hidden: 32\nheads: 4\n");
 }
 
-CommandResult RunTsrl(const std::vector<std::string>& args) {
-  TempDir tmp;
-  std::string cmd = ShellQuote(std::string(TSRL_BINARY_DIR) + "/tsrl");
-  for (const auto& a : args) cmd += " " + ShellQuote(a);
-  cmd += " >" + tmp.File("out") + " 2>" + tmp.File("err");
-  int status = std::system(("TSRL_QUIET=1 " + cmd).c_str());
+CommandResult RunTsrl(const std::vector<std::string>& args) { return RunTsrlWithEnv({}, args); }
+
+CommandResult RunTsrlWithEnv(const std::vector<std::string>& env,
+                             const std::vector<std::string>& args) {
+  BackgroundTsrl process(args, env);
+  return process.Wait();
+}
+
+BackgroundTsrl::BackgroundTsrl(const std::vector<std::string>& args,
+                               const std::vector<std::string>& env) {
+  const std::string binary = std::string(TSRL_BINARY_DIR) + "/tsrl";
+  const std::string out = dir_.File("out"), err = dir_.File("err");
+  std::vector<std::string> argv = {binary};
+  argv.insert(argv.end(), args.begin(), args.end());
+  pid_ = fork();
+  if (pid_ == 0) {
+    int out_fd = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    int err_fd = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(out_fd, STDOUT_FILENO);
+    dup2(err_fd, STDERR_FILENO);
+    setenv("TSRL_QUIET", "1", 1);
+    for (const auto& e : env) putenv(strdup(e.c_str()));
+    std::vector<char*> raw;
+    for (auto& a : argv) raw.push_back(a.data());
+    raw.push_back(nullptr);
+    execv(binary.c_str(), raw.data());
+    _exit(127);
+  }
+}
+
+BackgroundTsrl::~BackgroundTsrl() {
+  if (pid_ > 0 && !reaped_) {
+    kill(pid_, SIGKILL);
+    waitpid(pid_, &status_, 0);
+  }
+}
+
+void BackgroundTsrl::Signal(int signal) { kill(pid_, signal); }
+
+CommandResult BackgroundTsrl::Wait() {
+  if (!reaped_) {
+    waitpid(pid_, &status_, 0);
+    reaped_ = true;
+  }
   CommandResult r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = ReadText(tmp.File("out"));
-  r.err = ReadText(tmp.File("err"));
+  r.exit_code = WIFEXITED(status_) ? WEXITSTATUS(status_) : 128 + WTERMSIG(status_);
+  r.out = ReadText(dir_.File("out"));
+  r.err = ReadText(dir_.File("err"));
   return r;
+}
+
+bool WaitFor(double seconds, const std::function<bool()>& predicate) {
+  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    if (predicate()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return predicate();
 }
 
 }  // namespace tsrl::testing

@@ -3,6 +3,7 @@
 // files, and running the built `tsrl` binary.
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -48,5 +49,32 @@ struct CommandResult {
 };
 // Runs build/tsrl with `args` (each shell-quoted), capturing stdout and stderr.
 CommandResult RunTsrl(const std::vector<std::string>& args);
+// The same with extra environment variables ("NAME=value"), e.g. TSRL_FAULT_INJECT=...
+CommandResult RunTsrlWithEnv(const std::vector<std::string>& env,
+                             const std::vector<std::string>& args);
+
+// build/tsrl running in the background, for the tests that signal it (job control). Killed
+// (SIGKILL) on destruction if it is still running, so a failing test leaves no process behind.
+class BackgroundTsrl {
+ public:
+  explicit BackgroundTsrl(const std::vector<std::string>& args,
+                          const std::vector<std::string>& env = {});
+  ~BackgroundTsrl();
+  BackgroundTsrl(const BackgroundTsrl&) = delete;
+  BackgroundTsrl& operator=(const BackgroundTsrl&) = delete;
+  int pid() const { return pid_; }
+  void Signal(int signal);
+  // Waits for the exit; the code is 128 + the signal when a signal ended it.
+  CommandResult Wait();
+
+ private:
+  TempDir dir_;
+  int pid_ = -1;
+  bool reaped_ = false;
+  int status_ = 0;
+};
+
+// Waits up to `seconds` for `predicate`; returns whether it held.
+bool WaitFor(double seconds, const std::function<bool()>& predicate);
 
 }  // namespace tsrl::testing

@@ -31,7 +31,7 @@ struct CityConfig {
   std::optional<LngLat> depot;  // overrides the median of the accept GPS
 };
 
-// Parameters of the synthetic LaDe-format generator (SPEC 2.4).
+// Parameters of the synthetic LaDe-format generator (docs/deviations.md §1.9).
 struct SyntheticOrdersConfig {
   int clusters = 0;
   double cluster_spread = 0;  // cluster radius as a fraction of avg_od_km
@@ -73,7 +73,7 @@ struct SensingConfig {
 
 enum class EnergyModelKind { kPaper, kRotaryWing };
 
-// Zeng, Xu & Zhang (2019) rotary-wing constants (BASELINES.md 4.1).
+// Zeng, Xu & Zhang (2019) rotary-wing constants (docs/model.md §5.2).
 struct RotaryWingConfig {
   double weight_n = 0, air_density = 0, rotor_radius_m = 0, disc_area_m2 = 0, blade_omega_rad_s = 0,
          tip_speed_ms = 0, solidity = 0, fuselage_drag_ratio = 0, induced_correction = 0,
@@ -116,7 +116,7 @@ struct WeatherConfig {
   SyntheticWeatherConfig synthetic;
 };
 
-// PPO hyperparameters (SPEC 5), one set per stage.
+// PPO hyperparameters (docs/methods.md §12), one set per stage.
 struct PpoConfig {
   double gamma = 0, gae_lambda = 0, clip = 0, lr = 0;
   int rollout = 0, minibatches = 0, epochs = 0;
@@ -124,7 +124,7 @@ struct PpoConfig {
   double ent_coef = 0, vf_coef = 0, max_grad_norm = 0;
 };
 
-// The micro reward of the velocity controller, per UAV and micro step (SPEC leaves it open):
+// The micro reward of the velocity controller, per UAV and micro step (docs/model.md §12.2):
 //   + progress_per_km * ground km flown toward its waypoints
 //   - energy_per_kj * kJ drawn
 //   - (time_per_min + queue_time_per_min * pending orders / fleet) * minutes away from the depot
@@ -156,8 +156,8 @@ struct LowTrainConfig {
 };
 
 // How the learned controller's routes are costed: `fixed` plans every route at
-// plan_speed_fraction (SPEC 3.5 literally); `range` plans routes a full battery covers at v_max
-// at v_max, and only longer ones at plan_speed_fraction.
+// plan_speed_fraction (the literal reading, docs/model.md §9.4); `range` plans routes a full
+// battery covers at v_max at v_max, and only longer ones at plan_speed_fraction.
 enum class PlanSpeedMode { kFixed, kRange };
 
 struct LowConfig {
@@ -181,7 +181,7 @@ struct HighTrainConfig {
   int eval_every = 0, val_days = 0, checkpoint_every = 0;
 };
 
-// Stage II: the TSRL dispatcher (SPEC 4-5).
+// Stage II: the TSRL dispatcher (docs/methods.md §5, §14).
 struct HighConfig {
   int embed = 0, hidden = 0, head_hidden = 0, heads = 0;
   HighTrainConfig train;
@@ -229,6 +229,12 @@ std::string ConfigToYaml(const Config& config);
 std::vector<std::string> ConfigKeys();
 // The value of one key as YAML text (flow style), e.g. for tables and messages.
 std::string ConfigValueText(const Config& config, const std::string& key);
+
+// Checks `text` as a value of config key `key` would be checked in a file (type and range) and
+// returns the integer; throws UsageError naming `origin` (e.g. "--uavs") and the allowed values.
+int64_t ParseIntegerAs(const std::string& key, const std::string& text, const std::string& origin);
+// The same for an integer option with no config key behind it.
+int64_t ParseIntegerIn(const std::string& text, int64_t lo, int64_t hi, const std::string& origin);
 
 // km/h -> m/min.
 inline double KmhToMpm(double kmh) { return kmh * 1000.0 / 60.0; }

@@ -3,13 +3,16 @@
 #include <dlfcn.h>
 #include <unistd.h>
 
-#include <ctime>
+#include <algorithm>
 #include <exception>
 #include <filesystem>
 #include <mutex>
 
 #include "core/util/atomic_file.h"
 #include "core/util/build_info.h"
+#include "core/util/civil_time.h"
+#include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -63,52 +66,143 @@ std::string DescribeBlas() {
   return "not loaded by this binary";
 }
 
-std::string UtcNowIso() {
-  std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 std::string CommandLine(const std::vector<std::string>& argv) {
   std::vector<std::string> quoted;
   for (const auto& a : argv) quoted.push_back(ShellQuote(a));
   return Join(quoted, " ");
 }
 
-RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, std::string prefix)
+namespace {
+
+constexpr const char* kStaging = ".staging";
+constexpr const char* kLastFailed = "last-failed-run";
+
+bool IsProvenance(const std::string& name) {
+  return name == "config.yaml" || name == "overrides.txt" || name == "manifest.yaml" ||
+         name == "log.txt";
+}
+
+void RemoveAll(const std::string& path) {
+  std::error_code ec;
+  std::filesystem::remove_all(path, ec);
+  if (ec) throw RuntimeError("cannot remove '" + path + "': " + ec.message());
+}
+
+}  // namespace
+
+RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, RunFolderOptions options,
+                     FolderLock lock)
     : dir_(std::move(dir)),
-      prefix_(std::move(prefix)),
+      options_(std::move(options)),
       info_(std::move(info)),
-      started_(UtcNowIso()) {
-  EnsureDirectory(dir_);
+      started_(UtcNowIso()),
+      lock_(lock.held() ? std::move(lock) : FolderLock(dir_, info_.command)) {
+  work_dir_ = dir_;
+  if (options_.mode == RunMode::kTransactional) {
+    work_dir_ = JoinPath(dir_, kStaging);
+    RemoveAll(work_dir_);  // left by a run that was killed outright
+    EnsureDirectory(work_dir_);
+  }
+  log_ = std::make_unique<log::FileLog>(Path("log.txt"), options_.resumed);
+  log::Debug("{} {}: run folder {}{}", info_.command, options_.resumed ? "resumes" : "starts", dir_,
+             options_.mode == RunMode::kTransactional ? " (outputs staged until complete)" : "");
+  log::Debug("command line: {}", CommandLine(info_.argv));
   WriteFileAtomically(Path("config.yaml"), "# resolved by tsrl " + info_.command + " at " +
                                                started_ + "\n" + ConfigToYaml(config));
-  WriteFileAtomically(Path("overrides.txt"), CommandLine(info_.argv) + "\n");
+  std::string overrides = CommandLine(info_.argv) + "\n";
+  if (options_.resumed && FileExists(Path("overrides.txt")))
+    overrides = ReadFile(Path("overrides.txt")) + overrides;
+  WriteFileAtomically(Path("overrides.txt"), overrides);
   WriteManifest("running", {});
-  uncaught_at_start_ = std::uncaught_exceptions();
 }
 
 RunFolder::~RunFolder() {
-  if (completed_ || std::uncaught_exceptions() <= uncaught_at_start_) return;
+  if (completed_) return;
+  const bool interrupted = InterruptRequested();
   try {
-    WriteManifest("failed", {});
+    WriteManifest(interrupted ? "interrupted" : "failed", {});
+    if (options_.mode == RunMode::kTransactional) {
+      const std::string kept = JoinPath(dir_, kLastFailed);
+      RemoveAll(kept);
+      std::filesystem::rename(work_dir_, kept);
+      log::Info("{} unchanged; the {} run's partial outputs and log are in {}", dir_,
+                interrupted ? "interrupted" : "failed", kept);
+      if (interrupted) SetInterruptAdvice(dir_ + " is unchanged; run the command again");
+    } else if (interrupted) {
+      std::vector<std::string> argv = info_.argv;
+      if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) argv.push_back("--resume");
+      SetInterruptAdvice("the last checkpoint in " + dir_ +
+                         " is kept; resume with: " + CommandLine(argv));
+    }
   } catch (...) {
-    // Already unwinding from the real error; it is the one to report.
+    // Already unwinding from the real error (a full disk, say); it is the one to report.
   }
 }
 
 std::string RunFolder::Path(const std::string& name) const {
-  if (name == "config.yaml" || name == "overrides.txt" || name == "manifest.yaml")
-    return JoinPath(dir_, prefix_ + name);
-  return JoinPath(dir_, name);
+  if (IsProvenance(name)) return JoinPath(work_dir_, options_.prefix + name);
+  return JoinPath(work_dir_, name);
 }
 
 void RunFolder::Complete(const std::map<std::string, std::string>& extra) {
   WriteManifest("complete", extra);
+  if (options_.mode == RunMode::kTransactional) CommitStaged();
   completed_ = true;
+}
+
+void RunFolder::CommitStaged() {
+  // Outputs first, the provenance last: a crash in between leaves the old manifest describing
+  // a folder whose outputs are already new, which the next run's staging cleanup cannot see;
+  // the window is one rename per file.
+  std::vector<std::filesystem::path> outputs, provenance;
+  for (const auto& entry : std::filesystem::directory_iterator(work_dir_)) {
+    std::string name = entry.path().filename().string();
+    if (name.rfind(options_.prefix, 0) == 0 && IsProvenance(name.substr(options_.prefix.size())))
+      provenance.push_back(entry.path());
+    else
+      outputs.push_back(entry.path());
+  }
+  outputs.insert(outputs.end(), provenance.begin(), provenance.end());
+  for (const auto& from : outputs) {
+    std::filesystem::path to = std::filesystem::path(dir_) / from.filename();
+    std::error_code ec;
+    if (std::filesystem::is_directory(to, ec)) std::filesystem::remove_all(to, ec);
+    std::filesystem::rename(from, to, ec);
+    if (ec) throw RuntimeError("cannot move '" + from.string() + "' into place: " + ec.message());
+  }
+  RemoveAll(work_dir_);
+  RemoveAll(JoinPath(dir_, kLastFailed));
+  work_dir_ = dir_;
+}
+
+std::string ManifestValue(const std::string& dir, const std::string& prefix,
+                          const std::string& key) {
+  std::string path = JoinPath(dir, prefix + "manifest.yaml");
+  if (!FileExists(path)) return "";
+  const std::string head = key + ": ";
+  for (const auto& line : Split(ReadFile(path), '\n')) {
+    if (line.rfind(head, 0) != 0) continue;
+    std::string value(Trim(line.substr(head.size())));
+    if (value.size() >= 2 && value.front() == '"' && value.back() == '"')
+      value = value.substr(1, value.size() - 2);
+    return value;
+  }
+  return "";
+}
+
+std::string RunStatus(const std::string& dir, const std::string& prefix) {
+  return ManifestValue(dir, prefix, "status");
+}
+
+void RequireCompleteRun(const std::string& dir, const std::string& option, bool allow_incomplete) {
+  std::string status = RunStatus(dir);
+  if (status.empty() || status == "complete") return;
+  std::string what =
+      "'" + dir + "' (" + option + ") holds a run that did not complete (status: " + status + ")";
+  if (!allow_incomplete)
+    throw UsageError(what + "; finish it with --resume, or pass --allow-incomplete to use its " +
+                     "best policy so far");
+  log::Warn("{}; using its best policy so far (--allow-incomplete)", what);
 }
 
 void RunFolder::WriteManifest(const std::string& status,
@@ -123,7 +217,9 @@ void RunFolder::WriteManifest(const std::string& status,
   m += "build_type: " + std::string(BuildType()) + "\n";
   m += "started: " + started_ + "\n";
   if (status != "running") m += "finished: " + UtcNowIso() + "\n";
+  if (options_.resumed) m += "resumed: true\n";
   m += "host: " + YamlString(host) + "\n";
+  m += "pid: " + std::to_string(::getpid()) + "\n";
   m += "threads: " + std::to_string(info_.threads) + "\n";
   m += "seeds:\n";
   for (const auto& [k, v] : info_.seeds) m += "  " + k + ": " + v + "\n";

@@ -1,14 +1,18 @@
 #pragma once
-// Provenance of a run: every output folder gets the fully resolved config.yaml, the raw command
-// line in overrides.txt, and manifest.yaml (version, commit, seeds, threads, BLAS, libtorch,
-// start and end time, status). The manifest says `status: running` until Complete() rewrites
-// it, so a killed run is recognisable.
+// Provenance of a run (docs/formats.md §5): every output folder gets the fully resolved
+// config.yaml, the raw command line in overrides.txt, manifest.yaml (version, commit, seeds,
+// threads, BLAS, libtorch, start and end time, status) and log.txt (the full diagnostic log).
+// The manifest says `status: running` until the run ends, so a killed run is recognisable. A
+// folder has one writer at a time (FolderLock).
 
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/config/config.h"
+#include "core/util/folder_lock.h"
+#include "core/util/log.h"
 
 namespace tsrl {
 
@@ -21,37 +25,90 @@ struct RunInfo {
   int threads = 1;
 };
 
+// How a run writes its folder (docs/running.md §1).
+enum class RunMode {
+  // Outputs go straight into the folder as the run goes, and `--resume` continues them
+  // (training: checkpoints, curves).
+  kIncremental,
+  // Outputs are staged in DIR/.staging and moved into the folder only when the run completes,
+  // so a run that fails or is interrupted changes nothing that was there (preprocess, eval,
+  // fetch-weather). Its partial files and log are kept in DIR/last-failed-run/.
+  kTransactional,
+};
+
+struct RunFolderOptions {
+  RunMode mode = RunMode::kIncremental;
+  // Prefix of the provenance files when several commands share a folder (fetch-weather writes
+  // weather_config.yaml, weather_manifest.yaml, weather_log.txt into a city folder).
+  std::string prefix;
+  // An incremental run continuing the one in the folder: its log and overrides.txt are
+  // appended to, not replaced.
+  bool resumed = false;
+
+  static RunFolderOptions Staged(std::string prefix = "") {
+    RunFolderOptions o;
+    o.mode = RunMode::kTransactional;
+    o.prefix = std::move(prefix);
+    return o;
+  }
+  static RunFolderOptions InPlace(bool resumed) {
+    RunFolderOptions o;
+    o.resumed = resumed;
+    return o;
+  }
+};
+
 class RunFolder {
  public:
-  // Creates `dir` and writes the three provenance files. `prefix` names them when several
-  // commands share one folder (fetch-weather writes weather_config.yaml etc. into a city folder).
-  RunFolder(std::string dir, const Config& config, RunInfo info, std::string prefix = "");
-  // A run that ends by an exception before Complete() is marked `status: failed`.
+  // Takes the folder's lock (unless `lock` already holds it), opens its log.txt and writes the
+  // provenance files with `status: running`. Throws UsageError when another process writes
+  // the folder.
+  RunFolder(std::string dir, const Config& config, RunInfo info, RunFolderOptions options = {},
+            FolderLock lock = {});
+  // A run that ends before Complete() is marked `status: failed`, or `interrupted` after a
+  // signal; a transactional one moves its staged files to DIR/last-failed-run/.
   ~RunFolder();
   RunFolder(const RunFolder&) = delete;
   RunFolder& operator=(const RunFolder&) = delete;
 
-  // Rewrites the manifest with the end time, `status: complete` and any extra facts.
+  // Rewrites the manifest with the end time, `status: complete` and any extra facts, and (for
+  // a transactional run) moves the staged outputs into the folder.
   void Complete(const std::map<std::string, std::string>& extra = {});
 
   const std::string& dir() const { return dir_; }
+  // Where output `name` is written while the run goes: in the staging folder for a
+  // transactional run, in the folder itself otherwise.
   std::string Path(const std::string& name) const;
+  const std::string& work_dir() const { return work_dir_; }
 
  private:
   void WriteManifest(const std::string& status, const std::map<std::string, std::string>& extra);
+  void CommitStaged();
 
-  std::string dir_, prefix_;
+  std::string dir_, work_dir_;
+  RunFolderOptions options_;
   RunInfo info_;
   std::string started_;
+  FolderLock lock_;
+  std::unique_ptr<log::FileLog> log_;
   bool completed_ = false;
-  int uncaught_at_start_ = 0;
 };
+
+// The `status` of the run in `dir` (running, complete, failed, interrupted), "" when the folder
+// has no manifest.yaml. `prefix` as in RunFolderOptions.
+std::string RunStatus(const std::string& dir, const std::string& prefix = "");
+// One top-level value of the manifest in `dir` (unquoted), "" when absent.
+std::string ManifestValue(const std::string& dir, const std::string& prefix,
+                          const std::string& key);
+// A run folder another command reads (`eval --model`, `train-high --low`) must hold a run that
+// completed: throws UsageError naming `option` and the status otherwise, unless
+// `allow_incomplete`, which only warns. A folder without a manifest passes.
+void RequireCompleteRun(const std::string& dir, const std::string& option, bool allow_incomplete);
 
 // Facts a library linked into the binary wants recorded (e.g. the libtorch version).
 void SetManifestFact(const std::string& key, const std::string& value);
 // The BLAS library in use, as OpenBLAS reports itself, or what libblas.so.3 points to.
 std::string DescribeBlas();
-std::string UtcNowIso();
 std::string CommandLine(const std::vector<std::string>& argv);
 
 }  // namespace tsrl

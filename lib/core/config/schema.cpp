@@ -49,7 +49,11 @@ std::string Shown(const YAML::Node& n) {
 }
 
 std::string RangeText(const char* what, double lo, double hi, bool lo_open) {
-  auto f = [](double v) { return FormatDouble(v); };
+  // Integral bounds as integers (1000000000000, not 1e+12), others as the shortest text.
+  auto f = [](double v) {
+    return v == std::floor(v) && std::abs(v) < 1e15 ? std::to_string(static_cast<int64_t>(v))
+                                                    : FormatDouble(v);
+  };
   std::string base = std::string("a") + (what[0] == 'i' ? "n " : " ") + what;
   if (lo == -kInf && hi == kInf) return base;
   if (hi == kInf) return base + (lo_open ? " > " : " >= ") + f(lo);
@@ -85,7 +89,7 @@ Field Real(const char* key, Get get, double lo, double hi, const char* doc, bool
   std::string exp = RangeText("number", lo, hi, lo_open);
   return {key, doc,
           [=](Config& c, const YAML::Node& n) { get(c) = ParseReal(n, lo, hi, lo_open, exp); },
-          [=](const Config& c) { return FormatDouble(get(const_cast<Config&>(c))); }};
+          [=](const Config& c) { return FormatDouble(get(c)); }};
 }
 
 template <class Get>
@@ -101,7 +105,7 @@ Field Int(const char* key, Get get, double lo, double hi, const char* doc) {
             get(c) = static_cast<std::remove_reference_t<decltype(get(c))>>(
                 ParseInteger(n, lo, hi, exp));
           },
-          [=](const Config& c) { return std::to_string(get(const_cast<Config&>(c))); }};
+          [=](const Config& c) { return std::to_string(get(c)); }};
 }
 
 template <class Get>
@@ -110,7 +114,7 @@ Field Seed(const char* key, Get get, const char* doc) {
           [=](Config& c, const YAML::Node& n) {
             get(c) = static_cast<uint64_t>(ParseInteger(n, 0, 9.0e15, "an integer seed >= 0"));
           },
-          [=](const Config& c) { return std::to_string(get(const_cast<Config&>(c))); }};
+          [=](const Config& c) { return std::to_string(get(c)); }};
 }
 
 template <class Get>
@@ -120,7 +124,7 @@ Field Text(const char* key, Get get, const char* doc) {
             if (!n.IsScalar() || Trim(n.Scalar()).empty()) Bad("a non-empty string", n);
             get(c) = std::string(Trim(n.Scalar()));
           },
-          [=](const Config& c) { return Quoted(get(const_cast<Config&>(c))); }};
+          [=](const Config& c) { return Quoted(get(c)); }};
 }
 
 template <class E, class Get>
@@ -141,7 +145,7 @@ Field Choice(const char* key, Get get, std::vector<std::pair<std::string, E>> op
           },
           [=](const Config& c) {
             for (auto& [name, value] : options)
-              if (get(const_cast<Config&>(c)) == value) return name;
+              if (get(c) == value) return name;
             return std::string("?");
           }};
 }
@@ -155,7 +159,7 @@ Field DateField(const char* key, Get get, const char* doc) {
             if (!d) Bad("a date YYYY-MM-DD", n);
             get(c) = *d;
           },
-          [=](const Config& c) { return FormatIsoDate(get(const_cast<Config&>(c))); }};
+          [=](const Config& c) { return FormatIsoDate(get(c)); }};
 }
 
 template <class Get>
@@ -167,7 +171,7 @@ Field Clock(const char* key, Get get, const char* doc) {
             if (!m) Bad("a local time HH:MM", n);
             get(c) = *m;
           },
-          [=](const Config& c) { return Quoted(FormatClock(get(const_cast<Config&>(c)))); }};
+          [=](const Config& c) { return Quoted(FormatClock(get(c))); }};
 }
 
 template <size_t N, class Get>
@@ -182,7 +186,7 @@ Field IntArray(const char* key, Get get, double lo, double hi, const char* doc) 
               out[i] = static_cast<int>(ParseInteger(n[i], lo, hi, exp));
           },
           [=](const Config& c) {
-            auto& a = get(const_cast<Config&>(c));
+            auto& a = get(c);
             std::vector<std::string> parts;
             for (int v : a) parts.push_back(std::to_string(v));
             return "[" + Join(parts, ", ") + "]";
@@ -249,23 +253,23 @@ Field LevelsField(const char* key, const char* doc) {
           }};
 }
 
+// The key's name and an accessor that works on a Config and on a const Config.
 #define TSRL_KEY(path) \
-#path, [](Config & c) -> auto& { return c.path; }
+#path, [](auto& c) -> auto& { return c.path; }
 
 template <class T>
 Field Flag(const char* key, T get, const char* doc) {
-  return {
-      key, doc,
-      [=](Config& c, const YAML::Node& n) {
-        std::string v = n.IsScalar() ? ToLower(Trim(n.Scalar())) : "";
-        if (v == "true" || v == "yes" || v == "on")
-          get(c) = true;
-        else if (v == "false" || v == "no" || v == "off")
-          get(c) = false;
-        else
-          Bad("true or false", n);
-      },
-      [=](const Config& c) { return std::string(get(const_cast<Config&>(c)) ? "true" : "false"); }};
+  return {key, doc,
+          [=](Config& c, const YAML::Node& n) {
+            std::string v = n.IsScalar() ? ToLower(Trim(n.Scalar())) : "";
+            if (v == "true" || v == "yes" || v == "on")
+              get(c) = true;
+            else if (v == "false" || v == "no" || v == "off")
+              get(c) = false;
+            else
+              Bad("true or false", n);
+          },
+          [=](const Config& c) { return std::string(get(c) ? "true" : "false"); }};
 }
 
 // The PPO block shared by both stages, under `prefix` (low.ppo, high.ppo).
@@ -279,21 +283,20 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
     f.push_back(
         {key, doc,
          [=](Config& c, const YAML::Node& n) { get(c).*member = ParseReal(n, lo, hi, false, exp); },
-         [=](const Config& c) { return FormatDouble(get(const_cast<Config&>(c)).*member); }});
+         [=](const Config& c) { return FormatDouble(get(c).*member); }});
   };
   auto integer = [&](const char* name, double lo, double hi, const char* doc, auto member) {
     std::string key = k(name);
     std::string exp = RangeText("integer", lo, hi, false);
-    f.push_back(
-        {key, doc,
-         [=](Config& c, const YAML::Node& n) {
-           get(c).*member = static_cast<int>(ParseInteger(n, lo, hi, exp));
-         },
-         [=](const Config& c) { return std::to_string(get(const_cast<Config&>(c)).*member); }});
+    f.push_back({key, doc,
+                 [=](Config& c, const YAML::Node& n) {
+                   get(c).*member = static_cast<int>(ParseInteger(n, lo, hi, exp));
+                 },
+                 [=](const Config& c) { return std::to_string(get(c).*member); }});
   };
   auto flag = [&](const char* name, const char* doc, auto member) {
     f.push_back(Flag(
-        k(name).c_str(), [=](Config& c) -> bool& { return get(c).*member; }, doc));
+        k(name).c_str(), [=](auto& c) -> auto& { return get(c).*member; }, doc));
   };
   real("gamma", 0, 1, "discount per transition", &PpoConfig::gamma);
   real("gae_lambda", 0, 1, "GAE lambda", &PpoConfig::gae_lambda);
@@ -311,8 +314,6 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
        &PpoConfig::normalize_rewards);
   return f;
 }
-
-#define PpoFields(prefix, get) PpoFieldList(prefix, get)
 
 std::vector<Field> Concat(std::initializer_list<std::vector<Field>> parts) {
   std::vector<Field> all;
@@ -350,10 +351,10 @@ const std::vector<Field>& Schema() {
            Real(TSRL_KEY(orders.max_window_min), 0, 1e5, "longest delivery window (minutes)"),
            // episode and time
            Clock(
-               "episode.start", [](Config & c) -> auto& { return c.episode.start_min; },
+               "episode.start", [](auto& c) -> auto& { return c.episode.start_min; },
                "episode start, local time"),
            Clock(
-               "episode.end", [](Config & c) -> auto& { return c.episode.end_min; },
+               "episode.end", [](auto& c) -> auto& { return c.episode.end_min; },
                "episode end, local time"),
            Positive(TSRL_KEY(sim.micro_step_min), 1440, "micro step (minutes)"),
            Int(TSRL_KEY(sim.K), 1, 1000, "micro steps per dispatcher decision"),
@@ -402,7 +403,8 @@ const std::vector<Field>& Schema() {
            Real(TSRL_KEY(reward.lambda_shape), 0, kInf, "shaping weight per metre of progress"),
            // weather
            Text(TSRL_KEY(weather.base_url), "Open-Meteo archive base URL"),
-           Positive(TSRL_KEY(weather.timeout_s), 3600, "HTTP timeout per attempt (s)"),
+           Positive(TSRL_KEY(weather.timeout_s), 3600,
+                    "give up an HTTP attempt that connects or receives nothing for this long (s)"),
            Int(TSRL_KEY(weather.retries), 0, 100, "retries after a 5xx or network error"),
            Real(TSRL_KEY(weather.backoff_s), 0, 3600, "first retry delay (s), doubled each retry"),
            Int(TSRL_KEY(weather.max_gap_h), 0, 1000, "longest hourly gap filled by interpolation"),
@@ -427,7 +429,7 @@ const std::vector<Field>& Schema() {
            Real(TSRL_KEY(low.plan_ground_floor_fraction), 0, 1,
                 "planning raises the airspeed into headwinds to keep this ground speed / v_max"),
            Flag(
-               "low.safety_cap", [](Config& c) -> bool& { return c.low.safety_cap; },
+               "low.safety_cap", [](auto& c) -> auto& { return c.low.safety_cap; },
                "cap the learned airspeed at the planning airspeed while v_max is unaffordable"),
            Real(TSRL_KEY(low.fixed_speed_fraction), 0.01, 1,
                 "`fixed` controller: constant airspeed / v_max"),
@@ -457,7 +459,8 @@ const std::vector<Field>& Schema() {
            Int(TSRL_KEY(low.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
            Real(TSRL_KEY(low.train.init_log_std), -10, 5, "initial log std of the Gaussian policy"),
        },
-       PpoFields("low.ppo", [](Config& c) -> PpoConfig& { return c.low.ppo; }),
+       PpoFieldList(
+           "low.ppo", [](auto& c) -> auto& { return c.low.ppo; }),
        {
            Int(TSRL_KEY(high.embed), 8, 4096, "embedding width of the dispatcher's encoders"),
            Int(TSRL_KEY(high.hidden), 8, 4096, "hidden width of the encoders"),
@@ -472,7 +475,8 @@ const std::vector<Field>& Schema() {
            Int(TSRL_KEY(high.train.val_days), 1, 1000, "validation days used for model selection"),
            Int(TSRL_KEY(high.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
        },
-       PpoFields("high.ppo", [](Config& c) -> PpoConfig& { return c.high.ppo; })});
+       PpoFieldList(
+           "high.ppo", [](auto& c) -> auto& { return c.high.ppo; })});
   return fields;
 }
 
@@ -704,6 +708,27 @@ std::string ConfigValueText(const Config& config, const std::string& key) {
   const Field* f = FindField(key);
   if (!f) throw UsageError("unknown key '" + key + "'" + Suggest(key));
   return f->text(config);
+}
+
+int64_t ParseIntegerAs(const std::string& key, const std::string& text, const std::string& origin) {
+  const Field* f = FindField(key);
+  if (!f) throw UsageError("unknown key '" + key + "'" + Suggest(key));
+  Config scratch;
+  try {
+    f->parse(scratch, YAML::Node(std::string(Trim(text))));
+  } catch (const FieldError& e) {
+    throw UsageError(origin + ": '" + text + "' (as " + key + "): " + e.message);
+  }
+  return std::stoll(f->text(scratch));
+}
+
+int64_t ParseIntegerIn(const std::string& text, int64_t lo, int64_t hi, const std::string& origin) {
+  std::string exp = RangeText("integer", double(lo), double(hi), false);
+  try {
+    return ParseInteger(YAML::Node(std::string(Trim(text))), double(lo), double(hi), exp);
+  } catch (const FieldError& e) {
+    throw UsageError(origin + ": " + e.message);
+  }
 }
 
 }  // namespace tsrl

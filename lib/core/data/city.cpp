@@ -8,6 +8,8 @@
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
+#include "core/util/log.h"
+#include "core/util/sha256.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -120,6 +122,10 @@ std::string MetaYaml(const CityMeta& m) {
   std::vector<std::string> empty;
   for (const auto& d : m.empty_days) empty.push_back(d);
   out += "empty_days: [" + Join(empty, ", ") + "]\n";
+  out += "# what the folder's files hold, checked by every command that reads them\n";
+  out += "days_total: " + std::to_string(m.days_total) + "\n";
+  out += "orders_csv_sha256: " + m.orders_csv_sha256 + "\n";
+  out += "days_csv_sha256: " + m.days_csv_sha256 + "\n";
   return out;
 }
 
@@ -143,11 +149,16 @@ Date DateField(CsvReader& csv, size_t i) {
 
 }  // namespace
 
-void WriteCity(const City& city, const std::string& dir) {
+void WriteCity(City city, const std::string& dir) {
   EnsureDirectory(dir);
+  Sha256 orders_hash;
   {
     AtomicFileWriter out(JoinPath(dir, "orders.csv"));
-    out.Write(CsvHeader(
+    auto write = [&](std::string_view data) {
+      orders_hash.Update(data);
+      out.Write(data);
+    };
+    write(CsvHeader(
         {"order_id", "date", "release_min", "deadline_min", "lng", "lat", "x_m", "y_m", "od_km"}));
     std::string chunk;
     for (const auto& o : city.orders) {
@@ -163,17 +174,21 @@ void WriteCity(const City& city, const std::string& dir) {
                    .AddFixed(o.od_km, 4)
                    .Finish();
       if (chunk.size() > (1 << 20)) {
-        out.Write(chunk);
+        write(chunk);
         chunk.clear();
       }
     }
-    out.Write(chunk);
+    write(chunk);
     out.Commit();
   }
   std::string days = CsvHeader({"date", "split", "orders"});
   for (const auto& d : city.days)
     days += CsvLine().Add(FormatIsoDate(d.date)).Add(SplitName(d.split)).Add(d.orders).Finish();
   WriteFileAtomically(JoinPath(dir, "days.csv"), days);
+  city.meta.orders_total = static_cast<int64_t>(city.orders.size());
+  city.meta.days_total = static_cast<int64_t>(city.days.size());
+  city.meta.orders_csv_sha256 = orders_hash.HexDigest();
+  city.meta.days_csv_sha256 = Sha256Hex(days);
   WriteFileAtomically(JoinPath(dir, "meta.yaml"), MetaYaml(city.meta));
 }
 
@@ -201,11 +216,22 @@ City LoadCity(const std::string& dir) {
     meta.avg_od_km = m["avg_od_km"].as<double>();
     meta.source_file = m["source_file"].as<std::string>("");
     meta.source_sha256 = m["source_sha256"].as<std::string>("");
+    meta.days_total = m["days_total"] ? m["days_total"].as<int64_t>() : -1;
+    meta.orders_csv_sha256 = m["orders_csv_sha256"].as<std::string>("");
+    meta.days_csv_sha256 = m["days_csv_sha256"].as<std::string>("");
   } catch (const YAML::Exception& e) {
     throw UsageError(meta_path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
 
+  const bool checked = !city.meta.orders_csv_sha256.empty();
+  if (!checked)
+    log::Warn(
+        "{} has no checksums in meta.yaml (written by an older tsrl): damage to its files "
+        "cannot be detected; rerun tsrl preprocess to add them",
+        meta_path);
+  Sha256 days_hash, orders_hash;
   CsvReader days(JoinPath(dir, "days.csv"));
+  days.set_byte_observer([&days_hash](const char* data, size_t n) { days_hash.Update(data, n); });
   auto di = RequireColumns(days, {"date", "split", "orders"});
   while (days.Next()) {
     CityDay day;
@@ -220,6 +246,8 @@ City LoadCity(const std::string& dir) {
   }
 
   CsvReader orders(JoinPath(dir, "orders.csv"));
+  orders.set_byte_observer(
+      [&orders_hash](const char* data, size_t n) { orders_hash.Update(data, n); });
   auto oi = RequireColumns(orders, {"order_id", "date", "release_min", "deadline_min", "lng", "lat",
                                     "x_m", "y_m", "od_km"});
   while (orders.Next()) {
@@ -239,6 +267,24 @@ City LoadCity(const std::string& dir) {
                      if (a.date != b.date) return a.date < b.date;
                      return a.release_min < b.release_min;
                    });
+  if (checked) {
+    auto verify = [&](const std::string& file, int64_t rows, int64_t expected_rows,
+                      const std::string& sha, const std::string& expected_sha) {
+      const std::string path = JoinPath(dir, file);
+      if (rows != expected_rows)
+        throw UsageError(path + " has " + std::to_string(rows) + " rows, " + meta_path +
+                         " recorded " + std::to_string(expected_rows) +
+                         ": the file was changed or truncated; rerun tsrl preprocess");
+      if (sha != expected_sha)
+        throw UsageError(path + " does not match the SHA-256 " + meta_path +
+                         " recorded: the file was changed; rerun tsrl preprocess");
+    };
+    verify("days.csv", static_cast<int64_t>(city.days.size()), city.meta.days_total,
+           days_hash.HexDigest(), city.meta.days_csv_sha256);
+    verify("orders.csv", static_cast<int64_t>(city.orders.size()), city.meta.orders_total,
+           orders_hash.HexDigest(), city.meta.orders_csv_sha256);
+  }
+  log::Debug("read {}: {} orders on {} days", dir, city.orders.size(), city.days.size());
   return city;
 }
 

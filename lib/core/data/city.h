@@ -1,5 +1,6 @@
 #pragma once
-// The processed city folder (SPEC 2.3): what `preprocess` writes and every later command reads.
+// The processed city folder (docs/formats.md §2): what `preprocess` writes and every later command
+// reads.
 
 #include <array>
 #include <string>
@@ -42,6 +43,10 @@ struct CityMeta {
   std::string source_file, source_sha256;
   std::string tsrl_version;
   std::vector<std::string> empty_days;
+  // What WriteCity wrote, so every reader can tell a damaged or truncated folder (empty when
+  // the folder was written by a tsrl without these records).
+  std::string orders_csv_sha256, days_csv_sha256;
+  int64_t days_total = -1;
 };
 
 struct City {
@@ -62,8 +67,10 @@ std::array<int, 3> AllocateSplit(int n_days, const std::array<int, 3>& split);
 // The paper's Table 1 for this city.
 std::string FormatTable1(const CityMeta& meta);
 
-void WriteCity(const City& city, const std::string& dir);
-// Reads orders.csv, days.csv and meta.yaml; throws UsageError naming the file and line.
+// Writes orders.csv, days.csv and meta.yaml (with the row counts and SHA-256 of both CSVs).
+void WriteCity(City city, const std::string& dir);
+// Reads orders.csv, days.csv and meta.yaml; throws UsageError naming the file and line, or
+// naming the file whose rows or checksum differ from what meta.yaml recorded.
 City LoadCity(const std::string& dir);
 
 }  // namespace tsrl

@@ -8,6 +8,7 @@
 #include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/progress.h"
+#include "core/util/rng.h"
 #include "core/util/sha256.h"
 #include "core/util/strings.h"
 
@@ -105,6 +106,45 @@ bool ParseLadeDs(std::string_view s, Date start, Date end, Date* date) {
   return NearestDate(month, day, mid, date);
 }
 
+namespace {
+
+// A kept row whose order_id an earlier kept row has is a duplicate: the first in file order
+// stays, the later ones are rejected. Sorting (hash, position) pairs costs 16 bytes a row, far
+// less than a hash set of the ids; equal hashes are confirmed on the ids themselves.
+void RejectDuplicateIds(std::vector<LadeOrder>* orders, RowReport* report) {
+  std::vector<std::pair<uint64_t, uint32_t>> keys(orders->size());
+  for (size_t k = 0; k < orders->size(); ++k)
+    keys[k] = {HashString((*orders)[k].order_id), static_cast<uint32_t>(k)};
+  std::sort(keys.begin(), keys.end());
+  std::vector<uint32_t> repeats;
+  for (size_t a = 0; a < keys.size();) {
+    size_t b = a + 1;
+    while (b < keys.size() && keys[b].first == keys[a].first) ++b;
+    for (size_t i = a + 1; i < b; ++i)  // positions ascend within a run: earlier rows first
+      for (size_t j = a; j < i; ++j)
+        if ((*orders)[keys[i].second].order_id == (*orders)[keys[j].second].order_id) {
+          repeats.push_back(keys[i].second);
+          break;
+        }
+    a = b;
+  }
+  if (repeats.empty()) return;
+  std::sort(repeats.begin(), repeats.end());
+  for (uint32_t k : repeats)
+    report->Count(RowFate::kRejected, "duplicate_order_id", (*orders)[k].line);
+  std::vector<bool> drop(orders->size(), false);
+  for (uint32_t k : repeats) drop[k] = true;
+  size_t out = 0;
+  for (size_t k = 0; k < orders->size(); ++k) {
+    if (drop[k]) continue;
+    if (out != k) (*orders)[out] = std::move((*orders)[k]);
+    ++out;
+  }
+  orders->resize(out);
+}
+
+}  // namespace
+
 LadeReadResult ReadLade(const std::string& path, const Config& config, RowReport* report) {
   CsvReader csv(path);
   Sha256 hash;
@@ -192,6 +232,7 @@ LadeReadResult ReadLade(const std::string& path, const Config& config, RowReport
   }
   progress.Set(static_cast<int64_t>(csv.bytes_consumed() >> 20));
   progress.Finish();
+  RejectDuplicateIds(&result.orders, report);
   result.sha256 = hash.HexDigest();
   return result;
 }

@@ -1,5 +1,5 @@
 #pragma once
-// Streaming reader of LaDe-D delivery CSVs (SPEC 2.2).
+// Streaming reader of LaDe-D delivery CSVs (docs/formats.md §2).
 //
 // Columns are found by header name, so extra trailing columns are fine and a missing required
 // column is a UsageError naming it. Every data row ends up either in the returned vector or

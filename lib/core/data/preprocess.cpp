@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 
 #include "core/data/lade.h"
@@ -11,6 +10,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/build_info.h"
 #include "core/util/error.h"
+#include "core/util/log.h"
 #include "core/util/rng.h"
 #include "core/util/strings.h"
 
@@ -26,7 +26,7 @@ double Median(std::vector<double> v) {
   return (*std::max_element(v.begin(), v.begin() + mid) + upper) / 2;
 }
 
-// Keeps a seeded uniform subset of `cap` orders per day (SPEC 2.2 rule 3).
+// Keeps a seeded uniform subset of `cap` orders per day (docs/deviations.md §1.1).
 void DownSample(std::vector<LadeOrder>* orders, int cap, uint64_t seed, RowReport* report) {
   if (cap <= 0) return;
   std::stable_sort(orders->begin(), orders->end(),
@@ -146,31 +146,36 @@ PreprocessResult RunPreprocess(const PreprocessOptions& opt) {
   if (opt.synthetic == !opt.lade_path.empty())
     throw UsageError("preprocess needs exactly one of --lade FILE or --synthetic");
   if (opt.out_dir.empty()) throw UsageError("preprocess needs --out DIR");
+  if (!opt.synthetic) {
+    if (!FileExists(opt.lade_path)) throw UsageError("--lade: '" + opt.lade_path + "' not found");
+    RejectDirectory(opt.lade_path);
+  }
   const Config& config = opt.config;
   RunInfo run = opt.run;
   run.seeds["data.seed"] = std::to_string(config.data.seed);
-  RunFolder folder(opt.out_dir, config, run);
+  RunFolder folder(opt.out_dir, config, run, RunFolderOptions::Staged());
 
   std::string source = opt.lade_path;
   int cap = config.data.orders_per_day;
   if (opt.synthetic) {
     source = folder.Path("synthetic_lade.csv");
-    std::fprintf(stderr, "preprocess: generating synthetic %s (%d orders/day, %.2f km mean O-D)\n",
-                 config.city.name.c_str(), config.data.orders_per_day, config.data.avg_od_km);
+    log::Info("generating synthetic {} ({} orders/day, {:.2f} km mean O-D)", config.city.name,
+              config.data.orders_per_day, config.data.avg_od_km);
     WriteSyntheticLade(config, source);
     cap = 0;  // for synthetic days orders_per_day is the Poisson mean, not a cap
   }
 
   PreprocessResult result;
-  std::fprintf(stderr, "preprocess: reading %s\n", source.c_str());
+  log::Info("reading {}", source);
   LadeReadResult rows = ReadLade(source, config, &result.report);
   int64_t rows_read = rows.rows_read;
   std::string sha = rows.sha256;
   if (rows.orders.empty()) {
     WriteFileAtomically(folder.Path("preprocess_report.csv"), result.report.ToCsv());
-    std::fprintf(stderr, "preprocess: %s", result.report.Summary(rows_read, 0).c_str());
+    log::Info("{}", Trim(result.report.Summary(rows_read, 0)));
     throw UsageError(source + ": no order kept out of " + std::to_string(rows_read) +
-                     " rows (reasons above and in " + folder.Path("preprocess_report.csv") +
+                     " rows (reasons above and in " +
+                     JoinPath(opt.out_dir, "last-failed-run/preprocess_report.csv") +
                      "; check city.start_date/end_date and city.bbox)");
   }
   City city = BuildCity(std::move(rows), config, cap, &result.report, &result.split_note);
@@ -189,17 +194,14 @@ PreprocessResult RunPreprocess(const PreprocessOptions& opt) {
                        ", rejected " + std::to_string(meta.rows_rejected) + ", filtered " +
                        std::to_string(meta.rows_filtered));
 
-  WriteCity(city, opt.out_dir);
+  WriteCity(city, folder.work_dir());
   WriteFileAtomically(folder.Path("preprocess_report.csv"), result.report.ToCsv());
-  std::fprintf(stderr, "preprocess: %s", result.report.Summary(rows_read, meta.rows_kept).c_str());
-  if (!result.split_note.empty())
-    std::fprintf(stderr, "preprocess: note: %s\n", result.split_note.c_str());
+  log::Info("{}", Trim(result.report.Summary(rows_read, meta.rows_kept)));
+  if (!result.split_note.empty()) log::Info("note: {}", result.split_note);
   if (!meta.empty_days.empty())
-    std::fprintf(stderr, "preprocess: note: %zu day(s) have no kept orders (listed in meta.yaml)\n",
-                 meta.empty_days.size());
+    log::Info("note: {} day(s) have no kept orders (listed in meta.yaml)", meta.empty_days.size());
   if (!config.city.bbox.Contains(meta.depot))
-    std::fprintf(stderr, "preprocess: warning: the depot (%.5f, %.5f) lies outside city.bbox\n",
-                 meta.depot.lng, meta.depot.lat);
+    log::Warn("the depot ({:.5f}, {:.5f}) lies outside city.bbox", meta.depot.lng, meta.depot.lat);
 
   result.meta = meta;
   result.table1 = FormatTable1(meta);

@@ -1,5 +1,6 @@
 #pragma once
-// `tsrl preprocess`: LaDe-D rows (real or synthetic) -> the processed city folder (SPEC 2.2-2.4).
+// `tsrl preprocess`: LaDe-D rows (real or synthetic) -> the processed city folder (docs/formats.md
+// §2, §3).
 
 #include <string>
 

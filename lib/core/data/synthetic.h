@@ -1,6 +1,6 @@
 #pragma once
-// The calibrated synthetic city (SPEC 2.4): a LaDe-D-format CSV that goes through the same
-// parser as the real data.
+// The calibrated synthetic city (docs/deviations.md §1.9): a LaDe-D-format CSV that goes through
+// the same parser as the real data.
 //
 // Orders per day ~ Poisson(data.orders_per_day); acceptance times from a diurnal profile (morning
 // peak 09-11, afternoon shoulder 14-16, few before 07 or after 21); courier delay log-normal

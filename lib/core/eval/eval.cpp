@@ -4,8 +4,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
-#include <cstdio>
+#include <csignal>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -13,10 +14,15 @@
 
 #include "core/eval/episode.h"
 #include "core/eval/trace.h"
+#include "core/policy/model_store.h"
 #include "core/policy/registry.h"
 #include "core/sim/scenario.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/fault.h"
+#include "core/util/folder_lock.h"
+#include "core/util/interrupt.h"
+#include "core/util/log.h"
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 
@@ -44,6 +50,62 @@ std::string FolderName(const std::string& method) {
     out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '-';
   return out;
 }
+
+// Writes the traces of finished episodes in job order, one folder per (method, fleet size),
+// as they arrive from the workers: only episodes that finished ahead of an earlier one wait in
+// memory, not the whole evaluation.
+class TraceWriter {
+ public:
+  TraceWriter(std::string dir, std::vector<std::string> folder_of_job)
+      : dir_(std::move(dir)), folder_of_job_(std::move(folder_of_job)) {}
+
+  void Add(size_t job, std::string steps, std::string events) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    waiting_[job] = {std::move(steps), std::move(events)};
+    for (auto it = waiting_.find(next_); it != waiting_.end(); it = waiting_.find(next_)) {
+      Open(folder_of_job_[next_]);
+      steps_->Write(it->second.first);
+      events_->Write(it->second.second);
+      waiting_.erase(it);
+      ++next_;
+    }
+  }
+  // Commits the last folder (every job must have been added).
+  void Finish() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (next_ != folder_of_job_.size()) throw RuntimeError("trace: episodes missing (internal)");
+    Commit();
+  }
+
+ private:
+  void Open(const std::string& folder) {
+    if (folder == open_) return;
+    Commit();
+    std::string dir = JoinPath(dir_, folder);
+    EnsureDirectory(dir);
+    steps_ = std::make_unique<AtomicFileWriter>(JoinPath(dir, "steps.csv"));
+    events_ = std::make_unique<AtomicFileWriter>(JoinPath(dir, "events.csv"));
+    steps_->Write(TraceRecorder::StepsHeader());
+    events_->Write(TraceRecorder::EventsHeader());
+    open_ = folder;
+  }
+  void Commit() {
+    if (!steps_) return;
+    steps_->Commit();
+    events_->Commit();
+    steps_.reset();
+    events_.reset();
+    open_.clear();
+  }
+
+  std::string dir_;
+  std::vector<std::string> folder_of_job_;
+  std::mutex mutex_;
+  size_t next_ = 0;
+  std::map<size_t, std::pair<std::string, std::string>> waiting_;
+  std::string open_;
+  std::unique_ptr<AtomicFileWriter> steps_, events_;
+};
 
 }  // namespace
 
@@ -111,10 +173,15 @@ EvalResult RunEval(const EvalOptions& opt) {
       }
     methods = flown;
   }
-  for (const auto& m : methods)
+  for (const auto& m : methods) {
     if (m.speed == "learned" && m.context.low_dir.empty())
       throw UsageError("method " + m.name +
                        " flies the learned velocity controller: give --low DIR");
+    if (m.speed == "learned") RequireCompleteRun(m.context.low_dir, "--low", opt.allow_incomplete);
+  }
+  if (!opt.model_dir.empty()) RequireCompleteRun(opt.model_dir, "--model", opt.allow_incomplete);
+  ModelStore models;
+  for (auto& m : methods) m.context.models = &models;
 
   ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
   std::vector<Date> days = source.Days(opt.split, opt.days);
@@ -127,7 +194,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   std::vector<std::string> seed_text;
   for (auto s : seeds) seed_text.push_back(std::to_string(s));
   run.seeds["episode_seeds"] = "[" + Join(seed_text, ", ") + "]";
-  RunFolder folder(opt.out_dir, base, run);
+  RunFolder folder(opt.out_dir, base, run, RunFolderOptions::Staged());
 
   std::vector<Job> jobs;
   for (size_t m = 0; m < methods.size(); ++m)
@@ -136,14 +203,27 @@ EvalResult RunEval(const EvalOptions& opt) {
         for (uint64_t s : seeds) jobs.push_back({m, n, d, s});
 
   std::vector<ResultRow> rows(jobs.size());
-  std::vector<std::string> trace_steps(jobs.size()), trace_events(jobs.size());
   std::atomic<size_t> next{0};
   std::mutex error_mutex;
   std::string first_error;
   bool usage_error = false;
   Progress progress("eval", static_cast<int64_t>(jobs.size()), "episodes");
-  const bool tracing = !opt.trace_dir.empty();
   const City& city = source.city();
+  std::unique_ptr<TraceWriter> traces;
+  FolderLock trace_lock;
+  if (!opt.trace_dir.empty()) {
+    trace_lock = FolderLock(opt.trace_dir, "eval --trace");
+    std::vector<std::string> folder_of_job;
+    for (const Job& job : jobs)
+      folder_of_job.push_back(FolderName(methods[job.method].name) + "_u" +
+                              std::to_string(job.uavs));
+    traces = std::make_unique<TraceWriter>(opt.trace_dir, std::move(folder_of_job));
+  }
+  // Fault injection for the tests of the signal path: an interrupt after N episodes, or every
+  // episode made to last N ms longer so there is time to send a real signal.
+  const auto interrupt_after = InjectedFault("interrupt-after-episodes");
+  const auto stall = InjectedFault("stall-episodes");
+  std::atomic<int> finished{0};
 
   auto worker = [&] {
     while (true) {
@@ -152,6 +232,7 @@ EvalResult RunEval(const EvalOptions& opt) {
       const Job& job = jobs[k];
       const MethodRun& method = methods[job.method];
       try {
+        CheckInterrupt();
         Config config = base;
         config.uav.count = job.uavs;
         ComponentContext context = method.context;
@@ -162,12 +243,9 @@ EvalResult RunEval(const EvalOptions& opt) {
         EpisodeRunner runner(&env, dispatcher.get(), speed.get());
         DayScenario day = source.Make(job.date, job.seed);
         std::unique_ptr<TraceRecorder> trace;
-        if (tracing) trace = std::make_unique<TraceRecorder>(day);
+        if (traces) trace = std::make_unique<TraceRecorder>(day);
         EpisodeOutcome outcome = runner.Run(day, trace.get());
-        if (trace) {
-          trace_steps[k] = trace->steps();
-          trace_events[k] = trace->events();
-        }
+        if (trace) traces->Add(k, trace->steps(), trace->events());
         const EpisodeMetrics& m = outcome.metrics;
         ResultRow& r = rows[k];
         r.city = city.meta.city;
@@ -195,6 +273,13 @@ EvalResult RunEval(const EvalOptions& opt) {
         for (double us : outcome.decision_us) r.decision_ms.push_back(us / 1000);
         r.decision_ms_p50 = Percentile(r.decision_ms, 50);
         r.decision_ms_p99 = Percentile(r.decision_ms, 99);
+        log::Debug(
+            "{} u{} {} seed {}: profit {:.0f}, orders {}/{}, sensing {}/{}, {} forced "
+            "return(s), {} UAV(s) stranded",
+            method.name, job.uavs, r.date, job.seed, m.profit, m.orders_done, m.orders_total,
+            m.sensing_done, m.sensing_total, m.forced_returns, m.uavs_stranded);
+      } catch (const Interrupted&) {
+        next = jobs.size();  // the signal is raised again once the workers are done
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(error_mutex);
         if (first_error.empty()) {
@@ -204,6 +289,9 @@ EvalResult RunEval(const EvalOptions& opt) {
         }
         next = jobs.size();  // stop handing out work
       }
+      if (interrupt_after && ++finished == std::stoi(*interrupt_after))
+        SetInterruptForTesting(SIGINT);
+      if (stall) std::this_thread::sleep_for(std::chrono::milliseconds(std::stoi(*stall)));
       progress.Advance();
     }
   };
@@ -216,6 +304,7 @@ EvalResult RunEval(const EvalOptions& opt) {
     if (usage_error) throw UsageError(first_error);
     throw RuntimeError(first_error);
   }
+  CheckInterrupt();
 
   int stranded = 0, stranded_runs = 0;
   for (const auto& r : rows) {
@@ -223,10 +312,9 @@ EvalResult RunEval(const EvalOptions& opt) {
     stranded_runs += r.uavs_stranded > 0;
   }
   if (stranded)
-    std::fprintf(
-        stderr,
-        "eval: note: in %d of %zu episodes, %d UAV(s) in all ran out of battery in flight (stuck "
-        "against wind stronger than their airspeed); they stayed out for the rest of the day\n",
+    log::Info(
+        "note: in {} of {} episodes, {} UAV(s) in all ran out of battery in flight (stuck against "
+        "wind stronger than their airspeed); they stayed out for the rest of the day",
         stranded_runs, rows.size(), stranded);
 
   EvalResult result;
@@ -235,26 +323,14 @@ EvalResult RunEval(const EvalOptions& opt) {
   result.table = FormatSummaryTable(result.summary);
   WriteFileAtomically(folder.Path("results.csv"), ResultsCsv(result.results));
   WriteFileAtomically(folder.Path("summary.csv"), SummaryCsv(result.summary));
-  if (tracing) {
-    // One folder per (method, fleet size), since the SPEC's trace columns name neither.
-    std::map<std::string, std::pair<std::string, std::string>> files;
-    for (size_t k = 0; k < jobs.size(); ++k) {
-      std::string sub =
-          FolderName(methods[jobs[k].method].name) + "_u" + std::to_string(jobs[k].uavs);
-      auto& [steps, events] = files[sub];
-      steps += trace_steps[k];
-      events += trace_events[k];
-    }
-    for (auto& [sub, content] : files) {
-      std::string dir = JoinPath(opt.trace_dir, sub);
-      EnsureDirectory(dir);
-      WriteFileAtomically(JoinPath(dir, "steps.csv"), TraceRecorder::StepsHeader() + content.first);
-      WriteFileAtomically(JoinPath(dir, "events.csv"),
-                          TraceRecorder::EventsHeader() + content.second);
-    }
-  }
+  if (traces) traces->Finish();
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  log::Debug(
+      "{} episodes ({} methods x {} fleet sizes x {} days x {} seeds) in {:.2f} s on {} "
+      "thread(s)",
+      jobs.size(), methods.size(), fleets.size(), days.size(), seeds.size(), result.seconds,
+      threads);
   folder.Complete(
       {{"episodes", std::to_string(jobs.size())}, {"seconds", FormatFixed(result.seconds, 2)}});
   return result;

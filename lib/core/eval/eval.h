@@ -27,6 +27,8 @@ struct EvalOptions {
   int days = 0;  // first N days of the split; 0 = all
   std::vector<uint64_t> seeds = {0};
   bool sample = false;  // learned dispatchers sample instead of argmax
+  // Accept --model / --low folders whose training did not complete (with a warning).
+  bool allow_incomplete = false;
   std::string out_dir, trace_dir;
   int threads = 1;
   Config config;

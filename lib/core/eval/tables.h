@@ -1,6 +1,6 @@
 #pragma once
-// The result tables of SPEC 6: results.csv (one row per method x fleet size x day x seed) and
-// summary.csv (the paper's Table 2 layout), and the readable table printed to stdout.
+// The result tables (docs/formats.md §6): results.csv (one row per method x fleet size x day x
+// seed) and summary.csv (the paper's Table 2 layout), and the readable table printed to stdout.
 
 #include <string>
 #include <vector>
@@ -21,7 +21,7 @@ struct ResultRow {
   double energy_kj = 0, upper_bound = 0;
   double decision_ms_p50 = 0, decision_ms_p99 = 0;
   std::vector<double> decision_ms;            // every decision, for the summary's median
-  int forced_returns = 0, uavs_stranded = 0;  // not SPEC columns; reported on stderr
+  int forced_returns = 0, uavs_stranded = 0;  // not in the paper's tables; reported on stderr
 };
 
 struct SummaryRow {

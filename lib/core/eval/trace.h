@@ -1,6 +1,6 @@
 #pragma once
 // `eval --trace`: steps.csv (one row per UAV per micro step) and events.csv (every event, at its
-// exact time), from which an episode's profit can be recomputed (SPEC 6).
+// exact time), from which an episode's profit can be recomputed (docs/formats.md §7).
 
 #include <string>
 #include <vector>

@@ -136,7 +136,7 @@ std::string DenseKernelIsa() {
 }
 
 Mlp Mlp::FromWeights(const WeightFile& file, const std::string& prefix, Activation act) {
-  Mlp mlp;
+  std::vector<DenseLayer> layers;
   for (int k = 0;; ++k) {
     std::string name = prefix + "." + std::to_string(k);
     if (!file.Has(name + ".weight")) break;
@@ -151,23 +151,37 @@ Mlp Mlp::FromWeights(const WeightFile& file, const std::string& prefix, Activati
         layer.weight[size_t(i) * layer.out + o] = w.data[size_t(o) * layer.in + i];
     layer.bias = b.data;
     layer.act = act;
-    if (!mlp.layers_.empty() && mlp.layers_.back().out != layer.in)
+    if (!layers.empty() && layers.back().out != layer.in)
       throw UsageError("layer " + name + " takes " + std::to_string(layer.in) +
-                       " inputs, the previous gives " + std::to_string(mlp.layers_.back().out));
-    mlp.layers_.push_back(std::move(layer));
+                       " inputs, the previous gives " + std::to_string(layers.back().out));
+    layers.push_back(std::move(layer));
   }
-  if (mlp.layers_.empty()) throw UsageError("no layers named " + prefix + ".0.weight");
-  mlp.layers_.back().act = Activation::kNone;
+  if (layers.empty()) throw UsageError("no layers named " + prefix + ".0.weight");
+  layers.back().act = Activation::kNone;
+  Mlp mlp;
+  mlp.layers_ = std::make_shared<const std::vector<DenseLayer>>(std::move(layers));
   return mlp;
+}
+
+void Mlp::AddLayer(DenseLayer layer) {
+  auto layers = layers_ ? *layers_ : std::vector<DenseLayer>{};
+  layers.push_back(std::move(layer));
+  layers_ = std::make_shared<const std::vector<DenseLayer>>(std::move(layers));
+}
+
+const std::vector<DenseLayer>& Mlp::layers() const {
+  static const std::vector<DenseLayer> kNone;
+  return layers_ ? *layers_ : kNone;
 }
 
 const float* Mlp::Forward(const float* x, int rows) {
   const float* in = x;
-  for (size_t k = 0; k < layers_.size(); ++k) {
+  const std::vector<DenseLayer>& layers = this->layers();
+  for (size_t k = 0; k < layers.size(); ++k) {
     std::vector<float>& out = k % 2 ? b_ : a_;
-    size_t need = size_t(rows) * layers_[k].out;
+    size_t need = size_t(rows) * layers[k].out;
     if (out.size() < need) out.resize(need);
-    DenseForward(layers_[k], in, rows, out.data());
+    DenseForward(layers[k], in, rows, out.data());
     in = out.data();
   }
   return in;

@@ -5,6 +5,7 @@
 // identical on one machine; across instruction sets they differ in the last bits, like
 // libtorch's).
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -25,22 +26,24 @@ struct DenseLayer {
 void DenseForward(const DenseLayer& layer, const float* x, int rows, float* y);
 
 // A stack of dense layers with reusable scratch buffers (not thread-safe: one per worker).
+// Copies share the weights, which never change once built, and get their own scratch: a model
+// loaded once serves every worker.
 class Mlp {
  public:
   Mlp() = default;
   // Layers "<prefix>.<k>.weight" (out x in, torch's nn.Linear layout) and ".bias", k = 0, 1, ...;
   // `act` applies to every layer but the last.
   static Mlp FromWeights(const WeightFile& file, const std::string& prefix, Activation act);
-  void AddLayer(DenseLayer layer) { layers_.push_back(std::move(layer)); }
+  void AddLayer(DenseLayer layer);
 
-  int in() const { return layers_.empty() ? 0 : layers_.front().in; }
-  int out() const { return layers_.empty() ? 0 : layers_.back().out; }
+  int in() const { return layers().empty() ? 0 : layers().front().in; }
+  int out() const { return layers().empty() ? 0 : layers().back().out; }
   // Returns a pointer to rows x out() outputs, valid until the next call.
   const float* Forward(const float* x, int rows);
-  const std::vector<DenseLayer>& layers() const { return layers_; }
+  const std::vector<DenseLayer>& layers() const;
 
  private:
-  std::vector<DenseLayer> layers_;
+  std::shared_ptr<const std::vector<DenseLayer>> layers_;
   std::vector<float> a_, b_;
 };
 

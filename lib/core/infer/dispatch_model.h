@@ -1,6 +1,6 @@
 #pragma once
-// The TSRL sensing dispatcher (SPEC 4) over exported weights, torch-free: what `eval --model`
-// and the Stage II rollouts run. learn/dispatch_net.h is the same network in libtorch for
+// The TSRL sensing dispatcher (docs/methods.md §5) over exported weights, torch-free: what `eval
+// --model` and the Stage II rollouts run. learn/dispatch_net.h is the same network in libtorch for
 // training; the two are tested to agree.
 //
 // Per macro state, with the observation normalised (frozen statistics) and g the global vector:

@@ -40,6 +40,9 @@ class RewardScaler {
   RunningMeanStd& stats() { return stats_; }
   const RunningMeanStd& stats() const { return stats_; }
   void Resize(int agents) { returns_.assign(agents, 0.0); }
+  // Each agent's running discounted return, for checkpoints.
+  const std::vector<double>& returns() const { return returns_; }
+  void set_returns(std::vector<double> r) { returns_ = std::move(r); }
 
  private:
   double gamma_;

@@ -1,9 +1,13 @@
 #pragma once
 // A small binary file of named float32 tensors: how trained networks travel from libtorch
-// (training) to the torch-free inference code (evaluation, rollouts).
+// (training) to the torch-free inference code (evaluation, rollouts). docs/formats.md §7.
 //
-// Layout, little-endian: "TSRLW1\n", u32 count, then per tensor: u32 name length, name,
-// u32 rank, u32 dims[rank], float32 data (row-major).
+// Layout, little-endian: "TSRLW2\n", u64 payload length, the payload (u32 count, then per
+// tensor: u32 name length, name, u32 rank, u32 dims[rank], float32 data, row-major), and the
+// payload's SHA-256 as 64 hex characters. Loading checks the checksum, bounds every length
+// field by the bytes that are left before allocating, and rejects non-finite values, all as
+// UsageError naming the file. Files of the first layout ("TSRLW1\n" and the payload, no
+// checksum) are still read, with a warning.
 
 #include <cstdint>
 #include <map>

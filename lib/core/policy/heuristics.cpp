@@ -3,6 +3,7 @@
 #include <limits>
 
 #include "core/policy/learned_speed.h"
+#include "core/policy/model_store.h"
 #include "core/util/error.h"
 #include "core/util/rng.h"
 
@@ -84,7 +85,8 @@ void RegisterHeuristics(std::map<std::string, DispatcherFactory>* dispatchers,
   (*speeds)["learned"] = [](const ComponentContext& c) -> std::unique_ptr<SpeedController> {
     if (c.low_dir.empty())
       throw UsageError("the learned speed controller needs a train-low folder (--low DIR)");
-    return std::make_unique<LearnedSpeedController>(LowModel::Load(c.low_dir));
+    return std::make_unique<LearnedSpeedController>(c.models ? c.models->Low(c.low_dir)
+                                                             : LowModel::Load(c.low_dir));
   };
   methods->push_back({"Random", "random", "max", true, "uniform over valid (UAV, task) pairs", {}});
   methods->push_back({"SFG", "sfg", "max", true, "sensing-first greedy: least added distance", {}});

@@ -1,5 +1,5 @@
 #pragma once
-// The heuristic dispatchers of SPEC 4 and the `max` speed controller.
+// The heuristic dispatchers (docs/methods.md §2-4) and the `max` speed controller.
 //
 //   Random: uniform over the valid (UAV, task) pairs (never the null action when a pair exists).
 //   SFG (sensing-first greedy): the valid pair with the least added travel distance; busy UAVs,
@@ -20,6 +20,8 @@ class RandomDispatcher : public Dispatcher {
  public:
   void Reset(uint64_t episode_seed) override;
   MacroAction Decide(const DispatchObservation& obs) override;
+  void SaveState(ByteWriter* out) const override { out->Put(state_); }
+  void LoadState(ByteReader* in) override { state_ = in->Get<uint64_t>(); }
 
  private:
   uint64_t state_ = 0;

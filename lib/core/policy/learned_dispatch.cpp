@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "core/infer/weights.h"
+#include "core/policy/model_store.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 
@@ -43,7 +44,8 @@ void RegisterLearnedDispatchers(std::map<std::string, DispatcherFactory>* dispat
   auto factory = [](const ComponentContext& c) -> std::unique_ptr<Dispatcher> {
     if (c.model_dir.empty())
       throw UsageError("a learned dispatcher needs a train-high folder (eval --model DIR)");
-    return std::make_unique<LearnedDispatcher>(LoadDispatchModel(c.model_dir), c.sample);
+    return std::make_unique<LearnedDispatcher>(
+        c.models ? c.models->Dispatch(c.model_dir) : LoadDispatchModel(c.model_dir), c.sample);
   };
   (*dispatchers)["tsrl"] = factory;
   (*dispatchers)["wo-sd"] = factory;

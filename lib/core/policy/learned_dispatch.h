@@ -17,6 +17,8 @@ class LearnedDispatcher : public Dispatcher {
   LearnedDispatcher(DispatchModel model, bool sample) : model_(std::move(model)), sample_(sample) {}
   void Reset(uint64_t episode_seed) override;
   MacroAction Decide(const DispatchObservation& obs) override;
+  void SaveState(ByteWriter* out) const override { out->Put(rng_.state()); }
+  void LoadState(ByteReader* in) override { rng_.set_state(in->Get<Rng::State>()); }
 
  private:
   DispatchModel model_;

@@ -1,6 +1,6 @@
 #pragma once
-// The two component kinds a method is made of (SPEC 4): a sensing dispatcher and a speed
-// controller. Both are created by name from the registry (registry.h).
+// The two component kinds a method is made of (docs/methods.md §1): a sensing dispatcher and a
+// speed controller. Both are created by name from the registry (registry.h).
 
 #include <cstdint>
 #include <span>
@@ -8,6 +8,7 @@
 
 #include "core/sim/observation.h"
 #include "core/sim/types.h"
+#include "core/util/byte_stream.h"
 
 namespace tsrl {
 
@@ -19,6 +20,10 @@ class Dispatcher {
   // One decision per macro step, only called when obs.any_valid. Must return a pair the masks
   // allow; {i, MacroAction::kNoTask} (the null action) is always allowed for a valid UAV.
   virtual MacroAction Decide(const DispatchObservation& obs) = 0;
+  // State carried from one decision to the next (e.g. an RNG), for training checkpoints taken
+  // in the middle of an episode. Stateless dispatchers keep the defaults.
+  virtual void SaveState(ByteWriter* out) const {}
+  virtual void LoadState(ByteReader* in) {}
 };
 
 class SpeedController {

@@ -13,12 +13,17 @@
 
 namespace tsrl {
 
+class ModelStore;
+
 // What a component may need to build itself.
 struct ComponentContext {
   const Config* config = nullptr;
   std::string model_dir;  // a trained dispatcher (eval --model)
   std::string low_dir;    // a trained velocity controller (eval --low)
   bool sample = false;    // learned dispatchers sample instead of taking the argmax
+  // Where trained models come from when several components share them (eval); null = read
+  // the folder.
+  ModelStore* models = nullptr;
 };
 
 using DispatcherFactory = std::function<std::unique_ptr<Dispatcher>(const ComponentContext&)>;

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/util/error.h"
+#include "core/util/fault.h"
 
 namespace tsrl {
 
@@ -39,8 +40,19 @@ AtomicFileWriter::~AtomicFileWriter() {
   }
 }
 
+// A full disk on demand (TSRL_FAULT_INJECT=write-fail:SUBSTRING), for the tests of the paths
+// that handle one.
+static bool WriteFaultInjected(const std::string& path) {
+  static const std::optional<std::string> pattern = InjectedFault("write-fail");
+  return pattern && path.find(*pattern) != std::string::npos;
+}
+
 void AtomicFileWriter::Write(std::string_view data) {
   if (!file_) throw RuntimeError("write after commit to '" + path_ + "'");
+  if (WriteFaultInjected(path_)) {
+    errno = ENOSPC;
+    Fail("cannot write", temp_path_);
+  }
   if (std::fwrite(data.data(), 1, data.size(), file_) != data.size())
     Fail("cannot write", temp_path_);
 }
@@ -74,7 +86,14 @@ bool FileExists(const std::string& path) {
   return std::filesystem::exists(path, ec);
 }
 
+void RejectDirectory(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw UsageError("'" + path + "' is a directory, not a file");
+}
+
 std::string ReadFile(const std::string& path) {
+  RejectDirectory(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw UsageError("cannot read '" + path + "': " + std::strerror(errno));
   std::ostringstream ss;

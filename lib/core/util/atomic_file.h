@@ -35,6 +35,9 @@ void EnsureDirectory(const std::string& dir);
 bool FileExists(const std::string& path);
 // Reads a whole (small) file; throws UsageError naming it if it cannot be read.
 std::string ReadFile(const std::string& path);
+// Throws UsageError when `path` is a directory where a file is expected (opening one for
+// reading succeeds on Linux and reads nothing, which would pass for an empty file).
+void RejectDirectory(const std::string& path);
 std::string JoinPath(const std::string& dir, const std::string& name);
 
 }  // namespace tsrl

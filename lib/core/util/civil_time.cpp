@@ -1,6 +1,7 @@
 #include "core/util/civil_time.h"
 
 #include <cstdio>
+#include <ctime>
 
 #include "core/util/strings.h"
 
@@ -113,6 +114,15 @@ std::string FormatIsoMinute(int64_t minutes) {
   int64_t day = minutes >= 0 ? minutes / 1440 : -((-minutes + 1439) / 1440);
   int rest = static_cast<int>(minutes - day * 1440);
   return FormatIsoDate(Date{static_cast<int32_t>(day)}) + "T" + FormatClock(rest);
+}
+
+std::string UtcNowIso() {
+  std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
 }
 
 }  // namespace tsrl

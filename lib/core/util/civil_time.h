@@ -36,4 +36,7 @@ std::string FormatIsoMinute(int64_t minutes);
 
 inline int64_t MinutesAtMidnight(Date d) { return int64_t{d.days} * 1440; }
 
+// The wall clock now, UTC, as "YYYY-MM-DDTHH:MM:SSZ" (manifests, lock files).
+std::string UtcNowIso();
+
 }  // namespace tsrl

@@ -2,6 +2,7 @@
 
 #include <cstring>
 
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/strings.h"
 
@@ -12,6 +13,7 @@ constexpr size_t kInitialBuffer = 1 << 20;
 }
 
 CsvReader::CsvReader(const std::string& path) : path_(path), buffer_(kInitialBuffer) {
+  RejectDirectory(path);
   file_ = std::fopen(path.c_str(), "rb");
   if (!file_) throw UsageError("cannot open '" + path + "': " + std::strerror(errno));
   fields_.reserve(32);

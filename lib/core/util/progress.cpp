@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "core/util/log.h"
+
 namespace tsrl {
 
 namespace {
@@ -37,6 +39,7 @@ Progress::Progress(std::string label, int64_t total, std::string unit)
       total_(total),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_),
+      last_file_line_(start_),
       tty_(::isatty(STDERR_FILENO)) {}
 
 Progress::~Progress() { Finish(); }
@@ -63,16 +66,21 @@ void Progress::Finish() {
 }
 
 void Progress::MaybeDraw(bool force) {
-  if (g_quiet || QuietFromEnv()) return;
+  const bool console = !(g_quiet || QuietFromEnv());
   auto now = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> lock(mutex_);
   if (finished_) return;
   double since = std::chrono::duration<double>(now - last_draw_).count();
-  if (!force && since < (tty_ ? 0.2 : 5.0)) return;
-  if (force && !drew_ && std::chrono::duration<double>(now - start_).count() < 0.5 && !tty_)
+  double since_file = std::chrono::duration<double>(now - last_file_line_).count();
+  const bool draw = console && (force || since >= (tty_ ? 0.2 : 5.0));
+  const bool file_line = force || since_file >= 5.0;  // the run's log.txt: every 5 s
+  if (!draw && !file_line) return;
+  if (force && !drew_ && std::chrono::duration<double>(now - start_).count() < 0.5)
     return;  // short work: no noise in logs
-  last_draw_ = now;
-  drew_ = true;
+  if (draw) {
+    last_draw_ = now;
+    drew_ = true;
+  }
   int64_t done = done_;
   double elapsed = std::chrono::duration<double>(now - start_).count();
   char line[512];
@@ -96,6 +104,11 @@ void Progress::MaybeDraw(bool force) {
                   unit_.c_str(), FormatSeconds(elapsed).c_str());
   }
   std::string text = label_ + " " + line + (note_.empty() ? "" : "  " + note_);
+  if (file_line) {
+    last_file_line_ = now;
+    log::WriteFileOnly(log::Level::kInfo, text);
+  }
+  if (!draw) return;
   if (tty_) {
     std::fprintf(stderr, "\r\033[K%s%s", text.c_str(), force ? "\n" : "");
   } else {

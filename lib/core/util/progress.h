@@ -1,6 +1,7 @@
 #pragma once
 // Progress of long work on stderr: a redrawn bar on a terminal, otherwise one line every few
-// seconds (Slurm logs stay readable). Safe to advance from several worker threads.
+// seconds (Slurm logs stay readable); the run folder's log.txt gets a line every 5 s either way.
+// Safe to advance from several worker threads.
 
 #include <atomic>
 #include <chrono>
@@ -33,7 +34,7 @@ class Progress {
   std::atomic<int64_t> done_{0};
   std::mutex mutex_;
   std::string note_;
-  std::chrono::steady_clock::time_point start_, last_draw_;
+  std::chrono::steady_clock::time_point start_, last_draw_, last_file_line_;
   bool tty_;
   bool finished_ = false;
   bool drew_ = false;

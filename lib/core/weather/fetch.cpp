@@ -7,6 +7,8 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
+#include "core/util/log.h"
 #include "core/util/sha256.h"
 #include "core/util/strings.h"
 #include "core/weather/http.h"
@@ -26,15 +28,24 @@ std::string ReasonFromBody(const std::string& body) {
   return text.empty() ? "no reason given" : text;
 }
 
+// Sleeps `seconds`, waking early (and throwing Interrupted) on SIGINT/SIGTERM.
+void InterruptibleSleep(double seconds) {
+  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    CheckInterrupt();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
 // Fetches `url` with retries on 5xx, 429 and network errors. Returns the body of a 200.
 std::string FetchWithRetries(const std::string& url, const WeatherConfig& w, int* attempts) {
+  const auto start = std::chrono::steady_clock::now();
   std::string last_error;
   for (int attempt = 0; attempt <= w.retries; ++attempt) {
     if (attempt > 0) {
       double delay = w.backoff_s * (1 << std::min(attempt - 1, 20));
-      std::fprintf(stderr, "fetch-weather: %s; retry %d/%d in %.1f s\n", last_error.c_str(),
-                   attempt, w.retries, delay);
-      std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+      log::Warn("{}; retry {}/{} in {:.1f} s", last_error, attempt, w.retries, delay);
+      InterruptibleSleep(delay);
     }
     *attempts = attempt + 1;
     HttpResponse r = HttpGet(url, w.timeout_s);
@@ -50,8 +61,13 @@ std::string FetchWithRetries(const std::string& url, const WeatherConfig& w, int
     throw RuntimeError("Open-Meteo rejected the request with HTTP " + std::to_string(r.status) +
                        ": " + ReasonFromBody(r.body) + " (" + url + ")");
   }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   throw RuntimeError("giving up on " + url + " after " + std::to_string(w.retries + 1) +
-                     " attempts; last: " + last_error);
+                     " attempts in " + FormatFixed(seconds, 0) +
+                     " s (weather.timeout_s = " + FormatDouble(w.timeout_s) +
+                     " s per stalled attempt, weather.retries = " + std::to_string(w.retries) +
+                     "); last: " + last_error);
 }
 
 }  // namespace
@@ -77,7 +93,7 @@ FetchWeatherResult RunFetchWeather(const FetchWeatherOptions& opt) {
   RunInfo run = opt.run;
   if (opt.synthetic)
     run.seeds["weather.synthetic.seed"] = std::to_string(config.weather.synthetic.seed);
-  RunFolder folder(opt.out_dir, config, run, "weather_");
+  RunFolder folder(opt.out_dir, config, run, RunFolderOptions::Staged("weather_"));
 
   FetchWeatherResult result;
   WeatherSeries series;
@@ -96,10 +112,9 @@ FetchWeatherResult RunFetchWeather(const FetchWeatherOptions& opt) {
       if (!opt.refresh && FileExists(cache)) {
         body = ReadFile(cache);
         result.from_cache = true;
-        std::fprintf(stderr, "fetch-weather: using the cached response %s (--refresh refetches)\n",
-                     cache.c_str());
+        log::Info("using the cached response {} (--refresh refetches)", cache);
       } else {
-        std::fprintf(stderr, "fetch-weather: GET %s\n", source.c_str());
+        log::Info("GET {}", source);
         body = FetchWithRetries(source, config.weather, &result.attempts);
         try {
           ParseOpenMeteo(body, source);
@@ -113,10 +128,8 @@ FetchWeatherResult RunFetchWeather(const FetchWeatherOptions& opt) {
     result.source = source;
     RawWeather raw = ParseOpenMeteo(body, source);
     if (!raw.timezone.empty() && raw.timezone != config.city.timezone)
-      std::fprintf(stderr,
-                   "fetch-weather: warning: %s is in time zone %s, the city in %s; its hour "
-                   "labels are used as local time\n",
-                   source.c_str(), raw.timezone.c_str(), config.city.timezone.c_str());
+      log::Warn("{} is in time zone {}, the city in {}; its hour labels are used as local time",
+                source, raw.timezone, config.city.timezone);
     series = BuildHourlySeries(raw, config.city.start_date, config.city.end_date,
                                config.weather.max_gap_h, source);
   }
@@ -127,14 +140,13 @@ FetchWeatherResult RunFetchWeather(const FetchWeatherOptions& opt) {
   double sum = 0;
   for (const auto& h : series.hours) sum += h.speed_ms;
   result.mean_speed_ms = series.hours.empty() ? 0 : sum / series.hours.size();
-  if (series.filled)
-    std::fprintf(stderr, "fetch-weather: filled %d missing hour(s) by interpolation\n",
-                 series.filled);
-  if (series.duplicates)
-    std::fprintf(stderr, "fetch-weather: ignored %d repeated hour label(s)\n", series.duplicates);
+  if (series.filled) log::Info("filled {} missing hour(s) by interpolation", series.filled);
+  if (series.duplicates) log::Info("ignored {} repeated hour label(s)", series.duplicates);
+  // Recorded so every reader of weather.csv can tell a damaged or truncated file.
   folder.Complete({{"source", result.source},
                    {"hours", std::to_string(result.hours)},
-                   {"filled_hours", std::to_string(result.filled)}});
+                   {"filled_hours", std::to_string(result.filled)},
+                   {"weather_csv_sha256", Sha256OfFile(folder.Path("weather.csv"))}});
   return result;
 }
 

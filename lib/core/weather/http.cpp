@@ -3,7 +3,10 @@
 #include <curl/curl.h>
 
 #include <algorithm>
+#include <cctype>
 #include <mutex>
+
+#include "core/util/interrupt.h"
 
 namespace tsrl {
 
@@ -12,6 +15,11 @@ namespace {
 size_t Collect(char* data, size_t size, size_t n, void* user) {
   static_cast<std::string*>(user)->append(data, size * n);
   return size * n;
+}
+
+// Aborts the transfer when the user interrupts (SIGINT/SIGTERM).
+int AbortOnInterrupt(void*, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
+  return InterruptRequested() ? 1 : 0;
 }
 
 void GlobalInit() {
@@ -30,18 +38,27 @@ HttpResponse HttpGet(const std::string& url, double timeout_s) {
     return response;
   }
   char error[CURL_ERROR_SIZE] = "";
-  long timeout_ms = static_cast<long>(timeout_s * 1000);
+  const long stall_ms = std::max(1L, static_cast<long>(timeout_s * 1000));
   curl_easy_setopt(curl, CURLOPT_URL, url.c_str());
   curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, Collect);
   curl_easy_setopt(curl, CURLOPT_WRITEDATA, &response.body);
   curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, error);
-  curl_easy_setopt(curl, CURLOPT_TIMEOUT_MS, timeout_ms);
-  curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT_MS, std::min(timeout_ms, 30000L));
+  // A server that does not connect, or goes quiet, for `timeout_s` is given up; a download that
+  // keeps making progress is not cut short however long it takes.
+  curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT_MS, stall_ms);
+  curl_easy_setopt(curl, CURLOPT_LOW_SPEED_LIMIT, 1L);
+  curl_easy_setopt(curl, CURLOPT_LOW_SPEED_TIME, std::max(1L, stall_ms / 1000));
+  curl_easy_setopt(curl, CURLOPT_NOPROGRESS, 0L);
+  curl_easy_setopt(curl, CURLOPT_XFERINFOFUNCTION, AbortOnInterrupt);
   curl_easy_setopt(curl, CURLOPT_FOLLOWLOCATION, 1L);
   curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
   curl_easy_setopt(curl, CURLOPT_USERAGENT, "tsrl-fetch-weather");
   curl_easy_setopt(curl, CURLOPT_ACCEPT_ENCODING, "");
   CURLcode rc = curl_easy_perform(curl);
+  if (rc == CURLE_ABORTED_BY_CALLBACK) {
+    curl_easy_cleanup(curl);
+    CheckInterrupt();
+  }
   if (rc != CURLE_OK) {
     response.error = error[0] ? error : curl_easy_strerror(rc);
   } else {

@@ -3,14 +3,17 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "core/config/run_folder.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/rng.h"
+#include "core/util/sha256.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -19,6 +22,28 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kDegToRad = M_PI / 180.0;
+// No hourly mean wind at 100 m comes near this (the strongest gust ever measured is 113 m/s).
+constexpr double kMaxWindMs = 120.0;
+
+// A wind speed (m/s) and direction (degrees) that can be physical, or NaN (missing); `where`
+// names the file and line for the message.
+void CheckWind(double speed_ms, double dir_deg, const std::string& where) {
+  if (!std::isnan(speed_ms) && (speed_ms < 0 || speed_ms > kMaxWindMs))
+    throw UsageError(where + ": wind speed " + FormatDouble(speed_ms) + " m/s is not physical " +
+                     "(expected 0 to " + FormatDouble(kMaxWindMs) + " m/s; check the unit)");
+  if (!std::isnan(dir_deg) && (dir_deg < 0 || dir_deg > 360))
+    throw UsageError(where + ": wind direction " + FormatDouble(dir_deg) +
+                     " degrees is outside [0, 360]");
+}
+
+// The unit check up front, so an unknown unit names the file.
+void CheckUnit(const std::string& unit, const std::string& source) {
+  try {
+    WindSpeedToMs(0, unit);
+  } catch (const UsageError& e) {
+    throw UsageError(source + ": " + e.what());
+  }
+}
 
 // "wind_speed_100m (m/s)" -> ("wind_speed_100m", "m/s").
 void SplitUnit(std::string_view header, std::string* name, std::string* unit) {
@@ -52,6 +77,7 @@ RawWeather ParseJson(std::string_view body, const std::string& source) {
     const auto& hourly = j.at("hourly");
     const auto& units = j.at("hourly_units");
     raw.speed_unit = units.at("wind_speed_100m").get<std::string>();
+    CheckUnit(raw.speed_unit, source);
     const auto& times = hourly.at("time");
     const auto& speeds = hourly.at("wind_speed_100m");
     const auto& dirs = hourly.at("wind_direction_100m");
@@ -69,6 +95,9 @@ RawWeather ParseJson(std::string_view body, const std::string& source) {
       raw.speed_ms.push_back(
           speeds[i].is_null() ? kNaN : WindSpeedToMs(speeds[i].get<double>(), raw.speed_unit));
       raw.dir_deg.push_back(dirs[i].is_null() ? kNaN : dirs[i].get<double>());
+      CheckWind(
+          raw.speed_ms.back(), raw.dir_deg.back(),
+          source + ": hourly[" + std::to_string(i) + "] (" + times[i].get<std::string>() + ")");
     }
   } catch (const nlohmann::json::exception& e) {
     throw UsageError(source +
@@ -122,6 +151,7 @@ RawWeather ParseCsv(std::string_view body, const std::string& source) {
                      ": need columns wind_speed_100m and wind_direction_100m");
   if (raw.speed_unit.empty())
     throw UsageError(source + ": wind_speed_100m has no unit in its header");
+  CheckUnit(raw.speed_unit, source + ":" + std::to_string(header + 1));
   for (size_t li = header + 1; li < lines.size(); ++li) {
     if (Trim(lines[li]).empty()) continue;
     auto f = Split(lines[li], ',');
@@ -145,6 +175,7 @@ RawWeather ParseCsv(std::string_view body, const std::string& source) {
       if (!v) throw UsageError(where + ": bad wind_direction_100m '" + f[dir_col] + "'");
       dir = *v;
     }
+    CheckWind(speed, dir, where);
     raw.time_min.push_back(*t);
     raw.speed_ms.push_back(speed);
     raw.dir_deg.push_back(dir);
@@ -205,6 +236,13 @@ WeatherSeries BuildHourlySeries(const RawWeather& raw, Date start, Date end, int
   }
   for (size_t k = 0; k < n; ++k) series.hours[k].time_min = first + 60 * static_cast<int64_t>(k);
   if (std::none_of(have.begin(), have.end(), [](bool b) { return b; })) {
+    const bool any_inside = std::any_of(raw.time_min.begin(), raw.time_min.end(), [&](int64_t t) {
+      return t >= first && t <= last && (t - first) % 60 == 0;
+    });
+    if (any_inside)
+      throw UsageError(source + ": every hour from " + FormatIsoDate(start) + " to " +
+                       FormatIsoDate(end) + " has a missing (null or NaN) wind speed or " +
+                       "direction; the source has no usable wind for the city's dates");
     std::string span =
         raw.time_min.empty()
             ? std::string("no hourly rows")
@@ -298,6 +336,8 @@ WeatherSeries ReadWeatherCsv(const std::string& path) {
   if (!FileExists(path))
     throw UsageError("'" + path + "' not found; run tsrl fetch-weather (or --synthetic) first");
   CsvReader csv(path);
+  Sha256 hash;
+  csv.set_byte_observer([&hash](const char* data, size_t n) { hash.Update(data, n); });
   const std::vector<std::string> names = {"time", "wind_speed_ms", "wind_dir_deg",
                                           "u_ms", "v_ms",          "filled"};
   const std::vector<size_t> idx = RequireColumns(csv, names);
@@ -314,12 +354,25 @@ WeatherSeries ReadWeatherCsv(const std::string& path) {
       if (!v) throw UsageError(where + ": bad " + names[k + 1]);
       *targets[k] = *v;
     }
+    CheckWind(h.speed_ms, h.dir_deg, where);
     h.filled = Trim(csv.field(idx[5])) == "1";
     if (!series.hours.empty() && h.time_min != series.hours.back().time_min + 60)
       throw UsageError(where + ": times must be consecutive hours");
     series.filled += h.filled;
     series.hours.push_back(h);
   }
+  // fetch-weather recorded what it wrote in the folder's weather_manifest.yaml.
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  const std::string hours = ManifestValue(dir, "weather_", "hours");
+  const std::string sha = ManifestValue(dir, "weather_", "weather_csv_sha256");
+  if (!hours.empty() && hours != std::to_string(series.hours.size()))
+    throw UsageError(path + " has " + std::to_string(series.hours.size()) + " hours, " +
+                     JoinPath(dir, "weather_manifest.yaml") + " recorded " + hours +
+                     ": the file was changed or truncated; rerun tsrl fetch-weather");
+  if (!sha.empty() && sha != hash.HexDigest())
+    throw UsageError(path + " does not match the SHA-256 recorded in " +
+                     JoinPath(dir, "weather_manifest.yaml") +
+                     ": the file was changed; rerun tsrl fetch-weather");
   return series;
 }
 

@@ -1,6 +1,6 @@
 #pragma once
-// Hourly wind at 100 m (SPEC 2.5): parsing Open-Meteo responses (JSON or CSV, any speed unit),
-// the coverage check with short-gap filling, the synthetic series, and weather.csv.
+// Hourly wind at 100 m (docs/formats.md §3.4, §4): parsing Open-Meteo responses (JSON or CSV, any
+// speed unit), the coverage check with short-gap filling, the synthetic series, and weather.csv.
 //
 // Direction is meteorological: degrees clockwise from north that the wind blows FROM. The wind
 // vector (toward) is u = -s sin(theta) (east), v = -s cos(theta) (north).

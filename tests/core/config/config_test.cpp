@@ -68,7 +68,7 @@ TEST(Config, DefaultsAreTheSpecValues) {
 }
 
 // Every preset lists every key (so each is a complete, readable record of the defaults), and the
-// presets differ from hangzhou.yaml only where the SPEC says they do.
+// presets differ from hangzhou.yaml only where docs/model.md says they do.
 TEST(Config, PresetsAreCompleteAndDifferOnlyWhereTheSpecSays) {
   std::set<std::string> schema_keys;
   for (const auto& k : ConfigKeys()) schema_keys.insert(k);

@@ -87,6 +87,24 @@ TEST(ReadLade, ParsesQuotedFieldsBomCrlfAndBothDsWidths) {
   EXPECT_EQ(day_before->accept_min, -60);  // 04-30 23:00 on the clock of ds 05-01
 }
 
+TEST(ReadLade, ARepeatedOrderIdKeepsTheFirstRowAndCountsTheRepeat) {
+  RowReport report;
+  LadeReadResult r = ReadLade(testing::FixturePath("lade_duplicates.csv"), QuirksConfig(), &report);
+  EXPECT_EQ(r.rows_read, 3);
+  ASSERT_EQ(r.orders.size(), 2u);
+  EXPECT_EQ(report.Count("duplicate_order_id"), 1);
+  EXPECT_EQ(report.Total(RowFate::kRejected), 1);
+  const LadeOrder* first = Find(r, "A1");
+  ASSERT_NE(first, nullptr);
+  EXPECT_EQ(first->accept_min, 9 * 60);  // the first row's values, not the repeat's 11:00
+  EXPECT_EQ(first->line, 2);
+  for (const auto& e : report.entries()) {
+    if (e.reason == "duplicate_order_id") {
+      EXPECT_EQ(e.first_line, 4);
+    }
+  }
+}
+
 TEST(ReadLade, MissingRequiredColumnIsAUsageErrorNamingIt) {
   RowReport report;
   try {

@@ -156,7 +156,7 @@ TEST(BuildCity, ConfiguredDepotOverridesTheMedian) {
   EXPECT_EQ(city.meta.depot_source, "config");
 }
 
-TEST(RunPreprocess, NothingKeptIsAUsageErrorThatStillWritesTheReport) {
+TEST(RunPreprocess, NothingKeptIsAUsageErrorThatKeepsTheReportBesideTheUntouchedFolder) {
   Progress::SetQuiet(true);
   testing::TempDir tmp;
   PreprocessOptions opt;
@@ -165,8 +165,13 @@ TEST(RunPreprocess, NothingKeptIsAUsageErrorThatStillWritesTheReport) {
   opt.config = LoadConfig({"shanghai"}, {});  // wrong city: everything filtered
   opt.run.command = "preprocess";
   EXPECT_THROW(RunPreprocess(opt), UsageError);
-  EXPECT_TRUE(FileExists(tmp.File("preprocess_report.csv")));
-  EXPECT_THAT(testing::ReadText(tmp.File("manifest.yaml")), HasSubstr("status: failed"));
+  // Nothing of the folder itself changed; the failed run's files are set aside.
+  EXPECT_FALSE(FileExists(tmp.File("config.yaml")));
+  EXPECT_FALSE(FileExists(tmp.File("manifest.yaml")));
+  EXPECT_TRUE(FileExists(tmp.File("last-failed-run/preprocess_report.csv")));
+  EXPECT_THAT(testing::ReadText(tmp.File("last-failed-run/manifest.yaml")),
+              HasSubstr("status: failed"));
+  EXPECT_THAT(testing::ReadText(tmp.File("last-failed-run/log.txt")), HasSubstr("reading"));
 }
 
 }  // namespace

@@ -88,7 +88,7 @@ TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCo
   EXPECT_THAT(testing::ReadText(a.File("manifest.yaml")), HasSubstr("status: complete"));
 }
 
-// SPEC 6: the profit in results.csv is recomputable from the trace alone.
+// docs/formats.md §7: the profit in results.csv is recomputable from the trace alone.
 TEST_F(EvalOnSyntheticCity, ProfitIsRecomputableFromTheTrace) {
   testing::TempDir out, trace;
   EvalOptions o = Options(out.path(), 2);

@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/weather/weather.h"
@@ -94,6 +96,34 @@ TEST(FetchWeather, GivesUpAfterTheConfiguredRetries) {
     EXPECT_THAT(e.what(), HasSubstr("HTTP 500"));
   }
   EXPECT_EQ(server.requests().size(), 4u);
+}
+
+TEST(FetchWeather, AStalledServerIsGivenUpAfterTheTimeoutAndTheMessageSaysHowLong) {
+  ScriptedResponse stalled;
+  stalled.hang = true;
+  ScriptedHttpServer server({stalled});
+  testing::TempDir tmp;
+  FetchWeatherOptions opt = Options(tmp.path(), server.base_url());
+  opt.config.weather.timeout_s = 1;
+  opt.config.weather.retries = 1;
+  auto start = std::chrono::steady_clock::now();
+  try {
+    RunFetchWeather(opt);
+    FAIL();
+  } catch (const RuntimeError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("after 2 attempts in "));
+    EXPECT_THAT(e.what(), HasSubstr("weather.timeout_s = 1 s"));
+  }
+  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 10);  // two 1 s stalls and a 0.01 s back-off, not minutes
+}
+
+TEST(FetchWeather, DefaultsGiveUpOnAHangingServerWithinTwoMinutes) {
+  Config c = LoadConfig({}, {});
+  const WeatherConfig& w = c.weather;
+  double worst = (w.retries + 1) * w.timeout_s;
+  for (int k = 0; k < w.retries; ++k) worst += w.backoff_s * (1 << k);
+  EXPECT_LE(worst, 120);
 }
 
 TEST(FetchWeather, ClientErrorReportsOpenMeteosReasonWithoutRetrying) {

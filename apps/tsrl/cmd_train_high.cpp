@@ -1,0 +1,40 @@
+// tsrl train-high: Stage II, the sensing dispatcher (PPO) over a frozen Stage I controller.
+
+#include <cstdio>
+#include <memory>
+
+#include "commands.h"
+#include "learn/train_high.h"
+#include "training_flags.h"
+
+namespace tsrl::cli {
+
+void AddTrainHigh(CLI::App& root, RunFn* run) {
+  struct State {
+    CommonOptions common;
+    TrainHighOptions options;
+    TrainingFlags flags;
+  };
+  auto s = std::make_shared<State>();
+  auto* app = root.add_subcommand(
+      "train-high", "Stage II: train the sensing dispatcher (PPO) over a frozen Stage I");
+  TrainHighOptions& o = s->options;
+  app->add_option("--data", o.data_dir, "city folder")->required();
+  app->add_option("--low", o.low_dir, "the frozen velocity controller (a train-low folder)")
+      ->required();
+  app->add_option("--variant", o.variant,
+                  "tsrl (default), wo-sd (single-stage) or wo-sr (no shaping)");
+  app->add_flag("--allow-incomplete", o.allow_incomplete,
+                "accept a --low folder whose training did not complete");
+  s->flags.Add(app, "high", "dispatcher decisions", &o.resume);
+  AddCommonOptions(app, &s->common,
+                   "output folder (policy.bin, model.yaml, curve.csv, checkpoint.pt)");
+  app->callback([run, s] {
+    *run = [s] {
+      PrepareTraining("train-high", "high", s->common, s->flags, &s->options);
+      std::printf("%s", RunTrainHigh(s->options).summary.c_str());
+    };
+  });
+}
+
+}  // namespace tsrl::cli

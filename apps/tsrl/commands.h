@@ -1,0 +1,20 @@
+#pragma once
+// One function per subcommand, each in its own cmd_<name>.cpp (LLVM's tools): it declares the
+// subcommand's options on `root` and, when the subcommand is chosen, sets `run` to the work,
+// which calls the library's RunXxx(options). main.cpp is only the list.
+
+#include <CLI/CLI.hpp>
+
+#include "cli_common.h"
+
+namespace tsrl::cli {
+
+void AddPreprocess(CLI::App& root, RunFn* run);
+void AddFetchWeather(CLI::App& root, RunFn* run);
+void AddEval(CLI::App& root, RunFn* run);
+void AddTrainLow(CLI::App& root, RunFn* run);   // needs libtorch
+void AddTrainHigh(CLI::App& root, RunFn* run);  // needs libtorch
+void AddConfig(CLI::App& root, RunFn* run);
+void AddFeatures(CLI::App& root, RunFn* run);
+
+}  // namespace tsrl::cli

@@ -1,0 +1,78 @@
+#include "core/util/folder_lock.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "core/util/atomic_file.h"
+#include "core/util/civil_time.h"
+#include "core/util/error.h"
+#include "core/util/log.h"
+
+namespace tsrl {
+
+namespace {
+
+std::string ReadHolder(int fd) {
+  char buf[512];
+  ssize_t n = pread(fd, buf, sizeof buf - 1, 0);
+  if (n <= 0) return "";
+  std::string text(buf, n);
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+  return text;
+}
+
+}  // namespace
+
+FolderLock::FolderLock(const std::string& dir, const std::string& command) {
+  EnsureDirectory(dir);
+  const std::string path = JoinPath(dir, ".lock");
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0)
+    throw RuntimeError("cannot open the lock file '" + path + "': " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    std::string holder = ReadHolder(fd_);
+    ::close(fd_);
+    fd_ = -1;
+    if (err == EWOULDBLOCK)
+      throw UsageError("'" + dir + "' is in use by another tsrl process" +
+                       (holder.empty() ? "" : " (" + holder + ")") +
+                       "; wait for it to finish or choose another --out");
+    throw RuntimeError("cannot lock '" + path + "': " + std::strerror(err));
+  }
+  std::string previous = ReadHolder(fd_);
+  if (!previous.empty())
+    log::Debug("{}: taking over the lock of a finished run ({})", dir, previous);
+  char host[256] = "unknown";
+  gethostname(host, sizeof host - 1);
+  std::string me = "pid " + std::to_string(::getpid()) + " on " + host + ", tsrl " + command +
+                   ", since " + UtcNowIso() + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) < 0)
+    log::Debug("{}: could not record the holder in the lock file", dir);
+}
+
+FolderLock::~FolderLock() { Release(); }
+
+FolderLock::FolderLock(FolderLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
+
+FolderLock& FolderLock::operator=(FolderLock&& other) noexcept {
+  if (this != &other) {
+    Release();
+    fd_ = other.fd_;
+    other.fd_ = -1;
+  }
+  return *this;
+}
+
+void FolderLock::Release() {
+  if (fd_ < 0) return;
+  ::flock(fd_, LOCK_UN);
+  ::close(fd_);
+  fd_ = -1;
+}
+
+}  // namespace tsrl

@@ -1,0 +1,37 @@
+#pragma once
+// SIGINT and SIGTERM end a run cleanly (docs/running.md §4): the first signal only raises a flag
+// that long loops poll with CheckInterrupt(), which throws Interrupted at a point where nothing
+// is half-written; the run folder then says `status: interrupted` and tsrl exits 130 (SIGINT) or
+// 143 (SIGTERM). A second signal ends the process at once.
+
+#include <stdexcept>
+#include <string>
+
+namespace tsrl {
+
+class Interrupted : public std::runtime_error {
+ public:
+  explicit Interrupted(int signal);
+  int signal() const { return signal_; }
+  int exit_code() const { return 128 + signal_; }
+
+ private:
+  int signal_;
+};
+
+void InstallInterruptHandlers();
+// The signal received (SIGINT or SIGTERM), or 0.
+int InterruptSignal();
+inline bool InterruptRequested() { return InterruptSignal() != 0; }
+// Throws Interrupted when a signal has arrived.
+void CheckInterrupt();
+// As if `signal` had arrived (fault injection and tests); 0 clears it.
+void SetInterruptForTesting(int signal);
+const char* SignalName(int signal);
+
+// What the user can do after an interrupt ("resume with: ..."), set by the run that was
+// interrupted and printed by main with the exit message.
+void SetInterruptAdvice(std::string advice);
+std::string InterruptAdvice();
+
+}  // namespace tsrl

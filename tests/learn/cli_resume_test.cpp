@@ -1,0 +1,210 @@
+// Training runs that are disturbed, through the `tsrl` binary on a tiny synthetic city: a full
+// disk while saving a checkpoint, SIGINT, and `--resume`, which continues a run bit for bit.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <filesystem>
+
+#include "core/config/run_folder.h"
+#include "core/util/atomic_file.h"
+#include "core/util/csv.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+using testing::RunTsrl;
+using testing::RunTsrlWithEnv;
+
+// curve.csv without its one timing column (samples per second), which no run reproduces.
+std::string CurveWithoutTiming(const std::string& path) {
+  std::string out;
+  auto rows = testing::ReadCsvRows(path);
+  size_t sps = 0;
+  for (size_t k = 0; k < rows[0].size(); ++k)
+    if (rows[0][k] == "sps") sps = k;
+  for (const auto& row : rows) {
+    for (size_t k = 0; k < row.size(); ++k)
+      if (k != sps) out += row[k] + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+std::vector<std::string> LeftoverTemporaries(const std::string& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp") != std::string::npos)
+      names.push_back(e.path().filename().string());
+  return names;
+}
+
+class CliResume : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    city_ = new testing::TempDir;
+    testing::MakeSyntheticCity(
+        city_->path(), 10, "shanghai",
+        {"uav.count=3", "sensing.count=4", "episode.end=10:00", "data.orders_per_day=60"});
+  }
+  static void TearDownTestSuite() { delete city_; }
+  static std::vector<std::string> TrainLow(const std::string& out, const std::string& steps) {
+    return {"train-low",
+            "--data",
+            city_->path(),
+            "--steps",
+            steps,
+            "--set",
+            "low.hidden=32",
+            "--set",
+            "low.train.checkpoint_every=2",
+            "--set",
+            "low.train.eval_every=3",
+            "--out",
+            out};
+  }
+  static testing::TempDir* city_;
+};
+testing::TempDir* CliResume::city_ = nullptr;
+
+TEST_F(CliResume, AnInterruptedTrainLowResumesBitForBit) {
+  testing::TempDir straight, broken;
+  auto a = RunTsrl(TrainLow(straight.path(), "4000"));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  // Interrupted after update 5 (the checkpoint of update 4 is the last), then resumed.
+  auto b = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:5"},
+                          TrainLow(broken.path(), "4000"));
+  EXPECT_EQ(b.exit_code, 130) << b.err;
+  EXPECT_THAT(b.err, HasSubstr("interrupted by SIGINT"));
+  EXPECT_THAT(b.err, HasSubstr("resume with: "));
+  EXPECT_THAT(b.err, HasSubstr("--resume"));
+  EXPECT_EQ(RunStatus(broken.path()), "interrupted");
+  std::vector<std::string> resume = TrainLow(broken.path(), "4000");
+  resume.push_back("--resume");
+  auto c = RunTsrl(resume);
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_THAT(c.err, HasSubstr("resuming at step"));
+  EXPECT_EQ(RunStatus(broken.path()), "complete");
+  EXPECT_EQ(CurveWithoutTiming(broken.File("curve.csv")),
+            CurveWithoutTiming(straight.File("curve.csv")));
+  EXPECT_EQ(testing::ReadText(broken.File("val.csv")), testing::ReadText(straight.File("val.csv")));
+  EXPECT_EQ(testing::ReadText(broken.File("policy.bin")),
+            testing::ReadText(straight.File("policy.bin")));
+  EXPECT_EQ(testing::ReadText(broken.File("last_policy.bin")),
+            testing::ReadText(straight.File("last_policy.bin")));
+  // Both command lines are in overrides.txt, and the log continues.
+  EXPECT_THAT(testing::ReadText(broken.File("overrides.txt")), HasSubstr("--resume"));
+  EXPECT_THAT(testing::ReadText(broken.File("log.txt")), HasSubstr("train-low resumes"));
+}
+
+TEST_F(CliResume, AnInterruptedTrainHighResumesBitForBit) {
+  testing::TempDir low, straight, broken;
+  ASSERT_EQ(RunTsrl(TrainLow(low.path(), "1500")).exit_code, 0);
+  auto high = [&](const std::string& out) {
+    return std::vector<std::string>{"train-high",
+                                    "--data",
+                                    city_->path(),
+                                    "--low",
+                                    low.path(),
+                                    "--steps",
+                                    "600",
+                                    "--set",
+                                    "high.ppo.rollout=64",
+                                    "--set",
+                                    "high.train.checkpoint_every=2",
+                                    "--set",
+                                    "high.train.eval_every=3",
+                                    "--set",
+                                    "high.embed=32",
+                                    "--set",
+                                    "high.hidden=32",
+                                    "--set",
+                                    "high.head_hidden=32",
+                                    "--out",
+                                    out};
+  };
+  auto a = RunTsrl(high(straight.path()));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  auto b = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:3"}, high(broken.path()));
+  ASSERT_EQ(b.exit_code, 130) << b.err;
+  auto resume = high(broken.path());
+  resume.push_back("--resume");
+  auto c = RunTsrl(resume);
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(CurveWithoutTiming(broken.File("curve.csv")),
+            CurveWithoutTiming(straight.File("curve.csv")));
+  EXPECT_EQ(testing::ReadText(broken.File("policy.bin")),
+            testing::ReadText(straight.File("policy.bin")));
+}
+
+TEST_F(CliResume, AFullDiskWhileSavingACheckpointFailsCleanly) {
+  testing::TempDir run;
+  ASSERT_EQ(RunTsrl(TrainLow(run.path(), "1000")).exit_code, 0);
+  const std::string before = testing::ReadText(run.File("checkpoint.pt"));
+  std::vector<std::string> more = TrainLow(run.path(), "3000");
+  more.push_back("--resume");
+  auto r = RunTsrlWithEnv({"TSRL_FAULT_INJECT=write-fail:checkpoint.pt"}, more);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("cannot write"));
+  EXPECT_THAT(r.err, HasSubstr("checkpoint.pt"));
+  EXPECT_THAT(r.err, HasSubstr("No space left on device"));
+  EXPECT_TRUE(LeftoverTemporaries(run.path()).empty())
+      << ::testing::PrintToString(LeftoverTemporaries(run.path()));
+  EXPECT_EQ(testing::ReadText(run.File("checkpoint.pt")), before);
+  EXPECT_EQ(RunStatus(run.path()), "failed");
+}
+
+TEST_F(CliResume, ARefusedResumeChangesNothingInTheFolder) {
+  testing::TempDir run;
+  ASSERT_EQ(RunTsrl(TrainLow(run.path(), "1000")).exit_code, 0);
+  const std::string config = testing::ReadText(run.File("config.yaml"));
+  const std::string manifest = testing::ReadText(run.File("manifest.yaml"));
+  std::vector<std::string> changed = TrainLow(run.path(), "1000");
+  changed.insert(changed.end(), {"--set", "low.hidden=64", "--resume"});
+  auto r = RunTsrl(changed);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("the config differs from the checkpoint's run in low.hidden "
+                               "(32 -> 64)"));
+  EXPECT_EQ(testing::ReadText(run.File("config.yaml")), config);
+  EXPECT_EQ(testing::ReadText(run.File("manifest.yaml")), manifest);
+  // --resume where there is nothing to resume says it starts fresh.
+  testing::TempDir fresh;
+  std::vector<std::string> first = TrainLow(fresh.path(), "300");
+  first.push_back("--resume");
+  auto f = RunTsrl(first);
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  EXPECT_THAT(f.err, HasSubstr("no checkpoint in " + fresh.path() + ", starting fresh"));
+}
+
+TEST_F(CliResume, SigintDuringTrainingMarksTheRunInterrupted) {
+  testing::TempDir run;
+  testing::BackgroundTsrl training(TrainLow(run.path(), "100000000"));
+  ASSERT_TRUE(testing::WaitFor(60, [&] { return FileExists(run.File("checkpoint.pt")); }));
+  training.Signal(SIGINT);
+  auto r = training.Wait();
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("interrupted by SIGINT; the last checkpoint in " + run.path() +
+                               " is kept; resume with: "));
+  EXPECT_EQ(RunStatus(run.path()), "interrupted");
+  EXPECT_TRUE(LeftoverTemporaries(run.path()).empty());
+}
+
+TEST_F(CliResume, TrainHighRefusesAnUnfinishedVelocityController) {
+  testing::TempDir low, high;
+  ASSERT_EQ(
+      RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:2"}, TrainLow(low.path(), "3000"))
+          .exit_code,
+      130);
+  auto r = RunTsrl({"train-high", "--data", city_->path(), "--low", low.path(), "--steps", "100",
+                    "--out", high.path()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("(--low) holds a run that did not complete (status: interrupted)"));
+  EXPECT_FALSE(FileExists(high.File("config.yaml")));
+}
+
+}  // namespace
+}  // namespace tsrl
