@@ -1,5 +1,9 @@
 #include "core/util/sha256.h"
 
+#include <cpuid.h>
+#include <immintrin.h>
+
+#include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <vector>
@@ -22,11 +26,78 @@ constexpr uint32_t kRound[64] = {
 
 inline uint32_t Rotr(uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
 
+// The SHA extensions (SHA-NI) do four rounds per instruction pair: about 4x the portable code,
+// which matters because every LaDe input and city file is hashed as it is read or written.
+bool CpuHasShaNi() {
+  unsigned a, b, c, d;
+  if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return false;
+  const bool sha = (b >> 29) & 1;
+  if (!__get_cpuid(1, &a, &b, &c, &d)) return false;
+  const bool ssse3 = (c >> 9) & 1, sse41 = (c >> 19) & 1;
+  return sha && ssse3 && sse41;
+}
+
+std::atomic<bool> g_use_sha_ni{CpuHasShaNi()};
+
+// `blocks` 64-byte blocks into `state` (a..h), with the SHA instructions.
+__attribute__((target("sha,ssse3,sse4.1"))) void BlocksShaNi(uint32_t* state, const uint8_t* p,
+                                                             size_t blocks) {
+  const __m128i kByteSwap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
+  // The instructions keep the state as (a, b, e, f) and (c, d, g, h).
+  __m128i tmp = _mm_shuffle_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(state)), 0xB1);
+  __m128i state1 =
+      _mm_shuffle_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(state + 4)), 0x1B);
+  __m128i state0 = _mm_alignr_epi8(tmp, state1, 8);
+  state1 = _mm_blend_epi16(state1, tmp, 0xF0);
+  for (; blocks > 0; --blocks, p += 64) {
+    const __m128i abef = state0, cdgh = state1;
+    __m128i w[4];
+    for (int g = 0; g < 16; ++g) {  // 16 groups of 4 rounds
+      __m128i& cur = w[g % 4];
+      if (g < 4) {
+        cur = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * g)),
+                               kByteSwap);
+      } else {  // W[t..t+3] from W[t-16..t-1]
+        const __m128i& prev = w[(g + 3) % 4];
+        __m128i x = _mm_sha256msg1_epu32(cur, w[(g + 1) % 4]);
+        x = _mm_add_epi32(x, _mm_alignr_epi8(prev, w[(g + 2) % 4], 4));
+        cur = _mm_sha256msg2_epu32(x, prev);
+      }
+      __m128i msg =
+          _mm_add_epi32(cur, _mm_loadu_si128(reinterpret_cast<const __m128i*>(kRound + 4 * g)));
+      state1 = _mm_sha256rnds2_epu32(state1, state0, msg);
+      state0 = _mm_sha256rnds2_epu32(state0, state1, _mm_shuffle_epi32(msg, 0x0E));
+    }
+    state0 = _mm_add_epi32(state0, abef);
+    state1 = _mm_add_epi32(state1, cdgh);
+  }
+  tmp = _mm_shuffle_epi32(state0, 0x1B);
+  state1 = _mm_shuffle_epi32(state1, 0xB1);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(state), _mm_blend_epi16(tmp, state1, 0xF0));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(state + 4), _mm_alignr_epi8(state1, tmp, 8));
+}
+
 }  // namespace
+
+bool Sha256::SetAcceleratedForTesting(bool on) {
+  const bool was = g_use_sha_ni;
+  g_use_sha_ni = on && CpuHasShaNi();
+  return was;
+}
+
+bool Sha256::Accelerated() { return g_use_sha_ni; }
 
 Sha256::Sha256()
     : h_{0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
          0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19} {}
+
+void Sha256::Blocks(const uint8_t* p, size_t blocks) {
+  if (g_use_sha_ni) {
+    BlocksShaNi(h_.data(), p, blocks);
+    return;
+  }
+  for (; blocks > 0; --blocks, p += 64) Block(p);
+}
 
 void Sha256::Block(const uint8_t* p) {
   uint32_t w[64];
@@ -75,14 +146,12 @@ void Sha256::Update(const void* data, size_t size) {
     p += take;
     size -= take;
     if (buffered_ < 64) return;
-    Block(buffer_.data());
+    Blocks(buffer_.data(), 1);
     buffered_ = 0;
   }
-  while (size >= 64) {
-    Block(p);
-    p += 64;
-    size -= 64;
-  }
+  Blocks(p, size / 64);
+  p += size / 64 * 64;
+  size %= 64;
   std::memcpy(buffer_.data(), p, size);
   buffered_ = size;
 }

@@ -17,8 +17,14 @@ class Sha256 {
   // Lower-case hex digest. The object must not be updated afterwards.
   std::string HexDigest();
 
+  // Whether the CPU's SHA instructions are used (where it has them); tests switch them off to
+  // check the portable code too. Returns the previous setting.
+  static bool SetAcceleratedForTesting(bool on);
+  static bool Accelerated();
+
  private:
-  void Block(const uint8_t* p);
+  void Blocks(const uint8_t* p, size_t blocks);
+  void Block(const uint8_t* p);  // the portable code
   std::array<uint32_t, 8> h_;
   std::array<uint8_t, 64> buffer_{};
   size_t buffered_ = 0;

@@ -7,7 +7,17 @@
 namespace tsrl {
 namespace {
 
-TEST(Sha256, MatchesFipsVectors) {
+class Sha256Both : public ::testing::TestWithParam<bool> {
+ protected:
+  void SetUp() override { was_ = Sha256::SetAcceleratedForTesting(GetParam()); }
+  void TearDown() override { Sha256::SetAcceleratedForTesting(was_); }
+  bool was_ = false;
+};
+
+// The CPU's SHA instructions (where it has them) and the portable code give the same digests.
+INSTANTIATE_TEST_SUITE_P(ShaInstructions, Sha256Both, ::testing::Bool());
+
+TEST_P(Sha256Both, MatchesFipsVectors) {
   EXPECT_EQ(Sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   EXPECT_EQ(Sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
   EXPECT_EQ(Sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
@@ -16,7 +26,7 @@ TEST(Sha256, MatchesFipsVectors) {
             "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
-TEST(Sha256, StreamingEqualsOneShot) {
+TEST_P(Sha256Both, StreamingEqualsOneShot) {
   std::string text;
   for (int i = 0; i < 1000; ++i) text += std::to_string(i * 7919) + ",";
   Sha256 h;
