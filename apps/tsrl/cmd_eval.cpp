@@ -25,10 +25,12 @@ void AddEval(CLI::App& root, RunFn* run) {
                   "methods, comma-separated (case-insensitive): Random,SFG,DFG,...");
   app->add_option("--low", o.low_dir,
                   "trained velocity controller folder, for methods flying `learned`");
+  app->add_option("--tuned", o.tuned_dir,
+                  "tune-speed folder, for methods flying `tuned` (the best constant airspeed)");
   app->add_option(
       "--speed", s->speeds,
       "fly every method with these speed controllers instead of its own, comma-separated "
-      "(max, learned, fixed)");
+      "(max, learned, tuned, fixed)");
   app->add_option("--uavs", s->uavs, "fleet sizes, e.g. 20,25,30 (default uav.count)");
   app->add_option("--split", s->split, "days to evaluate: test, val or train");
   app->add_option("--days", s->days, "only the first N days of the split");

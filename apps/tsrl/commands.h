@@ -12,6 +12,7 @@ namespace tsrl::cli {
 void AddPreprocess(CLI::App& root, RunFn* run);
 void AddFetchWeather(CLI::App& root, RunFn* run);
 void AddEval(CLI::App& root, RunFn* run);
+void AddTuneSpeed(CLI::App& root, RunFn* run);
 void AddTrainLow(CLI::App& root, RunFn* run);   // needs libtorch
 void AddTrainHigh(CLI::App& root, RunFn* run);  // needs libtorch
 void AddConfig(CLI::App& root, RunFn* run);

@@ -23,7 +23,8 @@ namespace {
 using AddFn = void (*)(CLI::App&, tsrl::cli::RunFn*);
 
 constexpr AddFn kCommands[] = {
-    tsrl::cli::AddPreprocess, tsrl::cli::AddFetchWeather, tsrl::cli::AddEval,
+    tsrl::cli::AddPreprocess, tsrl::cli::AddFetchWeather,
+    tsrl::cli::AddEval,       tsrl::cli::AddTuneSpeed,
 #ifdef TSRL_WITH_TORCH
     tsrl::cli::AddTrainLow,   tsrl::cli::AddTrainHigh,
 #endif

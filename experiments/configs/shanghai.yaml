@@ -100,7 +100,10 @@ low:
   safety_cap: true           # no faster than planned while the battery cannot pay for v_max
   fixed_speed_fraction: 0.7  # the `fixed` speed controller: constant airspeed, planned at the same
   hidden: 256
-  reward:                    # per UAV and micro step, in cents (see config.h LowRewardConfig)
+  reward:                    # per UAV and micro step, in cents (docs/model.md §12.2)
+    profile: profit          # J's own prices; energy-saver: the operator's prices below
+    minute_value: auto       # cents per UAV-minute (away, or charging); auto = measured on train days
+    # The energy-saver profile's prices (unused by profit):
     progress_per_km: 0.0
     energy_per_kj: 0.3         # 30x the profit's 1e-5 cents/J: the operator's price of energy
     time_per_min: 2.0          # a UAV-minute is worth ~2 cents of deliveries on average
@@ -118,9 +121,14 @@ low:
     seed: 0                  # (--seed)
     dispatcher: sfg          # scripted dispatcher producing delivery, sensing and return legs
     eval_every: 50           # updates between validations (model selection on val days)
-    val_days: 4
+    val_days: 0              # 0 = every val day
+    val_seeds: 3             # the same (day, seed) episodes for every candidate, paired
     checkpoint_every: 50
     init_log_std: -1.0
+    init: best-constant      # start at the best constant airspeed (center: plain PPO)
+    select: significant      # keep a candidate only when it beats the kept one significantly
+    init_fractions: [0.6, 0.7, 0.8, 0.9, 1.0]
+    plan_at_init: true       # plan at that fraction, so the start flies exactly as the constant
   ppo:
     gamma: 0.99
     gae_lambda: 0.95
@@ -145,8 +153,13 @@ high:                        # Stage II: the TSRL sensing dispatcher
     num_envs: 4
     seed: 0                  # (--seed)
     eval_every: 25           # updates between validations (model selection on val days)
-    val_days: 4
+    val_days: 0              # 0 = every val day
+    val_seeds: 3
     checkpoint_every: 25
+    init: sfg                # clone SFG before PPO (random: plain PPO)
+    select: significant
+    bc_decisions: 20000
+    bc_epochs: 12            # ~94 % of SFG's decisions reproduced (4 epochs: 85 %)
   ppo:
     gamma: 0.99              # per macro step
     gae_lambda: 0.95

@@ -7,9 +7,13 @@
 #include <filesystem>
 #include <memory>
 
+#include "core/eval/episode.h"
+#include "core/eval/paired.h"
 #include "core/infer/dispatch_model.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/heuristics.h"
+#include "core/policy/learned_dispatch.h"
 #include "core/policy/learned_speed.h"
 #include "core/policy/registry.h"
 #include "core/sim/env.h"
@@ -129,36 +133,32 @@ void RunMacroStep(HighEnv& h, int k) {
   }
 }
 
+// What a validation measures, means per episode, and the per-episode profits for pairing.
 struct ValScore {
+  std::vector<double> profits;
   double profit = 0, orders_done = 0, sensing_done = 0, energy_kwh = 0;
 };
 
-ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, const Config& config,
-                  const LowModel& low, DispatchModel* model) {
+// Plays the validation episodes with the greedy dispatcher over the frozen velocity controller.
+ValScore Validate(const ScenarioSource& source, const Config& config,
+                  const std::vector<EpisodeKey>& episodes, const LowModel& low,
+                  const DispatchModel& model, int threads) {
+  auto metrics = PlayEpisodes(
+      source, config, episodes,
+      [&] {
+        return Components{std::make_unique<LearnedDispatcher>(model, /*sample=*/false),
+                          std::make_unique<LearnedSpeedController>(low)};
+      },
+      threads);
   ValScore v;
-  for (Date date : days) {
-    CheckInterrupt();
-    DayScenario day = source.Make(date, 0);
-    HighEnv h;
-    h.env = std::make_unique<SensingEnv>(config);
-    h.low = std::make_unique<LearnedSpeedController>(low);
-    h.fractions.assign(config.uav.count, 0);
-    h.airspeed.assign(config.uav.count, 0);
-    h.env->set_planning_airspeed(h.low->planning_fraction() * h.env->max_airspeed_mpm());
-    h.env->Reset(day);
-    while (!h.env->done()) {
-      h.env->BuildDispatchObservation(&h.obs);
-      if (h.obs.any_valid)
-        h.env->ApplyDispatch(model->Decide(h.obs, /*greedy=*/true, nullptr), &h.obs);
-      RunMacroStep(h, config.sim.K);
-    }
-    const EpisodeMetrics& m = h.env->metrics();
+  v.profits = Profits(metrics);
+  for (const auto& m : metrics) {
     v.profit += m.profit;
     v.orders_done += m.orders_done;
     v.sensing_done += m.sensing_done;
     v.energy_kwh += m.energy_j / 3.6e6;
   }
-  const double n = std::max<size_t>(1, days.size());
+  const double n = std::max<size_t>(1, metrics.size());
   v.profit /= n;
   v.orders_done /= n;
   v.sensing_done /= n;
@@ -188,11 +188,12 @@ class HighTrainer {
         rng_(DeriveSeed(opt.config.high.train.seed, {HashString("train-high")})),
         curve_(JoinPath(opt.out_dir, "curve.csv"), CurveColumns({"macro_reward", "profit"})),
         val_(JoinPath(opt.out_dir, "val.csv"),
-             {"update", "step", "profit", "orders_done", "sensing_done", "energy_kwh", "best"}) {
+             ValColumns({"orders_done", "sensing_done", "energy_kwh"})) {
     train_days_ = source_.Days(DaySplit::kTrain);
-    val_days_ = source_.Days(DaySplit::kVal, config_.high.train.val_days);
+    std::vector<Date> val_days = source_.Days(DaySplit::kVal, config_.high.train.val_days);
     if (train_days_.empty()) throw UsageError(opt.data_dir + " has no train days");
-    if (val_days_.empty()) val_days_ = {train_days_.back()};
+    if (val_days.empty()) val_days = {train_days_.back()};
+    val_episodes_ = EpisodeGrid(val_days, config_.high.train.val_seeds);
   }
 
   TrainingResult Run();
@@ -209,13 +210,20 @@ class HighTrainer {
   void SetUpEnvs(CheckpointReader* restore_from);
   void WriteCurves();
   void Bootstrap(int e);
+  // Behaviour cloning of the sensing-first greedy dispatcher (high.train.init = sfg): the
+  // network learns SFG's decisions before PPO starts from it.
+  void CloneSfg();
+  // Validates the current policy, keeps it when it beats the best so far (paired), and
+  // records the comparison in val.csv.
+  void ValidateAndSelect(const std::function<void(const std::string&)>& write_model);
 
   const TrainHighOptions& opt_;
   Config config_;
   double lambda_shape_;
   ScenarioSource source_;
   LowModel low_;
-  std::vector<Date> train_days_, val_days_;
+  std::vector<Date> train_days_;
+  std::vector<EpisodeKey> val_episodes_;
   DispatchNet net_;
   Ppo ppo_;
   RunningMeanStd norm_uav_, norm_task_, norm_global_;  // live statistics
@@ -234,6 +242,7 @@ class HighTrainer {
       raw_global_;  // this rollout's raw rows, for the statistics
 
   TrainingProgress progress_;
+  std::vector<double> best_profits_;  // the selected policy's validation profits, per episode
   double reward_sum_ = 0;
   int reward_n_ = 0;
   double day_return_sum_ = 0, day_profit_sum_ = 0, day_energy_ = 0, day_km_ = 0;
@@ -407,6 +416,7 @@ void HighTrainer::SaveCheckpoint() {
   SaveDoubles(&ck, "day_sums",
               {day_return_sum_, day_profit_sum_, double(days_done_), double(day_orders_),
                double(day_late_)});
+  SaveDoubles(&ck, "best_val_profits", best_profits_);
   ck.Save(CheckpointPath(opt_.out_dir));
 }
 
@@ -423,6 +433,7 @@ void HighTrainer::LoadCheckpoint(CheckpointReader* ck) {
   days_done_ = static_cast<int>(sums[2]);
   day_orders_ = static_cast<int>(sums[3]);
   day_late_ = static_cast<int>(sums[4]);
+  best_profits_ = RestoreDoubles(ck, "best_val_profits", val_episodes_.size());
   curve_.Reload();
   val_.Reload();
 }
@@ -458,6 +469,123 @@ void HighTrainer::WriteCurves() {
   val_.Write();
 }
 
+void HighTrainer::CloneSfg() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int64_t wanted = config_.high.train.bc_decisions;
+  Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
+  SensingFirstGreedy sfg;
+  std::vector<DispatchObservation> seen;
+  std::vector<MacroAction> taken;
+  HighEnv h;
+  h.env = std::make_unique<SensingEnv>(config_);
+  h.low = std::make_unique<LearnedSpeedController>(low_);
+  h.fractions.assign(config_.uav.count, 0);
+  h.airspeed.assign(config_.uav.count, 0);
+  h.speed_obs.Reserve(config_.uav.count);
+  h.env->set_planning_airspeed(h.low->planning_fraction() * h.env->max_airspeed_mpm());
+  while (static_cast<int64_t>(seen.size()) < wanted) {
+    const Date date = train_days_[rng.UniformInt(train_days_.size())];
+    h.day = std::make_unique<DayScenario>(source_.Make(date, rng.UniformInt(1u << 30)));
+    h.env->Reset(*h.day);
+    while (!h.env->done() && static_cast<int64_t>(seen.size()) < wanted) {
+      CheckInterrupt();
+      h.env->BuildDispatchObservation(&h.obs);
+      if (h.obs.any_valid) {
+        MacroAction a = sfg.Decide(h.obs);
+        seen.push_back(h.obs);
+        taken.push_back(a);
+        h.env->ApplyDispatch(a, &h.obs);
+      }
+      RunMacroStep(h, config_.sim.K);
+    }
+  }
+  // The observation statistics start from SFG's states, as PPO's rollouts would have them.
+  for (const auto& o : seen) {
+    norm_uav_.Update(o.uav.data(), o.num_uavs);
+    norm_task_.Update(o.task.data(), o.num_tasks);
+    norm_global_.Update(o.global.data(), 1);
+  }
+  Sync();
+  ObsStore store;
+  std::vector<int64_t> uav, key;
+  for (size_t k = 0; k < seen.size(); ++k) {
+    store.Add(seen[k], snap_uav_, snap_task_, snap_global_);
+    uav.push_back(taken[k].uav);
+    key.push_back(taken[k].task == MacroAction::kNoTask ? 0 : taken[k].task + 1);
+  }
+  DispatchBatch all = store.Tensors();
+  auto uav_t = torch::from_blob(uav.data(), {int64_t(uav.size())}, torch::kInt64);
+  auto key_t = torch::from_blob(key.data(), {int64_t(key.size())}, torch::kInt64);
+  const int64_t n = static_cast<int64_t>(seen.size());
+  const int64_t batch = std::max(1, config_.high.ppo.rollout / config_.high.ppo.minibatches);
+  FlatAdam& adam = ppo_.optimizer();
+  adam.set_lr(config_.high.ppo.lr);
+  double last_loss = 0;
+  for (int epoch = 0; epoch < config_.high.train.bc_epochs; ++epoch) {
+    std::vector<int64_t> order(n);
+    for (int64_t k = 0; k < n; ++k) order[k] = k;
+    for (int64_t k = n - 1; k > 0; --k) std::swap(order[k], order[rng.UniformInt(k + 1)]);
+    double loss_sum = 0;
+    int batches = 0;
+    for (int64_t start = 0; start < n; start += batch) {
+      CheckInterrupt();
+      const int64_t len = std::min(batch, n - start);
+      auto index = torch::from_blob(order.data() + start, {len}, torch::kInt64).clone();
+      PolicyEval e = net_->Evaluate(Select(all, index), uav_t.index_select(0, index),
+                                    key_t.index_select(0, index));
+      torch::Tensor loss = -e.logp.mean();
+      adam.ZeroGrad();
+      loss.backward();
+      adam.Step(config_.high.ppo.max_grad_norm);
+      loss_sum += loss.item<double>();
+      ++batches;
+    }
+    last_loss = loss_sum / std::max(1, batches);
+    log::Debug("cloning SFG: epoch {} of {}, cross-entropy {:.4f}", epoch + 1,
+               config_.high.train.bc_epochs, last_loss);
+  }
+  // PPO starts with fresh optimiser moments: the cloning's are not its gradients.
+  adam.first_moment().zero_();
+  adam.second_moment().zero_();
+  adam.set_steps(0);
+  Sync();
+  int agree = 0;
+  for (size_t k = 0; k < seen.size(); ++k) {
+    MacroAction a = model_->Decide(seen[k], /*greedy=*/true, nullptr);
+    agree += a.uav == taken[k].uav && a.task == taken[k].task;
+  }
+  log::Info(
+      "cloned SFG from {} decisions in {:.0f} s: cross-entropy {:.3f}, the greedy policy "
+      "takes SFG's decision {:.1f} % of the time",
+      n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), last_loss,
+      100.0 * agree / std::max<size_t>(1, seen.size()));
+}
+
+void HighTrainer::ValidateAndSelect(const std::function<void(const std::string&)>& write_model) {
+  ValScore v = Validate(source_, config_, val_episodes_, low_, *model_, opt_.run.threads);
+  PairedDelta d = ComparePaired(best_profits_.empty() ? v.profits : best_profits_, v.profits);
+  const bool best = best_profits_.empty() || Improves(d, config_.high.train.select);
+  log::Debug(
+      "validation at update {}: profit {:.0f}, {} vs the best so far, orders {:.1f}, "
+      "sensing {:.1f}{}",
+      progress_.updates, v.profit, FormatRelative(d), v.orders_done, v.sensing_done,
+      best ? " (best)" : "");
+  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, !best_profits_.empty());
+  if (best) {
+    best_profits_ = v.profits;
+    progress_.best_score = v.profit;
+    progress_.best_update = progress_.updates;
+    Export(JoinPath(opt_.out_dir, "policy.bin"));
+    write_model("selected_update: " + std::to_string(progress_.updates) + "\nselected_step: " +
+                std::to_string(progress_.steps) + "\nval_profit: " + FormatDouble(v.profit) + "\n");
+  }
+  val_.Append(row.AddFixed(v.orders_done, 2)
+                  .AddFixed(v.sensing_done, 2)
+                  .AddFixed(v.energy_kwh, 3)
+                  .Add(best ? 1 : 0)
+                  .Finish());
+}
+
 TrainingResult HighTrainer::Run() {
   auto t_start = std::chrono::steady_clock::now();
   RunInfo run = opt_.run;
@@ -470,6 +598,8 @@ TrainingResult HighTrainer::Run() {
     checkpoint = std::make_unique<CheckpointReader>(CheckpointPath(opt_.out_dir));
     LoadCheckpoint(checkpoint.get());
     log::Info("resuming at step {} (update {})", progress_.steps, progress_.updates);
+  } else if (config_.high.train.init == HighInit::kSfg) {
+    CloneSfg();
   }
   Sync();
   SetUpEnvs(checkpoint.get());
@@ -490,6 +620,8 @@ TrainingResult HighTrainer::Run() {
     WriteFileAtomically(JoinPath(opt_.out_dir, "model.yaml"), y);
   };
 
+  // The starting policy is the first candidate of model selection: training must beat it.
+  if (!resumed) ValidateAndSelect(write_model);
   Progress progress("train-high", config_.high.train.total_steps, "decisions");
   progress.Set(progress_.steps);
   const int64_t first_step = progress_.steps;
@@ -524,29 +656,8 @@ TrainingResult HighTrainer::Run() {
     if (day_profit != 0) progress.SetNote(note);
 
     const bool last = progress_.steps >= config_.high.train.total_steps;
-    if (progress_.updates % config_.high.train.eval_every == 0 || last) {
-      ValScore v = Validate(source_, val_days_, config_, low_, model_.get());
-      bool best = v.profit > progress_.best_score;
-      log::Debug("validation at update {}: profit {:.0f}, orders {:.1f}, sensing {:.1f}{}",
-                 progress_.updates, v.profit, v.orders_done, v.sensing_done, best ? " (best)" : "");
-      if (best) {
-        progress_.best_score = v.profit;
-        progress_.best_update = progress_.updates;
-        Export(JoinPath(opt_.out_dir, "policy.bin"));
-        write_model("selected_update: " + std::to_string(progress_.updates) +
-                    "\nselected_step: " + std::to_string(progress_.steps) +
-                    "\nval_profit: " + FormatDouble(v.profit) + "\n");
-      }
-      val_.Append(CsvLine()
-                      .Add(progress_.updates)
-                      .Add(progress_.steps)
-                      .AddFixed(v.profit, 2)
-                      .AddFixed(v.orders_done, 2)
-                      .AddFixed(v.sensing_done, 2)
-                      .AddFixed(v.energy_kwh, 3)
-                      .Add(best ? 1 : 0)
-                      .Finish());
-    }
+    if (progress_.updates % config_.high.train.eval_every == 0 || last)
+      ValidateAndSelect(write_model);
     if (progress_.updates % config_.high.train.checkpoint_every == 0 || last) {
       WriteCurves();
       SaveCheckpoint();
@@ -556,20 +667,17 @@ TrainingResult HighTrainer::Run() {
   progress.Finish();
   WriteCurves();
   Export(JoinPath(opt_.out_dir, "last_policy.bin"));
-  if (!FileExists(JoinPath(opt_.out_dir, "policy.bin"))) {
-    Export(JoinPath(opt_.out_dir, "policy.bin"));
-    write_model("selected_update: " + std::to_string(progress_.updates) + "\n");
-  }
 
   TrainingResult result = FinishedRun(progress_, first_step, t_start);
   char buf[512];
-  std::snprintf(
-      buf, sizeof buf,
-      "train-high (%s): %lld decisions, %d updates in %.0f s (%.0f decisions/s)%s\n"
-      "  best on %zu val days at update %d: profit %.0f cents/day -> %s/policy.bin, model.yaml\n",
-      method.c_str(), static_cast<long long>(progress_.steps), progress_.updates, result.seconds,
-      result.samples_per_s, resumed ? " (resumed)" : "", val_days_.size(), progress_.best_update,
-      progress_.best_score, opt_.out_dir.c_str());
+  std::snprintf(buf, sizeof buf,
+                "train-high (%s): %lld decisions, %d updates in %.0f s (%.0f decisions/s)%s\n"
+                "  best on %zu val episodes at update %d: profit %.0f cents/day -> %s/policy.bin, "
+                "model.yaml\n",
+                method.c_str(), static_cast<long long>(progress_.steps), progress_.updates,
+                result.seconds, result.samples_per_s, resumed ? " (resumed)" : "",
+                val_episodes_.size(), progress_.best_update, progress_.best_score,
+                opt_.out_dir.c_str());
   result.summary = buf;
   folder.Complete({{"steps", std::to_string(progress_.steps)},
                    {"updates", std::to_string(progress_.updates)},

@@ -7,10 +7,16 @@
 #include <cstdio>
 #include <memory>
 
+#include "core/eval/episode.h"
+#include "core/eval/paired.h"
+#include "core/eval/speed_tuning.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/heuristics.h"
+#include "core/policy/learned_speed.h"
 #include "core/policy/registry.h"
 #include "core/sim/env.h"
+#include "core/sim/reward.h"
 #include "core/sim/scenario.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
@@ -46,32 +52,35 @@ class StepEvents : public EventSink {
   std::vector<double> end_of_carry_;
 };
 
-// What the micro reward needs to know about a UAV before the step.
-struct BeforeStep {
-  double deadline = -1;  // of the carried order, -1 when not carrying
-  bool stranded = false;
-  double queue = 0;  // pending orders per UAV of the fleet
-};
-
-// The micro reward of one UAV for the step just taken (config.h, LowRewardConfig).
-double MicroReward(const LowRewardConfig& w, const SensingEnv& env, int i, const BeforeStep& before,
-                   double t0, double end_of_carry) {
-  const UavStepStats& s = env.uav_step(i);
-  double r = w.progress_per_km * s.distance_m / 1000 - w.energy_per_kj * s.energy_j / 1000 -
-             (w.time_per_min + w.queue_time_per_min * before.queue) * s.flight_min;
-  if (before.deadline >= 0) {
-    double t1 = env.now();
-    double until = end_of_carry >= 0 ? end_of_carry : t1;
-    double late = std::max(0.0, until - std::max(t0, before.deadline));
-    r -= w.late_per_min * late;
+// The value of a UAV-minute in this world (minute_value = auto): what the fleet earns in
+// deliveries per minute a UAV is busy, away or charging for the energy it used, with the
+// scripted dispatcher at v_max on the first train days.
+double MeasureMinuteValue(const ScenarioSource& source, const Config& config,
+                          const std::vector<Date>& train_days, int threads) {
+  std::vector<Date> days(train_days.begin(),
+                         train_days.begin() + std::min<size_t>(5, train_days.size()));
+  auto metrics = PlayEpisodes(
+      source, config, EpisodeGrid(days, 1),
+      [&] {
+        ComponentContext ctx;
+        ctx.config = &config;
+        return Components{MakeDispatcher(config.low.train.dispatcher, ctx),
+                          std::make_unique<MaxSpeedController>()};
+      },
+      threads);
+  const double charge = config.uav.charge_kw * 1000 * 60;
+  double deliveries = 0, minutes = 0;
+  for (const auto& m : metrics) {
+    deliveries += m.orders_done;
+    minutes += m.flight_min + m.energy_j / charge;
   }
-  r += w.delivery_bonus * s.delivered + w.sensing_bonus * s.sensed;
-  if (env.uav_route(i).empty()) r += w.landing_bonus;
-  if (s.forced_return) r -= w.forced_return_penalty;
-  if (env.uav_stranded(i) && !before.stranded) r -= w.stranded_penalty;
-  if (!env.uav_route(i).empty())
-    r -= w.deficit_per_kj * std::max(0.0, -env.PlannedMarginJ(i)) / 1000;
-  return r;
+  const double value = minutes > 0 ? config.objective.w_o * deliveries / minutes : 0;
+  log::Info(
+      "a UAV-minute is worth {:.3f} cents ({:.1f} deliveries/day over {:.0f} busy "
+      "UAV-minutes/day, {} at v_max on {} train days)",
+      value, deliveries / days.size(), minutes / days.size(), config.low.train.dispatcher,
+      days.size());
+  return value;
 }
 
 struct LowEnv {
@@ -85,90 +94,50 @@ struct LowEnv {
   std::vector<BeforeStep> before;
 };
 
-// The policy's view shared by rollouts and validation: normaliser + torch-free actor.
-struct Actor {
-  LowModel model;
-  double min_fraction;
-};
-
+// What a validation measures, means per episode, and the per-episode profits for pairing.
 struct ValScore {
-  double low_return = 0, profit = 0, energy_kwh = 0, orders_on_time = 0, orders_done = 0,
-         forced = 0;
+  std::vector<double> profits;
+  double profit = 0, energy_kwh = 0, orders_on_time = 0, orders_done = 0, forced = 0;
 };
 
-// Plays the validation days with the deterministic policy (or `max` when actor is null).
-ValScore Validate(const ScenarioSource& source, const std::vector<Date>& days, const Config& config,
-                  LowModel* model) {
-  ValScore total;
-  const LowRewardConfig& w = config.low.reward;
-  for (Date date : days) {
-    CheckInterrupt();
-    DayScenario day = source.Make(date, 0);
-    SensingEnv env(config);
-    ComponentContext ctx;
-    ctx.config = &config;
-    auto dispatcher = MakeDispatcher(config.low.train.dispatcher, ctx);
-    StepEvents events;
-    events.Resize(env.num_uavs());
-    env.set_event_sink(&events);
-    const double vmax = env.max_airspeed_mpm();
-    env.set_planning_airspeed((model ? config.low.plan_speed_fraction : 1.0) * vmax);
-    env.Reset(day);
-    dispatcher->Reset(day.seed);
-    DispatchObservation obs;
-    SpeedObservation sobs;
-    std::vector<double> airspeed(env.num_uavs());
-    std::vector<BeforeStep> before(env.num_uavs());
-    std::vector<float> raw;
-    while (!env.done()) {
-      if (env.at_macro_step()) {
-        env.BuildDispatchObservation(&obs);
-        if (obs.any_valid) env.ApplyDispatch(dispatcher->Decide(obs), &obs);
-      }
-      env.BuildSpeedObservation(&sobs);
-      std::fill(airspeed.begin(), airspeed.end(), 0.0);
-      if (model && sobs.rows) {
-        raw.assign(sobs.features.begin(), sobs.features.end());
-        const float* means = model->Means(raw.data(), sobs.rows);
-        for (int r = 0; r < sobs.rows; ++r) {
-          double f = LowActionToFraction(means[r], config.low.min_speed_fraction);
-          if (config.low.safety_cap)
-            f = CapFraction(f, sobs.features[size_t(r) * kF + SpeedObservation::kMarginAtMax],
-                            config.low.plan_speed_fraction);
-          airspeed[sobs.uav[r]] = f * vmax;
-        }
-      } else {
-        for (int r = 0; r < sobs.rows; ++r) airspeed[sobs.uav[r]] = vmax;
-      }
-      for (int r = 0; r < sobs.rows; ++r) {
-        int i = sobs.uav[r];
-        int o = env.uav_carried_order(i);
-        before[i] = {o >= 0 ? day.orders[o].deadline_min : -1.0, env.uav_stranded(i),
-                     double(env.pending_orders()) / env.num_uavs()};
-      }
-      const double t0 = env.now();
-      events.Clear();
-      env.MicroStep(airspeed);
-      for (int r = 0; r < sobs.rows; ++r) {
-        int i = sobs.uav[r];
-        total.low_return += MicroReward(w, env, i, before[i], t0, events.end_of_carry(i));
-      }
-    }
-    const EpisodeMetrics& m = env.metrics();
-    total.profit += m.profit;
-    total.energy_kwh += m.energy_j / 3.6e6;
-    total.orders_done += m.orders_done;
-    total.orders_on_time += m.orders_done - m.orders_late;
-    total.forced += m.forced_returns;
+ValScore Summarise(const std::vector<EpisodeMetrics>& metrics) {
+  ValScore v;
+  v.profits = Profits(metrics);
+  for (const auto& m : metrics) {
+    v.profit += m.profit;
+    v.energy_kwh += m.energy_j / 3.6e6;
+    v.orders_done += m.orders_done;
+    v.orders_on_time += m.orders_done - m.orders_late;
+    v.forced += m.forced_returns;
   }
-  const double n = std::max<size_t>(1, days.size());
-  total.low_return /= n;
-  total.profit /= n;
-  total.energy_kwh /= n;
-  total.orders_on_time /= n;
-  total.orders_done /= n;
-  total.forced /= n;
-  return total;
+  const double n = std::max<size_t>(1, metrics.size());
+  v.profit /= n;
+  v.energy_kwh /= n;
+  v.orders_done /= n;
+  v.orders_on_time /= n;
+  v.forced /= n;
+  return v;
+}
+
+// Plays the validation episodes with the scripted dispatcher and the deterministic policy, or
+// a constant controller when `model` is null (`fraction` of v_max).
+ValScore Validate(const ScenarioSource& source, const Config& config,
+                  const std::vector<EpisodeKey>& episodes, const LowModel* model, int threads,
+                  double fraction = 1.0) {
+  return Summarise(PlayEpisodes(
+      source, config, episodes,
+      [&] {
+        ComponentContext ctx;
+        ctx.config = &config;
+        Components c;
+        c.dispatcher = MakeDispatcher(config.low.train.dispatcher, ctx);
+        if (model)
+          c.speed = std::make_unique<LearnedSpeedController>(*model);
+        else
+          c.speed = std::make_unique<ConstantSpeedController>(fraction);
+        return c;
+      },
+      threads));
 }
 
 // The initial weights depend only on the training seed (torch's generator is process-global).
@@ -190,12 +159,12 @@ class LowTrainer {
         rng_(DeriveSeed(opt.config.low.train.seed, {HashString("train-low")})),
         curve_(JoinPath(opt.out_dir, "curve.csv"), CurveColumns()),
         val_(JoinPath(opt.out_dir, "val.csv"),
-             {"update", "step", "low_return", "profit", "energy_kwh", "orders_on_time",
-              "orders_done", "forced_returns", "best"}) {
+             ValColumns({"energy_kwh", "orders_on_time", "orders_done", "forced_returns"})) {
     train_days_ = source_.Days(DaySplit::kTrain);
-    val_days_ = source_.Days(DaySplit::kVal, config_.low.train.val_days);
+    std::vector<Date> val_days = source_.Days(DaySplit::kVal, config_.low.train.val_days);
     if (train_days_.empty()) throw UsageError(opt.data_dir + " has no train days");
-    if (val_days_.empty()) val_days_ = {train_days_.back()};
+    if (val_days.empty()) val_days = {train_days_.back()};
+    val_episodes_ = EpisodeGrid(val_days, config_.low.train.val_seeds);
   }
 
   TrainingResult Run();
@@ -214,11 +183,18 @@ class LowTrainer {
   void LoadCheckpoint(CheckpointReader* ck);
   void WriteCurve();
   void ExportTo(const std::string& file);
+  // The best constant airspeed on the validation episodes becomes the policy's starting mean.
+  void StartAtBestConstant();
+  // Validates the current policy, keeps it when it beats the best so far (paired), and
+  // records the comparison in val.csv.
+  void ValidateAndSelect(const LowModelInfo& info);
 
   const TrainLowOptions& opt_;
   Config config_;
   ScenarioSource source_;
-  std::vector<Date> train_days_, val_days_;
+  std::vector<Date> train_days_;
+  std::vector<EpisodeKey> val_episodes_;
+  MicroPrices prices_;
   LowPolicy policy_;
   Ppo ppo_;
   RunningMeanStd norm_;
@@ -238,6 +214,9 @@ class LowTrainer {
 
   // Counters and statistics (checkpointed where they matter).
   TrainingProgress progress_;
+  std::vector<double> best_profits_;  // the selected policy's validation profits, per episode
+  double init_fraction_ = 0;          // the best-constant start, 0 for center
+  double plan_fraction_ = 0;          // the airspeed routes are planned at (docs/model.md §9)
   double sum_energy_j_ = 0, sum_km_ = 0;
   int deliveries_ = 0, late_deliveries_ = 0;
   double returns_sum_ = 0;
@@ -258,7 +237,7 @@ void LowTrainer::SetUpEnvs(CheckpointReader* restore_from) {
     slot.dispatcher = MakeDispatcher(config_.low.train.dispatcher, ctx);
     slot.events.Resize(config_.uav.count);
     slot.env->set_event_sink(&slot.events);
-    slot.env->set_planning_airspeed(config_.low.plan_speed_fraction * slot.env->max_airspeed_mpm());
+    slot.env->set_planning_airspeed(plan_fraction_ * slot.env->max_airspeed_mpm());
     slot.speed_obs.Reserve(config_.uav.count);
     slot.airspeed.assign(config_.uav.count, 0);
     slot.before.assign(config_.uav.count, {});
@@ -345,7 +324,7 @@ int LowTrainer::CollectRollout() {
       double fraction = LowActionToFraction(u, min_fraction);
       if (config_.low.safety_cap)
         fraction = CapFraction(fraction, raw[size_t(k) * kF + SpeedObservation::kMarginAtMax],
-                               config_.low.plan_speed_fraction);
+                               plan_fraction_);
       s.airspeed[i] = fraction * s.env->max_airspeed_mpm();
       obs_.insert(obs_.end(), normalized.begin() + size_t(k) * kF,
                   normalized.begin() + size_t(k + 1) * kF);
@@ -371,8 +350,7 @@ int LowTrainer::CollectRollout() {
       const int agent = e * n_uavs + i;
       const int row = base + k;
       const double t0 = env.now() - config_.sim.micro_step_min;
-      const double reward =
-          MicroReward(config_.low.reward, env, i, s.before[i], t0, s.events.end_of_carry(i));
+      const double reward = MicroReward(prices_, env, i, s.before[i], t0, s.events.end_of_carry(i));
       if (!std::isfinite(reward))
         throw RuntimeError("non-finite micro reward for UAV " + std::to_string(i) + " on " +
                            FormatIsoDate(s.day->date) + " at minute " + FormatDouble(env.now()));
@@ -448,8 +426,8 @@ void LowTrainer::ExportTo(const std::string& file) {
 void LowTrainer::SyncActor() {
   WeightFile w;
   ExportLowPolicy(policy_, norm_, &w);
-  LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction,
-                    config_.low.plan_speed_fraction, config_.low.safety_cap};
+  LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction, plan_fraction_,
+                    config_.low.safety_cap};
   actor_ = std::make_unique<LowModel>(LowModel::FromWeights(w, info));
 }
 
@@ -463,6 +441,8 @@ void LowTrainer::SaveCheckpoint() {
     SaveEpisode(&ck, "env" + std::to_string(e), *envs_[e].env, envs_[e].dispatcher.get());
   SaveDoubles(&ck, "flight_return", flight_return_);
   SaveDoubles(&ck, "reward_returns", scaler_.returns());
+  SaveDoubles(&ck, "best_val_profits", best_profits_);
+  SaveDoubles(&ck, "init_fraction", {init_fraction_});
   ck.Save(CheckpointPath(opt_.out_dir));
 }
 
@@ -471,8 +451,70 @@ void LowTrainer::LoadCheckpoint(CheckpointReader* ck) {
   ck->Normalizer("obs_norm", &norm_);
   ck->Normalizer("reward_norm", &scaler_.stats());
   LoadTrainingState(ck, &ppo_, &rng_, &progress_);
+  best_profits_ = RestoreDoubles(ck, "best_val_profits", val_episodes_.size());
+  init_fraction_ = RestoreDoubles(ck, "init_fraction", 1)[0];
   curve_.Reload();
   val_.Reload();
+}
+
+void LowTrainer::StartAtBestConstant() {
+  SpeedComparison cmp =
+      CompareConstantSpeeds(source_, config_, config_.low.train.dispatcher,
+                            config_.low.train.init_fractions, val_episodes_, opt_.run.threads);
+  std::string csv = CsvHeader(
+      {"fraction", "profit_mean", "delta_vs_max", "delta_ci_low", "delta_ci_high", "chosen"});
+  for (size_t k = 0; k < cmp.candidates.size(); ++k) {
+    const SpeedCandidate& c = cmp.candidates[k];
+    const PairedDelta& d = c.vs_max;
+    csv += CsvLine()
+               .Add(c.fraction)
+               .AddFixed(Mean(c.profits), 2)
+               .AddFixed(d.relative(), 6)
+               .AddFixed(d.relative_low(), 6)
+               .AddFixed(d.relative_high(), 6)
+               .Add(k == cmp.best ? 1 : 0)
+               .Finish();
+  }
+  WriteFileAtomically(JoinPath(opt_.out_dir, "init_speed.csv"), csv);
+  init_fraction_ = cmp.candidates[cmp.best].fraction;
+  const double mid = (1 + config_.low.min_speed_fraction) / 2,
+               half = (1 - config_.low.min_speed_fraction) / 2;
+  const double u = std::clamp((init_fraction_ - mid) / half, -1.0, 1.0);
+  {
+    torch::NoGradGuard no_grad;
+    policy_->a2->bias.fill_(u);
+  }
+  log::Info("starting at the best constant airspeed on validation, {} v_max (init_speed.csv)",
+            FormatFixed(init_fraction_, 2));
+}
+
+void LowTrainer::ValidateAndSelect(const LowModelInfo& info) {
+  ValScore v = Validate(source_, config_, val_episodes_, actor_.get(), opt_.run.threads);
+  PairedDelta d = ComparePaired(best_profits_.empty() ? v.profits : best_profits_, v.profits);
+  const bool best = best_profits_.empty() || Improves(d, config_.low.train.select);
+  log::Debug(
+      "validation at update {}: profit {:.0f}, {} vs the best so far, energy {:.2f} "
+      "kWh/day{}",
+      progress_.updates, v.profit, FormatRelative(d), v.energy_kwh, best ? " (best)" : "");
+  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, !best_profits_.empty());
+  if (best) {
+    best_profits_ = v.profits;
+    progress_.best_score = v.profit;
+    progress_.best_update = progress_.updates;
+    ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
+    WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
+                      "selected_update: " + std::to_string(progress_.updates) +
+                          "\nselected_step: " + std::to_string(progress_.steps) +
+                          "\nval_profit: " + FormatDouble(v.profit) +
+                          "\nminute_value: " + FormatDouble(prices_.minute_value) +
+                          "\ninit_fraction: " + FormatDouble(init_fraction_) + "\n");
+  }
+  val_.Append(row.AddFixed(v.energy_kwh, 3)
+                  .AddFixed(v.orders_on_time, 2)
+                  .AddFixed(v.orders_done, 2)
+                  .AddFixed(v.forced, 2)
+                  .Add(best ? 1 : 0)
+                  .Finish());
 }
 
 void LowTrainer::WriteCurve() {
@@ -487,20 +529,32 @@ TrainingResult LowTrainer::Run() {
   TrainingRun training = OpenTrainingRun(opt_.out_dir, config_, run, opt_.resume);
   RunFolder& folder = *training.folder;
   const bool resumed = training.resumed;
+  prices_ = MicroPrices::FromConfig(config_);
+  if (prices_.w.profile == LowRewardProfile::kProfit && !config_.low.reward.minute_value)
+    prices_.minute_value = MeasureMinuteValue(source_, config_, train_days_, opt_.run.threads);
   std::unique_ptr<CheckpointReader> checkpoint;
   if (resumed) {
     checkpoint = std::make_unique<CheckpointReader>(CheckpointPath(opt_.out_dir));
     LoadCheckpoint(checkpoint.get());
     log::Info("resuming at step {} (update {})", progress_.steps, progress_.updates);
+  } else if (config_.low.train.init == LowInit::kBestConstant) {
+    StartAtBestConstant();
   }
+  // Planned at the starting constant, the starting policy flies exactly as that constant
+  // controller does; training only moves away from it where validation says J gains.
+  plan_fraction_ = init_fraction_ > 0 && config_.low.train.plan_at_init
+                       ? init_fraction_
+                       : config_.low.plan_speed_fraction;
   SyncActor();
   SetUpEnvs(checkpoint.get());
   checkpoint.reset();
-  LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction,
-                    config_.low.plan_speed_fraction, config_.low.safety_cap};
+  LowModelInfo info{kF, config_.low.hidden, config_.low.min_speed_fraction, plan_fraction_,
+                    config_.low.safety_cap};
+  // The starting policy is the first candidate of model selection: training must beat it.
+  if (!resumed) ValidateAndSelect(info);
 
-  // The max-speed reference on the validation days, for the summary.
-  ValScore reference = Validate(source_, val_days_, config_, nullptr);
+  // The max-speed reference on the validation episodes, for the summary.
+  ValScore reference = Validate(source_, config_, val_episodes_, nullptr, opt_.run.threads);
   Progress progress("train-low", config_.low.train.total_steps, "steps");
   progress.Set(progress_.steps);
   auto window_start = std::chrono::steady_clock::now();
@@ -534,34 +588,7 @@ TrainingResult LowTrainer::Run() {
     progress.SetNote(note);
 
     const bool last = progress_.steps >= config_.low.train.total_steps;
-    if (progress_.updates % config_.low.train.eval_every == 0 || last) {
-      ValScore v = Validate(source_, val_days_, config_, actor_.get());
-      bool best = v.low_return > progress_.best_score;
-      log::Debug(
-          "validation at update {}: flight return {:.3f}, profit {:.0f}, energy {:.2f} "
-          "kWh/day{}",
-          progress_.updates, v.low_return, v.profit, v.energy_kwh, best ? " (best)" : "");
-      if (best) {
-        progress_.best_score = v.low_return;
-        progress_.best_update = progress_.updates;
-        ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
-        WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
-                          "selected_update: " + std::to_string(progress_.updates) +
-                              "\nselected_step: " + std::to_string(progress_.steps) +
-                              "\nval_low_return: " + FormatDouble(v.low_return) + "\n");
-      }
-      val_.Append(CsvLine()
-                      .Add(progress_.updates)
-                      .Add(progress_.steps)
-                      .AddFixed(v.low_return, 3)
-                      .AddFixed(v.profit, 2)
-                      .AddFixed(v.energy_kwh, 3)
-                      .AddFixed(v.orders_on_time, 2)
-                      .AddFixed(v.orders_done, 2)
-                      .AddFixed(v.forced, 2)
-                      .Add(best ? 1 : 0)
-                      .Finish());
-    }
+    if (progress_.updates % config_.low.train.eval_every == 0 || last) ValidateAndSelect(info);
     if (progress_.updates % config_.low.train.checkpoint_every == 0 || last) {
       WriteCurve();
       SaveCheckpoint();
@@ -571,39 +598,35 @@ TrainingResult LowTrainer::Run() {
   progress.Finish();
   WriteCurve();
   ExportTo(JoinPath(opt_.out_dir, "last_policy.bin"));
-  if (!FileExists(
-          JoinPath(opt_.out_dir, "policy.bin"))) {  // resumed after the budget: keep the last
-    ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
-    WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
-                      "selected_update: " + std::to_string(progress_.updates) + "\n");
-  }
   LowModel best = LowModel::Load(opt_.out_dir);
-  ValScore learned = Validate(source_, val_days_, config_, &best);
+  ValScore learned = Validate(source_, config_, val_episodes_, &best, opt_.run.threads);
+  PairedDelta vs_max = ComparePaired(reference.profits, learned.profits);
 
   TrainingResult result = FinishedRun(progress_, first_step, t_start);
-  char buf[1024];
+  char buf[1400];
   std::snprintf(buf, sizeof buf,
                 "train-low: %lld UAV transitions, %d updates in %.0f s (%.0f transitions/s)%s; "
                 "best on val at update %d\n"
-                "validation (%zu days, dispatcher %s)   max speed    learned\n"
-                "  energy (kWh/day)                    %10.1f %10.1f  (%+.1f%%)\n"
-                "  orders delivered on time / day      %10.1f %10.1f  (%+.1f%%)\n"
-                "  orders delivered / day              %10.1f %10.1f\n"
-                "  forced returns / day                %10.1f %10.1f\n"
-                "  profit J (cents/day)                %10.0f %10.0f\n",
+                "validation (%zu episodes, dispatcher %s)   max speed    learned\n"
+                "  energy (kWh/day)                        %10.1f %10.1f  (%+.1f%%)\n"
+                "  orders delivered on time / day          %10.1f %10.1f  (%+.1f%%)\n"
+                "  orders delivered / day                  %10.1f %10.1f\n"
+                "  forced returns / day                    %10.1f %10.1f\n"
+                "  profit J (cents/day)                    %10.0f %10.0f  (%s, paired)\n",
                 static_cast<long long>(progress_.steps), progress_.updates, result.seconds,
                 result.samples_per_s, resumed ? " (resumed)" : "", progress_.best_update,
-                val_days_.size(), config_.low.train.dispatcher.c_str(), reference.energy_kwh,
+                val_episodes_.size(), config_.low.train.dispatcher.c_str(), reference.energy_kwh,
                 learned.energy_kwh,
                 100 * (learned.energy_kwh / std::max(1e-9, reference.energy_kwh) - 1),
                 reference.orders_on_time, learned.orders_on_time,
                 100 * (learned.orders_on_time / std::max(1e-9, reference.orders_on_time) - 1),
                 reference.orders_done, learned.orders_done, reference.forced, learned.forced,
-                reference.profit, learned.profit);
+                reference.profit, learned.profit, FormatRelative(vs_max).c_str());
   result.summary = buf;
   folder.Complete({{"steps", std::to_string(progress_.steps)},
                    {"updates", std::to_string(progress_.updates)},
                    {"best_update", std::to_string(progress_.best_update)},
+                   {"minute_value", FormatDouble(prices_.minute_value)},
                    {"seconds", FormatFixed(result.seconds, 1)}});
   return result;
 }

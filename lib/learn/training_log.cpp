@@ -149,6 +149,24 @@ int InjectedUpdateInterrupt() {
   return update;
 }
 
+std::vector<std::string> ValColumns(std::initializer_list<const char*> extra) {
+  std::vector<std::string> columns = {"update",        "step",         "profit",
+                                      "delta_vs_best", "delta_ci_low", "delta_ci_high"};
+  columns.insert(columns.end(), extra.begin(), extra.end());
+  columns.push_back("best");
+  return columns;
+}
+
+CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& d, bool has_best) {
+  CsvLine row;
+  row.Add(update).Add(step).AddFixed(profit, 2);
+  if (has_best)
+    row.AddFixed(d.relative(), 6).AddFixed(d.relative_low(), 6).AddFixed(d.relative_high(), 6);
+  else
+    row.Add("").Add("").Add("");
+  return row;
+}
+
 std::vector<std::string> CurveColumns(std::initializer_list<const char*> extra) {
   std::vector<std::string> columns = {
       "step",     "episode_return", "policy_loss",   "value_loss", "entropy", "approx_kl",

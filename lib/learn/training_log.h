@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/config/run_folder.h"
+#include "core/eval/paired.h"
 #include "core/policy/policy.h"
 #include "core/sim/env.h"
 #include "core/sim/scenario.h"
@@ -78,6 +79,18 @@ std::vector<double> RestoreDoubles(CheckpointReader* ck, const std::string& key,
 // TSRL_FAULT_INJECT=interrupt-after-update:N (docs/running.md §6): the update after which a
 // training run interrupts itself as if it got SIGINT, or -1.
 int InjectedUpdateInterrupt();
+
+// val.csv: update, step, profit (mean J over the validation episodes), its paired Δ against the
+// best policy so far with the 95 % interval (fractions), the stage's `extra` columns, best.
+std::vector<std::string> ValColumns(std::initializer_list<const char*> extra);
+// Whether a candidate with paired Δ `vs_kept` against the kept policy replaces it.
+inline bool Improves(const PairedDelta& vs_kept, SelectRule rule) {
+  return rule == SelectRule::kMean ? vs_kept.delta > 0
+                                   : vs_kept.significant() && vs_kept.ci_low > 0;
+}
+
+// The first six columns of a val.csv row; the Δ columns are empty for the first candidate.
+CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& vs_best, bool has_best);
 
 // curve.csv: the columns both stages write, then the stage's `extra` ones.
 std::vector<std::string> CurveColumns(std::initializer_list<const char*> extra = {});

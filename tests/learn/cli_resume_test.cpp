@@ -119,6 +119,8 @@ TEST_F(CliResume, AnInterruptedTrainHighResumesBitForBit) {
                                     "--set",
                                     "high.train.eval_every=3",
                                     "--set",
+                                    "high.train.bc_decisions=300",
+                                    "--set",
                                     "high.embed=32",
                                     "--set",
                                     "high.hidden=32",
@@ -200,7 +202,7 @@ TEST_F(CliResume, TrainHighRefusesAnUnfinishedVelocityController) {
           .exit_code,
       130);
   auto r = RunTsrl({"train-high", "--data", city_->path(), "--low", low.path(), "--steps", "100",
-                    "--out", high.path()});
+                    "--set", "high.train.bc_decisions=300", "--out", high.path()});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("(--low) holds a run that did not complete (status: interrupted)"));
   EXPECT_FALSE(FileExists(high.File("config.yaml")));

@@ -21,7 +21,8 @@ TEST(CliTrain, TrainLowThenTrainHighThenEvalTheModel) {
   ASSERT_EQ(l.exit_code, 0) << l.err;
   EXPECT_THAT(l.out, HasSubstr("max speed    learned"));
   auto h = testing::RunTsrl({"train-high", "--data", city.path(), "--low", low.path(), "--steps",
-                             "400", "--variant", "wo-sd", "--out", high.path()});
+                             "400", "--variant", "wo-sd", "--set", "high.train.bc_decisions=300",
+                             "--set", "high.train.bc_epochs=2", "--out", high.path()});
   ASSERT_EQ(h.exit_code, 0) << h.err;
   EXPECT_THAT(h.out, HasSubstr("train-high (w/o SD)"));
   EXPECT_THAT(testing::ReadText(high.File("config.yaml")),

@@ -26,7 +26,9 @@ const std::vector<std::string> kTinyWorld = {"uav.count=3",
                                              "high.train.num_envs=2",
                                              "high.train.eval_every=10",
                                              "high.train.checkpoint_every=10",
-                                             "high.train.val_days=3"};
+                                             "high.train.val_days=3",
+                                             "high.train.bc_decisions=2000",
+                                             "high.train.bc_epochs=8"};
 
 class TinyWorld : public ::testing::Test {
  protected:
@@ -77,7 +79,7 @@ TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
   EvalOptions e;
   e.data_dir = city_->path();
   e.model_dir = out.path();
-  e.baselines = {"Random"};
+  e.baselines = {"Random", "SFG"};
   e.speeds = {};
   e.low_dir = low_->path();
   e.seeds = {0, 1, 2, 3};
@@ -86,15 +88,18 @@ TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
   e.run.command = "eval";
   e.speeds = {"learned"};
   EvalResult result = RunEval(e);
-  double random = 0, tsrl = 0;
+  double random = 0, sfg = 0, tsrl = 0;
   for (const auto& s : result.summary) {
     if (s.method == "Random+learned") random = s.profit_mean;
+    if (s.method == "SFG+learned") sfg = s.profit_mean;
     if (s.method == "TSRL") tsrl = s.profit_mean;
   }
   ASSERT_NE(random, 0);
   ASSERT_NE(tsrl, 0);
+  // Started from SFG's decisions (high.train.init = sfg), it keeps SFG's edge over Random.
   EXPECT_GT(tsrl, random) << "TSRL " << tsrl << " vs Random " << random;
-  std::printf("tiny world: TSRL %.0f vs Random %.0f cents/day\n", tsrl, random);
+  EXPECT_GT(tsrl, sfg - 0.02 * sfg) << "TSRL " << tsrl << " vs SFG " << sfg;
+  std::printf("tiny world: TSRL %.0f, SFG %.0f, Random %.0f cents/day\n", tsrl, sfg, random);
 }
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {

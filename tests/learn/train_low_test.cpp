@@ -58,7 +58,17 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
   ctx.config = &config;
   ctx.low_dir = out.path();
   auto speed = MakeSpeedController("learned", ctx);
-  EXPECT_DOUBLE_EQ(speed->planning_fraction(), 0.7);
+  // It started at the best constant airspeed on validation and plans at it (low.train.init).
+  auto start = testing::ReadCsvRows(out.File("init_speed.csv"));
+  ASSERT_EQ(start.size(), 1u + 5);
+  std::string chosen;
+  for (const auto& row : start)
+    if (row.back() == "1") chosen = row[0];
+  EXPECT_DOUBLE_EQ(speed->planning_fraction(), std::stod(chosen));
+  // Validation starts with the starting policy, the first candidate of model selection.
+  auto val = testing::ReadCsvRows(out.File("val.csv"));
+  EXPECT_EQ(val[1][0], "0");
+  EXPECT_EQ(val[1].back(), "1");
 
   // Without --resume an existing checkpoint is never overwritten.
   EXPECT_THROW(RunTrainLow(Options(out.path(), 6000)), UsageError);

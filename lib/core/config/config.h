@@ -124,7 +124,17 @@ struct PpoConfig {
   double ent_coef = 0, vf_coef = 0, max_grad_norm = 0;
 };
 
-// The micro reward of the velocity controller, per UAV and micro step (docs/model.md §12.2):
+// The micro reward of the velocity controller, per UAV and micro step (docs/model.md §12.2),
+// in cents. Two named profiles:
+//
+// profit (the default): J's own prices. + w_o per delivery, + w_z x the coverage gain of the
+//   sensing it completes, - w_e per joule, and - minute_value per UAV-minute it uses: the
+//   minutes it is away plus the minutes of charging its energy will need (energy / charge rate).
+//   The minute's value is what J loses when a UAV is busy: measured, with minute_value = auto, as
+//   w_o x deliveries / (flight + charging minutes) of the scripted dispatcher at v_max on train
+//   days. A UAV stranded in flight loses the rest of its day: - minute_value x the minutes left.
+//
+// energy-saver: the operator's own prices, above J's for energy (the keys below):
 //   + progress_per_km * ground km flown toward its waypoints
 //   - energy_per_kj * kJ drawn
 //   - (time_per_min + queue_time_per_min * pending orders / fleet) * minutes away from the depot
@@ -137,22 +147,44 @@ struct PpoConfig {
 // so energy is saved only by flying slower, which costs UAV time. The time price therefore
 // grows with the orders waiting at the depot: a UAV flies economically when nobody needs it
 // and fast when orders queue; the deadline term makes it hurry a late order.
+enum class LowRewardProfile { kProfit, kEnergySaver };
+
 struct LowRewardConfig {
+  LowRewardProfile profile = LowRewardProfile::kProfit;
+  std::optional<double> minute_value;  // cents per UAV-minute; empty = auto (measured)
   double progress_per_km = 0, energy_per_kj = 0, time_per_min = 0, queue_time_per_min = 0,
          late_per_min = 0;
   double delivery_bonus = 0, sensing_bonus = 0, landing_bonus = 0;
   double forced_return_penalty = 0, stranded_penalty = 0, deficit_per_kj = 0;
 };
 
+// Where Stage I starts: `best-constant` sets the policy's mean to the constant airspeed fraction
+// (of init_fractions) with the highest J on the validation episodes, so training starts from
+// the simplest competitor and model selection keeps it unless training beats it; `center` is
+// plain PPO from the middle of the action range.
+enum class LowInit { kBestConstant, kCenter };
+
+// When model selection replaces the kept policy with a candidate (docs/methods.md §12):
+// `significant` when its paired 95 % interval against the kept one lies above 0, `mean` when
+// its mean J is higher at all. Selecting on noise favours lucky candidates, which then do
+// worse on the test days.
+enum class SelectRule { kSignificant, kMean };
+
 struct LowTrainConfig {
   int64_t total_steps = 0;  // UAV transitions
   int num_envs = 0;
   uint64_t seed = 0;
-  std::string dispatcher;  // scripted dispatcher producing the legs
-  int eval_every = 0;      // updates between validations
-  int val_days = 0;
+  std::string dispatcher;    // scripted dispatcher producing the legs
+  int eval_every = 0;        // updates between validations
+  int val_days = 0;          // 0 = every val day
+  int val_seeds = 0;         // episode seeds 0..val_seeds-1 on each validation day
   int checkpoint_every = 0;  // updates between checkpoints
   double init_log_std = 0;
+  LowInit init = LowInit::kBestConstant;
+  SelectRule select = SelectRule::kSignificant;
+  std::vector<double> init_fractions;
+  bool plan_at_init = true;  // with best-constant: plan routes at that fraction, not
+                             // low.plan_speed_fraction
 };
 
 // How the learned controller's routes are costed: `fixed` plans every route at
@@ -174,11 +206,20 @@ struct LowConfig {
   PpoConfig ppo;
 };
 
+// Where Stage II starts: `sfg` clones the sensing-first greedy dispatcher's decisions before
+// PPO (behaviour cloning, so training starts from the rule it could imitate and model selection
+// keeps it unless training beats it); `random` is plain PPO from random weights.
+enum class HighInit { kSfg, kRandom };
+
 struct HighTrainConfig {
   int64_t total_steps = 0;  // macro decisions
   int num_envs = 0;
   uint64_t seed = 0;
-  int eval_every = 0, val_days = 0, checkpoint_every = 0;
+  int eval_every = 0, val_days = 0, val_seeds = 0, checkpoint_every = 0;
+  HighInit init = HighInit::kSfg;
+  SelectRule select = SelectRule::kSignificant;
+  int64_t bc_decisions = 0;  // decisions of the cloned dispatcher to learn from
+  int bc_epochs = 0;
 };
 
 // Stage II: the TSRL dispatcher (docs/methods.md §5, §14).

@@ -193,6 +193,40 @@ Field IntArray(const char* key, Get get, double lo, double hi, const char* doc) 
           }};
 }
 
+// A non-empty list of numbers in [lo, hi].
+template <class Get>
+Field RealList(const char* key, Get get, double lo, double hi, const char* doc) {
+  std::string exp =
+      "a non-empty list of numbers in [" + FormatDouble(lo) + ", " + FormatDouble(hi) + "]";
+  return {key, doc,
+          [=](Config& c, const YAML::Node& n) {
+            if (!n.IsSequence() || n.size() == 0) Bad(exp, n);
+            auto& out = get(c);
+            out.clear();
+            for (const auto& v : n) out.push_back(ParseReal(v, lo, hi, false, exp));
+          },
+          [=](const Config& c) {
+            std::vector<std::string> parts;
+            for (double v : get(c)) parts.push_back(FormatDouble(v));
+            return "[" + Join(parts, ", ") + "]";
+          }};
+}
+
+// A number >= 0, or `auto` (stored as an empty optional: the value is measured).
+template <class Get>
+Field AutoOrReal(const char* key, Get get, const char* doc) {
+  std::string exp = "auto or a number >= 0";
+  return {key, doc,
+          [=](Config& c, const YAML::Node& n) {
+            if (n.IsScalar() && ToLower(Trim(n.Scalar())) == "auto") {
+              get(c).reset();
+              return;
+            }
+            get(c) = ParseReal(n, 0, kInf, false, exp);
+          },
+          [=](const Config& c) { return get(c) ? FormatDouble(*get(c)) : std::string("auto"); }};
+}
+
 Field BboxField(const char* key, const char* doc) {
   std::string exp = "[lat_min, lat_max, lng_min, lng_max] in degrees";
   return {key, doc,
@@ -434,6 +468,15 @@ const std::vector<Field>& Schema() {
            Real(TSRL_KEY(low.fixed_speed_fraction), 0.01, 1,
                 "`fixed` controller: constant airspeed / v_max"),
            Int(TSRL_KEY(low.hidden), 8, 4096, "hidden width of the actor and critic MLPs"),
+           Choice<LowRewardProfile>(
+               TSRL_KEY(low.reward.profile),
+               {{"profit", LowRewardProfile::kProfit},
+                {"energy-saver", LowRewardProfile::kEnergySaver}},
+               "profit: J's own prices and the measured value of a UAV-minute; energy-saver: the "
+               "low.reward.* prices below"),
+           AutoOrReal(TSRL_KEY(low.reward.minute_value),
+                      "profit profile: cents per UAV-minute (away, or charging for its energy); "
+                      "auto = measured on train days"),
            Real(TSRL_KEY(low.reward.progress_per_km), 0, kInf,
                 "reward per km flown toward waypoints"),
            Real(TSRL_KEY(low.reward.energy_per_kj), 0, kInf, "cost per kJ drawn"),
@@ -455,9 +498,27 @@ const std::vector<Field>& Schema() {
            Text(TSRL_KEY(low.train.dispatcher), "scripted dispatcher producing the legs"),
            Int(TSRL_KEY(low.train.eval_every), 1, 1e9,
                "updates between validations (model selection)"),
-           Int(TSRL_KEY(low.train.val_days), 1, 1000, "validation days used for model selection"),
+           Int(TSRL_KEY(low.train.val_days), 0, 1000,
+               "validation days used for model selection (0 = all)"),
+           Int(TSRL_KEY(low.train.val_seeds), 1, 1000,
+               "episode seeds per validation day (the same episodes for every candidate)"),
            Int(TSRL_KEY(low.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
            Real(TSRL_KEY(low.train.init_log_std), -10, 5, "initial log std of the Gaussian policy"),
+           Choice<LowInit>(
+               TSRL_KEY(low.train.init),
+               {{"best-constant", LowInit::kBestConstant}, {"center", LowInit::kCenter}},
+               "best-constant: start at the init_fractions value with the best J on "
+               "validation; center: the middle of the action range"),
+           Choice<SelectRule>(
+               TSRL_KEY(low.train.select),
+               {{"significant", SelectRule::kSignificant}, {"mean", SelectRule::kMean}},
+               "model selection keeps a candidate when its paired interval is "
+               "above the kept policy (significant) or its mean is (mean)"),
+           RealList(TSRL_KEY(low.train.init_fractions), 0.01, 1,
+                    "constant airspeed fractions tried for the best-constant start"),
+           Flag(TSRL_KEY(low.train.plan_at_init),
+                "with the best-constant start, plan routes at that fraction instead of "
+                "low.plan_speed_fraction (the start then flies exactly as the constant does)"),
        },
        PpoFieldList(
            "low.ppo", [](auto& c) -> auto& { return c.low.ppo; }),
@@ -472,8 +533,23 @@ const std::vector<Field>& Schema() {
            Seed(TSRL_KEY(high.train.seed), "training seed (--seed)"),
            Int(TSRL_KEY(high.train.eval_every), 1, 1e9,
                "updates between validations (model selection)"),
-           Int(TSRL_KEY(high.train.val_days), 1, 1000, "validation days used for model selection"),
+           Int(TSRL_KEY(high.train.val_days), 0, 1000,
+               "validation days used for model selection (0 = all)"),
+           Int(TSRL_KEY(high.train.val_seeds), 1, 1000,
+               "episode seeds per validation day (the same episodes for every candidate)"),
            Int(TSRL_KEY(high.train.checkpoint_every), 1, 1e9, "updates between checkpoints"),
+           Choice<HighInit>(TSRL_KEY(high.train.init),
+                            {{"sfg", HighInit::kSfg}, {"random", HighInit::kRandom}},
+                            "sfg: clone the sensing-first greedy dispatcher before PPO; random: "
+                            "plain PPO"),
+           Choice<SelectRule>(
+               TSRL_KEY(high.train.select),
+               {{"significant", SelectRule::kSignificant}, {"mean", SelectRule::kMean}},
+               "model selection keeps a candidate when its paired interval is "
+               "above the kept policy (significant) or its mean is (mean)"),
+           Int(TSRL_KEY(high.train.bc_decisions), 1, 1e9,
+               "decisions of the cloned dispatcher to learn from (init = sfg)"),
+           Int(TSRL_KEY(high.train.bc_epochs), 1, 1000, "passes over them"),
        },
        PpoFieldList(
            "high.ppo", [](auto& c) -> auto& { return c.high.ppo; })});

@@ -1,6 +1,11 @@
 #include "core/eval/episode.h"
 
+#include <atomic>
 #include <chrono>
+#include <mutex>
+#include <thread>
+
+#include "core/util/interrupt.h"
 
 namespace tsrl {
 
@@ -40,6 +45,54 @@ EpisodeOutcome EpisodeRunner::Run(const DayScenario& day, EventSink* sink) {
   env_->set_event_sink(nullptr);
   out.metrics = env_->metrics();
   return out;
+}
+
+std::vector<EpisodeKey> EpisodeGrid(const std::vector<Date>& days, int seeds) {
+  std::vector<EpisodeKey> out;
+  for (Date d : days)
+    for (int s = 0; s < seeds; ++s) out.push_back({d, static_cast<uint64_t>(s)});
+  return out;
+}
+
+std::vector<EpisodeMetrics> PlayEpisodes(const ScenarioSource& source, const Config& config,
+                                         const std::vector<EpisodeKey>& episodes,
+                                         const std::function<Components()>& make, int threads) {
+  std::vector<EpisodeMetrics> out(episodes.size());
+  std::atomic<size_t> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto worker = [&] {
+    try {
+      Components c = make();
+      SensingEnv env(config);
+      EpisodeRunner runner(&env, c.dispatcher.get(), c.speed.get());
+      for (size_t k = next++; k < episodes.size(); k = next++) {
+        CheckInterrupt();
+        DayScenario day = source.Make(episodes[k].date, episodes[k].seed);
+        out[k] = runner.Run(day).metrics;
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+      next = episodes.size();
+    }
+  };
+  const int n = std::max(1, std::min<int>(threads, static_cast<int>(episodes.size())));
+  if (n == 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < n; ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+  }
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
+std::vector<double> Profits(const std::vector<EpisodeMetrics>& metrics) {
+  std::vector<double> p;
+  for (const auto& m : metrics) p.push_back(m.profit);
+  return p;
 }
 
 }  // namespace tsrl

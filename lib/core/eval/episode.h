@@ -1,10 +1,13 @@
 #pragma once
 // Runs whole episodes: a dispatcher every K micro steps, a speed controller every micro step.
 
+#include <functional>
+#include <memory>
 #include <vector>
 
 #include "core/policy/policy.h"
 #include "core/sim/env.h"
+#include "core/sim/scenario.h"
 
 namespace tsrl {
 
@@ -28,5 +31,29 @@ class EpisodeRunner {
   SpeedObservation speed_obs_;
   std::vector<double> fractions_, airspeeds_;
 };
+
+// One episode to play: a day and the seed of its sensing tasks and random choices.
+struct EpisodeKey {
+  Date date;
+  uint64_t seed = 0;
+};
+// Every (day, seed) of `days` x `seeds`, days outermost.
+std::vector<EpisodeKey> EpisodeGrid(const std::vector<Date>& days, int seeds);
+
+// The two components one worker plays with.
+struct Components {
+  std::unique_ptr<Dispatcher> dispatcher;
+  std::unique_ptr<SpeedController> speed;
+};
+
+// Plays `episodes` with `config` (its fleet size), on `threads` workers, each with components
+// from `make` (called once per worker), and returns the metrics in the order of `episodes`:
+// the same for any thread count. What validation, model selection and speed tuning compare.
+std::vector<EpisodeMetrics> PlayEpisodes(const ScenarioSource& source, const Config& config,
+                                         const std::vector<EpisodeKey>& episodes,
+                                         const std::function<Components()>& make, int threads);
+
+// The profits of a PlayEpisodes result, for paired comparisons.
+std::vector<double> Profits(const std::vector<EpisodeMetrics>& metrics);
 
 }  // namespace tsrl

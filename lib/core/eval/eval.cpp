@@ -149,6 +149,7 @@ EvalResult RunEval(const EvalOptions& opt) {
     const MethodSpec& spec = FindMethod(name);
     MethodRun m{spec.name, spec.dispatcher, spec.speed, spec.baseline, {}};
     m.context.low_dir = opt.low_dir;
+    m.context.tuned_dir = opt.tuned_dir;
     m.context.sample = opt.sample;
     methods.push_back(m);
   }
@@ -157,6 +158,7 @@ EvalResult RunEval(const EvalOptions& opt) {
     MethodRun m{info.method, info.dispatcher, info.speed, info.baseline, {}};
     m.context.model_dir = opt.model_dir;
     m.context.low_dir = opt.low_dir.empty() ? info.low_dir : opt.low_dir;
+    m.context.tuned_dir = opt.tuned_dir;
     m.context.sample = opt.sample;
     methods.push_back(m);
   }
@@ -178,6 +180,9 @@ EvalResult RunEval(const EvalOptions& opt) {
       throw UsageError("method " + m.name +
                        " flies the learned velocity controller: give --low DIR");
     if (m.speed == "learned") RequireCompleteRun(m.context.low_dir, "--low", opt.allow_incomplete);
+    if (m.speed == "tuned" && m.context.tuned_dir.empty())
+      throw UsageError("method " + m.name +
+                       " flies the tuned constant speed: give --tuned DIR (from tsrl tune-speed)");
   }
   if (!opt.model_dir.empty()) RequireCompleteRun(opt.model_dir, "--model", opt.allow_incomplete);
   ModelStore models;

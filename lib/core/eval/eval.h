@@ -19,6 +19,7 @@ struct EvalOptions {
   std::string model_dir;               // a trained dispatcher; its method comes from model.yaml
   std::vector<std::string> baselines;  // method names (case-insensitive)
   std::string low_dir;                 // velocity controller for methods that use `learned`
+  std::string tuned_dir;               // tune-speed folder for methods that use `tuned`
   // Speed controllers overriding every method's default, each evaluated in turn (empty: the
   // method's own). A method flown with another controller is named "<method>+<speed>".
   std::vector<std::string> speeds;

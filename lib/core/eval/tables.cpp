@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 
+#include "core/eval/paired.h"
 #include "core/util/csv.h"
 #include "core/util/strings.h"
 
@@ -64,17 +65,31 @@ std::vector<SummaryRow> Summarise(const std::vector<ResultRow>& rows) {
     s.days = static_cast<int>(days.size());
     s.seeds = static_cast<int>(seeds.size());
   }
-  // Δ against the best baseline of the same city and fleet size.
-  for (auto& s : out) {
-    const SummaryRow* best = nullptr;
-    for (const auto& o : out)
-      if (o.baseline && o.city == s.city && o.uavs == s.uavs &&
-          (!best || o.profit_mean > best->profit_mean))
-        best = &o;
-    if (best && best != &s && best->profit_mean != 0) {
-      s.has_delta = true;
-      s.delta_vs_best_baseline = s.profit_mean / best->profit_mean - 1;
+  // Δ against the best baseline of the same city and fleet size, paired episode by episode.
+  for (size_t g = 0; g < out.size(); ++g) {
+    SummaryRow& s = out[g];
+    size_t best = out.size();
+    for (size_t o = 0; o < out.size(); ++o)
+      if (out[o].baseline && out[o].city == s.city && out[o].uavs == s.uavs &&
+          (best == out.size() || out[o].profit_mean > out[best].profit_mean))
+        best = o;
+    if (best == out.size() || best == g) continue;
+    std::map<std::pair<std::string, uint64_t>, double> reference;
+    for (const ResultRow* r : groups[best]) reference[{r->date, r->seed}] = r->profit;
+    std::vector<double> a, b;
+    for (const ResultRow* r : groups[g]) {
+      auto it = reference.find({r->date, r->seed});
+      if (it == reference.end()) continue;
+      a.push_back(it->second);
+      b.push_back(r->profit);
     }
+    PairedDelta d = ComparePaired(a, b);
+    if (d.n == 0 || d.mean_a == 0) continue;
+    s.has_delta = true;
+    s.delta_vs_best_baseline = d.relative();
+    s.delta_ci_low = d.relative_low();
+    s.delta_ci_high = d.relative_high();
+    s.delta_significant = d.significant();
   }
   return out;
 }
@@ -129,17 +144,19 @@ std::string ResultsCsv(const std::vector<ResultRow>& rows) {
 }
 
 std::string SummaryCsv(const std::vector<SummaryRow>& rows) {
-  std::string out =
-      CsvHeader({"city", "synthetic", "method", "uavs", "profit_mean", "profit_std",
-                 "delta_vs_best_baseline", "decision_ms", "profit_over_ub", "days", "seeds"});
+  std::string out = CsvHeader({"city", "synthetic", "method", "uavs", "profit_mean", "profit_std",
+                               "delta_vs_best_baseline", "delta_ci_low", "delta_ci_high",
+                               "decision_ms", "profit_over_ub", "days", "seeds"});
   for (const auto& s : rows) {
     CsvLine line;
     line.Add(s.city).Add(s.synthetic ? "true" : "false").Add(s.method).Add(s.uavs);
     line.AddFixed(s.profit_mean, 4).AddFixed(s.profit_std, 4);
     if (s.has_delta)
-      line.AddFixed(s.delta_vs_best_baseline, 6);
+      line.AddFixed(s.delta_vs_best_baseline, 6)
+          .AddFixed(s.delta_ci_low, 6)
+          .AddFixed(s.delta_ci_high, 6);
     else
-      line.Add("");
+      line.Add("").Add("").Add("");
     line.AddFixed(s.decision_ms, 5).AddFixed(s.profit_over_ub, 6).Add(s.days).Add(s.seeds);
     out += line.Finish();
   }
@@ -165,7 +182,8 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
     std::sort(fleets.begin(), fleets.end());
     char buf[256];
     out += city + (synthetic ? " (synthetic)" : "") +
-           ": profit (x10^4 cents/day, mean +- std), Δ vs best baseline, T = decision ms\n";
+           ": profit (x10^4 cents/day, mean +- std), Δ vs best baseline (paired over the same "
+           "days and seeds; * = its 95 % interval excludes 0), T = decision ms\n";
     std::snprintf(buf, sizeof buf, "  %-14s", "method");
     out += buf;
     for (int n : fleets) {
@@ -186,6 +204,7 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
           std::string delta =
               s->has_delta ? FormatFixed(100 * s->delta_vs_best_baseline, 1) + "%" : "-";
           if (s->has_delta && s->delta_vs_best_baseline > 0) delta = "+" + delta;
+          if (s->delta_significant) delta += "*";
           std::snprintf(buf, sizeof buf, " | %5.2f +- %4.2f %7s %6.3f", s->profit_mean / 1e4,
                         s->profit_std / 1e4, delta.c_str(), s->decision_ms);
         }

@@ -32,13 +32,17 @@ struct SummaryRow {
   int uavs = 0;
   double profit_mean = 0, profit_std = 0;
   bool has_delta = false;  // false for the best baseline itself and when there is no baseline
-  double delta_vs_best_baseline = 0;
+  // Paired over the (day, seed) episodes both played, as fractions of the best baseline's mean.
+  double delta_vs_best_baseline = 0, delta_ci_low = 0, delta_ci_high = 0;
+  bool delta_significant = false;  // the 95 % interval excludes 0
   double decision_ms = 0, profit_over_ub = 0;
   int days = 0, seeds = 0;
 };
 
 // Groups results by (city, method, uavs) in first-appearance order. profit_std is the
-// population standard deviation over days x seeds; Δ = mean / best baseline mean - 1.
+// population standard deviation over days x seeds; Δ is the paired mean difference to the best
+// baseline (highest mean) over the episodes both played, with its 95 % interval, as fractions of
+// that baseline's mean.
 std::vector<SummaryRow> Summarise(const std::vector<ResultRow>& rows);
 
 std::string ResultsCsv(const std::vector<ResultRow>& rows);

@@ -4,6 +4,7 @@
 
 #include "core/policy/learned_speed.h"
 #include "core/policy/model_store.h"
+#include "core/policy/tuned_speed.h"
 #include "core/util/error.h"
 #include "core/util/rng.h"
 
@@ -87,6 +88,12 @@ void RegisterHeuristics(std::map<std::string, DispatcherFactory>* dispatchers,
       throw UsageError("the learned speed controller needs a train-low folder (--low DIR)");
     return std::make_unique<LearnedSpeedController>(c.models ? c.models->Low(c.low_dir)
                                                              : LowModel::Load(c.low_dir));
+  };
+  (*speeds)["tuned"] = [](const ComponentContext& c) -> std::unique_ptr<SpeedController> {
+    if (c.tuned_dir.empty())
+      throw UsageError("the tuned speed controller needs a tune-speed folder (--tuned DIR)");
+    return std::make_unique<ConstantSpeedController>(
+        TunedFractionFor(ReadTunedSpeeds(c.tuned_dir), c.config->uav.count, c.tuned_dir));
   };
   methods->push_back({"Random", "random", "max", true, "uniform over valid (UAV, task) pairs", {}});
   methods->push_back({"SFG", "sfg", "max", true, "sensing-first greedy: least added distance", {}});

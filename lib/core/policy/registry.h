@@ -20,6 +20,7 @@ struct ComponentContext {
   const Config* config = nullptr;
   std::string model_dir;  // a trained dispatcher (eval --model)
   std::string low_dir;    // a trained velocity controller (eval --low)
+  std::string tuned_dir;  // tuned constant speeds (eval --tuned, from tsrl tune-speed)
   bool sample = false;    // learned dispatchers sample instead of taking the argmax
   // Where trained models come from when several components share them (eval); null = read
   // the folder.

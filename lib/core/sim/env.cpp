@@ -364,6 +364,7 @@ void SensingEnv::MicroStep(std::span<const double> airspeed_mpm) {
     double a = airspeed_mpm[i];
     if (!(a >= 0)) a = 0;  // also NaN
     Fly(i, std::min(a, v_max_), t0);
+    metrics_.flight_min += u.step.flight_min;
   }
   ExpireClosedTasks(t1);
   FlagTimeouts(t1);
@@ -523,7 +524,9 @@ void SensingEnv::CompleteSensing(int i, int task, double t) {
   tasks_[task].state = TaskState::kDone;
   ++metrics_.sensing_done;
   ++u.step.sensed;
+  const double phi_before = coverage_.Phi();
   coverage_.Add(coverage_.Cell(day_->tasks[task].lnglat, t - start_));
+  u.step.coverage_gain += coverage_.Phi() - phi_before;
   Emit(EventType::kSensingDone, t, i, -1, task, day_->tasks[task].pos);
   u.route.erase(u.route.begin());
   RefreshFlightStatus(i);

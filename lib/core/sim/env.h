@@ -77,7 +77,8 @@ struct EpisodeMetrics {
   // airspeed): they land where they are and stay out for the rest of the day.
   int uavs_stranded = 0;
   double energy_j = 0;
-  double charged_j = 0;  // energy put back into batteries at the depot
+  double charged_j = 0;   // energy put back into batteries at the depot
+  double flight_min = 0;  // UAV-minutes away from the depot (flying, hovering, held by wind)
   double phi = 0;
   double sensing_profit = 0, delivery_profit = 0, energy_cost = 0, profit = 0;
   double upper_bound = 0;

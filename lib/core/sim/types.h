@@ -51,7 +51,8 @@ struct UavStepStats {
   double groundspeed_mpm = 0;  // of the last leg flown
   double flight_min = 0;       // minutes away from the depot (flying or hovering)
   double energy_j = 0;
-  double distance_m = 0;  // ground distance flown
+  double distance_m = 0;     // ground distance flown
+  double coverage_gain = 0;  // increase of phi from the sensing it completed
   int delivered = 0, delivered_late = 0, sensed = 0, expired = 0;
   bool forced_return = false;
 };

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 
+#include "core/eval/paired.h"
 #include "core/eval/tables.h"
 #include "core/sim/coverage.h"
 #include "core/util/error.h"
@@ -75,15 +76,15 @@ TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCo
     for (size_t c = 0; c < 19; ++c)
       EXPECT_EQ(rows_a[r][c], rows_b[r][c]) << "row " << r << " col " << c;
   auto summary = testing::ReadCsvRows(a.File("summary.csv"));
-  EXPECT_EQ(summary[0],
-            (std::vector<std::string>{"city", "synthetic", "method", "uavs", "profit_mean",
-                                      "profit_std", "delta_vs_best_baseline", "decision_ms",
-                                      "profit_over_ub", "days", "seeds"}));
+  EXPECT_EQ(summary[0], (std::vector<std::string>{
+                            "city", "synthetic", "method", "uavs", "profit_mean", "profit_std",
+                            "delta_vs_best_baseline", "delta_ci_low", "delta_ci_high",
+                            "decision_ms", "profit_over_ub", "days", "seeds"}));
   EXPECT_EQ(summary.size(), 1u + 3 * 2);
   EXPECT_EQ(summary[1][0], "hangzhou");
   EXPECT_EQ(summary[1][1], "true");
-  EXPECT_EQ(summary[1][9], "2");
-  EXPECT_EQ(summary[1][10], "2");
+  EXPECT_EQ(summary[1][11], "2");
+  EXPECT_EQ(summary[1][12], "2");
   EXPECT_THAT(one.table, HasSubstr("uavs=10"));
   EXPECT_THAT(testing::ReadText(a.File("manifest.yaml")), HasSubstr("status: complete"));
 }
@@ -164,10 +165,52 @@ TEST(Summarise, DeltaIsAgainstTheBestBaselineAndStdIsOverDaysAndSeeds) {
   EXPECT_TRUE(s[1].has_delta);
   EXPECT_DOUBLE_EQ(s[1].delta_vs_best_baseline, -0.5);
   EXPECT_DOUBLE_EQ(s[2].delta_vs_best_baseline, 0.25);
+  // T - A per day: +150, -50; mean 50, sd 141.42, se 100, t(1) = 12.706: 50 +- 1270.6 cents,
+  // relative to A's 200: [-6.103, +6.603]. Two wildly different days prove nothing.
+  EXPECT_NEAR(s[2].delta_ci_low, -6.103, 1e-3);
+  EXPECT_NEAR(s[2].delta_ci_high, 6.603, 1e-3);
+  EXPECT_FALSE(s[2].delta_significant);
   EXPECT_DOUBLE_EQ(s[2].profit_over_ub, 0.5);
   EXPECT_EQ(s[2].decision_ms, 2);
   EXPECT_EQ(s[2].days, 2);
-  EXPECT_THAT(SummaryCsv(s), HasSubstr("c,false,A,20,200.0000,100.0000,,2.00000,0.500000,2,1"));
+  EXPECT_THAT(SummaryCsv(s), HasSubstr("c,false,A,20,200.0000,100.0000,,,,2.00000,0.500000,2,1"));
+  EXPECT_THAT(SummaryCsv(s),
+              HasSubstr("c,false,T,20,250.0000,0.0000,0.250000,-6.103000,6.603000,"));
+}
+
+TEST(Summarise, DeltaPairsEpisodesByDayAndSeedAndMarksSignificance) {
+  auto row = [](std::string method, bool baseline, double profit, std::string date, uint64_t seed) {
+    ResultRow r;
+    r.city = "c";
+    r.method = method;
+    r.baseline = baseline;
+    r.uavs = 20;
+    r.date = date;
+    r.seed = seed;
+    r.profit = profit;
+    return r;
+  };
+  // The rows come in another order for each method: pairing is by (date, seed), not position.
+  std::vector<ResultRow> rows = {row("A", true, 10, "d1", 0),  row("A", true, 20, "d1", 1),
+                                 row("A", true, 30, "d2", 0),  row("A", true, 40, "d2", 1),
+                                 row("T", false, 44, "d2", 1), row("T", false, 33, "d2", 0),
+                                 row("T", false, 21, "d1", 1), row("T", false, 12, "d1", 0)};
+  auto s = Summarise(rows);
+  ASSERT_EQ(s.size(), 2u);
+  // Differences 2, 1, 3, 4: mean 2.5 of A's 25 = +10 %; sd 1.291, se 0.6455, t(3) = 3.182.
+  EXPECT_DOUBLE_EQ(s[1].delta_vs_best_baseline, 0.1);
+  EXPECT_NEAR(s[1].delta_ci_low, (2.5 - 3.182 * 0.645497) / 25, 1e-6);
+  EXPECT_NEAR(s[1].delta_ci_high, (2.5 + 3.182 * 0.645497) / 25, 1e-6);
+  EXPECT_TRUE(s[1].delta_significant);
+  EXPECT_THAT(FormatSummaryTable(s), HasSubstr("+10.0%*"));
+}
+
+TEST(PairedDelta, StudentsTGoesToTheNormalQuantile) {
+  EXPECT_DOUBLE_EQ(StudentT975(1), 12.706);
+  EXPECT_DOUBLE_EQ(StudentT975(29), 2.045);
+  EXPECT_NEAR(StudentT975(60), 2.000, 1e-3);
+  EXPECT_NEAR(StudentT975(120), 1.980, 1e-3);
+  EXPECT_NEAR(StudentT975(100000), 1.960, 1e-3);
 }
 
 TEST(Percentile, InterpolatesLikeNumpy) {

@@ -1,0 +1,22 @@
+#pragma once
+// The `tuned` speed controller (docs/methods.md §10): a constant airspeed fraction per fleet
+// size, the one with the highest J on the validation episodes, as `tsrl tune-speed` chose it
+// and wrote it to DIR/tuned.yaml. It flies and plans at that fraction, like `fixed`.
+
+#include <map>
+#include <string>
+
+namespace tsrl {
+
+struct TunedSpeeds {
+  std::string dispatcher;          // the dispatcher it was tuned under
+  std::map<int, double> fraction;  // fleet size -> airspeed / v_max
+};
+
+// Reads DIR/tuned.yaml; throws UsageError naming the file when it is missing or malformed.
+TunedSpeeds ReadTunedSpeeds(const std::string& dir);
+void WriteTunedSpeeds(const std::string& path, const TunedSpeeds& tuned, const std::string& extra);
+// The fraction for `uavs`; throws UsageError naming the folder and the command that adds it.
+double TunedFractionFor(const TunedSpeeds& tuned, int uavs, const std::string& dir);
+
+}  // namespace tsrl
