@@ -17,6 +17,10 @@ packages=(
   libgtest-dev libgmock-dev  # tests
   libbenchmark-dev      # make bench
   libspdlog-dev         # diagnostics (levels, the run folder's log.txt)
+  python3-matplotlib    # experiments/plots (make figures)
+  slurm-wlm             # the sweep's Slurm integration test starts a throwaway local cluster
+  libjs-leaflet         # the map of `tsrl replay` (copied into each replay site)
+  chromium              # the replay page's headless browser test
 )
 
 missing=()

@@ -28,6 +28,7 @@ constexpr AddFn kCommands[] = {
 #ifdef TSRL_WITH_TORCH
     tsrl::cli::AddTrainLow,   tsrl::cli::AddTrainHigh,
 #endif
+    tsrl::cli::AddSweep,      tsrl::cli::AddAblate,
     tsrl::cli::AddConfig,     tsrl::cli::AddFeatures,
 };
 

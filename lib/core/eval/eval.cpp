@@ -148,6 +148,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   for (const auto& name : opt.baselines) {
     const MethodSpec& spec = FindMethod(name);
     MethodRun m{spec.name, spec.dispatcher, spec.speed, spec.baseline, {}};
+    m.context.model_dir = opt.model_dir;  // w/o VS flies the --model's dispatcher
     m.context.low_dir = opt.low_dir;
     m.context.tuned_dir = opt.tuned_dir;
     m.context.sample = opt.sample;
@@ -186,7 +187,14 @@ EvalResult RunEval(const EvalOptions& opt) {
   }
   if (!opt.model_dir.empty()) RequireCompleteRun(opt.model_dir, "--model", opt.allow_incomplete);
   ModelStore models;
-  for (auto& m : methods) m.context.models = &models;
+  for (auto& m : methods) {
+    m.context.models = &models;
+    try {  // a method that cannot be built fails now, not after the others' episodes
+      (void)MakeDispatcher(m.dispatcher, m.context);
+    } catch (const UsageError& e) {
+      throw UsageError("method " + m.name + ": " + e.what());
+    }
+  }
 
   ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
   std::vector<Date> days = source.Days(opt.split, opt.days);

@@ -109,5 +109,23 @@ TEST(CliEval, EvaluatesTwoDaysAndPrintsTheTable) {
   EXPECT_EQ(no_weather.exit_code, 2);
 }
 
+TEST(CliEval, AblationWithoutVelocitySelectionFliesTheModelsDispatcherAtMaxSpeed) {
+  testing::TempDir city, low, model, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  testing::WriteRandomModels(low.path(), model.path(), "tsrl", 7);
+  // Without a model the method cannot be built: said before any episode runs.
+  auto missing = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,wo-vs",
+                                   "--uavs", "3", "--out", out.path()});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, HasSubstr("method w/o VS: a learned dispatcher needs a train-high"));
+  auto r =
+      testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "wo-vs", "--model",
+                        model.path(), "--low", low.path(), "--uavs", "3", "--out", out.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string summary = testing::ReadText(out.File("summary.csv"));
+  EXPECT_THAT(summary, HasSubstr(",w/o VS,3,"));
+  EXPECT_THAT(summary, HasSubstr(",TSRL,3,"));
+}
+
 }  // namespace
 }  // namespace tsrl

@@ -1,0 +1,77 @@
+// tsrl ablate: TSRL, w/o SD, w/o SR and w/o VS on the same test episodes -> ablation.csv and
+// runtime.csv (the paper's ablation figure and Table 3), as a sweep over the variants.
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "commands.h"
+#include "core/data/city.h"
+#include "core/sweep/ablation.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "sweep_driver.h"
+
+namespace tsrl::cli {
+
+namespace {
+
+std::string Absolute(const std::string& path) {
+  return path.empty() ? path : std::filesystem::absolute(path).lexically_normal().string();
+}
+
+}  // namespace
+
+void AddAblate(CLI::App& root, RunFn* run) {
+  struct State {
+    CommonOptions common;
+    AblationSetup setup;
+    SweepDriveFlags flags;
+  };
+  auto s = std::make_shared<State>();
+  auto* app = root.add_subcommand(
+      "ablate", "TSRL and its ablations on the same episodes -> ablation.csv, runtime.csv");
+  AblationSetup& a = s->setup;
+  app->add_option("--data", a.data, "city folder")->required();
+  app->add_option("--low", a.low, "the velocity controller every variant flies (train-low)")
+      ->required();
+  app->add_option("--model", a.model, "reuse this trained TSRL dispatcher instead of training one");
+  app->add_option("--uavs", a.uavs, "fleet sizes (default 20,25,30)");
+  app->add_option("--seeds", a.seeds, "episode seeds (default 0,1,2)");
+  app->add_option("--split", a.split, "days to evaluate: test (default), val or train");
+  AddSweepDriveFlags(app, &s->flags);
+  AddCommonOptions(app, &s->common, "study folder");
+  app->get_option("--out")->required();
+  app->callback([run, s] {
+    *run = [s] {
+      StartCommand("ablate", s->common);
+      AblationSetup setup = s->setup;
+      IntListAs(setup.uavs, "--uavs", "uav.count");
+      IntListAs(setup.seeds, "--seeds", "data.seed");
+      ParseSplit(setup.split);
+      setup.data = Absolute(setup.data);
+      setup.low = Absolute(setup.low);
+      setup.model = Absolute(setup.model);
+      setup.out_dir = Absolute(s->common.out);
+      if (!FileExists(JoinPath(setup.data, "meta.yaml")))
+        throw UsageError("--data " + setup.data + ": not a city folder (no meta.yaml)");
+      if (!FileExists(JoinPath(setup.low, "low.yaml")))
+        throw UsageError("--low " + setup.low + ": not a train-low folder (no low.yaml)");
+      for (const auto& c : s->common.configs)
+        setup.configs.push_back(FileExists(c) ? Absolute(c) : c);
+      setup.sets = s->common.sets;
+      const std::string spec = WriteAblationSpec(setup);
+      CommonOptions common = s->common;
+      common.configs.clear();  // they are in the study's spec
+      common.sets.clear();
+      const SweepOptions o = MakeSweepOptions(LoadSweepSpec(spec), common, "ablate");
+      DriveSweep(s->flags, o, [&o] {
+        AblationTables t = WriteAblationTables(o);
+        std::printf("%s-> %s, %s\n", t.table.c_str(), t.ablation_csv.c_str(),
+                    t.runtime_csv.c_str());
+      });
+    };
+  });
+}
+
+}  // namespace tsrl::cli

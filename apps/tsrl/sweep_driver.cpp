@@ -1,0 +1,108 @@
+#include "sweep_driver.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include "core/util/error.h"
+#include "core/util/log.h"
+#include "core/util/strings.h"
+#include "core/util/subprocess.h"
+
+namespace tsrl::cli {
+
+namespace {
+
+int DefaultJobs(int threads) {
+  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  return std::max(1, cores / std::max(1, threads));
+}
+
+std::string CellList(const std::vector<size_t>& cells) {
+  std::vector<std::string> names;
+  for (size_t i : cells) names.push_back(CellName(i));
+  return Join(names, ", ");
+}
+
+void Collect(const SweepOptions& o, const std::function<void()>& tables) {
+  CollectResult r = CollectSweep(o);
+  std::printf("%s", r.table.c_str());
+  std::printf("%zu rows from %zu of %zu cells -> %s\n", r.rows,
+              o.spec.points.size() - r.missing.size(), o.spec.points.size(), r.csv_path.c_str());
+  if (!r.missing.empty())
+    log::Warn("{} cell(s) not complete, left out of sweep.csv: {}", r.missing.size(),
+              CellList(r.missing));
+  if (tables && r.missing.empty()) tables();
+}
+
+void RunLocally(const SweepDriveFlags& flags, const SweepOptions& o,
+                const std::function<void()>& tables) {
+  const int jobs = flags.jobs > 0 ? flags.jobs : DefaultJobs(o.threads);
+  SweepRunResult r = RunSweepLocally(o, jobs);
+  log::Info("{} cell(s) run, {} already complete, {} failed, in {:.0f} s", r.ran, r.skipped,
+            r.failed.size(), r.seconds);
+  Collect(o, tables);
+  if (!r.failed.empty())
+    throw RuntimeError(std::to_string(r.failed.size()) + " cell(s) failed: " + CellList(r.failed) +
+                       " (each cell's cell.log says why; rerun to retry them)");
+}
+
+void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
+  if (flags.emit != "slurm")
+    throw UsageError("--emit: only 'slurm' is supported, not '" + flags.emit + "'");
+  const std::string path = EmitSlurm(o, flags.slurm);
+  std::printf("wrote %s\n", path.c_str());
+  if (!flags.submit) {
+    std::printf("submit with: sbatch %s\n", path.c_str());
+    return;
+  }
+  const std::string job = SubmitSlurm(path);
+  std::printf("submitted job %s; when it is done, collect with --collect\n", job.c_str());
+}
+
+}  // namespace
+
+void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
+  app->add_option("--jobs", f->jobs, "cells run at once (default: cores / --threads)")
+      ->check(CLI::Range(1, 1024));
+  app->add_option("--cell", f->cell, "run only this cell (what an array task calls)")
+      ->check(CLI::NonNegativeNumber);
+  app->add_flag("--collect", f->collect, "(re)build the tables from the finished cells");
+  app->add_option("--emit", f->emit, "write a job script instead of running: slurm");
+  app->add_flag("--submit", f->submit, "with --emit slurm: submit it with sbatch");
+  app->add_option("--partition", f->slurm.partition, "Slurm partition");
+  app->add_option("--time", f->slurm.time, "Slurm time limit per cell, e.g. 02:00:00");
+  app->add_option("--mem", f->slurm.mem, "Slurm memory per cell, e.g. 4G");
+  app->add_option("--max-parallel", f->slurm.max_parallel, "Slurm: array tasks at once (%M)")
+      ->check(CLI::Range(1, 100000));
+  app->add_option("--sbatch-arg", f->slurm.extra, "a further #SBATCH line, e.g. --account=lab");
+}
+
+SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
+                              const std::string& command) {
+  SweepOptions o;
+  o.spec = std::move(spec);
+  o.out_dir = std::filesystem::absolute(common.out).lexically_normal().string();
+  o.tsrl = SelfExecutable();
+  o.threads = common.threads;
+  o.run = MakeRunInfo(command, common);
+  return o;
+}
+
+void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& o,
+                const std::function<void()>& tables) {
+  if (int(flags.cell >= 0) + int(flags.collect) + int(!flags.emit.empty()) > 1)
+    throw UsageError("give at most one of --cell, --collect and --emit");
+  if (flags.submit && flags.emit.empty()) throw UsageError("--submit needs --emit slurm");
+  if (flags.cell >= 0)
+    RunCell(o, size_t(flags.cell));
+  else if (flags.collect)
+    Collect(o, tables);
+  else if (!flags.emit.empty())
+    Emit(flags, o);
+  else
+    RunLocally(flags, o, tables);
+}
+
+}  // namespace tsrl::cli

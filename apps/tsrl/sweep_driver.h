@@ -1,0 +1,33 @@
+#pragma once
+// What `tsrl sweep` and `tsrl ablate` share: the execution flags (--jobs, --cell, --collect,
+// --emit slurm, --submit and the Slurm resources) and running a loaded sweep by them.
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+
+#include "cli_common.h"
+#include "core/sweep/sweep_run.h"
+
+namespace tsrl::cli {
+
+struct SweepDriveFlags {
+  int jobs = 0;
+  int64_t cell = -1;
+  bool collect = false, submit = false;
+  std::string emit;
+  SlurmOptions slurm;
+};
+
+void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* flags);
+
+// Fills the parts of SweepOptions every sweep command shares (the executable, --out, --threads).
+SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
+                              const std::string& command);
+
+// Runs the sweep as the flags say. `tables` runs after every collection (a local run's end or
+// --collect), to write the command's own tables from sweep's cells.
+void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& options,
+                const std::function<void()>& tables = {});
+
+}  // namespace tsrl::cli

@@ -1,0 +1,136 @@
+// tsrl sweep end to end on a tiny city with an evaluation-only spec (no training, so it runs in
+// seconds): cells as separate processes, sweep.csv, resuming a killed or failed sweep, the
+// Slurm script, and the errors a user gets.
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/util/atomic_file.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+class CliSweep : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    testing::MakeSyntheticCity(
+        city_.path(), 6, "hangzhou",
+        {"uav.count=3", "sensing.count=4", "episode.end=10:00", "data.orders_per_day=60"});
+    spec_ = dir_.File("spec.yaml");
+    testing::WriteText(spec_, "data: " + city_.path() +
+                                  "\nstages:\n  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                                  "seeds: [0, 1]\ngrid:\n  sensing.count: [2, 4]\n"
+                                  "  sim.K: [3, 5]\n");
+    out_ = dir_.File("sweep");
+  }
+
+  testing::TempDir city_, dir_;
+  std::string spec_, out_;
+};
+
+// The summary.csv row of a cell's method, as the sweep copies it.
+std::vector<std::string> SummaryRow(const std::string& path) {
+  auto rows = testing::ReadCsvRows(path);
+  EXPECT_EQ(rows.size(), 2u) << path;
+  return rows.size() > 1 ? rows[1] : std::vector<std::string>{};
+}
+
+TEST_F(CliSweep, RunsEveryCellAndCollectsTheirSummaries) {
+  auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--jobs", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("4 cells: 0 complete, 4 to run, 2 at a time"));
+  EXPECT_THAT(r.err, HasSubstr("cell-0003 done"));
+  auto rows = testing::ReadCsvRows(out_ + "/sweep.csv");
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0][0], "cell");
+  EXPECT_EQ(rows[0][1], "sensing.count");
+  EXPECT_EQ(rows[0][2], "sim.K");
+  EXPECT_EQ(rows[0][5], "uavs");
+  EXPECT_EQ(rows[0][6], "profit_mean");
+  EXPECT_EQ(rows[3][0], "cell-0002");
+  EXPECT_EQ(rows[3][1], "4");
+  EXPECT_EQ(rows[3][2], "3");
+  // Each row is its cell's own evaluation, and the cell ran with its point's values: the same
+  // numbers as a plain `tsrl eval` with those --sets.
+  const std::vector<std::string> cell2 = SummaryRow(out_ + "/cell-0002/eval/summary.csv");
+  EXPECT_EQ(rows[3][6], cell2[4]);
+  testing::TempDir plain;
+  auto e = testing::RunTsrl({"eval", "--data", city_.path(), "--baseline", "SFG", "--uavs", "3",
+                             "--split", "val", "--seeds", "0,1", "--set", "sensing.count=4",
+                             "--set", "sim.K=3", "--out", plain.path()});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(SummaryRow(plain.File("summary.csv"))[4], rows[3][6]);
+  EXPECT_NE(rows[1][6], rows[3][6]);  // the grid changes the results
+  EXPECT_THAT(testing::ReadText(out_ + "/cell-0002/point.yaml"), HasSubstr("sensing.count: 4"));
+  EXPECT_THAT(testing::ReadText(out_ + "/cell-0002/manifest.yaml"), HasSubstr("status: complete"));
+  EXPECT_THAT(testing::ReadText(out_ + "/cell-0002/cell.log"), HasSubstr("eval"));
+
+  // A rerun finds every cell complete and rebuilds the same table.
+  const std::string before = testing::ReadText(out_ + "/sweep.csv");
+  auto again = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_THAT(again.err, HasSubstr("4 cells: 4 complete, 0 to run"));
+  EXPECT_EQ(testing::ReadText(out_ + "/sweep.csv"), before);
+  auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
+  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_THAT(collect.out, HasSubstr("4 rows from 4 of 4 cells"));
+
+  // Another spec into the same folder is refused; so is a cell the sweep does not have.
+  testing::WriteText(dir_.File("other.yaml"),
+                     "data: " + city_.path() + "\nstages:\n  eval: {baseline: DFG}\n");
+  auto other = testing::RunTsrl({"sweep", "--spec", dir_.File("other.yaml"), "--out", out_});
+  EXPECT_EQ(other.exit_code, 2);
+  EXPECT_THAT(other.err, HasSubstr("holds a sweep of another spec"));
+  auto cell = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", "9"});
+  EXPECT_EQ(cell.exit_code, 2);
+  EXPECT_THAT(cell.err, HasSubstr("the sweep has 4 cells (0-3)"));
+}
+
+TEST_F(CliSweep, AFailingCellDoesNotStopTheOthersAndARerunRetriesIt) {
+  auto r = testing::RunTsrlWithEnv({"TSRL_FAULT_INJECT=write-fail:cell-0001"},
+                                   {"sweep", "--spec", spec_, "--out", out_, "--jobs", "2"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.err, HasSubstr("cell-0001 failed"));
+  EXPECT_THAT(r.err, HasSubstr("1 cell(s) failed: cell-0001"));
+  EXPECT_EQ(testing::ReadCsvRows(out_ + "/sweep.csv").size(), 4u);  // the three that finished
+  auto retry = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_});
+  ASSERT_EQ(retry.exit_code, 0) << retry.err;
+  EXPECT_THAT(retry.err, HasSubstr("4 cells: 3 complete, 1 to run"));
+  EXPECT_EQ(testing::ReadCsvRows(out_ + "/sweep.csv").size(), 5u);
+}
+
+TEST_F(CliSweep, EmitsOneSlurmArrayTaskPerUnfinishedCell) {
+  auto cell = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", "2"});
+  ASSERT_EQ(cell.exit_code, 0) << cell.err;
+  auto emit =
+      testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--emit", "slurm", "--partition",
+                        "short", "--time", "01:00:00", "--max-parallel", "2"});
+  ASSERT_EQ(emit.exit_code, 0) << emit.err;
+  const std::string script = testing::ReadText(out_ + "/sweep.sbatch");
+  EXPECT_THAT(script, HasSubstr("#SBATCH --array=0,1,3%2\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --cpus-per-task=1\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --partition=short\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --time=01:00:00\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --output=" + out_ + "/cell-%4a/slurm-%A_%a.log\n"));
+  EXPECT_THAT(script, HasSubstr("sweep --spec " + spec_));
+  EXPECT_THAT(script, HasSubstr("--cell \"$SLURM_ARRAY_TASK_ID\""));
+  EXPECT_TRUE(FileExists(out_ + "/cell-0003"));  // Slurm writes the task's log there
+  auto bad = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--emit", "pbs"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("only 'slurm'"));
+  auto both =
+      testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect", "--cell", "1"});
+  EXPECT_EQ(both.exit_code, 2);
+  auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
+  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_THAT(collect.out, HasSubstr("from 1 of 4 cells"));
+  EXPECT_THAT(collect.err, HasSubstr("3 cell(s) not complete"));
+  EXPECT_THAT(collect.err, Not(HasSubstr("cell-0002,")));
+}
+
+}  // namespace
+}  // namespace tsrl

@@ -1,0 +1,163 @@
+// A sweep with training stages, run locally with --jobs and as a Slurm array on a throwaway
+// local cluster: both give the same sweep.csv (docs/running.md §8.4).
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+
+#include "core/util/atomic_file.h"
+#include "support/slurm_cluster.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+// sweep.csv without the decision times, which are measured, not computed.
+std::vector<std::vector<std::string>> TableWithoutTimes(const std::string& path) {
+  auto rows = testing::ReadCsvRows(path);
+  if (rows.empty()) return rows;
+  size_t column = 0;
+  while (column < rows[0].size() && rows[0][column] != "decision_ms") ++column;
+  for (auto& row : rows)
+    if (column < row.size()) row.erase(row.begin() + long(column));
+  return rows;
+}
+
+size_t CountSharedStage(const std::string& out, const std::string& stage) {
+  size_t n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out + "/shared"))
+    if (entry.is_directory() && entry.path().filename().string().rfind(stage, 0) == 0) ++n;
+  return n;
+}
+
+class SweepWithTraining : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    testing::MakeSyntheticCity(
+        city_.path(), 8, "shanghai",
+        {"uav.count=3", "sensing.count=4", "episode.end=10:00", "data.orders_per_day=60"});
+    spec_ = dir_.File("spec.yaml");
+    testing::WriteText(
+        spec_, "data: " + city_.path() +
+                   "\nstages:\n  train-low: {}\n  train-high: {}\n"
+                   "  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                   "set: [low.train.total_steps=1500, low.hidden=32, high.train.total_steps=400,"
+                   " high.train.bc_decisions=300, high.train.bc_epochs=2]\n"
+                   "grid:\n  reward.lambda_shape: [1.0e-4, 2.0e-4]\n  high.train.seed: [1, 2]\n");
+  }
+
+  testing::TempDir city_, dir_;
+  std::string spec_;
+};
+
+TEST_F(SweepWithTraining, SlurmArrayGivesTheSameTableAsTheLocalRun) {
+  const std::string local = dir_.File("local");
+  auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", local, "--jobs", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // Every grid key is a Stage II key, so the four cells share one Stage I controller.
+  EXPECT_EQ(CountSharedStage(local, "train-low"), 1u);
+  ASSERT_EQ(testing::ReadCsvRows(local + "/sweep.csv").size(), 9u);  // 4 cells x (SFG, TSRL)
+
+  if (!testing::SlurmCluster::Installed())
+    GTEST_SKIP() << "Slurm is not installed (slurm-wlm; make setup installs it)";
+  testing::SlurmCluster cluster(2);
+  ASSERT_TRUE(cluster.ready()) << cluster.error();
+  const std::string slurm = dir_.File("slurm");
+  auto emit = testing::RunTsrlWithEnv({cluster.ConfEnv()}, {"sweep", "--spec", spec_, "--out",
+                                                            slurm, "--emit", "slurm", "--submit"});
+  ASSERT_EQ(emit.exit_code, 0) << emit.err;
+  const std::string marker = "submitted job ";
+  const size_t at = emit.out.find(marker);
+  ASSERT_NE(at, std::string::npos) << emit.out;
+  const std::string job =
+      emit.out.substr(at + marker.size(), emit.out.find(';', at) - at - marker.size());
+  ASSERT_TRUE(cluster.WaitForJob(job, 400)) << cluster.ShowJob(job) << cluster.Logs();
+  EXPECT_THAT(cluster.ShowJob(job), Not(HasSubstr("ExitCode=1"))) << cluster.ShowJob(job);
+  for (int cell = 0; cell < 4; ++cell) {
+    const std::string dir = slurm + "/cell-000" + std::to_string(cell);
+    EXPECT_THAT(testing::ReadText(dir + "/manifest.yaml"), HasSubstr("status: complete"))
+        << testing::ReadText(dir + "/cell.log");
+    bool has_task_log = false;
+    for (const auto& entry : std::filesystem::directory_iterator(dir))
+      has_task_log |= entry.path().filename().string().rfind("slurm-" + job + "_", 0) == 0;
+    EXPECT_TRUE(has_task_log) << dir;
+  }
+  EXPECT_EQ(CountSharedStage(slurm, "train-low"), 1u);
+  auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", slurm, "--collect"});
+  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_EQ(TableWithoutTimes(slurm + "/sweep.csv"), TableWithoutTimes(local + "/sweep.csv"));
+}
+
+// The profit of `method` per (date, seed) at `uavs` in a results.csv.
+std::map<std::string, double> EpisodeProfits(const std::string& path, const std::string& method,
+                                             const std::string& uavs) {
+  auto rows = testing::ReadCsvRows(path);
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < rows[0].size(); ++i) col[rows[0][i]] = i;
+  std::map<std::string, double> out;
+  for (size_t r = 1; r < rows.size(); ++r)
+    if (rows[r][col["method"]] == method && rows[r][col["uavs"]] == uavs)
+      out[rows[r][col["date"]] + "/" + rows[r][col["seed"]]] = std::stod(rows[r][col["profit"]]);
+  return out;
+}
+
+TEST_F(SweepWithTraining, AblateTrainsTheVariantsAndPairsEachWithTsrl) {
+  const std::string low = dir_.File("low");
+  auto l = testing::RunTsrl({"train-low", "--data", city_.path(), "--steps", "1500", "--set",
+                             "low.hidden=32", "--out", low});
+  ASSERT_EQ(l.exit_code, 0) << l.err;
+  const std::vector<std::string> budget = {"--set", "high.train.total_steps=400",
+                                           "--set", "high.train.bc_decisions=300",
+                                           "--set", "high.train.bc_epochs=2"};
+  const std::string out = dir_.File("ablate");
+  std::vector<std::string> args = {"ablate", "--data",  city_.path(), "--low", low,
+                                   "--out",  out,       "--uavs",     "2,3",   "--seeds",
+                                   "0,1",    "--split", "val"};
+  args.insert(args.end(), budget.begin(), budget.end());
+  auto r = testing::RunTsrl(args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("w/o VS"));
+  auto rows = testing::ReadCsvRows(out + "/ablation.csv");
+  ASSERT_EQ(rows.size(), 9u);  // 4 variants x 2 fleet sizes
+  EXPECT_EQ(rows[0][5], "delta_vs_tsrl");
+  EXPECT_EQ(rows[1][1], "TSRL");
+  EXPECT_EQ(rows[1][5], "");  // the reference
+  // w/o SD at 3 UAVs against TSRL, by hand from the two cells' episodes.
+  const auto tsrl = EpisodeProfits(out + "/cell-0000/eval/results.csv", "TSRL", "3");
+  const auto wo_sd = EpisodeProfits(out + "/cell-0001/eval/results.csv", "w/o SD", "3");
+  ASSERT_EQ(tsrl.size(), wo_sd.size());
+  double sum_a = 0, sum_d = 0;
+  for (const auto& [episode, profit] : tsrl) {
+    sum_a += profit;
+    sum_d += wo_sd.at(episode) - profit;
+  }
+  EXPECT_EQ(rows[4][1], "w/o SD");
+  EXPECT_EQ(rows[4][2], "3");
+  EXPECT_NEAR(std::stod(rows[4][5]), sum_d / sum_a, 1e-6);
+  auto runtime = testing::ReadCsvRows(out + "/runtime.csv");
+  ASSERT_EQ(runtime.size(), 5u);  // TSRL and w/o SD x 2 fleet sizes
+  EXPECT_EQ(runtime[1][1], "TSRL");
+  EXPECT_EQ(runtime[3][1], "w/o SD");
+
+  // With --model the TSRL cell reuses that dispatcher instead of training one.
+  const std::string reuse = dir_.File("reuse");
+  args[6] = reuse;
+  args.insert(args.end(), {"--model", out + "/cell-0000/train-high"});
+  auto again = testing::RunTsrl(args);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_TRUE(std::filesystem::is_symlink(reuse + "/cell-0000/train-high"));
+  EXPECT_EQ(testing::ReadCsvRows(reuse + "/ablation.csv")[1],
+            testing::ReadCsvRows(out + "/ablation.csv")[1]);
+  auto bad = testing::RunTsrl(
+      {"ablate", "--data", city_.path(), "--low", low, "--out", dir_.File("bad"), "--model", low});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("no model.yaml"));
+}
+
+}  // namespace
+}  // namespace tsrl
