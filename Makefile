@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= 2
 CMAKE_FLAGS ?=
 
-.PHONY: all setup build test demo bench format clean
+.PHONY: all setup build test demo bench figures format clean
 
 all: build
 
@@ -24,6 +24,10 @@ demo: build
 
 bench: build
 	experiments/scripts/bench.sh $(BUILD)
+
+# Every figure drawable from what the experiment scripts wrote under out/ (PDF + PNG in out/figures).
+figures: setup
+	experiments/scripts/figures.sh out
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

@@ -43,3 +43,18 @@ if(TSRL_WITH_TORCH)
     endforeach()
   endif()
 endif()
+
+# The figure scripts (experiments/plots) and experiments/scripts/figures.sh, under Debian's
+# python3, which has matplotlib (a python3 earlier on PATH may not); without matplotlib the
+# tests skip themselves. Two entries, one per test class, so that ctest -j runs them in parallel.
+find_program(TSRL_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(TSRL_SYSTEM_PYTHON)
+  foreach(test_class FiguresScriptTest PlotScriptsTest)
+    add_test(NAME plots.${test_class}
+             COMMAND ${TSRL_SYSTEM_PYTHON} -m unittest -v test_plots.${test_class}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/plots)
+    set_tests_properties(plots.${test_class} PROPERTIES TIMEOUT 300
+                         ENVIRONMENT PYTHONDONTWRITEBYTECODE=1
+                         SKIP_REGULAR_EXPRESSION "OK \\(skipped=")
+  endforeach()
+endif()

@@ -1,0 +1,341 @@
+"""Shared pieces of the tsrl figure scripts: reading tsrl's CSVs (docs/formats.md), error
+reporting, styles that survive greyscale printing, and writing every figure as PDF + PNG."""
+
+import argparse
+import csv
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, no display
+import matplotlib.pyplot as plt  # noqa: E402  (must follow the backend choice)
+from matplotlib import transforms  # noqa: E402
+
+PROFIT_SCALE = 1e4  # the tables print money in ×10⁴ cents
+PROFIT_UNIT = "×10⁴ cents"
+
+# Okabe-Ito colours (colour-blind safe; light grey instead of its black, on which a black hatch
+# would vanish) and four of Paul Tol's, so that Table 2's twelve methods get twelve colours;
+# with hatches, markers and dashes of other cycle lengths, so that every series still differs
+# from its neighbours when printed in grey.
+COLOURS = ["#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442",
+           "#BBBBBB", "#882255", "#44AA99", "#999933", "#332288"]
+HATCHES = ["", "///", "...", "xxx", "\\\\\\", "+++", "ooo"]
+MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*", "<", ">"]
+DASHES = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1))]
+
+plt.rcParams.update({
+    "font.size": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "hatch.linewidth": 0.6,
+    "savefig.dpi": 150,
+    "pdf.fonttype": 42,  # embed TrueType so the PDF text stays editable and searchable
+})
+
+
+class InputError(Exception):
+    """A problem with an input file; reported as `prog: error: ...` with exit code 2."""
+
+
+class Row(dict):
+    """One CSV row (column -> text) that remembers where it came from, for error messages."""
+
+    def __init__(self, values, path, line):
+        super().__init__(values)
+        self.path = path
+        self.line = line
+
+    def num(self, column):
+        value = self.optional_num(column)
+        if value is None:
+            raise InputError(f"{self.path}:{self.line}: column '{column}' is empty")
+        return value
+
+    def optional_num(self, column):
+        """The column as a float, or None when the field is empty."""
+        text = self[column].strip()
+        if text == "":
+            return None
+        try:
+            return float(text)
+        except ValueError:
+            raise InputError(
+                f"{self.path}:{self.line}: column '{column}': not a number: '{text}'") from None
+
+
+class Table:
+    """A CSV file read by header name, as tsrl writes them (docs/formats.md §1)."""
+
+    def __init__(self, path, columns, rows):
+        self.path = path
+        self.columns = columns
+        self.rows = rows
+
+
+def read_table(path, required):
+    """Reads path whole, checking that every column in `required` is in its header."""
+    columns, rows = open_rows(path, required)
+    return Table(path, columns, list(rows))
+
+
+def open_rows(path, required):
+    """(header, iterator over the Rows) of path, read lazily so that traces of hundreds of
+    thousands of rows need not fit in memory; the header is checked at once."""
+    if not os.path.isfile(path):
+        raise InputError(f"{path}: no such file")
+    # utf-8-sig drops a BOM; newline="" lets the csv module handle CRLF and quoting.
+    handle = open(path, newline="", encoding="utf-8-sig")
+    reader = csv.reader(handle)
+    header = [name.strip() for name in next(reader, [])]
+    if not header:
+        handle.close()
+        raise InputError(f"{path}: empty file (no header line)")
+    for column in required:
+        if column not in header:
+            handle.close()
+            raise InputError(f"{path}: missing column '{column}'")
+    return header, rows_of(reader, handle, header, path)
+
+
+def rows_of(reader, handle, header, path):
+    with handle:
+        for fields in reader:
+            if not any(field.strip() for field in fields):
+                continue
+            if len(fields) != len(header):
+                raise InputError(f"{path}:{reader.line_num}: {len(fields)} fields, the header "
+                                 f"has {len(header)}")
+            yield Row(zip(header, fields), path, reader.line_num)
+
+
+def read_tables(paths, required):
+    """All rows of several files with the same columns, in file order."""
+    rows = []
+    for path in paths:
+        rows.extend(read_table(path, required).rows)
+    return rows
+
+
+def first_appearance(values):
+    """The distinct values in the order they first appear (how tsrl orders its tables)."""
+    return list(dict.fromkeys(values))
+
+
+def series_style(index):
+    return {
+        "color": COLOURS[index % len(COLOURS)],
+        "hatch": HATCHES[index % len(HATCHES)],
+        "marker": MARKERS[index % len(MARKERS)],
+        "linestyle": DASHES[index % len(DASHES)],
+    }
+
+
+def parser(description):
+    """An argument parser with the options every script shares."""
+    result = argparse.ArgumentParser(description=description)
+    result.add_argument("--out", metavar="DIR",
+                        help="folder for the figures (default: next to the first input)")
+    return result
+
+
+def output_dir(args, first_input):
+    return args.out if args.out else os.path.dirname(os.path.abspath(first_input))
+
+
+def save(fig, folder, name):
+    """Writes folder/name.pdf and folder/name.png and says so on stdout."""
+    os.makedirs(folder, exist_ok=True)
+    for extension in ("pdf", "png"):
+        path = os.path.join(folder, f"{name}.{extension}")
+        fig.savefig(path, bbox_inches="tight")
+        print(f"wrote {path}")
+    plt.close(fig)
+
+
+def run(main):
+    """Runs main(), turning an InputError into `prog: error: message` and exit code 2."""
+    try:
+        main()
+    except InputError as error:
+        prog = os.path.basename(sys.argv[0])
+        print(f"{prog}: error: {error}", file=sys.stderr)
+        sys.exit(2)
+
+
+def panel_grid(count, width=4.8, height=3.4, rows=1):
+    """A figure with `count` panels side by side (per row), always as a 2-D array of axes."""
+    columns = math.ceil(count / rows)
+    fig, axes = plt.subplots(rows, columns, figsize=(width * columns, height * rows),
+                             squeeze=False, layout="constrained")
+    return fig, axes
+
+
+def legend_below(fig, handles, labels):
+    """One legend for the whole figure, under the panels (bbox_inches='tight' keeps it in)."""
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0),
+               ncol=min(len(labels), 6), frameon=False)
+
+
+class Line:
+    """One series of a line panel: points (xs, ys) and, optionally, an interval (lows, highs)."""
+
+    def __init__(self, label, xs, ys, lows=None, highs=None):
+        self.label, self.xs, self.ys, self.lows, self.highs = label, xs, ys, lows, highs
+
+
+def line_panel(ax, lines, series, sparse_markers=False):
+    """Draws each Line as a marked line, styled by the label's place in `series` so a series
+    looks the same in every panel. Intervals are capped error bars, each series nudged a few
+    points sideways so that overlapping intervals stay apart; sparse_markers marks only every
+    tenth of a long line. Returns {label: handle}."""
+    handles = {}
+    for index, line in enumerate(lines):
+        style = series_style(series.index(line.label))
+        errors, transform = None, ax.transData
+        if line.lows is not None:
+            errors = [[y - low for y, low in zip(line.ys, line.lows)],
+                      [high - y for y, high in zip(line.ys, line.highs)]]
+            transform = transforms.offset_copy(ax.transData, fig=ax.figure, units="points",
+                                               x=2.5 * (index - (len(lines) - 1) / 2))
+        handles[line.label] = ax.errorbar(
+            line.xs, line.ys, yerr=errors, transform=transform, color=style["color"],
+            marker=style["marker"], linestyle=style["linestyle"], markersize=4, capsize=2,
+            markevery=max(1, len(line.xs) // 10) if sparse_markers else None,
+            elinewidth=0.7, label=line.label)
+    return handles
+
+
+def legend_for(fig, handles, series):
+    """legend_below for the series that were drawn, in the order of `series`."""
+    drawn = [name for name in series if name in handles]
+    legend_below(fig, [handles[name] for name in drawn], drawn)
+
+
+def grouped_bars(ax, groups, series, value, error=None, note=None):
+    """Bars for every series inside every group; value(group, series) gives the height (None =
+    no bar), error() an optional symmetric error bar, note() an optional text written upwards
+    inside the bar from its base (bars start at 0, so there is room there for any height).
+    A series keeps its style (by its place in `series`) in every panel; returns {name: handle}
+    for the series that got a bar."""
+    width = 0.8 / len(series)
+    handles = {}
+    for index, name in enumerate(series):
+        style = series_style(index)
+        bars = [(position - 0.4 + width * (index + 0.5), value(group, name),
+                 (error(group, name) if error else None) or 0.0,
+                 note(group, name) if note else None)
+                for position, group in enumerate(groups) if value(group, name) is not None]
+        if not bars:
+            continue
+        positions, heights, errors, _ = zip(*bars)
+        handles[name] = ax.bar(positions, heights, width, yerr=errors if error else None,
+                               color=style["color"], hatch=style["hatch"], edgecolor="black",
+                               linewidth=0.5, error_kw={"elinewidth": 0.7, "capsize": 1.5})
+        for position, _, _, text in bars:
+            if text:
+                ax.annotate(text, (position, 0), xytext=(0, 3), textcoords="offset points",
+                            ha="center", va="bottom", rotation=90, fontsize=7,
+                            bbox={"boxstyle": "square,pad=0.1", "facecolor": "white",
+                                  "edgecolor": "none", "alpha": 0.85})
+    ax.set_xticks(range(len(groups)))
+    ax.grid(axis="x", visible=False)
+    return handles
+
+
+def fleet_sizes(rows):
+    return sorted({int(row.num("uavs")) for row in rows})
+
+
+def delta_note(row, delta_column, with_value):
+    """'*' when the Δ's 95 % paired interval excludes 0; with_value, the Δ in percent before
+    it (e.g. '-1.2 %*'); None when the row has no Δ (the reference itself)."""
+    delta = row.optional_num(delta_column)
+    if delta is None:
+        return None
+    low, high = row.optional_num("delta_ci_low"), row.optional_num("delta_ci_high")
+    star = "*" if low is not None and high is not None and (low > 0 or high < 0) else ""
+    return f"{100 * delta:+.1f} %{star}" if with_value else star or None
+
+
+def profit_bars(rows, series_column, delta_column, reference):
+    """Profit mean ± std per fleet size, one bar per `series_column` value, one panel per city;
+    in each bar its Δ against `reference` (only a '*' for a significant one when there are too
+    many bars for the numbers)."""
+    cities = first_appearance(row["city"] for row in rows)
+    series = first_appearance(row[series_column] for row in rows)
+    groups_in_all = len(fleet_sizes(rows))
+    many = len(series) > 6
+    # with many methods a panel gets wide, so the cities go under one another
+    fig, axes = panel_grid(len(cities), width=max(4.8, 0.3 * len(series) * groups_in_all + 1.5),
+                           rows=len(cities) if many else 1)
+    handles = {}
+    for ax, city in zip(axes.flat, cities):
+        cell = {(int(row.num("uavs")), row[series_column]): row
+                for row in rows if row["city"] == city}
+        groups = fleet_sizes(cell.values())
+
+        def value(group, name, column="profit_mean"):
+            row = cell.get((group, name))
+            return row.num(column) / PROFIT_SCALE if row else None
+
+        def note(group, name):
+            row = cell.get((group, name))
+            return delta_note(row, delta_column, with_value=not many) if row else None
+
+        handles.update(grouped_bars(ax, groups, series, value, note=note,
+                                    error=lambda group, name: value(group, name, "profit_std")))
+        ax.set_xticklabels([str(group) for group in groups])
+        ax.set_title(city)
+        ax.set_xlabel("fleet size (UAVs)")
+        ax.set_ylabel(f"profit J ({PROFIT_UNIT}/day)")
+    legend_for(fig, handles, series)
+    notes = (f"* = Δ vs {reference} whose 95 % paired interval excludes 0" if many else
+             f"in each bar its Δ vs {reference}, * = 95 % paired interval excludes 0")
+    fig.suptitle(f"mean ± std over days × seeds; {notes}", fontsize=8)
+    return fig
+
+
+def log_axis_if_wide(axis_setter, values, keep_nonpositive=True, ratio=100.0):
+    """Puts an axis on a log scale when its positive values span `ratio` (two decades by
+    default); symmetric-log when zero or negatives are among them and should stay visible
+    (keep_nonpositive), else those points are left out."""
+    if not use_log_scale(values, ratio):
+        return
+    if min(values) > 0 or not keep_nonpositive:
+        axis_setter("log")
+    else:
+        axis_setter("symlog", linthresh=min(value for value in values if value > 0))
+
+
+def use_log_scale(values, ratio=100.0):
+    """True when the positive values span at least `ratio`, so a linear axis would flatten the
+    small ones against zero."""
+    positive = [value for value in values if value is not None and value > 0]
+    return len(positive) > 1 and max(positive) / min(positive) >= ratio
+
+
+# Two-sided 97.5 % quantiles of Student's t for 1-30 degrees of freedom (the sweeps run few
+# episodes per cell, where the normal 1.96 would be too narrow).
+T_975 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+         2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+         2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+
+
+def t_975(degrees):
+    if degrees <= len(T_975):
+        return T_975[degrees - 1]
+    z = 1.959964  # above 30 the Cornish-Fisher expansion is within 0.1 % of the exact value
+    return (z + (z ** 3 + z) / (4 * degrees)
+            + (5 * z ** 5 + 16 * z ** 3 + 3 * z) / (96 * degrees ** 2))
+
+
+def mean_interval_halfwidth(population_std, episodes):
+    """Half-width of the 95 % t interval of a mean, from tsrl's population std over `episodes`
+    (days × seeds); None for a single episode."""
+    if episodes < 2:
+        return None
+    sample_std = population_std * math.sqrt(episodes / (episodes - 1))
+    return t_975(episodes - 1) * sample_std / math.sqrt(episodes)

@@ -1,0 +1,299 @@
+"""Tests of the figure scripts in experiments/plots and of experiments/scripts/figures.sh, on
+tiny hand-made CSVs in the formats of docs/formats.md. Run with /usr/bin/python3 (Debian's, with
+matplotlib): /usr/bin/python3 -m unittest -v tests/plots/test_plots.py"""
+
+import importlib.util
+import os
+import subprocess
+import tempfile
+import unittest
+
+HAVE_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
+
+SOURCE = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PLOTS = os.path.join(SOURCE, "experiments", "plots")
+FIGURES_SH = os.path.join(SOURCE, "experiments", "scripts", "figures.sh")
+PYTHON = "/usr/bin/python3"
+ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+
+SUMMARY_HEADER = ("city,synthetic,method,uavs,profit_mean,profit_std,delta_vs_best_baseline,"
+                  "delta_ci_low,delta_ci_high,decision_ms,profit_over_ub,days,seeds")
+RESULTS_HEADER = ("city,synthetic,method,uavs,date,seed,profit,sensing_profit,delivery_profit,"
+                  "energy_cost,orders_total,orders_done,orders_late,orders_unserved,"
+                  "sensing_total,sensing_done,sensing_expired,energy_kj,upper_bound,"
+                  "decision_ms_p50,decision_ms_p99")
+CURVE_HEADER = ("step,episode_return,policy_loss,value_loss,entropy,approx_kl,clipfrac,"
+                "explained_var,energy_per_km,late_rate,sps")
+SWEEP_TAIL = ("city,method,uavs,profit_mean,profit_std,delta_vs_best_baseline,delta_ci_low,"
+              "delta_ci_high,decision_ms,days,seeds")
+STEPS_HEADER = ("date,seed,t_min,uav,status,x_m,y_m,lng,lat,airspeed_mpm,groundspeed_mpm,"
+                "flight_min,wind_u_ms,wind_v_ms,energy_j,battery_kj")
+EVENTS_HEADER = "date,seed,t_min,uav,event,order_id,task_id,x_m,y_m,lng,lat"
+DEPOT = (120.2, 30.27)
+DAY_1, DAY_2 = "2022-07-22", "2022-07-23"
+
+
+def write(path, header, rows):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as handle:
+        handle.write("\n".join([header] + rows) + "\n")
+
+
+def summary_rows(city):
+    rows = []
+    for uavs in (20, 25):
+        rows.append(f"{city},true,SFG,{uavs},{45000 + uavs * 10},1400,,,,0.005,0.75,2,1")
+        rows.append(f"{city},true,DFG,{uavs},44900,1300,-0.002,-0.004,-0.001,0.006,0.74,2,1")
+        rows.append(f"{city},true,TSRL,{uavs},45100,1500,0.001,-0.003,0.004,0.9,0.75,2,1")
+    return rows
+
+
+def results_rows(city):
+    rows = []
+    for method in ("SFG", "DFG", "TSRL"):
+        for uavs in (20, 25):
+            for date in (DAY_1, DAY_2):
+                rows.append(f"{city},true,{method},{uavs},{date},0,58000,9000,50000,900,250,"
+                            f"250,7,0,20,17,3,90000,60000,0.005,0.007")
+    return rows
+
+
+def curve_rows(stage_two):
+    rows = []
+    for update in range(1, 41):
+        row = (f"{update * 256},{100 + update},-0.01,0.5,{0.4 - update * 0.005},"
+               f"{0.001 * update},0.05,{update / 50},19000,0.05,10000")
+        if stage_two:  # profit 0 = no day finished since the previous row
+            row += f",800,{0 if update % 4 else 45000 + update}"
+        rows.append(row)
+    return rows
+
+
+def sweep_rows(grid_values):
+    rows = []
+    for cell, value in enumerate(grid_values):
+        for method, delta in (("SFG", ",,"), ("TSRL", "0.01,-0.005,0.02")):
+            rows.append(f"{cell},{value},hangzhou,{method},20,{45000 + cell * 100},1400,{delta},"
+                        f"0.5,10,3")
+    return rows
+
+
+def ablation_rows(city):
+    return [f"{city},{variant},{uavs},{45000 - index * 300},1400,{delta},{low},{high}"
+            for uavs in (20, 25)
+            for index, (variant, delta, low, high) in enumerate([
+                ("TSRL", "", "", ""), ("w/o SD", "-0.01", "-0.02", "-0.005"),
+                ("w/o SR", "-0.004", "-0.01", "0.002"), ("w/o VS", "0.002", "-0.003", "0.006")])]
+
+
+def runtime_rows(city):
+    return [f"{city},{method},{uavs},{base * uavs / 20}"
+            for method, base in (("TSRL", 0.9), ("w/o SD", 2.5)) for uavs in (20, 25, 30)]
+
+
+# Sensing tasks done per (day, UAV) by each method of the trace. The spread between the methods
+# is largest for UAV 2 on DAY_2 (0 against 3), so that is the case study's default.
+TASKS_DONE = {
+    "A": {(DAY_1, 0): 1, (DAY_1, 1): 1, (DAY_1, 2): 0, (DAY_2, 0): 2, (DAY_2, 1): 0, (DAY_2, 2): 0},
+    "B-learned": {(DAY_1, 0): 1, (DAY_1, 1): 2, (DAY_1, 2): 1, (DAY_2, 0): 1, (DAY_2, 1): 1,
+                  (DAY_2, 2): 3},
+}
+
+
+def task_position(task):
+    return 120.1 + 0.01 * task, 30.2 + 0.005 * task
+
+
+def trace_events(done):
+    """events.csv rows: every UAV takes and senses its tasks; one more task expires unassigned
+    and one expires after being assigned to UAV 2."""
+    rows = []
+    for date in (DAY_1, DAY_2):
+        task = 0
+        for uav in range(3):
+            for _ in range(done[(date, uav)]):
+                lng, lat = task_position(task)
+                rows.append(f"{date},0,{400 + task},{uav},sensing_assigned,,{task},0,0,{lng},{lat}")
+                rows.append(f"{date},0,{420 + task},{uav},sensing_done,,{task},0,0,{lng},{lat}")
+                task += 1
+            rows.append(f"{date},0,380,{uav},order_delivered,o{uav},,10,10,120.25,30.3")
+        lng, lat = task_position(task)
+        rows.append(f"{date},0,500,2,sensing_assigned,,{task},0,0,{lng},{lat}")
+        rows.append(f"{date},0,900,2,sensing_expired,,{task},0,0,{lng},{lat}")
+        lng, lat = task_position(task + 1)
+        rows.append(f"{date},0,900,-1,sensing_expired,,{task + 1},0,0,{lng},{lat}")
+    return rows
+
+
+def trace_steps():
+    rows = []
+    for date in (DAY_1, DAY_2):
+        for t_min in (365, 370, 375, 380):
+            for uav in range(3):
+                at_depot = t_min == 365
+                x, y, lng, lat = (0, 0, *DEPOT) if at_depot else (500, 800, 120.21, 30.28)
+                rows.append(f"{date},0,{t_min},{uav},{'IDLE' if at_depot else 'DELIVERING'},"
+                            f"{x},{y},{lng},{lat},600,600,5,1,1,1000,900")
+    return rows
+
+
+def make_root(root):
+    """A folder laid out like out/: table2/<city>, ablate/<city>, sweeps/<name> and a trace.
+    Shanghai's speed results and Stage II run are missing, as after an interrupted table2.sh."""
+    for city in ("hangzhou", "shanghai"):
+        base = os.path.join(root, "table2", city)
+        for folder in ("table2", "speed"):
+            write(os.path.join(base, "eval", folder, "summary.csv"), SUMMARY_HEADER,
+                  summary_rows(city))
+        write(os.path.join(base, "eval", "table2", "results.csv"), RESULTS_HEADER,
+              results_rows(city))
+        write(os.path.join(base, "runs", "low", "curve.csv"), CURVE_HEADER, curve_rows(False))
+    base = os.path.join(root, "table2", "hangzhou")
+    write(os.path.join(base, "eval", "speed", "results.csv"), RESULTS_HEADER,
+          results_rows("hangzhou"))
+    write(os.path.join(base, "runs", "tsrl", "curve.csv"), CURVE_HEADER + ",macro_reward,profit",
+          curve_rows(True))
+    for city in ("hangzhou", "shanghai"):
+        write(os.path.join(root, "ablate", city, "ablation.csv"),
+              "city,variant,uavs,profit_mean,profit_std,delta_vs_tsrl,delta_ci_low,delta_ci_high",
+              ablation_rows(city))
+        write(os.path.join(root, "ablate", city, "runtime.csv"), "city,method,uavs,decision_ms",
+              runtime_rows(city))
+    write(os.path.join(root, "sweeps", "shape", "sweep.csv"),
+          "cell,high.reward.lambda_shape," + SWEEP_TAIL, sweep_rows(["0", "1e-05", "0.001"]))
+    trace = os.path.join(root, "trace")
+    for method, done in TASKS_DONE.items():
+        write(os.path.join(trace, f"{method}_u3", "steps.csv"), STEPS_HEADER, trace_steps())
+        write(os.path.join(trace, f"{method}_u3", "events.csv"), EVENTS_HEADER, trace_events(done))
+    return trace
+
+
+def run_script(script, *args):
+    return subprocess.run([PYTHON, os.path.join(PLOTS, script), *args], capture_output=True,
+                          text=True, env=ENV, timeout=120)
+
+
+class InputsTestCase(unittest.TestCase):
+    """A temporary folder with every input (make_root) and the checks both test classes use."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.temp = tempfile.TemporaryDirectory()
+        cls.root = cls.temp.name
+        cls.trace = make_root(cls.root)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.temp.cleanup()
+
+    def assert_figure(self, stem):
+        for extension in ("pdf", "png"):
+            path = f"{stem}.{extension}"
+            self.assertTrue(os.path.isfile(path), f"{path} not written")
+            self.assertGreater(os.path.getsize(path), 1000, f"{path} is (nearly) empty")
+
+    def assert_usage_error(self, result, *fragments):
+        self.assertEqual(result.returncode, 2, result.stderr)
+        for fragment in fragments:
+            self.assertIn(fragment, result.stderr)
+
+
+# Two classes, registered as two ctest entries so that they run in parallel: each figure costs
+# about a second of matplotlib.
+@unittest.skipUnless(HAVE_MATPLOTLIB, "matplotlib is not installed for this python")
+class FiguresScriptTest(InputsTestCase):
+    """experiments/scripts/figures.sh over the whole folder, which runs every plot script."""
+
+    @classmethod
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.figures_run = subprocess.run(["bash", FIGURES_SH, cls.root], capture_output=True,
+                                         text=True, env=ENV, timeout=300)
+
+    def test_figures_sh_draws_every_figure(self):
+        self.assertEqual(self.figures_run.returncode, 0, self.figures_run.stderr)
+        figures = os.path.join(self.root, "figures")
+        stems = ["table2_profit", "table2_latency", "speed_profit", "ablation", "table3_runtime",
+                 "hangzhou_table2_breakdown", "hangzhou_speed_breakdown",
+                 "shanghai_table2_breakdown", "low_curve_hangzhou", "low_curve_shanghai",
+                 "low_curve_overlay", "tsrl_curve_hangzhou",
+                 "sweep_shape_high-reward-lambda_shape_profit",
+                 "sweep_shape_high-reward-lambda_shape_delta", "case_study_trace"]
+        for stem in stems:
+            self.assert_figure(os.path.join(figures, stem))
+            self.assertIn(os.path.join(figures, stem), self.figures_run.stdout)
+
+    def test_figures_sh_notes_what_is_missing(self):
+        speed_results = os.path.join(self.root, "table2", "shanghai", "eval", "speed",
+                                     "results.csv")
+        self.assertIn(f"skipped breakdown: no {speed_results}", self.figures_run.stdout)
+        self.assertFalse(os.path.exists(os.path.join(self.root, "figures",
+                                                     "tsrl_curve_overlay.pdf")))
+
+    def test_figures_sh_on_an_empty_folder(self):
+        with tempfile.TemporaryDirectory() as empty:
+            result = subprocess.run(["bash", FIGURES_SH, empty], capture_output=True, text=True,
+                                    env=ENV, timeout=60)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("skipped Table 2 bars", result.stdout)
+        self.assertIn("skipped case study", result.stdout)
+        self.assertIn("figures written", result.stdout)
+
+    def test_case_study_default_is_the_uav_whose_sensing_differs_most(self):
+        # figures.sh ran plot_case_study.py on the trace without --uav, --date or --seed
+        self.assertIn(f"case: UAV 2 on {DAY_2} (episode seed 0): chosen as the UAV and day whose "
+                      "sensing count differs most between the methods (0 to 3 tasks), 3 UAVs",
+                      self.figures_run.stdout)
+
+
+@unittest.skipUnless(HAVE_MATPLOTLIB, "matplotlib is not installed for this python")
+class PlotScriptsTest(InputsTestCase):
+    """The plot scripts one by one: output places, choices and input errors."""
+
+    def test_default_output_is_next_to_the_input(self):
+        summary = os.path.join(self.root, "table2", "hangzhou", "eval", "table2", "summary.csv")
+        result = run_script("plot_table2.py", summary)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assert_figure(os.path.join(os.path.dirname(summary), "table2_profit"))
+
+    def test_case_study_given_uav_picks_its_most_different_day(self):
+        # UAV 1 differs by 1 on both days; the tie goes to DAY_1, where more tasks were sensed
+        result = run_script("plot_case_study.py", self.trace, "--uav", "1", "--out", self.root,
+                            "--name", "cs_uav1")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn(f"case: UAV 1 on {DAY_1} (episode seed 0): chosen as the day whose",
+                      result.stdout)
+
+    def test_missing_column_names_file_and_column(self):
+        path = os.path.join(self.root, "bad", "summary.csv")
+        write(path, SUMMARY_HEADER.replace(",profit_std", ""), [])
+        self.assert_usage_error(run_script("plot_table2.py", path),
+                                f"plot_table2.py: error: {path}: missing column 'profit_std'")
+        path = os.path.join(self.root, "bad", "sweep.csv")
+        write(path, "cell,high.k," + SWEEP_TAIL.replace(",seeds", ""), [])
+        self.assert_usage_error(run_script("plot_sweep.py", path),
+                                f"plot_sweep.py: error: {path}: missing column 'seeds'")
+        trace = os.path.join(self.root, "bad_trace")
+        events = os.path.join(trace, "A_u3", "events.csv")
+        write(events, EVENTS_HEADER.replace(",task_id", ""), [])
+        write(os.path.join(trace, "A_u3", "steps.csv"), STEPS_HEADER, [])
+        self.assert_usage_error(run_script("plot_case_study.py", trace),
+                                f"plot_case_study.py: error: {events}: missing column 'task_id'")
+
+    def test_missing_file_is_named(self):
+        path = os.path.join(self.root, "nowhere", "ablation.csv")
+        self.assert_usage_error(run_script("plot_ablation.py", path),
+                                f"plot_ablation.py: error: {path}: no such file")
+
+    def test_sweep_with_two_grid_keys_needs_x(self):
+        path = os.path.join(self.root, "two_keys", "sweep.csv")
+        write(path, "cell,high.k,low.lr," + SWEEP_TAIL,
+              [row.replace(",hangzhou", ",3e-4,hangzhou", 1) for row in sweep_rows([5, 10])])
+        self.assert_usage_error(run_script("plot_sweep.py", path), "high.k, low.lr", "--x")
+        result = run_script("plot_sweep.py", path, "--x", "high.k")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assert_figure(os.path.join(os.path.dirname(path), "sweep_profit"))
+
+
+if __name__ == "__main__":
+    unittest.main()
