@@ -17,7 +17,7 @@ void AddSweep(CLI::App& root, RunFn* run) {
   auto s = std::make_shared<State>();
   auto* app = root.add_subcommand(
       "sweep", "run a grid of config points through the same stages -> sweep.csv");
-  app->add_option("--spec", s->spec, "sweep spec YAML (docs/running.md §8)")->required();
+  app->add_option("--spec", s->spec, "sweep spec YAML (docs/running.md §10)")->required();
   app->add_option("--data", s->data, "city folder (replaces the spec's `data`)");
   app->add_option("--low", s->low, "trained velocity controller (replaces the spec's `low`)");
   AddSweepDriveFlags(app, &s->flags);

@@ -3,7 +3,7 @@
 # It makes a synthetic Hangzhou, trains Stage I once per value of sim.K (the Stage II key
 # reward.lambda_shape does not change Stage I, so cells share it), trains TSRL per cell and
 # evaluates it next to SFG. The budgets are far too small for meaningful numbers; the studies
-# are lambda_shape.yaml, k.yaml and regime.yaml (docs/running.md §8).
+# are lambda_shape.yaml, k.yaml and regime.yaml (docs/running.md §10).
 stages:
   city: {preset: hangzhou}
   train-low: {}

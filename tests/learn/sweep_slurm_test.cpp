@@ -1,5 +1,5 @@
 // A sweep with training stages, run locally with --jobs and as a Slurm array on a throwaway
-// local cluster: both give the same sweep.csv (docs/running.md §8.4).
+// local cluster: both give the same sweep.csv (docs/running.md §10.4).
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

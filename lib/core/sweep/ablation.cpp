@@ -101,7 +101,7 @@ std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
 std::string WriteAblationSpec(const AblationSetup& s) {
   if (!s.model.empty()) CheckTsrlModel(s.model);
   std::string spec =
-      "# The ablation study (docs/running.md §9), written by tsrl ablate: cell 0 trains TSRL and\n"
+      "# The ablation study (docs/running.md §11), written by tsrl ablate: cell 0 trains TSRL and\n"
       "# evaluates it with w/o VS, cell 1 trains w/o SD, cell 2 w/o SR.\n";
   spec += "data: " + Quoted(s.data) + "\nlow: " + Quoted(s.low) + "\n";
   spec += "seeds: [" + s.seeds + "]\n";

@@ -1,5 +1,5 @@
 #pragma once
-// The paper's ablation study as a sweep (docs/running.md §9): TSRL, w/o SD and w/o SR trained
+// The paper's ablation study as a sweep (docs/running.md §11): TSRL, w/o SD and w/o SR trained
 // on the same Stage I controller, and w/o VS (TSRL's dispatcher flown at v_max), all evaluated
 // on the same test episodes, then
 //   ablation.csv  every variant's J and its paired Δ against TSRL with the 95 % interval

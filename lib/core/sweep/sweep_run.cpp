@@ -394,7 +394,7 @@ std::string EmitSlurm(const SweepOptions& o, const SlurmOptions& slurm) {
   if (slurm.max_parallel > 0) array += "%" + std::to_string(slurm.max_parallel);
   std::string script = "#!/bin/bash\n";
   script +=
-      "# Written by tsrl sweep --emit slurm (docs/running.md §8.4): one array task per cell\n";
+      "# Written by tsrl sweep --emit slurm (docs/running.md §10.4): one array task per cell\n";
   script += "# not yet complete. Submit with `sbatch " + JoinPath(o.out_dir, "sweep.sbatch") +
             "`;\n# when the array is done: tsrl sweep --spec " + ShellQuote(o.spec.path) +
             " --out " + ShellQuote(o.out_dir) + " --collect\n";

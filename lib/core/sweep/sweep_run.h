@@ -1,5 +1,5 @@
 #pragma once
-// Running a sweep (docs/running.md §8): every cell as its own `tsrl sweep --cell I` process,
+// Running a sweep (docs/running.md §10): every cell as its own `tsrl sweep --cell I` process,
 // locally with a pool of workers or as one Slurm array task per cell, then sweep.csv from the
 // finished cells.
 //

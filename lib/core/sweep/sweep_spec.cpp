@@ -98,7 +98,7 @@ Stage ParseStage(const SpecReader& reader, const YAML::Node& name_node, const YA
     const std::string flag = entry.first.Scalar();
     if (kWiredFlags.count(flag))
       reader.Fail(entry.first, "stage '" + name + "': --" + flag +
-                                   " is set by the sweep itself (docs/running.md §8)");
+                                   " is set by the sweep itself (docs/running.md §10)");
     if (stage.kind == StageKind::kCity) {
       if (flag != "preset")
         reader.Fail(entry.first, "stage 'city' takes only 'preset' (e.g. hangzhou)");
@@ -234,7 +234,7 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   } catch (const YAML::Exception& e) {
     throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
-  if (!root.IsMap()) reader.Fail(root, "a sweep spec is a mapping (docs/running.md §8)");
+  if (!root.IsMap()) reader.Fail(root, "a sweep spec is a mapping (docs/running.md §10)");
   static const std::set<std::string> kFields = {"data",  "low",    "config", "set",
                                                 "seeds", "stages", "grid",   "points"};
   for (const auto& entry : root)

@@ -1,5 +1,5 @@
 #pragma once
-// A sweep: a set of config points, each run through the same stages (docs/running.md §8).
+// A sweep: a set of config points, each run through the same stages (docs/running.md §10).
 //
 // The spec YAML names the city folder (or a synthetic city to make), the stages each cell runs
 // with their own flags, config files and `--set`s shared by every cell, the evaluation seeds,
@@ -73,7 +73,7 @@ std::vector<std::string> PointSets(const SweepPoint& point);
 std::vector<std::pair<std::string, std::string>> StageFlags(const Stage& stage,
                                                             const SweepPoint& point);
 
-// The keys of the point a stage's outputs depend on (docs/running.md §8.3): the city and
+// The keys of the point a stage's outputs depend on (docs/running.md §10.3): the city and
 // tune-speed stages ignore `low.*` and the Stage II keys (`high.*`, `reward.*`), train-low
 // ignores the Stage II keys; train-high and eval depend on everything. A stage flag key belongs
 // to its stage only. Cells whose points agree on those keys share the stage's outputs.

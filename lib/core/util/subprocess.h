@@ -1,5 +1,5 @@
 #pragma once
-// Child processes for the sweep (docs/running.md §8): each stage and each cell is its own tsrl
+// Child processes for the sweep (docs/running.md §10): each stage and each cell is its own tsrl
 // process, because libtorch's seed and thread pool are process-wide.
 
 #include <sys/types.h>
