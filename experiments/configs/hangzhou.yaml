@@ -160,6 +160,7 @@ high:                        # Stage II: the TSRL sensing dispatcher
     select: significant
     bc_decisions: 20000
     bc_epochs: 12            # ~94 % of SFG's decisions reproduced (4 epochs: 85 %)
+    day_end: terminal        # the critic's target at the day's end (bootstrap: a time limit)
   ppo:
     gamma: 0.99              # per macro step
     gae_lambda: 0.95

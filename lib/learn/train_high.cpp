@@ -210,6 +210,9 @@ class HighTrainer {
   void SetUpEnvs(CheckpointReader* restore_from);
   void WriteCurves();
   void Bootstrap(int e);
+  // The day of environment e ended: its open transition is terminal or bootstraps
+  // (high.train.day_end).
+  void EndDay(int e);
   // Behaviour cloning of the sensing-first greedy dispatcher (high.train.init = sfg): the
   // network learns SFG's decisions before PPO starts from it.
   void CloneSfg();
@@ -275,6 +278,14 @@ void HighTrainer::Export(const std::string& path) {
   WeightFile w;
   ExportDispatchNet(net_, snap_uav_, snap_task_, snap_global_, &w);
   w.Save(path);
+}
+
+void HighTrainer::EndDay(int e) {
+  HighEnv& h = envs_[e];
+  if (config_.high.train.day_end == DayEnd::kBootstrap || h.open_row < 0) return Bootstrap(e);
+  term_[h.open_row] = 1;  // nothing after the day counts in J
+  discounts_[h.open_row] = static_cast<float>(h.discount);
+  h.open_row = -1;
 }
 
 void HighTrainer::Bootstrap(int e) {
@@ -348,7 +359,7 @@ int HighTrainer::CollectRollout() {
         ++reward_n_;
       }
       if (env.done()) {
-        Bootstrap(static_cast<int>(e));  // the day's end is a time limit: bootstrap
+        EndDay(static_cast<int>(e));
         const EpisodeMetrics& m = env.metrics();
         day_return_sum_ += h.episode_return;
         day_profit_sum_ += m.profit;

@@ -211,6 +211,12 @@ struct LowConfig {
 // keeps it unless training beats it); `random` is plain PPO from random weights.
 enum class HighInit { kSfg, kRandom };
 
+// What the critic sees at the end of the day (docs/methods.md §14): `terminal`, the value 0,
+// since nothing after the day counts in J and the day always ends at the same time; `bootstrap`
+// treats it as a time limit and bootstraps from the critic at the last observation, a state no
+// target ever anchors, which let the critic drift without bound (value loss ~1e14 in Hangzhou).
+enum class DayEnd { kTerminal, kBootstrap };
+
 struct HighTrainConfig {
   int64_t total_steps = 0;  // macro decisions
   int num_envs = 0;
@@ -220,6 +226,7 @@ struct HighTrainConfig {
   SelectRule select = SelectRule::kSignificant;
   int64_t bc_decisions = 0;  // decisions of the cloned dispatcher to learn from
   int bc_epochs = 0;
+  DayEnd day_end = DayEnd::kTerminal;
 };
 
 // Stage II: the TSRL dispatcher (docs/methods.md §5, §14).

@@ -550,6 +550,10 @@ const std::vector<Field>& Schema() {
            Int(TSRL_KEY(high.train.bc_decisions), 1, 1e9,
                "decisions of the cloned dispatcher to learn from (init = sfg)"),
            Int(TSRL_KEY(high.train.bc_epochs), 1, 1000, "passes over them"),
+           Choice<DayEnd>(TSRL_KEY(high.train.day_end),
+                          {{"terminal", DayEnd::kTerminal}, {"bootstrap", DayEnd::kBootstrap}},
+                          "the critic's target at the day's end: 0 (terminal) or the critic "
+                          "at the last observation (bootstrap, a time limit)"),
        },
        PpoFieldList(
            "high.ppo", [](auto& c) -> auto& { return c.high.ppo; })});
