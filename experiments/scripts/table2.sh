@@ -4,7 +4,8 @@
 #   experiments/scripts/table2.sh hangzhou|shanghai [BUILD_DIR]
 # Outputs in out/table2/<city> (TSRL_TABLE2_OUT): data/, runs/tuned (the best constant speed per
 # fleet size), runs/low (Stage I), runs/tsrl (Stage II), eval/speed (SFG flown by max, tuned and
-# learned) and eval/table2 (every heuristic and TSRL, each with every speed controller). Pass
+# learned), eval/table2 (every heuristic and TSRL, each with every speed controller) and a
+# traced eval of SFG, DFG and TSRL on two test days (eval/trace, for figures and replay). Pass
 # real data instead with TSRL_TABLE2_DATA=DIR (a city folder made by `tsrl preprocess` and
 # `tsrl fetch-weather`). Every Δ in the tables is paired over the same days and seeds, with its
 # 95 % interval in summary.csv.
@@ -30,3 +31,6 @@ rm -rf "$OUT/runs"
 "$TSRL" eval --data "$CITY" --model "$OUT/runs/tsrl" --baseline Random,SFG,DFG \
   --speed max,tuned,learned --low "$OUT/runs/low" --tuned "$OUT/runs/tuned" --uavs $FLEETS \
   --seeds $SEEDS --out "$OUT/eval/table2"
+# A traced day for the case-study figure and the replay page (2 test days, seed 0, 20 UAVs).
+"$TSRL" eval --data "$CITY" --model "$OUT/runs/tsrl" --baseline SFG,DFG --low "$OUT/runs/low" \
+  --uavs 20 --days 2 --trace "$OUT/eval/trace" --out "$OUT/eval/traced"
