@@ -19,5 +19,6 @@ void AddSweep(CLI::App& root, RunFn* run);
 void AddAblate(CLI::App& root, RunFn* run);
 void AddConfig(CLI::App& root, RunFn* run);
 void AddFeatures(CLI::App& root, RunFn* run);
+void AddReplay(CLI::App& root, RunFn* run);
 
 }  // namespace tsrl::cli

@@ -30,6 +30,7 @@ constexpr AddFn kCommands[] = {
 #endif
     tsrl::cli::AddSweep,      tsrl::cli::AddAblate,
     tsrl::cli::AddConfig,     tsrl::cli::AddFeatures,
+    tsrl::cli::AddReplay,
 };
 
 // CLI11 reports an unknown first word as a missing subcommand; name it instead.

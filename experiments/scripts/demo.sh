@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole pipeline on the embedded synthetic data, with small budgets (a few minutes on two
 # cores): synthetic Hangzhou (orders + wind) -> Stage I (velocity controller) -> Stage II
-# (TSRL dispatcher) -> TSRL against Random, SFG and DFG in the paper's Table 2 layout.
-# Outputs go to out/demo (TSRL_DEMO_OUT); budgets: TSRL_DEMO_LOW_STEPS, TSRL_DEMO_HIGH_STEPS.
+# (TSRL dispatcher) -> TSRL against Random, SFG and DFG in the paper's Table 2 layout -> a trace
+# of two test days and its replay page (docs/replay.md). Outputs go to out/demo (TSRL_DEMO_OUT);
+# budgets: TSRL_DEMO_LOW_STEPS, TSRL_DEMO_HIGH_STEPS.
 set -euo pipefail
 BUILD=${1:-build}
 TSRL="$BUILD/tsrl"
@@ -32,4 +33,11 @@ echo "== 6. TSRL against the heuristics (test days, Table 2 layout)"
 "$TSRL" eval --data "$CITY" --model "$OUT/runs/tsrl" --baseline Random,SFG,DFG --uavs 20,25,30 \
   --seeds 0,1,2 --threads 2 --out "$OUT/eval/table2"
 echo
-echo "demo outputs: $OUT (tables: $OUT/eval/*/summary.csv)"
+echo "== 7. a trace of TSRL, SFG and DFG on two test days (20 UAVs) and its replay page"
+rm -rf "$OUT/trace"
+"$TSRL" eval --data "$CITY" --model "$OUT/runs/tsrl" --baseline SFG,DFG --uavs 20 --days 2 \
+  --seeds 0 --threads 2 --trace "$OUT/trace" --out "$OUT/eval/trace"
+"$TSRL" replay --trace "$OUT/trace" --data "$CITY" --out "$OUT/replay"
+echo
+echo "demo outputs: $OUT (tables: $OUT/eval/*/summary.csv; replay: open $OUT/replay/index.html" \
+  "in a browser)"

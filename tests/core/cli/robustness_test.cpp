@@ -65,8 +65,9 @@ TEST_F(CliRobustness, ASecondWriterOfAFolderIsRefusedNamingTheFirst) {
 TEST_F(CliRobustness, TwoProcessesOnOneOutDoNotMixTheirOutputs) {
   testing::TempDir out;
   // The first one is slow (many seeds); the second starts while it holds the folder.
-  testing::BackgroundTsrl first(Eval(out.path(), {"--seeds", "0,1,2,3,4,5,6,7,8,9,10,11"}),
-                                {"TSRL_FAULT_INJECT=stall-episodes:100"});
+  testing::BackgroundTsrl first(
+      Eval(out.path(), {"--seeds", "0,1,2,3,4,5,6,7,8,9,10,11"}),
+      {"TSRL_FAULT_INJECT=stall-episodes:400"});  // ~5 s: room for a slow start under load
   ASSERT_TRUE(testing::WaitFor(20, [&] {
     return testing::ReadText(out.File(".lock")).find(std::to_string(first.pid())) !=
            std::string::npos;
