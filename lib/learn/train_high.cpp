@@ -210,6 +210,8 @@ class HighTrainer {
   void SetUpEnvs(CheckpointReader* restore_from);
   void WriteCurves();
   void Bootstrap(int e);
+  // A simulator flown by the frozen velocity controller, before its first day.
+  void InitEnv(HighEnv* h) const;
   // The day of environment e ended: its open transition is terminal or bootstraps
   // (high.train.day_end).
   void EndDay(int e);
@@ -449,16 +451,20 @@ void HighTrainer::LoadCheckpoint(CheckpointReader* ck) {
   val_.Reload();
 }
 
+void HighTrainer::InitEnv(HighEnv* h) const {
+  h->env = std::make_unique<SensingEnv>(config_);
+  h->low = std::make_unique<LearnedSpeedController>(low_);
+  h->fractions.assign(config_.uav.count, 0);
+  h->airspeed.assign(config_.uav.count, 0);
+  h->speed_obs.Reserve(config_.uav.count);
+  h->env->set_planning_airspeed(h->low->planning_fraction() * h->env->max_airspeed_mpm());
+}
+
 void HighTrainer::SetUpEnvs(CheckpointReader* restore_from) {
   envs_.resize(config_.high.train.num_envs);
   for (size_t e = 0; e < envs_.size(); ++e) {
     HighEnv& h = envs_[e];
-    h.env = std::make_unique<SensingEnv>(config_);
-    h.low = std::make_unique<LearnedSpeedController>(low_);
-    h.fractions.assign(config_.uav.count, 0);
-    h.airspeed.assign(config_.uav.count, 0);
-    h.speed_obs.Reserve(config_.uav.count);
-    h.env->set_planning_airspeed(h.low->planning_fraction() * h.env->max_airspeed_mpm());
+    InitEnv(&h);
     if (restore_from)
       RestoreEpisode(restore_from, "env" + std::to_string(e), source_, h.env.get(), nullptr,
                      &h.day);
@@ -488,12 +494,7 @@ void HighTrainer::CloneSfg() {
   std::vector<DispatchObservation> seen;
   std::vector<MacroAction> taken;
   HighEnv h;
-  h.env = std::make_unique<SensingEnv>(config_);
-  h.low = std::make_unique<LearnedSpeedController>(low_);
-  h.fractions.assign(config_.uav.count, 0);
-  h.airspeed.assign(config_.uav.count, 0);
-  h.speed_obs.Reserve(config_.uav.count);
-  h.env->set_planning_airspeed(h.low->planning_fraction() * h.env->max_airspeed_mpm());
+  InitEnv(&h);
   while (static_cast<int64_t>(seen.size()) < wanted) {
     const Date date = train_days_[rng.UniformInt(train_days_.size())];
     h.day = std::make_unique<DayScenario>(source_.Make(date, rng.UniformInt(1u << 30)));
