@@ -575,18 +575,17 @@ void HighTrainer::CloneSfg() {
 
 void HighTrainer::ValidateAndSelect(const std::function<void(const std::string&)>& write_model) {
   ValScore v = Validate(source_, config_, val_episodes_, low_, *model_, opt_.run.threads);
-  PairedDelta d = ComparePaired(best_profits_.empty() ? v.profits : best_profits_, v.profits);
-  const bool best = best_profits_.empty() || Improves(d, config_.high.train.select);
+  const SelectionStep selection =
+      SelectCandidate(v.profits, v.profit, config_.high.train.select, &best_profits_, &progress_);
+  const PairedDelta& d = selection.vs_kept;
+  const bool best = selection.keep;
   log::Debug(
       "validation at update {}: profit {:.0f}, {} vs the best so far, orders {:.1f}, "
       "sensing {:.1f}{}",
       progress_.updates, v.profit, FormatRelative(d), v.orders_done, v.sensing_done,
       best ? " (best)" : "");
-  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, !best_profits_.empty());
+  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, selection.had_kept);
   if (best) {
-    best_profits_ = v.profits;
-    progress_.best_score = v.profit;
-    progress_.best_update = progress_.updates;
     Export(JoinPath(opt_.out_dir, "policy.bin"));
     write_model("selected_update: " + std::to_string(progress_.updates) + "\nselected_step: " +
                 std::to_string(progress_.steps) + "\nval_profit: " + FormatDouble(v.profit) + "\n");

@@ -490,17 +490,16 @@ void LowTrainer::StartAtBestConstant() {
 
 void LowTrainer::ValidateAndSelect(const LowModelInfo& info) {
   ValScore v = Validate(source_, config_, val_episodes_, actor_.get(), opt_.run.threads);
-  PairedDelta d = ComparePaired(best_profits_.empty() ? v.profits : best_profits_, v.profits);
-  const bool best = best_profits_.empty() || Improves(d, config_.low.train.select);
+  const SelectionStep selection =
+      SelectCandidate(v.profits, v.profit, config_.low.train.select, &best_profits_, &progress_);
+  const PairedDelta& d = selection.vs_kept;
+  const bool best = selection.keep;
   log::Debug(
       "validation at update {}: profit {:.0f}, {} vs the best so far, energy {:.2f} "
       "kWh/day{}",
       progress_.updates, v.profit, FormatRelative(d), v.energy_kwh, best ? " (best)" : "");
-  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, !best_profits_.empty());
+  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, selection.had_kept);
   if (best) {
-    best_profits_ = v.profits;
-    progress_.best_score = v.profit;
-    progress_.best_update = progress_.updates;
     ExportTo(JoinPath(opt_.out_dir, "policy.bin"));
     WriteLowModelInfo(JoinPath(opt_.out_dir, "low.yaml"), info,
                       "selected_update: " + std::to_string(progress_.updates) +

@@ -204,4 +204,18 @@ TrainingResult FinishedRun(const TrainingProgress& p, int64_t first_step,
   return r;
 }
 
+SelectionStep SelectCandidate(const std::vector<double>& profits, double profit, SelectRule rule,
+                              std::vector<double>* kept_profits, TrainingProgress* progress) {
+  SelectionStep step;
+  step.had_kept = !kept_profits->empty();
+  step.vs_kept = ComparePaired(step.had_kept ? *kept_profits : profits, profits);
+  step.keep = !step.had_kept || Improves(step.vs_kept, rule);
+  if (step.keep) {
+    *kept_profits = profits;
+    progress->best_score = profit;
+    progress->best_update = progress->updates;
+  }
+  return step;
+}
+
 }  // namespace tsrl

@@ -89,6 +89,17 @@ inline bool Improves(const PairedDelta& vs_kept, SelectRule rule) {
                                    : vs_kept.significant() && vs_kept.ci_low > 0;
 }
 
+// One model-selection step of either stage (docs/methods.md §12): the candidate's paired Δ
+// against the kept policy and whether it replaces it (the first candidate always does). When it
+// does, `kept_profits` and `progress` (best score and update) now describe it.
+struct SelectionStep {
+  PairedDelta vs_kept;
+  bool had_kept = false;
+  bool keep = false;
+};
+SelectionStep SelectCandidate(const std::vector<double>& profits, double profit, SelectRule rule,
+                              std::vector<double>* kept_profits, TrainingProgress* progress);
+
 // The first six columns of a val.csv row; the Δ columns are empty for the first candidate.
 CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& vs_best, bool has_best);
 
