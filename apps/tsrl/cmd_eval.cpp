@@ -19,8 +19,11 @@ void AddEval(CLI::App& root, RunFn* run) {
       root.add_subcommand("eval", "evaluate methods on a city folder -> results.csv, summary.csv");
   EvalOptions& o = s->options;
   app->add_option("--data", o.data_dir, "city folder")->required();
-  app->add_option("--model", o.model_dir,
-                  "trained dispatcher folder (its method comes from model.yaml)");
+  app->add_option("--model", o.model_dirs,
+                  "trained dispatcher folder (its method comes from model.yaml); repeatable");
+  app->add_option("--models", o.models_dir,
+                  "folder of trained dispatchers, one per train-high --method name: a learned "
+                  "method in --baseline (e.g. DECO) flies <DIR>/deco");
   app->add_option("--baseline", s->baselines,
                   "methods, comma-separated (case-insensitive): Random,SFG,DFG,...");
   app->add_option("--low", o.low_dir,

@@ -4,6 +4,9 @@
 #include <memory>
 
 #include "commands.h"
+#include "core/policy/learned_methods.h"
+#include "core/util/log.h"
+#include "core/util/strings.h"
 #include "learn/train_high.h"
 #include "training_flags.h"
 
@@ -14,6 +17,7 @@ void AddTrainHigh(CLI::App& root, RunFn* run) {
     CommonOptions common;
     TrainHighOptions options;
     TrainingFlags flags;
+    std::string variant;
   };
   auto s = std::make_shared<State>();
   auto* app = root.add_subcommand(
@@ -22,8 +26,10 @@ void AddTrainHigh(CLI::App& root, RunFn* run) {
   app->add_option("--data", o.data_dir, "city folder")->required();
   app->add_option("--low", o.low_dir, "the frozen velocity controller (a train-low folder)")
       ->required();
-  app->add_option("--variant", o.variant,
-                  "tsrl (default), wo-sd (single-stage) or wo-sr (no shaping)");
+  app->add_option("--method", o.method,
+                  "the learned dispatcher to train: " + Join(TrainingMethodNames(), ", ") +
+                      " (wo-sd: single-stage ablation, wo-sr: TSRL without shaping)");
+  app->add_option("--variant", s->variant, "deprecated alias of --method");
   app->add_flag("--allow-incomplete", o.allow_incomplete,
                 "accept a --low folder whose training did not complete");
   s->flags.Add(app, "high", "dispatcher decisions", &o.resume);
@@ -31,6 +37,10 @@ void AddTrainHigh(CLI::App& root, RunFn* run) {
                    "output folder (policy.bin, model.yaml, curve.csv, checkpoint.pt)");
   app->callback([run, s] {
     *run = [s] {
+      if (!s->variant.empty()) {
+        log::Warn("--variant is deprecated: use --method {}", s->variant);
+        s->options.method = s->variant;
+      }
       PrepareTraining("train-high", "high", s->common, s->flags, &s->options);
       std::printf("%s", RunTrainHigh(s->options).summary.c_str());
     };

@@ -19,13 +19,6 @@ torch::Tensor MaskedFill(const torch::Tensor& x, const torch::Tensor& mask) {
   return x.masked_fill(mask.logical_not(), kMaskedLogit);
 }
 
-void PutNorm(WeightFile* out, const std::string& name, const RunningMeanStd& n) {
-  std::vector<float> mean(n.mean().begin(), n.mean().end()), var(n.var().begin(), n.var().end());
-  out->Put(name + ".mean", {n.dims()}, mean);
-  out->Put(name + ".var", {n.dims()}, var);
-  out->Put(name + ".count", {1}, {static_cast<float>(n.count())});
-}
-
 }  // namespace
 
 DispatchNetImpl::DispatchNetImpl(const DispatchModelInfo& i) : info(i) {
@@ -153,8 +146,7 @@ torch::Tensor DispatchNetImpl::Values(const DispatchBatch& b) {
   return Value(b, f_u, p_z);
 }
 
-void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& nu, const RunningMeanStd& nz,
-                       const RunningMeanStd& ng, WeightFile* out) {
+void ExportDispatchNetWeights(DispatchNet& net, WeightFile* out) {
   PutLinear(out, "uav_enc.0", net->uav_enc0);
   PutLinear(out, "uav_enc.1", net->uav_enc1);
   PutLinear(out, "task_enc.0", net->task_enc0);
@@ -176,9 +168,48 @@ void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& nu, const Running
   auto nk = net->null_key.detach().contiguous();
   out->Put("null_key", {nk.size(0)},
            std::vector<float>(nk.data_ptr<float>(), nk.data_ptr<float>() + nk.numel()));
-  PutNorm(out, "norm_uav", nu);
-  PutNorm(out, "norm_task", nz);
-  PutNorm(out, "norm_global", ng);
+}
+
+void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& nu, const RunningMeanStd& nz,
+                       const RunningMeanStd& ng, WeightFile* out) {
+  ExportDispatchNetWeights(net, out);
+  ExportNormalizers(nu, nz, ng, out);
+}
+
+namespace {
+
+class TsrlLearner : public DispatchLearner {
+ public:
+  explicit TsrlLearner(const DispatchModelInfo& info) : net_(info) {}
+  torch::nn::Module& module() override { return *net_; }
+  PolicyEval Evaluate(const DispatchBatch& b, const torch::Tensor& uav,
+                      const torch::Tensor& key) override {
+    return net_->Evaluate(b, uav, key);
+  }
+  torch::Tensor Values(const DispatchBatch& b) override { return net_->Values(b); }
+  void ExportWeights(WeightFile* out) override { ExportDispatchNetWeights(net_, out); }
+  std::map<std::string, int> Architecture() const override {
+    const DispatchModelInfo& i = net_->info;
+    return {{"embed", i.embed},
+            {"hidden", i.hidden},
+            {"head_hidden", i.head_hidden},
+            {"heads", i.heads}};
+  }
+
+ private:
+  DispatchNet net_;
+};
+
+}  // namespace
+
+std::unique_ptr<DispatchLearner> MakeTsrlLearner(const Config& c, DispatchVariant variant) {
+  DispatchModelInfo info;
+  info.variant = variant;
+  info.embed = c.high.embed;
+  info.hidden = c.high.hidden;
+  info.head_hidden = c.high.head_hidden;
+  info.heads = c.high.heads;
+  return std::make_unique<TsrlLearner>(info);
 }
 
 }  // namespace tsrl

@@ -7,22 +7,12 @@
 
 #include "core/infer/dispatch_model.h"
 #include "core/infer/weights.h"
+#include "learn/dispatch_learner.h"
 #include "learn/ppo.h"
 
 namespace tsrl {
 
 class RunningMeanStd;
-
-// A batch of macro observations (already normalised), as tensors.
-struct DispatchBatch {
-  torch::Tensor uav;        // [B, N, F_u]
-  torch::Tensor task;       // [B, M, F_z]
-  torch::Tensor global;     // [B, F_g]
-  torch::Tensor uav_mask;   // [B, N] bool
-  torch::Tensor task_mask;  // [B, M] bool
-  torch::Tensor pair_mask;  // [B, N, M + 1] bool, column 0 = null
-  torch::Tensor pair_cost;  // [B, N, M] added distance / kPairCostScaleM
-};
 
 struct DispatchHeads {
   torch::Tensor uav_logits;   // [B, N] masked (factorised), or
@@ -63,9 +53,15 @@ TORCH_MODULE(DispatchNet);
 // no task) and the fraction of the tasks it may take. [B, N, 2].
 torch::Tensor UavTaskSummary(const DispatchBatch& b);
 
-// Writes the network and the three normalisers in the layout DispatchModel::FromWeights reads.
+// Writes the network's weights in the layout DispatchModel::FromWeights reads (without the
+// normalisers; ExportDispatchNet adds them).
+void ExportDispatchNetWeights(DispatchNet& net, WeightFile* out);
+// The network and the three normalisers: a complete policy.bin.
 void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& norm_uav,
                        const RunningMeanStd& norm_task, const RunningMeanStd& norm_global,
                        WeightFile* out);
+
+// TSRL's network (and w/o SD's, `variant`) as a learner, widths from high.*.
+std::unique_ptr<DispatchLearner> MakeTsrlLearner(const Config& config, DispatchVariant variant);
 
 }  // namespace tsrl

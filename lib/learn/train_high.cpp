@@ -12,9 +12,12 @@
 #include "core/infer/dispatch_model.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/dispatch_step.h"
 #include "core/policy/heuristics.h"
 #include "core/policy/learned_dispatch.h"
+#include "core/policy/learned_methods.h"
 #include "core/policy/learned_speed.h"
+#include "core/policy/model_card.h"
 #include "core/policy/registry.h"
 #include "core/sim/env.h"
 #include "core/sim/reward.h"
@@ -27,7 +30,7 @@
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 #include "learn/checkpoint.h"
-#include "learn/dispatch_net.h"
+#include "learn/dispatch_learner.h"
 #include "learn/gae.h"
 #include "learn/ppo.h"
 #include "learn/training_log.h"
@@ -40,69 +43,47 @@ constexpr int kFu = DispatchObservation::kUavFeatures;
 constexpr int kFz = DispatchObservation::kTaskFeatures;
 constexpr int kFg = DispatchObservation::kGlobalFeatures;
 
-DispatchModelInfo InfoOf(const Config& c, const std::string& variant) {
-  DispatchModelInfo info;
-  info.variant = variant == "wo-sd" ? DispatchVariant::kSingleStage : DispatchVariant::kFactorised;
-  info.embed = c.high.embed;
-  info.hidden = c.high.hidden;
-  info.head_hidden = c.high.head_hidden;
-  info.heads = c.high.heads;
-  return info;
-}
+// The rollout policy as a Dispatcher for PlayDispatchStep, handing every decision it makes to
+// `record` (before it is applied, with the observation it was made on).
+class RecordingDispatcher : public Dispatcher {
+ public:
+  using Record = std::function<void(const DispatchObservation&, MacroAction)>;
+  RecordingDispatcher(DispatchPolicy* policy, Rng* rng, Record record)
+      : policy_(policy), rng_(rng), record_(std::move(record)) {}
+  MacroAction Decide(const DispatchObservation& obs) override {
+    MacroAction a = policy_->Decide(obs, /*greedy=*/false, rng_);
+    if (!a.is_stop()) record_(obs, a);
+    return a;
+  }
+  bool WantsAnother() const override { return policy_->WantsAnother(); }
 
-// Observations stored for training: normalised features, masks and pair costs of many states.
-struct ObsStore {
-  int n = 0, m = 0;
-  std::vector<float> uav, task, global, pair_cost;
-  std::vector<uint8_t> uav_mask, task_mask, pair_mask;
-  int size() const { return static_cast<int>(global.size() / kFg); }
-  void Clear() {
-    uav.clear(), task.clear(), global.clear(), pair_cost.clear();
-    uav_mask.clear(), task_mask.clear(), pair_mask.clear();
-  }
-  // Appends `obs`, normalised with the given statistics.
-  void Add(const DispatchObservation& obs, const RunningMeanStd& nu, const RunningMeanStd& nz,
-           const RunningMeanStd& ng) {
-    n = obs.num_uavs;
-    m = obs.num_tasks;
-    size_t at = uav.size();
-    uav.insert(uav.end(), obs.uav.begin(), obs.uav.end());
-    nu.Normalize(&uav[at], n);
-    at = task.size();
-    task.insert(task.end(), obs.task.begin(), obs.task.end());
-    nz.Normalize(&task[at], m);
-    at = global.size();
-    global.insert(global.end(), obs.global.begin(), obs.global.end());
-    ng.Normalize(&global[at], 1);
-    for (float d : obs.added_distance_m)
-      pair_cost.push_back(static_cast<float>(d / kPairCostScaleM));
-    uav_mask.insert(uav_mask.end(), obs.uav_mask.begin(), obs.uav_mask.end());
-    task_mask.insert(task_mask.end(), obs.task_mask.begin(), obs.task_mask.end());
-    pair_mask.insert(pair_mask.end(), obs.pair_mask.begin(), obs.pair_mask.end());
-  }
-  DispatchBatch Tensors() {
-    const int64_t b = size();
-    auto bools = [](std::vector<uint8_t>& v, std::vector<int64_t> shape) {
-      return torch::from_blob(v.data(), shape, torch::kUInt8).to(torch::kBool);
-    };
-    DispatchBatch t;
-    t.uav = torch::from_blob(uav.data(), {b, n, kFu}, torch::kFloat32);
-    t.task = torch::from_blob(task.data(), {b, m, kFz}, torch::kFloat32);
-    t.global = torch::from_blob(global.data(), {b, kFg}, torch::kFloat32);
-    t.pair_cost = torch::from_blob(pair_cost.data(), {b, n, m}, torch::kFloat32);
-    t.uav_mask = bools(uav_mask, {b, n});
-    t.task_mask = bools(task_mask, {b, m});
-    t.pair_mask = bools(pair_mask, {b, n, m + 1});
-    return t;
-  }
+ private:
+  DispatchPolicy* policy_;
+  Rng* rng_;
+  Record record_;
 };
 
-DispatchBatch Select(const DispatchBatch& b, const torch::Tensor& index) {
-  return {b.uav.index_select(0, index),       b.task.index_select(0, index),
-          b.global.index_select(0, index),    b.uav_mask.index_select(0, index),
-          b.task_mask.index_select(0, index), b.pair_mask.index_select(0, index),
-          b.pair_cost.index_select(0, index)};
-}
+// Behaviour cloning's dispatcher: SFG decides on each observation, the policy says which
+// decision of its own that demonstrates (DispatchPolicy::Imitate), and that is recorded.
+class ImitatingDispatcher : public Dispatcher {
+ public:
+  using Record = RecordingDispatcher::Record;
+  ImitatingDispatcher(DispatchPolicy* policy, Record record)
+      : policy_(policy), record_(std::move(record)) {}
+  MacroAction Decide(const DispatchObservation& obs) override {
+    MacroAction a = policy_->Imitate(obs, sfg_.Decide(obs));
+    if (!a.is_stop()) record_(obs, a);
+    return a;
+  }
+  bool WantsAnother() const override { return policy_->WantsAnother(); }
+
+ private:
+  DispatchPolicy* policy_;
+  SensingFirstGreedy sfg_;
+  Record record_;
+};
+
+int64_t KeyOf(MacroAction a) { return a.task == MacroAction::kNoTask ? 0 : a.task + 1; }
 
 // One environment with its frozen velocity controller.
 struct HighEnv {
@@ -142,11 +123,11 @@ struct ValScore {
 // Plays the validation episodes with the greedy dispatcher over the frozen velocity controller.
 ValScore Validate(const ScenarioSource& source, const Config& config,
                   const std::vector<EpisodeKey>& episodes, const LowModel& low,
-                  const DispatchModel& model, int threads) {
+                  const DispatchPolicy& model, int threads) {
   auto metrics = PlayEpisodes(
       source, config, episodes,
       [&] {
-        return Components{std::make_unique<LearnedDispatcher>(model, /*sample=*/false),
+        return Components{std::make_unique<LearnedDispatcher>(model.Clone(), /*sample=*/false),
                           std::make_unique<LearnedSpeedController>(low)};
       },
       threads);
@@ -166,9 +147,10 @@ ValScore Validate(const ScenarioSource& source, const Config& config,
   return v;
 }
 
-DispatchNet MakeNet(const Config& c, const std::string& variant) {
+// The method's network, initialised from the training seed.
+std::unique_ptr<DispatchLearner> MakeSeededLearner(const Config& c, const std::string& name) {
   torch::manual_seed(DeriveSeed(c.high.train.seed, {HashString("high-init")}) & 0x7fffffffffffull);
-  return DispatchNet(InfoOf(c, variant));
+  return MakeLearner(name, c);
 }
 
 class HighTrainer {
@@ -176,11 +158,12 @@ class HighTrainer {
   explicit HighTrainer(const TrainHighOptions& opt)
       : opt_(opt),
         config_(opt.config),
-        lambda_shape_(opt.variant == "wo-sr" ? 0.0 : opt.config.reward.lambda_shape),
+        method_(TrainingMethod(opt.method, &label_)),
+        lambda_shape_(opt.method == "wo-sr" ? 0.0 : opt.config.reward.lambda_shape),
         source_(ScenarioSource::FromCityFolder(opt.config, opt.data_dir)),
         low_(LowModel::Load(opt.low_dir)),
-        net_(MakeNet(opt.config, opt.variant)),
-        ppo_(opt.config.high.ppo, net_->parameters(), opt.config.high.train.seed),
+        learner_(MakeSeededLearner(opt.config, method_.name)),
+        ppo_(opt.config.high.ppo, learner_->module().parameters(), opt.config.high.train.seed),
         norm_uav_(kFu),
         norm_task_(kFz),
         norm_global_(kFg),
@@ -194,6 +177,15 @@ class HighTrainer {
     if (train_days_.empty()) throw UsageError(opt.data_dir + " has no train days");
     if (val_days.empty()) val_days = {train_days_.back()};
     val_episodes_ = EpisodeGrid(val_days, config_.high.train.val_seeds);
+    card_.method = label_;
+    card_.dispatcher = method_.name;
+    card_.speed = method_.speed;
+    card_.low_dir = std::filesystem::absolute(opt.low_dir).string();
+    card_.baseline = method_.baseline;
+    card_.variant = opt.method;
+    card_.architecture = learner_->Architecture();
+    card_.trained_uavs = config_.uav.count;
+    card_.city = config_.city.name;
   }
 
   TrainingResult Run();
@@ -220,25 +212,30 @@ class HighTrainer {
   void CloneSfg();
   // Validates the current policy, keeps it when it beats the best so far (paired), and
   // records the comparison in val.csv.
-  void ValidateAndSelect(const std::function<void(const std::string&)>& write_model);
+  void ValidateAndSelect();
+  // Stores a decision of environment e (its observation before the decision is applied).
+  void RecordDecision(int e, const DispatchObservation& obs, MacroAction a);
 
   const TrainHighOptions& opt_;
   Config config_;
+  std::string label_;  // the method as tables print it
+  const LearnedMethod& method_;
   double lambda_shape_;
   ScenarioSource source_;
   LowModel low_;
   std::vector<Date> train_days_;
   std::vector<EpisodeKey> val_episodes_;
-  DispatchNet net_;
+  std::unique_ptr<DispatchLearner> learner_;
   Ppo ppo_;
   RunningMeanStd norm_uav_, norm_task_, norm_global_;  // live statistics
   RunningMeanStd snap_uav_, snap_task_, snap_global_;  // what the rollout policy uses
   RewardScaler scaler_;
   Rng rng_;
-  std::unique_ptr<DispatchModel> model_;
+  std::unique_ptr<DispatchPolicy> model_;  // the rollout policy (snapshot of the learner)
+  ModelCard card_;                         // model.yaml, completed by model selection
   std::vector<HighEnv> envs_;
 
-  ObsStore obs_, boot_;
+  ObservationStore obs_, boot_;
   std::vector<int64_t> act_uav_, act_key_;
   std::vector<float> rew_, discounts_;
   std::vector<int> next_, boot_row_;
@@ -271,15 +268,40 @@ void HighTrainer::Sync() {
   snap_task_ = norm_task_;
   snap_global_ = norm_global_;
   WeightFile w;
-  ExportDispatchNet(net_, snap_uav_, snap_task_, snap_global_, &w);
-  model_ =
-      std::make_unique<DispatchModel>(DispatchModel::FromWeights(w, InfoOf(config_, opt_.variant)));
+  learner_->ExportWeights(&w);
+  ExportNormalizers(snap_uav_, snap_task_, snap_global_, &w);
+  model_ = method_.load(w, card_);
 }
 
 void HighTrainer::Export(const std::string& path) {
   WeightFile w;
-  ExportDispatchNet(net_, snap_uav_, snap_task_, snap_global_, &w);
+  learner_->ExportWeights(&w);
+  ExportNormalizers(snap_uav_, snap_task_, snap_global_, &w);
   w.Save(path);
+}
+
+void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, MacroAction a) {
+  HighEnv& h = envs_[e];
+  const int row = obs_.size();
+  obs_.Add(obs, snap_uav_, snap_task_, snap_global_);
+  raw_uav_.insert(raw_uav_.end(), obs.uav.begin(), obs.uav.end());
+  raw_task_.insert(raw_task_.end(), obs.task.begin(), obs.task.end());
+  raw_global_.insert(raw_global_.end(), obs.global.begin(), obs.global.end());
+  act_uav_.push_back(a.uav);
+  act_key_.push_back(KeyOf(a));
+  rew_.push_back(0.f);
+  discounts_.push_back(static_cast<float>(config_.high.ppo.gamma));
+  next_.push_back(-1);
+  term_.push_back(0);
+  // The previous decision's transition ends here: after the macro steps since it, or, for a
+  // second decision in the same macro step, at once (discount 1, no reward in between).
+  if (h.open_row >= 0) {
+    next_[h.open_row] = row;
+    discounts_[h.open_row] = static_cast<float>(h.discount);
+  }
+  h.open_row = row;
+  h.discount = 1;
+  ++progress_.steps;
 }
 
 void HighTrainer::EndDay(int e) {
@@ -319,29 +341,11 @@ int HighTrainer::CollectRollout() {
     for (size_t e = 0; e < envs_.size(); ++e) {
       HighEnv& h = envs_[e];
       SensingEnv& env = *h.env;
-      env.BuildDispatchObservation(&h.obs);
-      if (h.obs.any_valid) {
-        MacroAction a = model_->Decide(h.obs, /*greedy=*/false, &rng_);
-        const int row = obs_.size();
-        obs_.Add(h.obs, snap_uav_, snap_task_, snap_global_);
-        raw_uav_.insert(raw_uav_.end(), h.obs.uav.begin(), h.obs.uav.end());
-        raw_task_.insert(raw_task_.end(), h.obs.task.begin(), h.obs.task.end());
-        raw_global_.insert(raw_global_.end(), h.obs.global.begin(), h.obs.global.end());
-        act_uav_.push_back(a.uav);
-        act_key_.push_back(a.task == MacroAction::kNoTask ? 0 : a.task + 1);
-        rew_.push_back(0.f);
-        discounts_.push_back(static_cast<float>(gamma));
-        next_.push_back(-1);
-        term_.push_back(0);
-        if (h.open_row >= 0) {
-          next_[h.open_row] = row;
-          discounts_[h.open_row] = static_cast<float>(h.discount);
-        }
-        h.open_row = row;
-        h.discount = 1;
-        env.ApplyDispatch(a, &h.obs);
-        ++progress_.steps;
-      }
+      RecordingDispatcher rollout(model_.get(), &rng_,
+                                  [&](const DispatchObservation& obs, MacroAction a) {
+                                    RecordDecision(static_cast<int>(e), obs, a);
+                                  });
+      PlayDispatchStep(env, rollout, &h.obs);
       MacroRewardMeter meter(config_, lambda_shape_);
       meter.Begin(env);
       double energy_before = env.metrics().energy_j;
@@ -385,8 +389,8 @@ PpoStats HighTrainer::Update(int rows) {
   auto uav = torch::from_blob(act_uav_.data(), {rows}, torch::kInt64);
   auto key = torch::from_blob(act_key_.data(), {rows}, torch::kInt64);
   EvaluateFn evaluate = [&](const torch::Tensor& index) {
-    return net_->Evaluate(Select(all, index), uav.index_select(0, index),
-                          key.index_select(0, index));
+    return learner_->Evaluate(SelectRows(all, index), uav.index_select(0, index),
+                              key.index_select(0, index));
   };
   AdvantageFn advantages = [&](const std::vector<float>& values, std::vector<float>* adv,
                                std::vector<float>* ret) {
@@ -399,7 +403,7 @@ PpoStats HighTrainer::Update(int rows) {
     in.next_values.assign(rows, 0.f);
     if (!boot_row_.empty()) {
       torch::NoGradGuard no_grad;
-      auto v = net_->Values(boot_.Tensors()).contiguous();
+      auto v = learner_->Values(boot_.Tensors()).contiguous();
       for (size_t k = 0; k < boot_row_.size(); ++k)
         in.next_values[boot_row_[k]] = v.data_ptr<float>()[k];
     }
@@ -411,7 +415,7 @@ PpoStats HighTrainer::Update(int rows) {
 
 void HighTrainer::SaveCheckpoint() {
   CheckpointWriter ck;
-  ck.Module("net", *net_);
+  ck.Module("net", learner_->module());
   ck.Normalizer("norm_uav", norm_uav_);
   ck.Normalizer("norm_task", norm_task_);
   ck.Normalizer("norm_global", norm_global_);
@@ -434,7 +438,7 @@ void HighTrainer::SaveCheckpoint() {
 }
 
 void HighTrainer::LoadCheckpoint(CheckpointReader* ck) {
-  ck->Module("net", *net_);
+  ck->Module("net", learner_->module());
   ck->Normalizer("norm_uav", &norm_uav_);
   ck->Normalizer("norm_task", &norm_task_);
   ck->Normalizer("norm_global", &norm_global_);
@@ -490,9 +494,14 @@ void HighTrainer::CloneSfg() {
   const auto t0 = std::chrono::steady_clock::now();
   const int64_t wanted = config_.high.train.bc_decisions;
   Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
-  SensingFirstGreedy sfg;
   std::vector<DispatchObservation> seen;
   std::vector<MacroAction> taken;
+  Sync();  // the policy that says how this method would make each demonstrated decision
+  // The demonstrations come from SFG's episodes, each decision as this method would make it.
+  ImitatingDispatcher demo(model_.get(), [&](const DispatchObservation& obs, MacroAction a) {
+    seen.push_back(obs);
+    taken.push_back(a);
+  });
   HighEnv h;
   InitEnv(&h);
   while (static_cast<int64_t>(seen.size()) < wanted) {
@@ -501,13 +510,7 @@ void HighTrainer::CloneSfg() {
     h.env->Reset(*h.day);
     while (!h.env->done() && static_cast<int64_t>(seen.size()) < wanted) {
       CheckInterrupt();
-      h.env->BuildDispatchObservation(&h.obs);
-      if (h.obs.any_valid) {
-        MacroAction a = sfg.Decide(h.obs);
-        seen.push_back(h.obs);
-        taken.push_back(a);
-        h.env->ApplyDispatch(a, &h.obs);
-      }
+      PlayDispatchStep(*h.env, demo, &h.obs);
       RunMacroStep(h, config_.sim.K);
     }
   }
@@ -518,12 +521,12 @@ void HighTrainer::CloneSfg() {
     norm_global_.Update(o.global.data(), 1);
   }
   Sync();
-  ObsStore store;
+  ObservationStore store;
   std::vector<int64_t> uav, key;
   for (size_t k = 0; k < seen.size(); ++k) {
     store.Add(seen[k], snap_uav_, snap_task_, snap_global_);
     uav.push_back(taken[k].uav);
-    key.push_back(taken[k].task == MacroAction::kNoTask ? 0 : taken[k].task + 1);
+    key.push_back(KeyOf(taken[k]));
   }
   DispatchBatch all = store.Tensors();
   auto uav_t = torch::from_blob(uav.data(), {int64_t(uav.size())}, torch::kInt64);
@@ -543,8 +546,8 @@ void HighTrainer::CloneSfg() {
       CheckInterrupt();
       const int64_t len = std::min(batch, n - start);
       auto index = torch::from_blob(order.data() + start, {len}, torch::kInt64).clone();
-      PolicyEval e = net_->Evaluate(Select(all, index), uav_t.index_select(0, index),
-                                    key_t.index_select(0, index));
+      PolicyEval e = learner_->Evaluate(SelectRows(all, index), uav_t.index_select(0, index),
+                                        key_t.index_select(0, index));
       torch::Tensor loss = -e.logp.mean();
       adam.ZeroGrad();
       loss.backward();
@@ -561,6 +564,7 @@ void HighTrainer::CloneSfg() {
   adam.second_moment().zero_();
   adam.set_steps(0);
   Sync();
+  // Replayed in order, so a method's state within a macro step evolves as it did.
   int agree = 0;
   for (size_t k = 0; k < seen.size(); ++k) {
     MacroAction a = model_->Decide(seen[k], /*greedy=*/true, nullptr);
@@ -568,12 +572,12 @@ void HighTrainer::CloneSfg() {
   }
   log::Info(
       "cloned SFG from {} decisions in {:.0f} s: cross-entropy {:.3f}, the greedy policy "
-      "takes SFG's decision {:.1f} % of the time",
+      "takes the demonstrated decision {:.1f} % of the time",
       n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), last_loss,
       100.0 * agree / std::max<size_t>(1, seen.size()));
 }
 
-void HighTrainer::ValidateAndSelect(const std::function<void(const std::string&)>& write_model) {
+void HighTrainer::ValidateAndSelect() {
   ValScore v = Validate(source_, config_, val_episodes_, low_, *model_, opt_.run.threads);
   const SelectionStep selection =
       SelectCandidate(v.profits, v.profit, config_.high.train.select, &best_profits_, &progress_);
@@ -587,8 +591,10 @@ void HighTrainer::ValidateAndSelect(const std::function<void(const std::string&)
   CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, selection.had_kept);
   if (best) {
     Export(JoinPath(opt_.out_dir, "policy.bin"));
-    write_model("selected_update: " + std::to_string(progress_.updates) + "\nselected_step: " +
-                std::to_string(progress_.steps) + "\nval_profit: " + FormatDouble(v.profit) + "\n");
+    card_.selected_update = progress_.updates;
+    card_.selected_step = progress_.steps;
+    card_.val_profit = v.profit;
+    WriteModelCard(opt_.out_dir, card_);
   }
   val_.Append(row.AddFixed(v.orders_done, 2)
                   .AddFixed(v.sensing_done, 2)
@@ -615,24 +621,8 @@ TrainingResult HighTrainer::Run() {
   Sync();
   SetUpEnvs(checkpoint.get());
   checkpoint.reset();
-  const std::string method = MethodOfVariant(opt_.variant);
-  const std::string dispatcher = opt_.variant == "wo-sd" ? "wo-sd" : "tsrl";
-  auto write_model = [&](const std::string& extra) {
-    std::string low_dir = std::filesystem::absolute(opt_.low_dir).string();
-    std::string y = "method: \"" + method + "\"\ndispatcher: " + dispatcher +
-                    "\nspeed: learned\nlow_dir: \"" + low_dir +
-                    "\"\nbaseline: false\nvariant: " + opt_.variant +
-                    "\nembed: " + std::to_string(config_.high.embed) +
-                    "\nhidden: " + std::to_string(config_.high.hidden) +
-                    "\nhead_hidden: " + std::to_string(config_.high.head_hidden) +
-                    "\nheads: " + std::to_string(config_.high.heads) +
-                    "\ntrained_uavs: " + std::to_string(config_.uav.count) + "\ncity: \"" +
-                    config_.city.name + "\"\n" + extra;
-    WriteFileAtomically(JoinPath(opt_.out_dir, "model.yaml"), y);
-  };
-
   // The starting policy is the first candidate of model selection: training must beat it.
-  if (!resumed) ValidateAndSelect(write_model);
+  if (!resumed) ValidateAndSelect();
   Progress progress("train-high", config_.high.train.total_steps, "decisions");
   progress.Set(progress_.steps);
   const int64_t first_step = progress_.steps;
@@ -667,8 +657,7 @@ TrainingResult HighTrainer::Run() {
     if (day_profit != 0) progress.SetNote(note);
 
     const bool last = progress_.steps >= config_.high.train.total_steps;
-    if (progress_.updates % config_.high.train.eval_every == 0 || last)
-      ValidateAndSelect(write_model);
+    if (progress_.updates % config_.high.train.eval_every == 0 || last) ValidateAndSelect();
     if (progress_.updates % config_.high.train.checkpoint_every == 0 || last) {
       WriteCurves();
       SaveCheckpoint();
@@ -685,7 +674,7 @@ TrainingResult HighTrainer::Run() {
                 "train-high (%s): %lld decisions, %d updates in %.0f s (%.0f decisions/s)%s\n"
                 "  best on %zu val episodes at update %d: profit %.0f cents/day -> %s/policy.bin, "
                 "model.yaml\n",
-                method.c_str(), static_cast<long long>(progress_.steps), progress_.updates,
+                label_.c_str(), static_cast<long long>(progress_.steps), progress_.updates,
                 result.seconds, result.samples_per_s, resumed ? " (resumed)" : "",
                 val_episodes_.size(), progress_.best_update, progress_.best_score,
                 opt_.out_dir.c_str());
@@ -699,19 +688,13 @@ TrainingResult HighTrainer::Run() {
 
 }  // namespace
 
-std::string MethodOfVariant(const std::string& variant) {
-  if (variant == "tsrl") return "TSRL";
-  if (variant == "wo-sd") return "w/o SD";
-  if (variant == "wo-sr") return "w/o SR";
-  throw UsageError("--variant must be tsrl, wo-sd or wo-sr, not '" + variant + "'");
-}
-
 TrainingResult RunTrainHigh(const TrainHighOptions& options) {
   if (options.data_dir.empty()) throw UsageError("train-high needs --data DIR (a city folder)");
   if (options.low_dir.empty()) throw UsageError("train-high needs --low DIR (a train-low folder)");
   if (options.out_dir.empty()) throw UsageError("train-high needs --out DIR");
   RequireCompleteRun(options.low_dir, "--low", options.allow_incomplete);
-  MethodOfVariant(options.variant);
+  std::string label;
+  TrainingMethod(options.method, &label);  // an unknown --method fails before any work
   HighTrainer trainer(options);
   return trainer.Run();
 }

@@ -6,7 +6,9 @@
 // transition's reward is dJ + timeout penalty + shaping over the K micro steps that follow
 // (macro steps without a decision add their reward to the previous transition, discounted). The
 // day's end truncates and bootstraps. Variants: tsrl (factorised UAV-then-task), wo-sd (one
-// softmax over all pairs), wo-sr (tsrl without the shaping reward). Outputs in --out:
+// softmax over all pairs), wo-sr (tsrl without the shaping reward), and every other learned
+// method by name: one trainer, with each method's network behind learn/dispatch_learner.h and
+// its inference behind core/infer/dispatch_policy.h. Outputs in --out:
 // policy.bin + model.yaml (what `eval --model` reads), curve.csv, val.csv, checkpoint.pt.
 
 #include <string>
@@ -19,7 +21,9 @@ namespace tsrl {
 
 struct TrainHighOptions {
   std::string data_dir, low_dir, out_dir;
-  std::string variant = "tsrl";  // tsrl | wo-sd | wo-sr
+  // A learned method (core/policy/learned_methods.h: tsrl, wo-sd, ...) or wo-sr (TSRL's
+  // network without the shaping reward).
+  std::string method = "tsrl";
   bool resume = false;
   bool allow_incomplete = false;  // accept a --low folder whose training did not complete
   Config config;
@@ -27,8 +31,5 @@ struct TrainHighOptions {
 };
 
 TrainingResult RunTrainHigh(const TrainHighOptions& options);
-
-// Method name of a variant as tables print it ("TSRL", "w/o SD", "w/o SR").
-std::string MethodOfVariant(const std::string& variant);
 
 }  // namespace tsrl

@@ -12,6 +12,7 @@
 #include "core/eval/speed_tuning.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/dispatch_step.h"
 #include "core/policy/heuristics.h"
 #include "core/policy/learned_speed.h"
 #include "core/policy/registry.h"
@@ -299,10 +300,7 @@ int LowTrainer::CollectRollout() {
     std::vector<std::pair<int, int>> who;  // (env, uav) per new row
     for (size_t e = 0; e < envs_.size(); ++e) {
       LowEnv& s = envs_[e];
-      if (s.env->at_macro_step()) {
-        s.env->BuildDispatchObservation(&s.obs);
-        if (s.obs.any_valid) s.env->ApplyDispatch(s.dispatcher->Decide(s.obs), &s.obs);
-      }
+      if (s.env->at_macro_step()) PlayDispatchStep(*s.env, *s.dispatcher, &s.obs);
       s.env->BuildSpeedObservation(&s.speed_obs);
       raw.insert(raw.end(), s.speed_obs.features.begin(), s.speed_obs.features.end());
       for (int r = 0; r < s.speed_obs.rows; ++r)

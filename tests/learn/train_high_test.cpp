@@ -78,7 +78,7 @@ TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
   // Random with the same learned speed, against the trained model, on the test days.
   EvalOptions e;
   e.data_dir = city_->path();
-  e.model_dir = out.path();
+  e.model_dirs = {out.path()};
   e.baselines = {"Random", "SFG"};
   e.speeds = {};
   e.low_dir = low_->path();
@@ -119,16 +119,16 @@ TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
 TEST_F(TinyWorld, VariantsNameTheirMethods) {
   testing::TempDir sd, sr;
   TrainHighOptions a = Options(sd.path(), 300);
-  a.variant = "wo-sd";
+  a.method = "wo-sd";
   RunTrainHigh(a);
   EXPECT_THAT(testing::ReadText(sd.File("model.yaml")), ::testing::HasSubstr("method: \"w/o SD\""));
   EXPECT_THAT(testing::ReadText(sd.File("model.yaml")), ::testing::HasSubstr("dispatcher: wo-sd"));
   TrainHighOptions b = Options(sr.path(), 300);
-  b.variant = "wo-sr";
+  b.method = "wo-sr";
   RunTrainHigh(b);
   EXPECT_THAT(testing::ReadText(sr.File("model.yaml")), ::testing::HasSubstr("method: \"w/o SR\""));
   TrainHighOptions bad = Options(sr.path(), 300);
-  bad.variant = "nope";
+  bad.method = "nope";
   EXPECT_THROW(RunTrainHigh(bad), UsageError);
 }
 

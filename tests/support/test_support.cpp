@@ -19,6 +19,7 @@
 #include "core/data/preprocess.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/model_card.h"
 #include "core/sim/observation.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
@@ -153,11 +154,48 @@ void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
   PutIdentityNorm(&w, "norm_task", kFz);
   PutIdentityNorm(&w, "norm_global", kFg);
   w.Save(model_dir + "/policy.bin");
-  WriteText(model_dir + "/model.yaml",
-            std::string("method: \"") + (variant == "wo-sd" ? "w/o SD" : "TSRL") +
-                "\"\ndispatcher: " + variant + "\nspeed: learned\nlow_dir: \"" + low_dir +
-                "\"\nbaseline: false\nembed: 32\nhidden: 64\n"
-                "head_hidden: 32\nheads: 4\n");
+  ModelCard card;
+  card.method = variant == "wo-sd" ? "w/o SD" : "TSRL";
+  card.dispatcher = variant;
+  card.low_dir = low_dir;
+  card.variant = variant;
+  card.architecture = {{"embed", e}, {"hidden", h}, {"head_hidden", hh}, {"heads", 4}};
+  WriteModelCard(model_dir, card);
+}
+
+void WriteRandomDecoModel(const std::string& model_dir, uint64_t seed) {
+  Rng rng(seed);
+  constexpr int kFu = DispatchObservation::kUavFeatures, kFz = DispatchObservation::kTaskFeatures,
+                kFg = DispatchObservation::kGlobalFeatures;
+  EnsureDirectory(model_dir);
+  WeightFile w;
+  // Narrower than the trained network's 512 -> ... -> 32 trunk: the loader reads the widths.
+  const int widths[] = {32, 16, 16, 8, 8};
+  auto trunk = [&](const std::string& prefix, int in, int out) {
+    for (int k = 0; k < 6; ++k) {
+      const int width = k < 5 ? widths[k] : out;
+      const std::string name = prefix + "." + std::to_string(k);
+      PutRandomLinear(&w, &rng, name, width, in);
+      if (k < 4) {
+        w.Put(name + ".norm.weight", {width}, std::vector<float>(width, 1.f));
+        w.Put(name + ".norm.bias", {width}, std::vector<float>(width, 0.f));
+      }
+      in = width;
+    }
+  };
+  trunk("selector", kFu + kFg + 3, 2);
+  trunk("scheduler", kFu + kFz + kFg + 1, 1);
+  PutIdentityNorm(&w, "norm_uav", kFu);
+  PutIdentityNorm(&w, "norm_task", kFz);
+  PutIdentityNorm(&w, "norm_global", kFg);
+  w.Save(model_dir + "/policy.bin");
+  ModelCard card;
+  card.method = "DECO";
+  card.dispatcher = "deco";
+  card.baseline = true;
+  card.variant = "deco";
+  card.architecture = {{"trunk", widths[0]}};
+  WriteModelCard(model_dir, card);
 }
 
 CommandResult RunTsrl(const std::vector<std::string>& args) { return RunTsrlWithEnv({}, args); }

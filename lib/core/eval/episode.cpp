@@ -5,6 +5,7 @@
 #include <mutex>
 #include <thread>
 
+#include "core/policy/dispatch_step.h"
 #include "core/util/interrupt.h"
 
 namespace tsrl {
@@ -24,17 +25,10 @@ EpisodeOutcome EpisodeRunner::Run(const DayScenario& day, EventSink* sink) {
   dispatcher_->Reset(day.seed);
   speed_->Reset(day.seed);
   const double v_max = env_->max_airspeed_mpm();
-  using Clock = std::chrono::steady_clock;
   while (!env_->done()) {
     if (env_->at_macro_step()) {
-      auto t0 = Clock::now();
-      env_->BuildDispatchObservation(&obs_);
-      if (obs_.any_valid) {
-        MacroAction action = dispatcher_->Decide(obs_);
-        auto t1 = Clock::now();
-        out.decision_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
-        env_->ApplyDispatch(action, &obs_);
-      }
+      double us = 0;
+      if (PlayDispatchStep(*env_, *dispatcher_, &obs_, &us) > 0) out.decision_us.push_back(us);
     }
     env_->BuildSpeedObservation(&speed_obs_);
     speed_->Act(speed_obs_, std::span<double>(fractions_.data(), speed_obs_.rows));

@@ -14,6 +14,8 @@
 
 #include "core/eval/episode.h"
 #include "core/eval/trace.h"
+#include "core/policy/learned_methods.h"
+#include "core/policy/model_card.h"
 #include "core/policy/model_store.h"
 #include "core/policy/registry.h"
 #include "core/sim/scenario.h"
@@ -107,33 +109,36 @@ class TraceWriter {
   std::unique_ptr<AtomicFileWriter> steps_, events_;
 };
 
-}  // namespace
-
-ModelInfo ReadModelInfo(const std::string& dir) {
-  std::string path = JoinPath(dir, "model.yaml");
-  if (!FileExists(path))
-    throw UsageError(
-        "'" + dir +
-        "' is not a trained dispatcher folder (no model.yaml); train one with tsrl train-high");
-  try {
-    YAML::Node n = YAML::LoadFile(path);
-    ModelInfo info;
-    info.method = n["method"].as<std::string>();
-    info.dispatcher = n["dispatcher"].as<std::string>();
-    info.speed = n["speed"].as<std::string>();
-    info.low_dir = n["low_dir"] ? n["low_dir"].as<std::string>("") : "";
-    info.baseline = n["baseline"] ? n["baseline"].as<bool>() : false;
-    return info;
-  } catch (const YAML::Exception& e) {
-    throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
+// The trained folder of a learned method named in --baseline that no --model gave:
+// <models_dir>/<train-high --method>, whose model.yaml must name the method.
+std::string FindTrainedModel(const MethodSpec& spec, const std::string& models_dir,
+                             const std::string& data_dir, std::string* low_dir) {
+  const std::string how = "train it with `tsrl train-high --method " + spec.train_method +
+                          " --data " + data_dir + " --low LOW --out " +
+                          (models_dir.empty() ? std::string("runs") : models_dir) + "/" +
+                          spec.train_method + "`";
+  if (models_dir.empty())
+    throw UsageError("method " + spec.name + " needs a trained dispatcher: give --model DIR or " +
+                     "--models DIR, or " + how);
+  const std::string dir = JoinPath(models_dir, spec.train_method);
+  if (!FileExists(JoinPath(dir, "model.yaml")))
+    throw UsageError("method " + spec.name + " needs a trained dispatcher: looked in " + dir +
+                     " (no model.yaml); " + how);
+  ModelCard card = ReadModelCard(dir);
+  if (ToLower(card.method) != ToLower(spec.model))
+    throw UsageError("method " + spec.name + ": " + dir + "/model.yaml is a " + card.method +
+                     " model, not " + spec.model + "; " + how);
+  *low_dir = card.low_dir;
+  return dir;
 }
+
+}  // namespace
 
 EvalResult RunEval(const EvalOptions& opt) {
   auto t_start = std::chrono::steady_clock::now();
   if (opt.data_dir.empty()) throw UsageError("eval needs --data DIR (a city folder)");
   if (opt.out_dir.empty()) throw UsageError("eval needs --out DIR");
-  if (opt.baselines.empty() && opt.model_dir.empty())
+  if (opt.baselines.empty() && opt.model_dirs.empty())
     throw UsageError("eval needs --baseline NAMES and/or --model DIR");
   for (const auto& speed : opt.speeds) {
     auto names = SpeedControllerNames();
@@ -143,25 +148,45 @@ EvalResult RunEval(const EvalOptions& opt) {
   }
   const Config& base = opt.config;
 
-  // Methods, in command-line order, then the trained model.
+  // Methods, in command-line order, then the --model folders no --baseline name took.
+  std::vector<ModelCard> cards;
+  for (const auto& dir : opt.model_dirs) {
+    cards.push_back(ReadModelCard(dir));
+    cards.back().path = dir;  // from here on: the folder
+  }
+  std::vector<bool> card_used(cards.size(), false);
+  auto make_run = [&](const std::string& name, const std::string& dispatcher,
+                      const std::string& speed, bool baseline, const std::string& model_dir,
+                      const std::string& card_low_dir) {
+    MethodRun m{name, dispatcher, speed, baseline, {}};
+    m.context.model_dir = model_dir;
+    m.context.low_dir = opt.low_dir.empty() ? card_low_dir : opt.low_dir;
+    m.context.tuned_dir = opt.tuned_dir;
+    m.context.sample = opt.sample;
+    return m;
+  };
   std::vector<MethodRun> methods;
   for (const auto& name : opt.baselines) {
     const MethodSpec& spec = FindMethod(name);
-    MethodRun m{spec.name, spec.dispatcher, spec.speed, spec.baseline, {}};
-    m.context.model_dir = opt.model_dir;  // w/o VS flies the --model's dispatcher
-    m.context.low_dir = opt.low_dir;
-    m.context.tuned_dir = opt.tuned_dir;
-    m.context.sample = opt.sample;
-    methods.push_back(m);
+    if (!spec.learned()) {
+      methods.push_back(make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, "", ""));
+      continue;
+    }
+    std::string dir, low_dir;
+    for (size_t k = 0; k < cards.size() && dir.empty(); ++k)
+      if (ToLower(cards[k].method) == ToLower(spec.model)) {
+        dir = cards[k].path;
+        low_dir = cards[k].low_dir;
+        if (spec.name == cards[k].method) card_used[k] = true;
+      }
+    if (dir.empty()) dir = FindTrainedModel(spec, opt.models_dir, opt.data_dir, &low_dir);
+    methods.push_back(
+        make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, dir, low_dir));
   }
-  if (!opt.model_dir.empty()) {
-    ModelInfo info = ReadModelInfo(opt.model_dir);
-    MethodRun m{info.method, info.dispatcher, info.speed, info.baseline, {}};
-    m.context.model_dir = opt.model_dir;
-    m.context.low_dir = opt.low_dir.empty() ? info.low_dir : opt.low_dir;
-    m.context.tuned_dir = opt.tuned_dir;
-    m.context.sample = opt.sample;
-    methods.push_back(m);
+  for (size_t k = 0; k < cards.size(); ++k) {
+    if (card_used[k]) continue;
+    const ModelCard& c = cards[k];
+    methods.push_back(make_run(c.method, c.dispatcher, c.speed, c.baseline, c.path, c.low_dir));
   }
   if (!opt.speeds.empty()) {
     std::vector<MethodRun> flown;
@@ -185,7 +210,9 @@ EvalResult RunEval(const EvalOptions& opt) {
       throw UsageError("method " + m.name +
                        " flies the tuned constant speed: give --tuned DIR (from tsrl tune-speed)");
   }
-  if (!opt.model_dir.empty()) RequireCompleteRun(opt.model_dir, "--model", opt.allow_incomplete);
+  for (const auto& m : methods)
+    if (!m.context.model_dir.empty())
+      RequireCompleteRun(m.context.model_dir, "--model", opt.allow_incomplete);
   ModelStore models;
   for (auto& m : methods) {
     m.context.models = &models;

@@ -16,7 +16,13 @@ namespace tsrl {
 
 struct EvalOptions {
   std::string data_dir;
-  std::string model_dir;               // a trained dispatcher; its method comes from model.yaml
+  // Trained dispatcher folders (--model, repeatable); each one's method comes from its
+  // model.yaml and is evaluated, and a learned method named in `baselines` flies the one whose
+  // model.yaml names it.
+  std::vector<std::string> model_dirs;
+  // A folder of trained dispatchers, one per `train-high --method` name (--models runs/hz finds
+  // DECO in runs/hz/deco), searched for learned methods not among `model_dirs`.
+  std::string models_dir;
   std::vector<std::string> baselines;  // method names (case-insensitive)
   std::string low_dir;                 // velocity controller for methods that use `learned`
   std::string tuned_dir;               // tune-speed folder for methods that use `tuned`
@@ -44,15 +50,5 @@ struct EvalResult {
 };
 
 EvalResult RunEval(const EvalOptions& options);
-
-// What a trained dispatcher folder declares about itself (model.yaml).
-struct ModelInfo {
-  std::string method;      // e.g. "TSRL"
-  std::string dispatcher;  // registered dispatcher name
-  std::string speed;       // its default speed controller
-  std::string low_dir;     // the velocity controller it was trained over (may be empty)
-  bool baseline = false;
-};
-ModelInfo ReadModelInfo(const std::string& model_dir);
 
 }  // namespace tsrl

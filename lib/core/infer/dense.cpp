@@ -5,6 +5,7 @@
 
 #include "core/infer/dense.h"
 
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -151,6 +152,12 @@ Mlp Mlp::FromWeights(const WeightFile& file, const std::string& prefix, Activati
         layer.weight[size_t(i) * layer.out + o] = w.data[size_t(o) * layer.in + i];
     layer.bias = b.data;
     layer.act = act;
+    if (file.Has(name + ".norm.weight")) {
+      layer.norm_gamma = file.Get(name + ".norm.weight", {w.rows()}).data;
+      layer.norm_beta = file.Get(name + ".norm.bias", {w.rows()}).data;
+      layer.norm_act = act;
+      layer.act = Activation::kNone;
+    }
     if (!layers.empty() && layers.back().out != layer.in)
       throw UsageError("layer " + name + " takes " + std::to_string(layer.in) +
                        " inputs, the previous gives " + std::to_string(layers.back().out));
@@ -158,9 +165,23 @@ Mlp Mlp::FromWeights(const WeightFile& file, const std::string& prefix, Activati
   }
   if (layers.empty()) throw UsageError("no layers named " + prefix + ".0.weight");
   layers.back().act = Activation::kNone;
+  layers.back().norm_act = Activation::kNone;
   Mlp mlp;
   mlp.layers_ = std::make_shared<const std::vector<DenseLayer>>(std::move(layers));
   return mlp;
+}
+
+void LayerNormForward(const float* gamma, const float* beta, int dims, float* x, int rows) {
+  for (int r = 0; r < rows; ++r) {
+    float* row = x + size_t(r) * dims;
+    double mean = 0, var = 0;
+    for (int d = 0; d < dims; ++d) mean += row[d];
+    mean /= dims;
+    for (int d = 0; d < dims; ++d) var += (row[d] - mean) * (row[d] - mean);
+    const double inv = 1.0 / std::sqrt(var / dims + 1e-5);
+    for (int d = 0; d < dims; ++d)
+      row[d] = static_cast<float>((row[d] - mean) * inv) * gamma[d] + beta[d];
+  }
 }
 
 void Mlp::AddLayer(DenseLayer layer) {
@@ -181,7 +202,16 @@ const float* Mlp::Forward(const float* x, int rows) {
     std::vector<float>& out = k % 2 ? b_ : a_;
     size_t need = size_t(rows) * layers[k].out;
     if (out.size() < need) out.resize(need);
-    DenseForward(layers[k], in, rows, out.data());
+    const DenseLayer& layer = layers[k];
+    DenseForward(layer, in, rows, out.data());
+    if (!layer.norm_gamma.empty()) {
+      LayerNormForward(layer.norm_gamma.data(), layer.norm_beta.data(), layer.out, out.data(),
+                       rows);
+      if (layer.norm_act == Activation::kRelu)
+        for (size_t j = 0; j < need; ++j) out[j] = out[j] > 0 ? out[j] : 0;
+      if (layer.norm_act == Activation::kTanh)
+        for (size_t j = 0; j < need; ++j) out[j] = std::tanh(out[j]);
+    }
     in = out.data();
   }
   return in;

@@ -20,7 +20,14 @@ struct DenseLayer {
   std::vector<float> weight;  // in x out
   std::vector<float> bias;    // out
   Activation act = Activation::kNone;
+  // Optional layer normalisation after the affine map (torch's nn.LayerNorm over `out`, eps
+  // 1e-5), followed by `norm_act`; empty = none (then `act` is fused into the kernel).
+  std::vector<float> norm_gamma, norm_beta;
+  Activation norm_act = Activation::kNone;
 };
+
+// In place over rows x dims: (x - mean) / sqrt(var + 1e-5) * gamma + beta, per row.
+void LayerNormForward(const float* gamma, const float* beta, int dims, float* x, int rows);
 
 // y[rows x out] = act(x[rows x in] W + b). `y` must hold rows * out floats.
 void DenseForward(const DenseLayer& layer, const float* x, int rows, float* y);
@@ -32,7 +39,8 @@ class Mlp {
  public:
   Mlp() = default;
   // Layers "<prefix>.<k>.weight" (out x in, torch's nn.Linear layout) and ".bias", k = 0, 1, ...;
-  // `act` applies to every layer but the last.
+  // `act` applies to every layer but the last. A layer with "<prefix>.<k>.norm.weight" and
+  // ".norm.bias" is layer-normalised before its activation.
   static Mlp FromWeights(const WeightFile& file, const std::string& prefix, Activation act);
   void AddLayer(DenseLayer layer);
 

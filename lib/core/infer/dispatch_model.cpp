@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/infer/choice.h"
 #include "core/infer/weights.h"
 #include "core/util/error.h"
 
@@ -13,39 +14,7 @@ namespace {
 constexpr int kFu = DispatchObservation::kUavFeatures;
 constexpr int kFz = DispatchObservation::kTaskFeatures;
 constexpr int kFg = DispatchObservation::kGlobalFeatures;
-constexpr float kMasked = -1e9f;
-
-RunningMeanStd LoadNorm(const WeightFile& w, const std::string& name, int dims) {
-  const NamedTensor& mean = w.Get(name + ".mean", {dims});
-  const NamedTensor& var = w.Get(name + ".var", {dims});
-  RunningMeanStd n(dims);
-  n.Set(std::vector<double>(mean.data.begin(), mean.data.end()),
-        std::vector<double>(var.data.begin(), var.data.end()), w.Get(name + ".count", {1}).data[0]);
-  return n;
-}
-
-void Softmax(const float* logits, int n, std::vector<double>* p) {
-  p->resize(n);
-  float hi = *std::max_element(logits, logits + n);
-  double sum = 0;
-  for (int k = 0; k < n; ++k) sum += ((*p)[k] = std::exp(double(logits[k]) - hi));
-  for (auto& v : *p) v /= sum;
-}
-
-int Choose(const float* logits, int n, bool greedy, Rng* rng) {
-  if (greedy) return static_cast<int>(std::max_element(logits, logits + n) - logits);
-  std::vector<double> p;
-  Softmax(logits, n, &p);
-  double u = rng->Uniform(), acc = 0;
-  int last_valid = 0;
-  for (int k = 0; k < n; ++k) {
-    if (logits[k] <= kMasked / 2) continue;
-    last_valid = k;
-    acc += p[k];
-    if (u < acc) return k;
-  }
-  return last_valid;
-}
+constexpr float kMasked = kMaskedLogitF;
 
 inline void Relu(float* x, size_t n) {
   for (size_t k = 0; k < n; ++k) x[k] = x[k] > 0 ? x[k] : 0;
@@ -53,12 +22,26 @@ inline void Relu(float* x, size_t n) {
 
 }  // namespace
 
+void UavTaskSummary(const DispatchObservation& obs, int i, float out[2]) {
+  const int m = obs.num_tasks;
+  float cheapest = 1.f;
+  int valid = 0;
+  for (int j = 0; j < m; ++j) {
+    if (!obs.pair_mask[size_t(i) * (m + 1) + j + 1]) continue;
+    ++valid;
+    cheapest = std::min(
+        cheapest, static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM));
+  }
+  out[0] = cheapest;
+  out[1] = static_cast<float>(double(valid) / m);
+}
+
 DispatchModel DispatchModel::FromWeights(const WeightFile& w, const DispatchModelInfo& info) {
   DispatchModel m;
   m.info_ = info;
-  m.norm_uav_ = LoadNorm(w, "norm_uav", kFu);
-  m.norm_task_ = LoadNorm(w, "norm_task", kFz);
-  m.norm_global_ = LoadNorm(w, "norm_global", kFg);
+  m.norm_uav_ = LoadNormalizer(w, "norm_uav", kFu);
+  m.norm_task_ = LoadNormalizer(w, "norm_task", kFz);
+  m.norm_global_ = LoadNormalizer(w, "norm_global", kFg);
   m.uav_enc_ = Mlp::FromWeights(w, "uav_enc", Activation::kRelu);
   m.task_enc_ = Mlp::FromWeights(w, "task_enc", Activation::kRelu);
   m.attn_q_ = Mlp::FromWeights(w, "attn_q", Activation::kNone);
@@ -204,15 +187,15 @@ MacroAction DispatchModel::Decide(const DispatchObservation& obs, bool greedy, R
   if (info_.variant == DispatchVariant::kSingleStage) {
     logits_.assign(size_t(n) * (m + 1), kMasked);
     for (int i : uavs_) TaskLogits(obs, i, &logits_[size_t(i) * (m + 1)]);
-    int pair = Choose(logits_.data(), n * (m + 1), greedy, rng);
+    int pair = ChooseIndex(logits_.data(), n * (m + 1), greedy, rng);
     int i = pair / (m + 1), key = pair % (m + 1);
     return {i, key == 0 ? MacroAction::kNoTask : key - 1};
   }
   UavLogits(obs);
-  int i = Choose(logits_.data(), n, greedy, rng);
+  int i = ChooseIndex(logits_.data(), n, greedy, rng);
   logits_.resize(std::max(n, m + 1));
   TaskLogits(obs, i, logits_.data());
-  int key = Choose(logits_.data(), m + 1, greedy, rng);
+  int key = ChooseIndex(logits_.data(), m + 1, greedy, rng);
   return {i, key == 0 ? MacroAction::kNoTask : key - 1};
 }
 
@@ -225,18 +208,7 @@ void DispatchModel::UavLogits(const DispatchObservation& obs) {
     std::copy(f_u_.begin() + size_t(r) * e, f_u_.begin() + size_t(r + 1) * e, row);
     std::copy(p_z_.begin(), p_z_.end(), row + e);
     std::copy(g_n_.begin(), g_n_.end(), row + 2 * e);
-    // The UAV's options: cheapest insertion cost (/ 10 km, 1 when none) and their share.
-    const int i = uavs_[r];
-    float cheapest = 1.f;
-    int valid = 0;
-    for (int j = 0; j < m; ++j) {
-      if (!obs.pair_mask[size_t(i) * (m + 1) + j + 1]) continue;
-      ++valid;
-      cheapest = std::min(
-          cheapest, static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM));
-    }
-    row[2 * e + kFg] = cheapest;
-    row[2 * e + kFg + 1] = static_cast<float>(double(valid) / m);
+    UavTaskSummary(obs, uavs_[r], row + 2 * e + kFg);
   }
   const float* u = uav_head_.Forward(head_in_.data(), nu);
   logits_.assign(n, kMasked);
@@ -248,7 +220,7 @@ std::vector<double> DispatchModel::UavProbabilities(const DispatchObservation& o
   Encode(obs, /*all_uavs=*/false);
   UavLogits(obs);
   std::vector<double> p;
-  Softmax(logits_.data(), obs.num_uavs, &p);
+  SoftmaxOf(logits_.data(), obs.num_uavs, &p);
   return p;
 }
 
@@ -257,7 +229,7 @@ std::vector<double> DispatchModel::TaskProbabilities(const DispatchObservation& 
   std::vector<float> logits(obs.num_tasks + 1);
   TaskLogits(obs, uav, logits.data());
   std::vector<double> p;
-  Softmax(logits.data(), obs.num_tasks + 1, &p);
+  SoftmaxOf(logits.data(), obs.num_tasks + 1, &p);
   return p;
 }
 
@@ -267,8 +239,15 @@ std::vector<double> DispatchModel::PairProbabilities(const DispatchObservation& 
   std::vector<float> logits(size_t(n) * (m + 1), kMasked);
   for (int i : uavs_) TaskLogits(obs, i, &logits[size_t(i) * (m + 1)]);
   std::vector<double> p;
-  Softmax(logits.data(), n * (m + 1), &p);
+  SoftmaxOf(logits.data(), n * (m + 1), &p);
   return p;
+}
+
+double DispatchModel::LogProb(const DispatchObservation& obs, MacroAction a) {
+  const int key = a.task == MacroAction::kNoTask ? 0 : a.task + 1;
+  if (info_.variant == DispatchVariant::kSingleStage)
+    return std::log(PairProbabilities(obs)[size_t(a.uav) * (obs.num_tasks + 1) + key]);
+  return std::log(UavProbabilities(obs)[a.uav]) + std::log(TaskProbabilities(obs, a.uav)[key]);
 }
 
 double DispatchModel::Value(const DispatchObservation& obs) {

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "core/infer/dense.h"
+#include "core/infer/dispatch_policy.h"
 #include "core/infer/normalizer.h"
 #include "core/sim/observation.h"
 #include "core/sim/types.h"
@@ -43,7 +44,11 @@ struct DispatchModelInfo {
 // The scale of the pair cost input of the task head.
 inline constexpr double kPairCostScaleM = 10000.0;
 
-class DispatchModel {
+// A UAV's options as the heads see them: its cheapest insertion cost (/ 10 km, 1 when it has no
+// task) and the share of the tasks it may take.
+void UavTaskSummary(const DispatchObservation& obs, int uav, float out[2]);
+
+class DispatchModel : public DispatchPolicy {
  public:
   static DispatchModel FromWeights(const WeightFile& weights, const DispatchModelInfo& info);
 
@@ -51,7 +56,11 @@ class DispatchModel {
 
   // One decision. Greedy takes the argmax of each head; otherwise samples with `rng`.
   // obs.any_valid must hold.
-  MacroAction Decide(const DispatchObservation& obs, bool greedy, Rng* rng);
+  MacroAction Decide(const DispatchObservation& obs, bool greedy, Rng* rng) override;
+  double LogProb(const DispatchObservation& obs, MacroAction a) override;
+  std::unique_ptr<DispatchPolicy> Clone() const override {
+    return std::make_unique<DispatchModel>(*this);
+  }
 
   // Probabilities, for tests: the UAV head's distribution (factorised) or, for the single-stage
   // variant, the joint distribution over N x (M + 1) pairs; and the task head's distribution

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/infer/weights.h"
+
 namespace tsrl {
 
 RunningMeanStd::RunningMeanStd(int dims, double epsilon_count)
@@ -76,5 +78,21 @@ float RewardScaler::Scale(int agent, double reward, bool terminal) {
 }
 
 double RewardScaler::scale() const { return std::sqrt(stats_.var()[0] + 1e-8); }
+
+void SaveNormalizer(WeightFile* out, const std::string& name, const RunningMeanStd& n) {
+  std::vector<float> mean(n.mean().begin(), n.mean().end()), var(n.var().begin(), n.var().end());
+  out->Put(name + ".mean", {n.dims()}, mean);
+  out->Put(name + ".var", {n.dims()}, var);
+  out->Put(name + ".count", {1}, {static_cast<float>(n.count())});
+}
+
+RunningMeanStd LoadNormalizer(const WeightFile& w, const std::string& name, int dims) {
+  const NamedTensor& mean = w.Get(name + ".mean", {dims});
+  const NamedTensor& var = w.Get(name + ".var", {dims});
+  RunningMeanStd n(dims);
+  n.Set(std::vector<double>(mean.data.begin(), mean.data.end()),
+        std::vector<double>(var.data.begin(), var.data.end()), w.Get(name + ".count", {1}).data[0]);
+  return n;
+}
 
 }  // namespace tsrl

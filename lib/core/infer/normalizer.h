@@ -3,9 +3,12 @@
 // its statistics are saved with the weights and frozen at evaluation.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace tsrl {
+
+class WeightFile;
 
 class RunningMeanStd {
  public:
@@ -28,6 +31,10 @@ class RunningMeanStd {
   double count_;
   std::vector<double> batch_mean_, batch_var_;
 };
+
+// The frozen statistics inside an exported weight file: "<name>.mean", ".var" and ".count".
+void SaveNormalizer(WeightFile* out, const std::string& name, const RunningMeanStd& n);
+RunningMeanStd LoadNormalizer(const WeightFile& weights, const std::string& name, int dims);
 
 // Return-based reward scaling: rewards are divided by the running std of each agent's
 // discounted return (as in CleanRL's NormalizeReward).

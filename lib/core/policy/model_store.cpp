@@ -1,18 +1,18 @@
 #include "core/policy/model_store.h"
 
-#include "core/policy/learned_dispatch.h"
+#include "core/policy/learned_methods.h"
 #include "core/util/log.h"
 
 namespace tsrl {
 
-DispatchModel ModelStore::Dispatch(const std::string& dir) {
+std::unique_ptr<DispatchPolicy> ModelStore::Dispatch(const std::string& dir) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto& slot = dispatch_[dir];
   if (!slot) {
-    slot = std::make_shared<const DispatchModel>(LoadDispatchModel(dir));
+    slot = LoadDispatchPolicy(dir);
     log::Debug("loaded the dispatcher in {}", dir);
   }
-  return *slot;
+  return slot->Clone();
 }
 
 LowModel ModelStore::Low(const std::string& dir) {

@@ -8,7 +8,7 @@
 #include <mutex>
 #include <string>
 
-#include "core/infer/dispatch_model.h"
+#include "core/infer/dispatch_policy.h"
 #include "core/infer/low_model.h"
 
 namespace tsrl {
@@ -16,12 +16,12 @@ namespace tsrl {
 class ModelStore {
  public:
   // Copies that share the weights loaded from `dir` on first use.
-  DispatchModel Dispatch(const std::string& dir);
+  std::unique_ptr<DispatchPolicy> Dispatch(const std::string& dir);
   LowModel Low(const std::string& dir);
 
  private:
   std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<const DispatchModel>> dispatch_;
+  std::map<std::string, std::shared_ptr<const DispatchPolicy>> dispatch_;
   std::map<std::string, std::shared_ptr<const LowModel>> low_;
 };
 

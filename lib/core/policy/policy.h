@@ -17,9 +17,14 @@ class Dispatcher {
   virtual ~Dispatcher() = default;
   // Called at the start of every episode with that episode's seed.
   virtual void Reset(uint64_t episode_seed) {}
-  // One decision per macro step, only called when obs.any_valid. Must return a pair the masks
+  // A decision at a macro step, only called when obs.any_valid. Must return a pair the masks
   // allow; {i, MacroAction::kNoTask} (the null action) is always allowed for a valid UAV.
+  // A macro step may hold an ordered list of decisions (PlayDispatchStep): after each one is
+  // applied, a dispatcher that WantsAnother() is asked again on the rebuilt observation
+  // (obs.decision counts them), and may then answer MacroAction::Stop().
   virtual MacroAction Decide(const DispatchObservation& obs) = 0;
+  // Asked after each applied decision; one decision per macro step unless overridden.
+  virtual bool WantsAnother() const { return false; }
   // State carried from one decision to the next (e.g. an RNG), for training checkpoints taken
   // in the middle of an episode. Stateless dispatchers keep the defaults.
   virtual void SaveState(ByteWriter* out) const {}

@@ -38,6 +38,11 @@ struct MethodSpec {
   bool baseline = true;    // false for TSRL and its ablations
   std::string doc;
   std::vector<std::string> aliases;  // accepted on the command line, e.g. "wo-sd"
+  // A learned method: the method name (model.yaml) of the trained folder it flies, and the
+  // `train-high --method` that makes one. Empty for the heuristics.
+  std::string model;
+  std::string train_method;
+  bool learned() const { return !model.empty(); }
 };
 
 void RegisterDispatcher(const std::string& name, DispatcherFactory factory);

@@ -201,6 +201,7 @@ void SensingEnv::BuildDispatchObservation(DispatchObservation* obs) const {
   if (obs->num_uavs != n || obs->num_tasks != m || obs->uav.size() != size_t(n) * obs->kUavFeatures)
     obs->Resize(n, m);
   obs->time_min = now_;
+  obs->decision = 0;
   obs->any_valid = false;
   const Vec2 wind = wind_mpm();
 

@@ -21,6 +21,9 @@ struct DispatchObservation {
 
   int num_uavs = 0, num_tasks = 0;
   double time_min = 0;
+  // Which decision of the macro step this observation is for: 0 for the first, k after k
+  // assignments were applied (PlayDispatchStep sets it).
+  int decision = 0;
   std::vector<float> uav;          // num_uavs x kUavFeatures
   std::vector<float> task;         // num_tasks x kTaskFeatures
   std::vector<float> global;       // kGlobalFeatures

@@ -75,6 +75,10 @@ struct MacroAction {
   static constexpr int kNoTask = -1;
   int uav = -1;
   int task = kNoTask;
+  // "No further decision in this macro step": what a dispatcher that decides several times per
+  // macro step returns once it is done (never as a step's first decision).
+  static constexpr MacroAction Stop() { return {-1, kNoTask}; }
+  constexpr bool is_stop() const { return uav < 0; }
 };
 
 }  // namespace tsrl

@@ -9,6 +9,7 @@
 
 #include "core/config/run_folder.h"
 #include "core/eval/paired.h"
+#include "core/policy/model_card.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
@@ -29,12 +30,10 @@ constexpr Variant kVariants[] = {
 std::string Quoted(const std::string& text) { return "\"" + text + "\""; }
 
 void CheckTsrlModel(const std::string& model) {
-  const std::string yaml = JoinPath(model, "model.yaml");
-  if (!FileExists(yaml))
-    throw UsageError("--model " + model + ": no model.yaml (not a train-high folder)");
-  if (ReadFile(yaml).find("dispatcher: tsrl") == std::string::npos)
-    throw UsageError("--model " + model + ": " + yaml +
-                     " is not a TSRL dispatcher (train it with --variant tsrl)");
+  const ModelCard card = ReadModelCard(model);
+  if (card.method != "TSRL")
+    throw UsageError("--model " + model + ": " + card.path + " is a " + card.method +
+                     " model, not TSRL (train it with tsrl train-high --method tsrl)");
   RequireCompleteRun(model, "--model", false);
 }
 
@@ -117,9 +116,9 @@ std::string WriteAblationSpec(const AblationSetup& s) {
       "stages:\n  train-high: {}\n  eval: {uavs: " + Quoted(s.uavs) + ", split: " + s.split + "}\n";
   spec +=
       "points:\n"
-      "  - {train-high.variant: tsrl, eval.baseline: wo-vs}\n"
-      "  - {train-high.variant: wo-sd, eval.baseline: \"\"}\n"
-      "  - {train-high.variant: wo-sr, eval.baseline: \"\"}\n";
+      "  - {train-high.method: tsrl, eval.baseline: wo-vs}\n"
+      "  - {train-high.method: wo-sd, eval.baseline: \"\"}\n"
+      "  - {train-high.method: wo-sr, eval.baseline: \"\"}\n";
   EnsureDirectory(s.out_dir);
   const std::string path = JoinPath(s.out_dir, "ablation.yaml");
   if (FileExists(path) && ReadFile(path) != spec)

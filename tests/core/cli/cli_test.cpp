@@ -78,6 +78,27 @@ TEST(Cli, RealShanghaiFileReportsWhatItKeptAndRejected) {
               HasSubstr("filtered,outside_bbox,2227,"));
 }
 
+TEST(CliEval, LearnedMethodsAreFoundUnderModelsByTheirTrainingName) {
+  testing::TempDir city, low, models, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  const std::string tsrl_dir = models.path() + "/tsrl";
+  testing::WriteRandomModels(low.path(), tsrl_dir, "tsrl", 7);
+  auto r =
+      testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,TSRL,wo-vs", "--models",
+                        models.path(), "--low", low.path(), "--uavs", "3", "--out", out.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string summary = testing::ReadText(out.File("summary.csv"));
+  EXPECT_THAT(summary, HasSubstr(",TSRL,3,"));
+  EXPECT_THAT(summary, HasSubstr(",w/o VS,3,"));
+  // A learned method without its folder: exit 2, naming where it looked and how to make one.
+  auto missing =
+      testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "w/o SD", "--models",
+                        models.path(), "--low", low.path(), "--uavs", "3", "--out", out.path()});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, HasSubstr("looked in " + models.path() + "/wo-sd"));
+  EXPECT_THAT(missing.err, HasSubstr("tsrl train-high --method wo-sd"));
+}
+
 }  // namespace
 }  // namespace tsrl
 
@@ -117,7 +138,8 @@ TEST(CliEval, AblationWithoutVelocitySelectionFliesTheModelsDispatcherAtMaxSpeed
   auto missing = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,wo-vs",
                                    "--uavs", "3", "--out", out.path()});
   EXPECT_EQ(missing.exit_code, 2);
-  EXPECT_THAT(missing.err, HasSubstr("method w/o VS: a learned dispatcher needs a train-high"));
+  EXPECT_THAT(missing.err, HasSubstr("method w/o VS needs a trained dispatcher"));
+  EXPECT_THAT(missing.err, HasSubstr("tsrl train-high --method tsrl"));
   auto r =
       testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "wo-vs", "--model",
                         model.path(), "--low", low.path(), "--uavs", "3", "--out", out.path()});

@@ -137,7 +137,7 @@ TEST_F(EvalOnSyntheticCity, BadRequestsAreUsageErrors) {
   o.split = DaySplit::kVal;
   o.days = 1;
   EXPECT_EQ(RunEval(o).results.size(), 3u * 2 * 1 * 2);
-  o.model_dir = out.path();  // no model.yaml
+  o.model_dirs = {out.path()};  // no model.yaml
   EXPECT_THROW(RunEval(o), UsageError);
 }
 

@@ -85,7 +85,7 @@ Played Play(const std::string& method_name, const ScenarioSource& source, Date d
   ComponentContext context;
   context.config = &config;
   context.low_dir = models + "/low";
-  context.model_dir = models + (m.dispatcher == "wo-sd" ? "/wo-sd" : "/tsrl");
+  context.model_dir = models + "/" + m.dispatcher;
   auto dispatcher = MakeDispatcher(m.dispatcher, context);
   auto speed = MakeSpeedController(m.speed, context);
   SensingEnv env(config);
@@ -116,6 +116,7 @@ class EveryMethod : public ::testing::TestWithParam<std::string> {
     // Randomly initialised learned components, so every registered method can fly.
     testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/tsrl"), "tsrl", 1);
     testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/wo-sd"), "wo-sd", 2);
+    testing::WriteRandomDecoModel(dir_->File("models/deco"), 3);
     source_ = new ScenarioSource(ScenarioSource::FromCityFolder(
         LoadConfigOver(dir_->File("config.yaml"), {}, {}), dir_->path()));
   }

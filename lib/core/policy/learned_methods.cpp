@@ -1,0 +1,87 @@
+#include "core/policy/learned_methods.h"
+
+#include "core/infer/deco_model.h"
+#include "core/infer/dispatch_model.h"
+#include "core/infer/weights.h"
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/strings.h"
+
+namespace tsrl {
+
+namespace {
+
+PolicyLoader TsrlLoader(DispatchVariant variant) {
+  return [variant](const WeightFile& w, const ModelCard& card) -> std::unique_ptr<DispatchPolicy> {
+    DispatchModelInfo info;
+    info.variant = variant;
+    info.embed = card.Architecture("embed");
+    info.hidden = card.Architecture("hidden");
+    info.head_hidden = card.Architecture("head_hidden");
+    info.heads = card.Architecture("heads");
+    return std::make_unique<DispatchModel>(DispatchModel::FromWeights(w, info));
+  };
+}
+
+// For policies whose architecture is read from the weights themselves.
+template <class Policy>
+std::unique_ptr<DispatchPolicy> LoadPolicy(const WeightFile& w, const ModelCard&) {
+  return std::make_unique<Policy>(Policy::FromWeights(w));
+}
+
+}  // namespace
+
+const std::vector<LearnedMethod>& LearnedMethods() {
+  static const std::vector<LearnedMethod> methods = {
+      {"tsrl", "TSRL", false, "learned", "factorised UAV-then-task cross-attention dispatcher",
+       "PPO", TsrlLoader(DispatchVariant::kFactorised)},
+      {"wo-sd", "w/o SD", false, "learned", "ablation: one softmax over all UAV x task pairs",
+       "PPO", TsrlLoader(DispatchVariant::kSingleStage)},
+      {"deco", "DECO", true, "learned",
+       "hierarchical: per-UAV event selector (assign?) and task scheduler under the time mask",
+       "one-step actor-critic with replay", LoadPolicy<DecoModel>},
+  };
+  return methods;
+}
+
+const LearnedMethod& FindLearnedMethod(const std::string& name) {
+  const std::string key = ToLower(Trim(name));
+  for (const auto& m : LearnedMethods())
+    if (m.name == key || ToLower(m.label) == key) return m;
+  std::vector<std::string> names;
+  for (const auto& m : LearnedMethods()) names.push_back(m.name);
+  throw UsageError("unknown learned dispatcher '" + name + "' (registered: " + Join(names, ", ") +
+                   ")");
+}
+
+const LearnedMethod& TrainingMethod(const std::string& method, std::string* label) {
+  if (ToLower(Trim(method)) == "wo-sr") {
+    *label = "w/o SR";
+    return FindLearnedMethod("tsrl");
+  }
+  try {
+    const LearnedMethod& m = FindLearnedMethod(method);
+    *label = m.label;
+    return m;
+  } catch (const UsageError&) {
+    throw UsageError("--method must be one of " + Join(TrainingMethodNames(), ", ") + ", not '" +
+                     method + "'");
+  }
+}
+
+std::vector<std::string> TrainingMethodNames() {
+  std::vector<std::string> names;
+  for (const auto& m : LearnedMethods()) names.push_back(m.name);
+  names.push_back("wo-sr");
+  return names;
+}
+
+std::unique_ptr<DispatchPolicy> LoadDispatchPolicy(const std::string& dir) {
+  ModelCard card = ReadModelCard(dir);
+  const LearnedMethod& method = FindLearnedMethod(card.dispatcher);
+  const std::string weights = JoinPath(dir, "policy.bin");
+  if (!FileExists(weights)) throw UsageError("'" + weights + "' not found (train-high writes it)");
+  return method.load(WeightFile::Load(weights), card);
+}
+
+}  // namespace tsrl

@@ -1,0 +1,80 @@
+#include "learn/dispatch_learner.h"
+
+#include "core/infer/dispatch_model.h"
+#include "core/infer/weights.h"
+#include "core/util/error.h"
+#include "core/util/strings.h"
+
+namespace tsrl {
+
+namespace {
+constexpr int kFu = DispatchObservation::kUavFeatures;
+constexpr int kFz = DispatchObservation::kTaskFeatures;
+constexpr int kFg = DispatchObservation::kGlobalFeatures;
+}  // namespace
+
+DispatchBatch SelectRows(const DispatchBatch& b, const torch::Tensor& index) {
+  return {b.uav.index_select(0, index),       b.task.index_select(0, index),
+          b.global.index_select(0, index),    b.uav_mask.index_select(0, index),
+          b.task_mask.index_select(0, index), b.pair_mask.index_select(0, index),
+          b.pair_cost.index_select(0, index)};
+}
+
+void ObservationStore::Clear() {
+  uav.clear(), task.clear(), global.clear(), pair_cost.clear();
+  uav_mask.clear(), task_mask.clear(), pair_mask.clear();
+}
+
+void ObservationStore::Add(const DispatchObservation& obs, const RunningMeanStd& nu,
+                           const RunningMeanStd& nz, const RunningMeanStd& ng) {
+  n = obs.num_uavs;
+  m = obs.num_tasks;
+  size_t at = uav.size();
+  uav.insert(uav.end(), obs.uav.begin(), obs.uav.end());
+  nu.Normalize(&uav[at], n);
+  at = task.size();
+  task.insert(task.end(), obs.task.begin(), obs.task.end());
+  nz.Normalize(&task[at], m);
+  at = global.size();
+  global.insert(global.end(), obs.global.begin(), obs.global.end());
+  ng.Normalize(&global[at], 1);
+  for (float d : obs.added_distance_m) pair_cost.push_back(static_cast<float>(d / kPairCostScaleM));
+  uav_mask.insert(uav_mask.end(), obs.uav_mask.begin(), obs.uav_mask.end());
+  task_mask.insert(task_mask.end(), obs.task_mask.begin(), obs.task_mask.end());
+  pair_mask.insert(pair_mask.end(), obs.pair_mask.begin(), obs.pair_mask.end());
+}
+
+DispatchBatch ObservationStore::Tensors() {
+  const int64_t b = size();
+  auto bools = [](std::vector<uint8_t>& v, std::vector<int64_t> shape) {
+    return torch::from_blob(v.data(), shape, torch::kUInt8).to(torch::kBool);
+  };
+  DispatchBatch t;
+  t.uav = torch::from_blob(uav.data(), {b, n, kFu}, torch::kFloat32);
+  t.task = torch::from_blob(task.data(), {b, m, kFz}, torch::kFloat32);
+  t.global = torch::from_blob(global.data(), {b, kFg}, torch::kFloat32);
+  t.pair_cost = torch::from_blob(pair_cost.data(), {b, n, m}, torch::kFloat32);
+  t.uav_mask = bools(uav_mask, {b, n});
+  t.task_mask = bools(task_mask, {b, m});
+  t.pair_mask = bools(pair_mask, {b, n, m + 1});
+  return t;
+}
+
+std::unique_ptr<DispatchLearner> MakeLearner(const std::string& name, const Config& config) {
+  std::vector<std::string> names;
+  for (const LearnerSpec& spec : Learners()) {
+    if (spec.name == name) return spec.make(config);
+    names.push_back(spec.name);
+  }
+  throw UsageError("no trainable network for dispatcher '" + name +
+                   "' (registered: " + Join(names, ", ") + ")");
+}
+
+void ExportNormalizers(const RunningMeanStd& nu, const RunningMeanStd& nz, const RunningMeanStd& ng,
+                       WeightFile* out) {
+  SaveNormalizer(out, "norm_uav", nu);
+  SaveNormalizer(out, "norm_task", nz);
+  SaveNormalizer(out, "norm_global", ng);
+}
+
+}  // namespace tsrl

@@ -1,0 +1,19 @@
+// The networks the Stage II trainer trains, one line each, by the learned method's name
+// (core/policy/learned_methods.cpp lists the same names with their labels and inference).
+
+#include "learn/deco_net.h"
+#include "learn/dispatch_learner.h"
+#include "learn/dispatch_net.h"
+
+namespace tsrl {
+
+const std::vector<LearnerSpec>& Learners() {
+  static const std::vector<LearnerSpec> learners = {
+      {"tsrl", [](const Config& c) { return MakeTsrlLearner(c, DispatchVariant::kFactorised); }},
+      {"wo-sd", [](const Config& c) { return MakeTsrlLearner(c, DispatchVariant::kSingleStage); }},
+      {"deco", MakeDecoLearner},
+  };
+  return learners;
+}
+
+}  // namespace tsrl

@@ -1,0 +1,175 @@
+// One generic test for every registered learner (OpenSpiel's "one test for every game"): each
+// learned dispatcher's libtorch network and its torch-free policy, built by name from the two
+// lists (learn/learners.cpp, core/policy/learned_methods.cpp), must agree and be well-behaved.
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "core/infer/weights.h"
+#include "core/policy/learned_methods.h"
+#include "learn/checkpoint.h"
+#include "learn/dispatch_fixtures.h"
+#include "learn/dispatch_learner.h"
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+Config SmallConfig() {
+  Config c = LoadConfig({}, {});
+  c.high.embed = 32;
+  c.high.hidden = 32;
+  c.high.head_hidden = 32;
+  c.high.heads = 4;
+  return c;
+}
+
+class EveryLearner : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    torch::manual_seed(HashString(GetParam()) & 0xffff);
+    learner_ = MakeLearner(GetParam(), SmallConfig());
+    torch::NoGradGuard g;
+    for (auto& p : learner_->module().parameters())  // heads away from their ~uniform start
+      p.add_(torch::randn_like(p) * 0.05);
+    policy_ = Export(*learner_);
+  }
+  // The learner exported to policy.bin and read back through its method's loader.
+  std::unique_ptr<DispatchPolicy> Export(DispatchLearner& learner) {
+    WeightFile w;
+    learner.ExportWeights(&w);
+    ExportNormalizers(norms_.u, norms_.z, norms_.g, &w);
+    testing::TempDir tmp;
+    w.Save(tmp.File("policy.bin"));
+    ModelCard card;
+    card.dispatcher = GetParam();
+    card.architecture = learner.Architecture();
+    card.path = tmp.File("model.yaml");
+    return FindLearnedMethod(GetParam()).load(WeightFile::Load(tmp.File("policy.bin")), card);
+  }
+  double TorchLogProb(DispatchLearner& learner, const DispatchObservation& obs, MacroAction a) {
+    torch::NoGradGuard g;
+    auto uav = torch::tensor({int64_t(a.uav)});
+    auto key = torch::tensor({int64_t(a.task == MacroAction::kNoTask ? 0 : a.task + 1)});
+    return learner.Evaluate(ToBatch(obs, norms_), uav, key).logp.item<double>();
+  }
+  Norms norms_;
+  std::unique_ptr<DispatchLearner> learner_;
+  std::unique_ptr<DispatchPolicy> policy_;
+};
+
+bool Allowed(const DispatchObservation& obs, MacroAction a) {
+  if (a.uav < 0 || a.uav >= obs.num_uavs || !obs.uav_mask[a.uav]) return false;
+  return a.task == MacroAction::kNoTask || obs.PairValid(a.uav, a.task);
+}
+
+TEST_P(EveryLearner, NeverDecidesWhatTheMasksForbid) {
+  Rng rng(5);
+  for (int trial = 0; trial < 30; ++trial) {
+    DispatchObservation obs =
+        RandomObs(2 + trial % 6, 1 + trial % 9, 100 + trial, trial % 3 == 0 ? 0.1 : 0.5);
+    if (!obs.any_valid) continue;
+    for (int k = 0; k < 20; ++k) {
+      MacroAction a = policy_->Decide(obs, /*greedy=*/k == 0, &rng);
+      ASSERT_FALSE(a.is_stop()) << "Stop() as a macro step's first decision";
+      EXPECT_TRUE(Allowed(obs, a)) << "uav " << a.uav << " task " << a.task;
+    }
+  }
+}
+
+TEST_P(EveryLearner, TheTorchFreeLogProbEqualsTheLearners) {
+  Rng rng(6);
+  for (int trial = 0; trial < 12; ++trial) {
+    DispatchObservation obs = RandomObs(3 + trial % 4, 2 + trial % 6, 200 + trial);
+    if (!obs.any_valid) continue;
+    for (int k = 0; k < 5; ++k) {
+      MacroAction a = policy_->Decide(obs, /*greedy=*/false, &rng);
+      const double torch_free = policy_->LogProb(obs, a);
+      EXPECT_NEAR(torch_free, TorchLogProb(*learner_, obs, a), 1e-5)
+          << "uav " << a.uav << " task " << a.task;
+      EXPECT_LE(torch_free, 1e-9);
+    }
+  }
+}
+
+TEST_P(EveryLearner, SamplingFollowsTheLogProb) {
+  // The sampled frequencies of the first decision match exp(log-prob) (4 sigma).
+  DispatchObservation obs = RandomObs(3, 4, 301, 0.8);
+  ASSERT_TRUE(obs.any_valid);
+  std::map<std::pair<int, int>, int> count;
+  Rng rng(7);
+  const int draws = 4000;
+  for (int k = 0; k < draws; ++k) {
+    MacroAction a = policy_->Decide(obs, false, &rng);
+    ++count[{a.uav, a.task}];
+  }
+  for (const auto& [pair, n] : count) {
+    const double p = std::exp(policy_->LogProb(obs, {pair.first, pair.second}));
+    EXPECT_NEAR(double(n) / draws, p, 4 * std::sqrt(p * (1 - p) / draws) + 1e-3);
+  }
+}
+
+TEST_P(EveryLearner, NoNanWhenOnlyTheNullActionIsLeft) {
+  DispatchObservation obs = RandomObs(4, 5, 400);
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 5; ++j) obs.pair_mask[size_t(i) * 6 + j + 1] = 0;
+    obs.pair_mask[size_t(i) * 6] = obs.uav_mask[i] = i == 2;  // one UAV, null only
+  }
+  obs.any_valid = true;
+  DispatchBatch b = ToBatch(obs, norms_);
+  PolicyEval e = learner_->Evaluate(b, torch::tensor({int64_t(2)}), torch::tensor({int64_t(0)}));
+  EXPECT_TRUE(std::isfinite(e.logp.item<double>()));
+  EXPECT_TRUE(std::isfinite(e.entropy.item<double>()));
+  EXPECT_TRUE(std::isfinite(e.value.item<double>()));
+  e.logp.sum().backward();
+  for (auto& p : learner_->module().parameters())
+    if (p.grad().defined()) EXPECT_TRUE(torch::isfinite(p.grad()).all().item<bool>());
+  Rng rng(8);
+  MacroAction a = policy_->Decide(obs, false, &rng);
+  EXPECT_EQ(a.uav, 2);
+  EXPECT_EQ(a.task, MacroAction::kNoTask);
+}
+
+TEST_P(EveryLearner, CheckpointAndExportRoundTripKeepTheOutputs) {
+  testing::TempDir tmp;
+  CheckpointWriter ck;
+  ck.Module("net", learner_->module());
+  ck.Save(tmp.File("ck.pt"));
+  torch::manual_seed(12345);
+  std::unique_ptr<DispatchLearner> fresh = MakeLearner(GetParam(), SmallConfig());
+  CheckpointReader in(tmp.File("ck.pt"));
+  in.Module("net", fresh->module());
+  std::unique_ptr<DispatchPolicy> again = Export(*fresh);
+  for (int trial = 0; trial < 6; ++trial) {
+    DispatchObservation obs = RandomObs(4, 6, 500 + trial);
+    if (!obs.any_valid) continue;
+    Rng r1(trial), r2(trial);
+    MacroAction a = policy_->Decide(obs, false, &r1), b = again->Decide(obs, false, &r2);
+    EXPECT_EQ(a.uav, b.uav);
+    EXPECT_EQ(a.task, b.task);
+    EXPECT_DOUBLE_EQ(TorchLogProb(*learner_, obs, a), TorchLogProb(*fresh, obs, a));
+  }
+}
+
+std::vector<std::string> LearnerNames() {
+  std::vector<std::string> names;
+  for (const auto& l : Learners()) names.push_back(l.name);
+  return names;
+}
+
+INSTANTIATE_TEST_SUITE_P(Registered, EveryLearner, ::testing::ValuesIn(LearnerNames()),
+                         [](const auto& info) {
+                           std::string n;
+                           for (char c : info.param) n += std::isalnum(c) ? c : '_';
+                           return n;
+                         });
+
+TEST(Learners, EveryLearnedMethodHasALearnerAndEveryLearnerAMethod) {
+  for (const auto& m : LearnedMethods()) EXPECT_NO_THROW(MakeLearner(m.name, SmallConfig()));
+  for (const auto& l : Learners()) EXPECT_NO_THROW(FindLearnedMethod(l.name));
+}
+
+}  // namespace
+}  // namespace tsrl
