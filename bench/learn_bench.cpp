@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 
@@ -18,7 +19,10 @@
 #include "core/infer/dispatch_model.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
+#include "core/policy/dispatch_step.h"
 #include "core/policy/heuristics.h"
+#include "core/policy/learned_dispatch.h"
+#include "core/policy/learned_methods.h"
 #include "core/policy/learned_speed.h"
 #include "core/sim/env.h"
 #include "core/sim/scenario.h"
@@ -27,6 +31,7 @@
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 #include "core/weather/fetch.h"
+#include "learn/dispatch_learner.h"
 #include "learn/dispatch_net.h"
 #include "learn/low_policy.h"
 #include "learn/torch_runtime.h"
@@ -116,23 +121,27 @@ void MeasureTrainLow() {
   bench::RecordResult("ppo_low_samples_per_s", n ? sum / n : 0, "transitions/s");
 }
 
-// Decision latency: observation build + forward + action choice (greedy), one thread, over
-// mid-day states of synthetic Hangzhou (every sensing task still active), median of 3000.
+// Decision latency of every learned method (randomly initialised at its default size): the
+// observation builds and decisions of one macro step (several for D2SN, DECO and SMORE, as eval
+// measures them), greedy, one thread, over mid-day states of synthetic Hangzhou (every sensing
+// task still active), median of 3000 macro steps.
 void MeasureDecisions() {
   Config base = LoadConfigOver(JoinPath(bench::SyntheticCityDir(), "config.yaml"), {}, {});
   ScenarioSource source = ScenarioSource::FromCityFolder(base, bench::SyntheticCityDir());
   std::vector<DayScenario> days;
   for (Date d : source.Days(DaySplit::kTrain, 6)) days.push_back(source.Make(d, 1));
-  for (auto variant : {DispatchVariant::kFactorised, DispatchVariant::kSingleStage}) {
+  for (const LearnerSpec& spec : Learners()) {
     torch::manual_seed(0);
-    DispatchModelInfo info;
-    info.variant = variant;
-    DispatchNet net(info);
+    std::unique_ptr<DispatchLearner> learner = spec.make(base);
     RunningMeanStd nu(DispatchObservation::kUavFeatures), nz(DispatchObservation::kTaskFeatures),
         ng(DispatchObservation::kGlobalFeatures);
     WeightFile w;
-    ExportDispatchNet(net, nu, nz, ng, &w);
-    DispatchModel model = DispatchModel::FromWeights(w, info);
+    learner->ExportWeights(&w);
+    ExportNormalizers(nu, nz, ng, &w);
+    ModelCard card;
+    card.dispatcher = spec.name;
+    card.architecture = learner->Architecture();
+    std::unique_ptr<DispatchPolicy> policy = FindLearnedMethod(spec.name).load(w, card);
     for (int uavs : {20, 25, 30}) {
       Config config = base;
       config.uav.count = uavs;
@@ -144,20 +153,19 @@ void MeasureDecisions() {
         while (env.now() < 12 * 60) env.MicroStep(airspeed);
         states.push_back(env);
       }
+      LearnedDispatcher dispatcher(policy->Clone(), /*sample=*/false);
       DispatchObservation obs;
       std::vector<double> us;
-      Rng rng(0);
       for (int k = 0; k < 3300; ++k) {
-        SensingEnv& env = states[k % states.size()];
-        auto t0 = std::chrono::steady_clock::now();
-        env.BuildDispatchObservation(&obs);
-        MacroAction a = obs.any_valid ? model.Decide(obs, true, &rng) : MacroAction{};
-        auto t1 = std::chrono::steady_clock::now();
-        benchmark::DoNotOptimize(a);
-        if (k >= 300) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+        SensingEnv env = states[k % states.size()];  // a fresh copy: decisions change it
+        double spent = 0;
+        const int decisions = PlayDispatchStep(env, dispatcher, &obs, &spent);
+        benchmark::DoNotOptimize(decisions);
+        if (k >= 300) us.push_back(spent);
       }
-      std::string name = std::string(variant == DispatchVariant::kFactorised ? "tsrl" : "wo_sd") +
-                         "_decision_us_" + std::to_string(uavs);
+      std::string name = spec.name;
+      std::replace(name.begin(), name.end(), '-', '_');
+      name += "_decision_us_" + std::to_string(uavs);
       bench::RecordResult(name, Percentile(us, 50), "us");
       bench::RecordResult(name + "_p99", Percentile(us, 99), "us");
     }

@@ -5,7 +5,10 @@
 # Outputs in out/table2/<city> (TSRL_TABLE2_OUT): data/, runs/tuned (the best constant speed per
 # fleet size), runs/low (Stage I), runs/tsrl (Stage II), eval/speed (SFG flown by max, tuned and
 # learned), eval/table2 (every heuristic and TSRL, each with every speed controller) and a
-# traced eval of SFG, DFG and TSRL on two test days (eval/trace, for figures and replay). Pass
+# traced eval of SFG, DFG and TSRL on two test days (eval/trace, for figures and replay), then
+# the learned baselines (TSRL_TABLE2_LEARNED, default "smore d2sn deco"; each trained by the
+# same Stage II trainer over the same Stage I) and the full table eval/full: every method at its
+# default speed, the learned ones found under runs/ by their --method name. Pass
 # real data instead with TSRL_TABLE2_DATA=DIR (a city folder made by `tsrl preprocess` and
 # `tsrl fetch-weather`). Every Δ in the tables is paired over the same days and seeds, with its
 # 95 % interval in summary.csv.
@@ -34,3 +37,13 @@ rm -rf "$OUT/runs"
 # A traced day for the case-study figure and the replay page (2 test days, seed 0, 20 UAVs).
 "$TSRL" eval --data "$CITY" --model "$OUT/runs/tsrl" --baseline SFG,DFG --low "$OUT/runs/low" \
   --uavs 20 --days 2 --trace "$OUT/eval/trace" --out "$OUT/eval/traced"
+# The learned baselines and the full Table 2.
+read -r -a LEARNED <<<"${TSRL_TABLE2_LEARNED:-smore d2sn deco}"
+NAMES=Random,SFG,DFG
+for method in "${LEARNED[@]}"; do
+  "$TSRL" train-high --method "$method" --data "$CITY" --low "$OUT/runs/low" \
+    --out "$OUT/runs/$method"
+  NAMES+=",$method"
+done
+"$TSRL" eval --data "$CITY" --models "$OUT/runs" --baseline "$NAMES,TSRL" --low "$OUT/runs/low" \
+  --uavs $FLEETS --seeds $SEEDS --out "$OUT/eval/full"

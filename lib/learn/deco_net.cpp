@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/infer/weights.h"
+#include "learn/attention.h"
 #include "learn/dispatch_net.h"
 #include "learn/distributions.h"
 #include "learn/low_policy.h"
@@ -48,13 +49,7 @@ struct TrunkImpl : torch::nn::Module {
       const std::string name = prefix + "." + std::to_string(k);
       PutLinear(out, name, linear[k]);
       if (k < kNormed) {
-        auto put = [&](const std::string& n, const torch::Tensor& t) {
-          auto c = t.detach().contiguous();
-          out->Put(n, {c.size(0)},
-                   std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel()));
-        };
-        put(name + ".norm.weight", norm[k]->weight);
-        put(name + ".norm.bias", norm[k]->bias);
+        PutLayerNorm(out, name + ".norm", norm[k]);
       }
     }
   }

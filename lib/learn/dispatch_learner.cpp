@@ -17,11 +17,11 @@ DispatchBatch SelectRows(const DispatchBatch& b, const torch::Tensor& index) {
   return {b.uav.index_select(0, index),       b.task.index_select(0, index),
           b.global.index_select(0, index),    b.uav_mask.index_select(0, index),
           b.task_mask.index_select(0, index), b.pair_mask.index_select(0, index),
-          b.pair_cost.index_select(0, index)};
+          b.pair_cost.index_select(0, index), b.raw_gain.index_select(0, index)};
 }
 
 void ObservationStore::Clear() {
-  uav.clear(), task.clear(), global.clear(), pair_cost.clear();
+  uav.clear(), task.clear(), global.clear(), pair_cost.clear(), raw_gain.clear();
   uav_mask.clear(), task_mask.clear(), pair_mask.clear();
 }
 
@@ -35,6 +35,8 @@ void ObservationStore::Add(const DispatchObservation& obs, const RunningMeanStd&
   at = task.size();
   task.insert(task.end(), obs.task.begin(), obs.task.end());
   nz.Normalize(&task[at], m);
+  for (int j = 0; j < m; ++j)
+    raw_gain.push_back(obs.task[size_t(j) * kFz + task_col::kCoverageGain]);
   at = global.size();
   global.insert(global.end(), obs.global.begin(), obs.global.end());
   ng.Normalize(&global[at], 1);
@@ -54,6 +56,7 @@ DispatchBatch ObservationStore::Tensors() {
   t.task = torch::from_blob(task.data(), {b, m, kFz}, torch::kFloat32);
   t.global = torch::from_blob(global.data(), {b, kFg}, torch::kFloat32);
   t.pair_cost = torch::from_blob(pair_cost.data(), {b, n, m}, torch::kFloat32);
+  t.raw_gain = torch::from_blob(raw_gain.data(), {b, m}, torch::kFloat32);
   t.uav_mask = bools(uav_mask, {b, n});
   t.task_mask = bools(task_mask, {b, m});
   t.pair_mask = bools(pair_mask, {b, n, m + 1});

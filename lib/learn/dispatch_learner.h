@@ -31,6 +31,7 @@ struct DispatchBatch {
   torch::Tensor task_mask;  // [B, M] bool
   torch::Tensor pair_mask;  // [B, N, M + 1] bool, column 0 = null
   torch::Tensor pair_cost;  // [B, N, M] added distance / kPairCostScaleM
+  torch::Tensor raw_gain;   // [B, M] the tasks' coverage gain, not normalised (SMORE's prior)
 };
 
 // The rows `index` of a batch.
@@ -39,7 +40,7 @@ DispatchBatch SelectRows(const DispatchBatch& b, const torch::Tensor& index);
 // Observations stored for training: normalised features, masks and pair costs of many states.
 struct ObservationStore {
   int n = 0, m = 0;
-  std::vector<float> uav, task, global, pair_cost;
+  std::vector<float> uav, task, global, pair_cost, raw_gain;
   std::vector<uint8_t> uav_mask, task_mask, pair_mask;
   int size() const {
     return static_cast<int>(global.size() / DispatchObservation::kGlobalFeatures);

@@ -75,6 +75,9 @@ inline DispatchBatch ToBatch(const DispatchObservation& obs, const Norms& nm) {
   b.task = torch::tensor(z).view({1, m, kFz});
   b.global = torch::tensor(g).view({1, kFg});
   b.pair_cost = torch::tensor(cost).view({1, n, m});
+  std::vector<float> gain;
+  for (int j = 0; j < m; ++j) gain.push_back(obs.task[size_t(j) * kFz + task_col::kCoverageGain]);
+  b.raw_gain = torch::tensor(gain).view({1, m});
   b.uav_mask = bools(obs.uav_mask, {1, n});
   b.task_mask = bools(obs.task_mask, {1, m});
   b.pair_mask = bools(obs.pair_mask, {1, n, m + 1});

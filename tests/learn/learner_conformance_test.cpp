@@ -7,8 +7,13 @@
 
 #include <cmath>
 
+#include "core/eval/episode.h"
 #include "core/infer/weights.h"
+#include "core/policy/heuristics.h"
+#include "core/policy/learned_dispatch.h"
 #include "core/policy/learned_methods.h"
+#include "core/sim/env.h"
+#include "core/sim/scenario.h"
 #include "learn/checkpoint.h"
 #include "learn/dispatch_fixtures.h"
 #include "learn/dispatch_learner.h"
@@ -87,7 +92,8 @@ TEST_P(EveryLearner, TheTorchFreeLogProbEqualsTheLearners) {
     for (int k = 0; k < 5; ++k) {
       MacroAction a = policy_->Decide(obs, /*greedy=*/false, &rng);
       const double torch_free = policy_->LogProb(obs, a);
-      EXPECT_NEAR(torch_free, TorchLogProb(*learner_, obs, a), 1e-5)
+      // float32 through two transformer stacks: 1e-5 relative to the log-probability.
+      EXPECT_NEAR(torch_free, TorchLogProb(*learner_, obs, a), 1e-5 * (1 + std::abs(torch_free)))
           << "uav " << a.uav << " task " << a.task;
       EXPECT_LE(torch_free, 1e-9);
     }
@@ -125,7 +131,9 @@ TEST_P(EveryLearner, NoNanWhenOnlyTheNullActionIsLeft) {
   EXPECT_TRUE(std::isfinite(e.value.item<double>()));
   e.logp.sum().backward();
   for (auto& p : learner_->module().parameters())
-    if (p.grad().defined()) EXPECT_TRUE(torch::isfinite(p.grad()).all().item<bool>());
+    if (p.grad().defined()) {
+      EXPECT_TRUE(torch::isfinite(p.grad()).all().item<bool>());
+    }
   Rng rng(8);
   MacroAction a = policy_->Decide(obs, false, &rng);
   EXPECT_EQ(a.uav, 2);
@@ -150,6 +158,28 @@ TEST_P(EveryLearner, CheckpointAndExportRoundTripKeepTheOutputs) {
     EXPECT_EQ(a.uav, b.uav);
     EXPECT_EQ(a.task, b.task);
     EXPECT_DOUBLE_EQ(TorchLogProb(*learner_, obs, a), TorchLogProb(*fresh, obs, a));
+  }
+}
+
+TEST_P(EveryLearner, PlaysWholeDaysWithinTheMasks) {
+  // The simulator throws on a decision its masks forbid; reruns must be identical.
+  testing::TempDir city;
+  testing::MakeSyntheticCity(city.path(), 3, "hangzhou", {"uav.count=6", "sensing.count=12"});
+  Config config = LoadConfigOver(city.File("config.yaml"), {}, {});
+  ScenarioSource source = ScenarioSource::FromCityFolder(config, city.path());
+  const Date day = source.city().days.front().date;
+  auto play = [&](uint64_t seed) {
+    SensingEnv env(config);
+    LearnedDispatcher dispatcher(policy_->Clone(), /*sample=*/true);
+    MaxSpeedController speed;
+    EpisodeRunner runner(&env, &dispatcher, &speed);
+    return runner.Run(source.Make(day, seed)).metrics;
+  };
+  for (uint64_t seed : {1u, 2u}) {
+    EpisodeMetrics a = play(seed), b = play(seed);
+    EXPECT_EQ(a.profit, b.profit);
+    EXPECT_EQ(a.sensing_done, b.sensing_done);
+    EXPECT_GT(a.orders_done, 0);
   }
 }
 

@@ -19,9 +19,7 @@ constexpr int kFg = DispatchObservation::kGlobalFeatures;
 
 DecoModel DecoModel::FromWeights(const WeightFile& w) {
   DecoModel d;
-  d.norm_uav_ = LoadNormalizer(w, "norm_uav", kFu);
-  d.norm_task_ = LoadNormalizer(w, "norm_task", kFz);
-  d.norm_global_ = LoadNormalizer(w, "norm_global", kFg);
+  d.norm_ = ObservationNormalizers::Load(w);
   d.selector_ = Mlp::FromWeights(w, "selector", Activation::kRelu);
   d.scheduler_ = Mlp::FromWeights(w, "scheduler", Activation::kRelu);
   return d;
@@ -29,11 +27,11 @@ DecoModel DecoModel::FromWeights(const WeightFile& w) {
 
 void DecoModel::Normalize(const DispatchObservation& obs) {
   uav_n_.assign(obs.uav.begin(), obs.uav.end());
-  norm_uav_.Normalize(uav_n_.data(), obs.num_uavs);
+  norm_.uav.Normalize(uav_n_.data(), obs.num_uavs);
   task_n_.assign(obs.task.begin(), obs.task.end());
-  norm_task_.Normalize(task_n_.data(), obs.num_tasks);
+  norm_.task.Normalize(task_n_.data(), obs.num_tasks);
   g_n_.assign(obs.global.begin(), obs.global.end());
-  norm_global_.Normalize(g_n_.data(), 1);
+  norm_.global.Normalize(g_n_.data(), 1);
 }
 
 int DecoModel::NextEvent(const DispatchObservation& obs) {

@@ -57,7 +57,7 @@ class DecoModel : public DispatchPolicy {
   // Keys 0..M of `uav` into logits_: key 0 masked, tasks masked by the pair mask.
   void SchedulerLogits(const DispatchObservation& obs, int uav);
 
-  RunningMeanStd norm_uav_, norm_task_, norm_global_;
+  ObservationNormalizers norm_;
   Mlp selector_, scheduler_;
   int cursor_ = -1;
   bool wants_another_ = false;

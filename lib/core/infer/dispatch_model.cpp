@@ -39,9 +39,7 @@ void UavTaskSummary(const DispatchObservation& obs, int i, float out[2]) {
 DispatchModel DispatchModel::FromWeights(const WeightFile& w, const DispatchModelInfo& info) {
   DispatchModel m;
   m.info_ = info;
-  m.norm_uav_ = LoadNormalizer(w, "norm_uav", kFu);
-  m.norm_task_ = LoadNormalizer(w, "norm_task", kFz);
-  m.norm_global_ = LoadNormalizer(w, "norm_global", kFg);
+  m.norm_ = ObservationNormalizers::Load(w);
   m.uav_enc_ = Mlp::FromWeights(w, "uav_enc", Activation::kRelu);
   m.task_enc_ = Mlp::FromWeights(w, "task_enc", Activation::kRelu);
   m.attn_q_ = Mlp::FromWeights(w, "attn_q", Activation::kNone);
@@ -78,7 +76,7 @@ void DispatchModel::Encode(const DispatchObservation& obs, bool all_uavs) {
     }
   const int nu = static_cast<int>(uavs_.size());
   g_n_.assign(obs.global.begin(), obs.global.end());
-  norm_global_.Normalize(g_n_.data(), 1);
+  norm_.global.Normalize(g_n_.data(), 1);
 
   // Rows [features ; g], normalised, through an encoder.
   auto encode = [&](const std::vector<float>& features, const std::vector<int>& rows, int f,
@@ -95,11 +93,11 @@ void DispatchModel::Encode(const DispatchObservation& obs, bool all_uavs) {
     const float* h = mlp.Forward(in_.data(), count);
     out->assign(h, h + size_t(count) * e);
   };
-  encode(obs.uav, uavs_, kFu, norm_uav_, uav_enc_, &h_u_);
+  encode(obs.uav, uavs_, kFu, norm_.uav, uav_enc_, &h_u_);
   std::vector<int> all_tasks(m);
   for (int j = 0; j < m; ++j) all_tasks[j] = j;
   std::vector<float> h_z;
-  encode(obs.task, all_tasks, kFz, norm_task_, task_enc_, &h_z);
+  encode(obs.task, all_tasks, kFz, norm_.task, task_enc_, &h_z);
   keys_.resize(size_t(m + 1) * e);
   std::copy(null_key_.begin(), null_key_.end(), keys_.begin());
   std::copy(h_z.begin(), h_z.end(), keys_.begin() + e);
@@ -200,7 +198,7 @@ MacroAction DispatchModel::Decide(const DispatchObservation& obs, bool greedy, R
 }
 
 void DispatchModel::UavLogits(const DispatchObservation& obs) {
-  const int n = obs.num_uavs, m = obs.num_tasks, e = info_.embed, width = 2 * e + kFg + 2,
+  const int n = obs.num_uavs, e = info_.embed, width = 2 * e + kFg + 2,
             nu = static_cast<int>(uavs_.size());
   head_in_.resize(size_t(nu) * width);
   for (int r = 0; r < nu; ++r) {

@@ -80,7 +80,7 @@ class DispatchModel : public DispatchPolicy {
   void UavLogits(const DispatchObservation& obs);
 
   DispatchModelInfo info_;
-  RunningMeanStd norm_uav_, norm_task_, norm_global_;
+  ObservationNormalizers norm_;
   Mlp uav_enc_, task_enc_, attn_q_, attn_k_, attn_v_, attn_o_, fuse_, uav_head_, task_head_,
       critic_;
   std::vector<float> null_key_, attn_cost_;

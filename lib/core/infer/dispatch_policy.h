@@ -11,11 +11,21 @@
 
 #include <memory>
 
+#include "core/infer/normalizer.h"
 #include "core/sim/observation.h"
 #include "core/sim/types.h"
 #include "core/util/rng.h"
 
 namespace tsrl {
+
+class WeightFile;
+
+// The frozen observation statistics every learned dispatcher's policy.bin carries ("norm_uav",
+// "norm_task", "norm_global").
+struct ObservationNormalizers {
+  RunningMeanStd uav, task, global;
+  static ObservationNormalizers Load(const WeightFile& weights);
+};
 
 class DispatchPolicy {
  public:

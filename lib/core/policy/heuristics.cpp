@@ -95,10 +95,12 @@ void RegisterHeuristics(std::map<std::string, DispatcherFactory>* dispatchers,
     return std::make_unique<ConstantSpeedController>(
         TunedFractionFor(ReadTunedSpeeds(c.tuned_dir), c.config->uav.count, c.tuned_dir));
   };
-  methods->push_back({"Random", "random", "max", true, "uniform over valid (UAV, task) pairs", {}});
-  methods->push_back({"SFG", "sfg", "max", true, "sensing-first greedy: least added distance", {}});
   methods->push_back(
-      {"DFG", "dfg", "max", true, "delivery-first greedy: nearest task, free UAVs", {}});
+      {"Random", "random", "max", true, "uniform over valid (UAV, task) pairs", {}, "", ""});
+  methods->push_back(
+      {"SFG", "sfg", "max", true, "sensing-first greedy: least added distance", {}, "", ""});
+  methods->push_back(
+      {"DFG", "dfg", "max", true, "delivery-first greedy: nearest task, free UAVs", {}, "", ""});
 }
 
 }  // namespace tsrl

@@ -1,7 +1,9 @@
 #include "core/policy/learned_methods.h"
 
+#include "core/infer/d2sn_model.h"
 #include "core/infer/deco_model.h"
 #include "core/infer/dispatch_model.h"
+#include "core/infer/smore_model.h"
 #include "core/infer/weights.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -29,6 +31,16 @@ std::unique_ptr<DispatchPolicy> LoadPolicy(const WeightFile& w, const ModelCard&
   return std::make_unique<Policy>(Policy::FromWeights(w));
 }
 
+// For policies sized by model.yaml's embed, heads and layers.
+template <class Policy, class Info>
+std::unique_ptr<DispatchPolicy> LoadSized(const WeightFile& w, const ModelCard& card) {
+  Info info;
+  info.embed = card.Architecture("embed");
+  info.heads = card.Architecture("heads");
+  info.layers = card.Architecture("layers");
+  return std::make_unique<Policy>(Policy::FromWeights(w, info));
+}
+
 }  // namespace
 
 const std::vector<LearnedMethod>& LearnedMethods() {
@@ -40,6 +52,12 @@ const std::vector<LearnedMethod>& LearnedMethods() {
       {"deco", "DECO", true, "learned",
        "hierarchical: per-UAV event selector (assign?) and task scheduler under the time mask",
        "one-step actor-critic with replay", LoadPolicy<DecoModel>},
+      {"smore", "SMORE", true, "learned",
+       "transformer encoders, UAV pointer then task pointer with the value/cost prior",
+       "REINFORCE with a learned baseline", LoadSized<SmoreModel, SmoreInfo>},
+      {"d2sn", "D2SN", true, "learned",
+       "set encoders, cross-attention both ways, UAV x task pair scores + HOLD",
+       "PPO over the inner assignment steps", LoadSized<D2snModel, D2snInfo>},
   };
   return methods;
 }

@@ -147,9 +147,18 @@ TEST_P(EveryMethod, KeepsTheInvariantsOverRandomDaysAndSeeds) {
   }
 }
 
+// The learned methods whose random folders test support can write torch-free; the others
+// (transformer-based: SMORE, D2SN) play whole days from exported random learners in
+// tests/learn/learner_conformance_test.cpp (EveryLearner.PlaysWholeDaysWithinTheMasks).
+bool HasTorchFreeRandomModel(const MethodSpec& m) {
+  return !m.learned() || m.dispatcher == "tsrl" || m.dispatcher == "wo-sd" ||
+         m.dispatcher == "deco";
+}
+
 std::vector<std::string> AllRegisteredMethods() {
   std::vector<std::string> names;
-  for (const auto& m : Methods()) names.push_back(m.name);
+  for (const auto& m : Methods())
+    if (HasTorchFreeRandomModel(m)) names.push_back(m.name);
   return names;
 }
 
