@@ -1,15 +1,16 @@
 #pragma once
 // `tsrl train-high`: Stage II, the sensing dispatcher (docs/methods.md §14).
 //
-// PPO on macro transitions over the frozen Stage I velocity controller: every K micro steps each
-// environment with a valid UAV asks the dispatcher for one (UAV, task | null) decision; the
-// transition's reward is dJ + timeout penalty + shaping over the K micro steps that follow
-// (macro steps without a decision add their reward to the previous transition, discounted). The
-// day's end truncates and bootstraps. Variants: tsrl (factorised UAV-then-task), wo-sd (one
-// softmax over all pairs), wo-sr (tsrl without the shaping reward), and every other learned
-// method by name: one trainer, with each method's network behind learn/dispatch_learner.h and
-// its inference behind core/infer/dispatch_policy.h. Outputs in --out:
-// policy.bin + model.yaml (what `eval --model` reads), curve.csv, val.csv, checkpoint.pt.
+// One trainer for every learned dispatcher (`--method`: tsrl, wo-sd, wo-sr = tsrl without the
+// shaping reward, deco, d2sn, smore), each method's network behind learn/dispatch_learner.h and
+// its inference behind core/infer/dispatch_policy.h. PPO on decisions over the frozen Stage I
+// velocity controller: every K micro steps each environment with a valid UAV plays the
+// method's decisions for that macro step (one or several; later ones follow with discount 1);
+// the last one's reward is dJ + timeout penalty + shaping over the K micro steps that follow
+// (macro steps without a decision add their reward to the previous transition, discounted).
+// The day's end is terminal (high.train.day_end). Starts from a clone of SFG, keeps the best
+// policy by paired validation. Outputs in --out: policy.bin + model.yaml (what `eval` reads),
+// curve.csv, val.csv, checkpoint.pt.
 
 #include <string>
 
