@@ -155,19 +155,28 @@ void MeasureDecisions() {
       }
       LearnedDispatcher dispatcher(policy->Clone(), /*sample=*/false);
       DispatchObservation obs;
-      std::vector<double> us;
+      std::vector<double> us, per_decision;
+      double decisions_sum = 0;
       for (int k = 0; k < 3300; ++k) {
         SensingEnv env = states[k % states.size()];  // a fresh copy: decisions change it
         double spent = 0;
         const int decisions = PlayDispatchStep(env, dispatcher, &obs, &spent);
         benchmark::DoNotOptimize(decisions);
-        if (k >= 300) us.push_back(spent);
+        if (k < 300 || decisions == 0) continue;
+        us.push_back(spent);
+        per_decision.push_back(spent / decisions);
+        decisions_sum += decisions;
       }
       std::string name = spec.name;
       std::replace(name.begin(), name.end(), '-', '_');
-      name += "_decision_us_" + std::to_string(uavs);
-      bench::RecordResult(name, Percentile(us, 50), "us");
-      bench::RecordResult(name + "_p99", Percentile(us, 99), "us");
+      const std::string fleet = std::to_string(uavs);
+      bench::RecordResult(name + "_decision_us_" + fleet, Percentile(us, 50), "us");
+      bench::RecordResult(name + "_decision_us_" + fleet + "_p99", Percentile(us, 99), "us");
+      // These states have every task open and no UAV busy: the worst case for the methods
+      // that decide until nothing is feasible, hence also the time per decision.
+      bench::RecordResult(name + "_decisions_per_step_" + fleet, decisions_sum / us.size(),
+                          "decisions");
+      bench::RecordResult(name + "_us_per_decision_" + fleet, Percentile(per_decision, 50), "us");
     }
   }
 }
