@@ -7,8 +7,9 @@
 # learned), eval/table2 (every heuristic and TSRL, each with every speed controller) and a
 # traced eval of SFG, DFG and TSRL on two test days (eval/trace, for figures and replay), then
 # the learned baselines (TSRL_TABLE2_LEARNED, default "smore d2sn deco"; each trained by the
-# same Stage II trainer over the same Stage I) and the full table eval/full: every method at its
-# default speed, the learned ones found under runs/ by their --method name. Pass
+# same Stage II trainer over the same Stage I) and the full table eval/full: every method flown
+# by the learned controller and at v_max (the learned ones found under runs/ by their --method
+# name). Pass
 # real data instead with TSRL_TABLE2_DATA=DIR (a city folder made by `tsrl preprocess` and
 # `tsrl fetch-weather`). Every Δ in the tables is paired over the same days and seeds, with its
 # 95 % interval in summary.csv.
@@ -45,5 +46,5 @@ for method in "${LEARNED[@]}"; do
     --out "$OUT/runs/$method"
   NAMES+=",$method"
 done
-"$TSRL" eval --data "$CITY" --models "$OUT/runs" --baseline "$NAMES,TSRL" --low "$OUT/runs/low" \
-  --uavs $FLEETS --seeds $SEEDS --out "$OUT/eval/full"
+"$TSRL" eval --data "$CITY" --models "$OUT/runs" --baseline "$NAMES,TSRL" --speed learned,max \
+  --low "$OUT/runs/low" --uavs $FLEETS --seeds $SEEDS --out "$OUT/eval/full"
