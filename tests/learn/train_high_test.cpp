@@ -7,9 +7,11 @@
 #include <gtest/gtest.h>
 
 #include "core/eval/eval.h"
+#include "core/policy/model_card.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/progress.h"
+#include "learn/dispatch_learner.h"
 #include "learn/train_low.h"
 #include "support/test_support.h"
 
@@ -100,6 +102,56 @@ TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
   EXPECT_GT(tsrl, random) << "TSRL " << tsrl << " vs Random " << random;
   EXPECT_GT(tsrl, sfg - 0.02 * sfg) << "TSRL " << tsrl << " vs SFG " << sfg;
   std::printf("tiny world: TSRL %.0f, SFG %.0f, Random %.0f cents/day\n", tsrl, sfg, random);
+}
+
+// Every registered learner, trained briefly by the one trainer, beats Random in the tiny world
+// (each starts from its clone of SFG; the run checks the whole path: cloning, PPO updates,
+// selection, export, eval by name).
+class EveryLearnerInATinyWorld : public TinyWorld,
+                                 public ::testing::WithParamInterface<std::string> {};
+
+TEST_P(EveryLearnerInATinyWorld, ATrainedModelBeatsRandom) {
+  testing::TempDir out, eval_dir;
+  TrainHighOptions o = Options(out.path(), 1500);
+  o.method = GetParam();
+  RunTrainHigh(o);
+  const ModelCard card = ReadModelCard(out.path());
+  EXPECT_EQ(card.dispatcher, GetParam());
+  EvalOptions e;
+  e.data_dir = city_->path();
+  e.models_dir = "";
+  e.model_dirs = {out.path()};
+  e.baselines = {"Random"};
+  e.speeds = {"learned"};
+  e.low_dir = low_->path();
+  e.seeds = {0, 1, 2, 3};
+  e.out_dir = eval_dir.path();
+  e.config = LoadConfigOver(city_->File("config.yaml"), {}, {});
+  e.run.command = "eval";
+  EvalResult result = RunEval(e);
+  double random = 0, learned = 0;
+  for (const auto& s : result.summary) {
+    if (s.method == "Random+learned") random = s.profit_mean;
+    if (s.method == card.method) learned = s.profit_mean;
+  }
+  ASSERT_NE(random, 0);
+  ASSERT_NE(learned, 0) << card.method << " missing from the summary";
+  EXPECT_GT(learned, random) << card.method << " " << learned << " vs Random " << random;
+  std::printf("tiny world: %s %.0f, Random %.0f cents/day\n", card.method.c_str(), learned, random);
+}
+
+INSTANTIATE_TEST_SUITE_P(Registered, EveryLearnerInATinyWorld,
+                         ::testing::Values("wo-sd", "deco", "smore", "d2sn"), [](const auto& info) {
+                           std::string n;
+                           for (char c : std::string(info.param)) n += std::isalnum(c) ? c : '_';
+                           return n;
+                         });
+
+TEST(EveryLearnerInATinyWorldList, CoversEveryLearnerButTsrlWhichHasItsOwnTest) {
+  std::vector<std::string> names;
+  for (const auto& l : Learners())
+    if (l.name != "tsrl") names.push_back(l.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"wo-sd", "deco", "smore", "d2sn"}));
 }
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
