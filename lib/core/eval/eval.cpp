@@ -132,6 +132,50 @@ std::string FindTrainedModel(const MethodSpec& spec, const std::string& models_d
   return dir;
 }
 
+// The methods of an eval, in command-line order, then the --model folders no --baseline name
+// took. A learned method named in --baseline flies the --model folder whose model.yaml names it,
+// else <--models>/<its train-high --method>.
+std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
+  struct TrainedFolder {
+    std::string dir;
+    ModelCard card;
+    bool taken = false;  // evaluated under a --baseline name already
+  };
+  std::vector<TrainedFolder> folders;
+  for (const auto& dir : opt.model_dirs) folders.push_back({dir, ReadModelCard(dir)});
+  auto make_run = [&](const std::string& name, const std::string& dispatcher,
+                      const std::string& speed, bool baseline, const std::string& model_dir,
+                      const std::string& trained_low_dir) {
+    MethodRun m{name, dispatcher, speed, baseline, {}};
+    m.context.model_dir = model_dir;
+    m.context.low_dir = opt.low_dir.empty() ? trained_low_dir : opt.low_dir;
+    m.context.tuned_dir = opt.tuned_dir;
+    m.context.sample = opt.sample;
+    return m;
+  };
+  std::vector<MethodRun> methods;
+  for (const auto& name : opt.baselines) {
+    const MethodSpec& spec = FindMethod(name);
+    std::string dir, low_dir;
+    for (auto& f : folders) {
+      if (!spec.learned() || !dir.empty() || ToLower(f.card.method) != ToLower(spec.model))
+        continue;
+      dir = f.dir;
+      low_dir = f.card.low_dir;
+      f.taken = f.taken || spec.name == f.card.method;
+    }
+    if (spec.learned() && dir.empty())
+      dir = FindTrainedModel(spec, opt.models_dir, opt.data_dir, &low_dir);
+    methods.push_back(
+        make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, dir, low_dir));
+  }
+  for (const auto& f : folders)
+    if (!f.taken)
+      methods.push_back(make_run(f.card.method, f.card.dispatcher, f.card.speed, f.card.baseline,
+                                 f.dir, f.card.low_dir));
+  return methods;
+}
+
 }  // namespace
 
 EvalResult RunEval(const EvalOptions& opt) {
@@ -148,46 +192,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   }
   const Config& base = opt.config;
 
-  // Methods, in command-line order, then the --model folders no --baseline name took.
-  std::vector<ModelCard> cards;
-  for (const auto& dir : opt.model_dirs) {
-    cards.push_back(ReadModelCard(dir));
-    cards.back().path = dir;  // from here on: the folder
-  }
-  std::vector<bool> card_used(cards.size(), false);
-  auto make_run = [&](const std::string& name, const std::string& dispatcher,
-                      const std::string& speed, bool baseline, const std::string& model_dir,
-                      const std::string& card_low_dir) {
-    MethodRun m{name, dispatcher, speed, baseline, {}};
-    m.context.model_dir = model_dir;
-    m.context.low_dir = opt.low_dir.empty() ? card_low_dir : opt.low_dir;
-    m.context.tuned_dir = opt.tuned_dir;
-    m.context.sample = opt.sample;
-    return m;
-  };
-  std::vector<MethodRun> methods;
-  for (const auto& name : opt.baselines) {
-    const MethodSpec& spec = FindMethod(name);
-    if (!spec.learned()) {
-      methods.push_back(make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, "", ""));
-      continue;
-    }
-    std::string dir, low_dir;
-    for (size_t k = 0; k < cards.size() && dir.empty(); ++k)
-      if (ToLower(cards[k].method) == ToLower(spec.model)) {
-        dir = cards[k].path;
-        low_dir = cards[k].low_dir;
-        if (spec.name == cards[k].method) card_used[k] = true;
-      }
-    if (dir.empty()) dir = FindTrainedModel(spec, opt.models_dir, opt.data_dir, &low_dir);
-    methods.push_back(
-        make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, dir, low_dir));
-  }
-  for (size_t k = 0; k < cards.size(); ++k) {
-    if (card_used[k]) continue;
-    const ModelCard& c = cards[k];
-    methods.push_back(make_run(c.method, c.dispatcher, c.speed, c.baseline, c.path, c.low_dir));
-  }
+  std::vector<MethodRun> methods = MethodsToRun(opt);
   if (!opt.speeds.empty()) {
     std::vector<MethodRun> flown;
     for (const auto& m : methods)
