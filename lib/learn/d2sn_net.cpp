@@ -77,7 +77,7 @@ class D2snLearner : public DispatchLearner {
 
   PolicyEval Evaluate(const DispatchBatch& b, const torch::Tensor& uav,
                       const torch::Tensor& key) override {
-    const int64_t B = b.uav.size(0), N = b.uav.size(1), M = b.task.size(1);
+    const int64_t N = b.uav.size(1), M = b.task.size(1);
     auto [logits, pooled] = net_->Forward(b);
     auto mask = logits.gt(kMaskedLogit / 2);
     MaskedCategorical pick(logits, mask);
@@ -86,7 +86,6 @@ class D2snLearner : public DispatchLearner {
     out.logp = pick.LogProb(index);
     out.entropy = pick.Entropy();
     out.value = Value(pooled);
-    (void)B;
     return out;
   }
   torch::Tensor Values(const DispatchBatch& b) override { return Value(net_->Forward(b).second); }
