@@ -1,5 +1,7 @@
 #include "learn/dispatch_learner.h"
 
+#include <stdexcept>
+
 #include "core/infer/dispatch_model.h"
 #include "core/infer/weights.h"
 #include "core/util/error.h"
@@ -14,19 +16,30 @@ constexpr int kFg = DispatchObservation::kGlobalFeatures;
 }  // namespace
 
 DispatchBatch SelectRows(const DispatchBatch& b, const torch::Tensor& index) {
-  return {b.uav.index_select(0, index),       b.task.index_select(0, index),
-          b.global.index_select(0, index),    b.uav_mask.index_select(0, index),
-          b.task_mask.index_select(0, index), b.pair_mask.index_select(0, index),
-          b.pair_cost.index_select(0, index), b.raw_gain.index_select(0, index)};
+  return {b.uav.index_select(0, index),
+          b.task.index_select(0, index),
+          b.global.index_select(0, index),
+          b.uav_mask.index_select(0, index),
+          b.task_mask.index_select(0, index),
+          b.pair_mask.index_select(0, index),
+          b.pair_cost.index_select(0, index),
+          b.raw_gain.index_select(0, index),
+          b.context.defined() ? b.context.index_select(0, index) : b.context};
 }
 
 void ObservationStore::Clear() {
-  uav.clear(), task.clear(), global.clear(), pair_cost.clear(), raw_gain.clear();
+  uav.clear(), task.clear(), global.clear(), pair_cost.clear(), raw_gain.clear(), context.clear();
+  context_width = 0;
   uav_mask.clear(), task_mask.clear(), pair_mask.clear();
 }
 
 void ObservationStore::Add(const DispatchObservation& obs, const RunningMeanStd& nu,
-                           const RunningMeanStd& nz, const RunningMeanStd& ng) {
+                           const RunningMeanStd& nz, const RunningMeanStd& ng,
+                           const std::vector<float>& row_context) {
+  if (size() == 0) context_width = static_cast<int>(row_context.size());
+  if (static_cast<int>(row_context.size()) != context_width)
+    throw std::logic_error("ObservationStore: rows with different context widths");
+  context.insert(context.end(), row_context.begin(), row_context.end());
   n = obs.num_uavs;
   m = obs.num_tasks;
   size_t at = uav.size();
@@ -57,6 +70,9 @@ DispatchBatch ObservationStore::Tensors() {
   t.global = torch::from_blob(global.data(), {b, kFg}, torch::kFloat32);
   t.pair_cost = torch::from_blob(pair_cost.data(), {b, n, m}, torch::kFloat32);
   t.raw_gain = torch::from_blob(raw_gain.data(), {b, m}, torch::kFloat32);
+  t.context = context_width > 0
+                  ? torch::from_blob(context.data(), {b, context_width}, torch::kFloat32)
+                  : torch::zeros({b, 0}, torch::kFloat32);
   t.uav_mask = bools(uav_mask, {b, n});
   t.task_mask = bools(task_mask, {b, m});
   t.pair_mask = bools(pair_mask, {b, n, m + 1});

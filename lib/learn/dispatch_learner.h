@@ -32,6 +32,7 @@ struct DispatchBatch {
   torch::Tensor pair_mask;  // [B, N, M + 1] bool, column 0 = null
   torch::Tensor pair_cost;  // [B, N, M] added distance / kPairCostScaleM
   torch::Tensor raw_gain;   // [B, M] the tasks' coverage gain, not normalised (SMORE's prior)
+  torch::Tensor context;    // [B, C] the policy's row context (DispatchPolicy::RowContext), C >= 0
 };
 
 // The rows `index` of a batch.
@@ -40,15 +41,18 @@ DispatchBatch SelectRows(const DispatchBatch& b, const torch::Tensor& index);
 // Observations stored for training: normalised features, masks and pair costs of many states.
 struct ObservationStore {
   int n = 0, m = 0;
-  std::vector<float> uav, task, global, pair_cost, raw_gain;
+  int context_width = 0;
+  std::vector<float> uav, task, global, pair_cost, raw_gain, context;
   std::vector<uint8_t> uav_mask, task_mask, pair_mask;
   int size() const {
     return static_cast<int>(global.size() / DispatchObservation::kGlobalFeatures);
   }
   void Clear();
-  // Appends `obs`, normalised with the given statistics.
+  // Appends `obs`, normalised with the given statistics, and its row context (every row of a
+  // store has the same width).
   void Add(const DispatchObservation& obs, const RunningMeanStd& norm_uav,
-           const RunningMeanStd& norm_task, const RunningMeanStd& norm_global);
+           const RunningMeanStd& norm_task, const RunningMeanStd& norm_global,
+           const std::vector<float>& row_context = {});
   // Views of the stored rows (valid while the store is unchanged).
   DispatchBatch Tensors();
 };

@@ -34,8 +34,10 @@ torch::Tensor LowPolicyImpl::Value(const torch::Tensor& obs) {
 
 PolicyEval LowPolicyImpl::Evaluate(const torch::Tensor& obs, const torch::Tensor& actions) {
   auto mean = Mean(obs);
-  return {GaussianLogProb(mean, log_std, actions), GaussianEntropy(log_std, obs.size(0)),
-          Value(obs)};
+  return {GaussianLogProb(mean, log_std, actions),
+          GaussianEntropy(log_std, obs.size(0)),
+          Value(obs),
+          {}};
 }
 
 void PutLinear(WeightFile* out, const std::string& name, const torch::nn::Linear& layer) {

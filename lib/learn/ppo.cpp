@@ -91,6 +91,7 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
       }
       auto entropy = e.entropy.mean();
       auto loss = pg_loss - config_.ent_coef * entropy + config_.vf_coef * v_loss;
+      if (e.aux_loss.defined()) loss = loss + e.aux_loss;
       if (!std::isfinite(loss.item<double>()))
         throw RuntimeError("PPO loss is not finite (epoch " + std::to_string(epoch) +
                            ", minibatch " + std::to_string(b) +

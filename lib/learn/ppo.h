@@ -19,6 +19,9 @@ namespace tsrl {
 
 struct PolicyEval {
   torch::Tensor logp, entropy, value;  // [rows]
+  // A learner's own auxiliary loss on these rows (DyPS's reward prediction), added to PPO's;
+  // undefined for most.
+  torch::Tensor aux_loss;
 };
 // Evaluates the stored actions of rollout rows `index` (int64 [rows]) with the current weights.
 using EvaluateFn = std::function<PolicyEval(const torch::Tensor& index)>;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <stdexcept>
 
 #include "core/eval/episode.h"
 #include "core/eval/paired.h"
@@ -43,16 +44,31 @@ constexpr int kFu = DispatchObservation::kUavFeatures;
 constexpr int kFz = DispatchObservation::kTaskFeatures;
 constexpr int kFg = DispatchObservation::kGlobalFeatures;
 
+int64_t KeyOf(MacroAction a) { return a.task == MacroAction::kNoTask ? 0 : a.task + 1; }
+
+// What the learner needs beside the observation to score decision `a` (most methods: nothing).
+std::vector<float> ContextOf(const DispatchPolicy& policy, MacroAction a) {
+  std::vector<float> context(policy.ContextWidth());
+  if (!context.empty()) policy.RowContext(a, context.data());
+  return context;
+}
+
+// A decision to store: the observation it was made on, its (UAV, key) and row context.
+using Record = std::function<void(const DispatchObservation&, int uav, int64_t key,
+                                  const std::vector<float>& context)>;
+
 // The rollout policy as a Dispatcher for PlayDispatchStep, handing every decision it makes to
-// `record` (before it is applied, with the observation it was made on).
+// `record` (before it is applied, with the observation it was made on), its inner decisions
+// (DyPS's roles) first.
 class RecordingDispatcher : public Dispatcher {
  public:
-  using Record = std::function<void(const DispatchObservation&, MacroAction)>;
   RecordingDispatcher(DispatchPolicy* policy, Rng* rng, Record record)
       : policy_(policy), rng_(rng), record_(std::move(record)) {}
   MacroAction Decide(const DispatchObservation& obs) override {
     MacroAction a = policy_->Decide(obs, /*greedy=*/false, rng_);
-    if (!a.is_stop()) record_(obs, a);
+    for (const InnerDecision& d : policy_->TakeInnerDecisions())
+      record_(obs, d.uav, d.key, d.context);
+    if (!a.is_stop()) record_(obs, a.uav, KeyOf(a), ContextOf(*policy_, a));
     return a;
   }
   bool WantsAnother() const override { return policy_->WantsAnother(); }
@@ -64,15 +80,16 @@ class RecordingDispatcher : public Dispatcher {
 };
 
 // Behaviour cloning's dispatcher: SFG decides on each observation, the policy says which
-// decision of its own that demonstrates (DispatchPolicy::Imitate), and that is recorded.
+// decision of its own that demonstrates (DispatchPolicy::Imitate), and that is recorded. SFG
+// has no inner decisions to demonstrate.
 class ImitatingDispatcher : public Dispatcher {
  public:
-  using Record = RecordingDispatcher::Record;
   ImitatingDispatcher(DispatchPolicy* policy, Record record)
       : policy_(policy), record_(std::move(record)) {}
   MacroAction Decide(const DispatchObservation& obs) override {
     MacroAction a = policy_->Imitate(obs, sfg_.Decide(obs));
-    if (!a.is_stop()) record_(obs, a);
+    policy_->TakeInnerDecisions();
+    if (!a.is_stop()) record_(obs, a.uav, KeyOf(a), ContextOf(*policy_, a));
     return a;
   }
   bool WantsAnother() const override { return policy_->WantsAnother(); }
@@ -83,11 +100,26 @@ class ImitatingDispatcher : public Dispatcher {
   Record record_;
 };
 
-int64_t KeyOf(MacroAction a) { return a.task == MacroAction::kNoTask ? 0 : a.task + 1; }
+// An environment's rollout policy as the Dispatcher a checkpoint saves and restores the
+// episode state of (DyPS's roles and trajectories; nothing for the stateless methods).
+class PolicyEpisodeState : public Dispatcher {
+ public:
+  explicit PolicyEpisodeState(DispatchPolicy* policy) : policy_(policy) {}
+  void Reset(uint64_t episode_seed) override { policy_->Reset(episode_seed); }
+  MacroAction Decide(const DispatchObservation&) override {
+    throw std::logic_error("PolicyEpisodeState only carries a policy's state");
+  }
+  void SaveState(ByteWriter* out) const override { policy_->SaveState(out); }
+  void LoadState(ByteReader* in) override { policy_->LoadState(in); }
+
+ private:
+  DispatchPolicy* policy_;
+};
 
 // One environment with its frozen velocity controller.
 struct HighEnv {
   std::unique_ptr<SensingEnv> env;
+  std::unique_ptr<DispatchPolicy> policy;  // the rollout policy, with this episode's state
   std::unique_ptr<LearnedSpeedController> low;
   std::unique_ptr<DayScenario> day;
   DispatchObservation obs;
@@ -214,7 +246,8 @@ class HighTrainer {
   // records the comparison in val.csv.
   void ValidateAndSelect();
   // Stores a decision of environment e (its observation before the decision is applied).
-  void RecordDecision(int e, const DispatchObservation& obs, MacroAction a);
+  void RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
+                      const std::vector<float>& context);
 
   const TrainHighOptions& opt_;
   Config config_;
@@ -258,6 +291,7 @@ void HighTrainer::ResetEnv(int e) {
   uint64_t seed = rng_.UniformInt(1u << 30);
   h.day = std::make_unique<DayScenario>(source_.Make(date, seed));
   h.env->Reset(*h.day);
+  if (h.policy) h.policy->Reset(seed);
   h.open_row = -1;
   h.discount = 1;
   h.episode_return = 0;
@@ -271,6 +305,11 @@ void HighTrainer::Sync() {
   learner_->ExportWeights(&w);
   ExportNormalizers(snap_uav_, snap_task_, snap_global_, &w);
   model_ = method_.load(w, card_);
+  for (HighEnv& h : envs_) {
+    std::unique_ptr<DispatchPolicy> next = model_->Clone();
+    if (h.policy) next->TakeEpisodeStateFrom(*h.policy);
+    h.policy = std::move(next);
+  }
 }
 
 void HighTrainer::Export(const std::string& path) {
@@ -280,15 +319,16 @@ void HighTrainer::Export(const std::string& path) {
   w.Save(path);
 }
 
-void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, MacroAction a) {
+void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
+                                 const std::vector<float>& context) {
   HighEnv& h = envs_[e];
   const int row = obs_.size();
-  obs_.Add(obs, snap_uav_, snap_task_, snap_global_);
+  obs_.Add(obs, snap_uav_, snap_task_, snap_global_, context);
   raw_uav_.insert(raw_uav_.end(), obs.uav.begin(), obs.uav.end());
   raw_task_.insert(raw_task_.end(), obs.task.begin(), obs.task.end());
   raw_global_.insert(raw_global_.end(), obs.global.begin(), obs.global.end());
-  act_uav_.push_back(a.uav);
-  act_key_.push_back(KeyOf(a));
+  act_uav_.push_back(uav);
+  act_key_.push_back(key);
   rew_.push_back(0.f);
   discounts_.push_back(static_cast<float>(config_.high.ppo.gamma));
   next_.push_back(-1);
@@ -341,9 +381,10 @@ int HighTrainer::CollectRollout() {
     for (size_t e = 0; e < envs_.size(); ++e) {
       HighEnv& h = envs_[e];
       SensingEnv& env = *h.env;
-      RecordingDispatcher rollout(model_.get(), &rng_,
-                                  [&](const DispatchObservation& obs, MacroAction a) {
-                                    RecordDecision(static_cast<int>(e), obs, a);
+      RecordingDispatcher rollout(h.policy.get(), &rng_,
+                                  [&](const DispatchObservation& obs, int uav, int64_t key,
+                                      const std::vector<float>& context) {
+                                    RecordDecision(static_cast<int>(e), obs, uav, key, context);
                                   });
       PlayDispatchStep(env, rollout, &h.obs);
       MacroRewardMeter meter(config_, lambda_shape_);
@@ -423,7 +464,8 @@ void HighTrainer::SaveCheckpoint() {
   SaveTrainingState(&ck, ppo_, rng_, progress_);
   std::vector<double> returns, km;
   for (size_t e = 0; e < envs_.size(); ++e) {
-    SaveEpisode(&ck, "env" + std::to_string(e), *envs_[e].env, nullptr);
+    PolicyEpisodeState policy(envs_[e].policy.get());
+    SaveEpisode(&ck, "env" + std::to_string(e), *envs_[e].env, &policy);
     returns.push_back(envs_[e].episode_return);
     km.push_back(envs_[e].km);
   }
@@ -469,8 +511,10 @@ void HighTrainer::SetUpEnvs(CheckpointReader* restore_from) {
   for (size_t e = 0; e < envs_.size(); ++e) {
     HighEnv& h = envs_[e];
     InitEnv(&h);
+    h.policy = model_->Clone();
+    PolicyEpisodeState policy(h.policy.get());
     if (restore_from)
-      RestoreEpisode(restore_from, "env" + std::to_string(e), source_, h.env.get(), nullptr,
+      RestoreEpisode(restore_from, "env" + std::to_string(e), source_, h.env.get(), &policy,
                      &h.day);
     else
       ResetEnv(static_cast<int>(e));
@@ -496,11 +540,14 @@ void HighTrainer::CloneSfg() {
   Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
   std::vector<DispatchObservation> seen;
   std::vector<MacroAction> taken;
+  std::vector<std::vector<float>> contexts;
   Sync();  // the policy that says how this method would make each demonstrated decision
   // The demonstrations come from SFG's episodes, each decision as this method would make it.
-  ImitatingDispatcher demo(model_.get(), [&](const DispatchObservation& obs, MacroAction a) {
+  ImitatingDispatcher demo(model_.get(), [&](const DispatchObservation& obs, int uav, int64_t key,
+                                             const std::vector<float>& context) {
     seen.push_back(obs);
-    taken.push_back(a);
+    taken.push_back({uav, static_cast<int>(key) - 1});
+    contexts.push_back(context);
   });
   HighEnv h;
   InitEnv(&h);
@@ -508,6 +555,7 @@ void HighTrainer::CloneSfg() {
     const Date date = train_days_[rng.UniformInt(train_days_.size())];
     h.day = std::make_unique<DayScenario>(source_.Make(date, rng.UniformInt(1u << 30)));
     h.env->Reset(*h.day);
+    model_->Reset(h.day->seed);
     while (!h.env->done() && static_cast<int64_t>(seen.size()) < wanted) {
       CheckInterrupt();
       PlayDispatchStep(*h.env, demo, &h.obs);
@@ -524,7 +572,7 @@ void HighTrainer::CloneSfg() {
   ObservationStore store;
   std::vector<int64_t> uav, key;
   for (size_t k = 0; k < seen.size(); ++k) {
-    store.Add(seen[k], snap_uav_, snap_task_, snap_global_);
+    store.Add(seen[k], snap_uav_, snap_task_, snap_global_, contexts[k]);
     uav.push_back(taken[k].uav);
     key.push_back(KeyOf(taken[k]));
   }
@@ -566,8 +614,10 @@ void HighTrainer::CloneSfg() {
   Sync();
   // Replayed in order, so a method's state within a macro step evolves as it did.
   int agree = 0;
+  model_->Reset(0);
   for (size_t k = 0; k < seen.size(); ++k) {
     MacroAction a = model_->Decide(seen[k], /*greedy=*/true, nullptr);
+    model_->TakeInnerDecisions();
     agree += a.uav == taken[k].uav && a.task == taken[k].task;
   }
   log::Info(

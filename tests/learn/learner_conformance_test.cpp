@@ -58,7 +58,13 @@ class EveryLearner : public ::testing::TestWithParam<std::string> {
     torch::NoGradGuard g;
     auto uav = torch::tensor({int64_t(a.uav)});
     auto key = torch::tensor({int64_t(a.task == MacroAction::kNoTask ? 0 : a.task + 1)});
-    return learner.Evaluate(ToBatch(obs, norms_), uav, key).logp.item<double>();
+    DispatchBatch b = ToBatch(obs, norms_);
+    // What the policy keeps beside the observation (DyPS: the UAV's role), as the trainer stores
+    // it.
+    std::vector<float> context(policy_->ContextWidth());
+    if (!context.empty()) policy_->RowContext(a, context.data());
+    b.context = torch::tensor(context).view({1, static_cast<int64_t>(context.size())});
+    return learner.Evaluate(b, uav, key).logp.item<double>();
   }
   Norms norms_;
   std::unique_ptr<DispatchLearner> learner_;

@@ -25,31 +25,10 @@ DecoModel DecoModel::FromWeights(const WeightFile& w) {
   return d;
 }
 
-void DecoModel::Normalize(const DispatchObservation& obs) {
-  uav_n_.assign(obs.uav.begin(), obs.uav.end());
-  norm_.uav.Normalize(uav_n_.data(), obs.num_uavs);
-  task_n_.assign(obs.task.begin(), obs.task.end());
-  norm_.task.Normalize(task_n_.data(), obs.num_tasks);
-  g_n_.assign(obs.global.begin(), obs.global.end());
-  norm_.global.Normalize(g_n_.data(), 1);
-}
-
-int DecoModel::NextEvent(const DispatchObservation& obs) {
-  if (obs.decision == 0) cursor_ = -1;
-  int event = -1;
-  for (int i = cursor_ + 1; i < obs.num_uavs && event < 0; ++i)
-    if (obs.uav_mask[i]) event = i;
-  wants_another_ = false;
-  for (int i = event + 1; event >= 0 && i < obs.num_uavs && !wants_another_; ++i)
-    wants_another_ = obs.uav_mask[i] != 0;
-  if (event >= 0) cursor_ = event;
-  return event;
-}
-
 void DecoModel::SelectorLogits(const DispatchObservation& obs, int i, float out[2]) {
   in_.resize(kFu + kFg + 3);
-  std::copy_n(&uav_n_[size_t(i) * kFu], kFu, in_.begin());
-  std::copy(g_n_.begin(), g_n_.end(), in_.begin() + kFu);
+  std::copy_n(&rows_.uav[size_t(i) * kFu], kFu, in_.begin());
+  std::copy(rows_.global.begin(), rows_.global.end(), in_.begin() + kFu);
   UavTaskSummary(obs, i, &in_[kFu + kFg]);
   float least = 1.f, other[2];
   for (int v = 0; v < obs.num_uavs; ++v) {
@@ -72,9 +51,9 @@ void DecoModel::SchedulerLogits(const DispatchObservation& obs, int i) {
   for (size_t r = 0; r < tasks.size(); ++r) {
     float* row = &in_[r * width];
     const int j = tasks[r];
-    std::copy_n(&uav_n_[size_t(i) * kFu], kFu, row);
-    std::copy_n(&task_n_[size_t(j) * kFz], kFz, row + kFu);
-    std::copy(g_n_.begin(), g_n_.end(), row + kFu + kFz);
+    std::copy_n(&rows_.uav[size_t(i) * kFu], kFu, row);
+    std::copy_n(&rows_.task[size_t(j) * kFz], kFz, row + kFu);
+    std::copy(rows_.global.begin(), rows_.global.end(), row + kFu + kFz);
     row[kFu + kFz + kFg] =
         static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM);
   }
@@ -84,9 +63,9 @@ void DecoModel::SchedulerLogits(const DispatchObservation& obs, int i) {
 }
 
 MacroAction DecoModel::Decide(const DispatchObservation& obs, bool greedy, Rng* rng) {
-  const int i = NextEvent(obs);
+  const int i = events_.Next(obs);
   if (i < 0) return MacroAction::Stop();
-  Normalize(obs);
+  norm_.Apply(obs, &rows_);
   float sel[2];
   SelectorLogits(obs, i, sel);
   if (ChooseIndex(sel, 2, greedy, rng) == 0) return {i, MacroAction::kNoTask};
@@ -96,13 +75,13 @@ MacroAction DecoModel::Decide(const DispatchObservation& obs, bool greedy, Rng* 
 }
 
 MacroAction DecoModel::Imitate(const DispatchObservation& obs, MacroAction teacher) {
-  const int i = NextEvent(obs);
+  const int i = events_.Next(obs);
   if (i < 0) return MacroAction::Stop();
   return {i, teacher.uav == i ? teacher.task : MacroAction::kNoTask};
 }
 
 double DecoModel::AssignProbability(const DispatchObservation& obs, int i) {
-  Normalize(obs);
+  norm_.Apply(obs, &rows_);
   float sel[2];
   SelectorLogits(obs, i, sel);
   std::vector<double> p;
@@ -111,7 +90,7 @@ double DecoModel::AssignProbability(const DispatchObservation& obs, int i) {
 }
 
 std::vector<double> DecoModel::TaskProbabilities(const DispatchObservation& obs, int i) {
-  Normalize(obs);
+  norm_.Apply(obs, &rows_);
   SchedulerLogits(obs, i);
   std::vector<double> p;
   SoftmaxOf(logits_.data(), obs.num_tasks + 1, &p);
@@ -119,7 +98,7 @@ std::vector<double> DecoModel::TaskProbabilities(const DispatchObservation& obs,
 }
 
 double DecoModel::LogProb(const DispatchObservation& obs, MacroAction a) {
-  Normalize(obs);
+  norm_.Apply(obs, &rows_);
   float sel[2];
   SelectorLogits(obs, a.uav, sel);
   const double hi = std::max(sel[0], sel[1]);

@@ -24,6 +24,7 @@
 #include "core/infer/dense.h"
 #include "core/infer/dispatch_policy.h"
 #include "core/infer/normalizer.h"
+#include "core/infer/uav_events.h"
 
 namespace tsrl {
 
@@ -38,7 +39,7 @@ class DecoModel : public DispatchPolicy {
   }
   MacroAction Decide(const DispatchObservation& obs, bool greedy, Rng* rng) override;
   double LogProb(const DispatchObservation& obs, MacroAction a) override;
-  bool WantsAnother() const override { return wants_another_; }
+  bool WantsAnother() const override { return events_.More(); }
   // The event's UAV takes the teacher's task when it is the teacher's UAV, and holds otherwise:
   // SFG's decisions, asked again after each assignment, in DECO's event order.
   MacroAction Imitate(const DispatchObservation& obs, MacroAction teacher) override;
@@ -49,20 +50,16 @@ class DecoModel : public DispatchPolicy {
   std::vector<double> TaskProbabilities(const DispatchObservation& obs, int uav);
 
  private:
-  // The UAV of this decision's event (the next valid one in index order; -1 when none is left),
-  // and whether another one follows it.
-  int NextEvent(const DispatchObservation& obs);
-  void Normalize(const DispatchObservation& obs);
   void SelectorLogits(const DispatchObservation& obs, int uav, float out[2]);
   // Keys 0..M of `uav` into logits_: key 0 masked, tasks masked by the pair mask.
   void SchedulerLogits(const DispatchObservation& obs, int uav);
 
   ObservationNormalizers norm_;
+  NormalizedRows rows_;  // the last observation, normalised
   Mlp selector_, scheduler_;
-  int cursor_ = -1;
-  bool wants_another_ = false;
-  // Scratch: normalised rows of the last observation, head inputs and logits.
-  std::vector<float> uav_n_, task_n_, g_n_, in_, logits_;
+  UavEvents events_;
+  // Scratch: head inputs and logits.
+  std::vector<float> in_, logits_;
 };
 
 }  // namespace tsrl

@@ -10,10 +10,12 @@
 // its structure.
 
 #include <memory>
+#include <vector>
 
 #include "core/infer/normalizer.h"
 #include "core/sim/observation.h"
 #include "core/sim/types.h"
+#include "core/util/byte_stream.h"
 #include "core/util/rng.h"
 
 namespace tsrl {
@@ -22,9 +24,24 @@ class WeightFile;
 
 // The frozen observation statistics every learned dispatcher's policy.bin carries ("norm_uav",
 // "norm_task", "norm_global").
+// The observation's UAV, task and global rows after normalisation (reused scratch).
+struct NormalizedRows {
+  std::vector<float> uav, task, global;
+};
+
 struct ObservationNormalizers {
   RunningMeanStd uav, task, global;
   static ObservationNormalizers Load(const WeightFile& weights);
+  void Apply(const DispatchObservation& obs, NormalizedRows* out) const;
+};
+
+// A decision a policy makes about itself rather than the world (DyPS: the role of a UAV for
+// the next role period). The trainer stores it as a row with the observation of the Decide that
+// made it and trains it by the same PPO; `context` is its row context (ContextWidth() floats).
+struct InnerDecision {
+  int uav = -1;
+  int key = 0;
+  std::vector<float> context;
 };
 
 class DispatchPolicy {
@@ -46,6 +63,24 @@ class DispatchPolicy {
   virtual MacroAction Imitate(const DispatchObservation& obs, MacroAction teacher) {
     return obs.decision == 0 ? teacher : MacroAction::Stop();
   }
+
+  // For methods with state of their own across macro steps (DyPS's roles and trajectories);
+  // the stateless ones keep the defaults.
+  // A new episode begins (the dispatcher's Reset, or the trainer's new day).
+  virtual void Reset(uint64_t episode_seed) {}
+  // What the learner needs beside the observation to score a decision: ContextWidth() floats
+  // per stored row (DyPS: the deciding UAV's role), written by RowContext for decision `a`.
+  virtual int ContextWidth() const { return 0; }
+  virtual void RowContext(MacroAction a, float* out) const {}
+  // The inner decisions the last Decide made before the decision it returned (and forgets them).
+  virtual std::vector<InnerDecision> TakeInnerDecisions() { return {}; }
+  // The trainer refreshed the weights mid-episode: this policy (with the new ones) continues
+  // the episode `previous` was playing.
+  virtual void TakeEpisodeStateFrom(DispatchPolicy& previous) {}
+  // The episode state between macro steps, for training checkpoints (after Reset(seed) of the
+  // same episode, LoadState restores what SaveState wrote).
+  virtual void SaveState(ByteWriter* out) const {}
+  virtual void LoadState(ByteReader* in) {}
 };
 
 }  // namespace tsrl

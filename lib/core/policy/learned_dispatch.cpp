@@ -8,6 +8,7 @@ namespace tsrl {
 
 void LearnedDispatcher::Reset(uint64_t episode_seed) {
   rng_.Seed(DeriveSeed(episode_seed, {HashString("learned-dispatcher")}));
+  policy_->Reset(episode_seed);
 }
 
 MacroAction LearnedDispatcher::Decide(const DispatchObservation& obs) {

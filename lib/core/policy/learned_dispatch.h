@@ -21,8 +21,14 @@ class LearnedDispatcher : public Dispatcher {
   void Reset(uint64_t episode_seed) override;
   MacroAction Decide(const DispatchObservation& obs) override;
   bool WantsAnother() const override { return policy_->WantsAnother(); }
-  void SaveState(ByteWriter* out) const override { out->Put(rng_.state()); }
-  void LoadState(ByteReader* in) override { rng_.set_state(in->Get<Rng::State>()); }
+  void SaveState(ByteWriter* out) const override {
+    out->Put(rng_.state());
+    policy_->SaveState(out);
+  }
+  void LoadState(ByteReader* in) override {
+    rng_.set_state(in->Get<Rng::State>());
+    policy_->LoadState(in);
+  }
 
  private:
   std::unique_ptr<DispatchPolicy> policy_;
