@@ -124,7 +124,7 @@ void MeasureTrainLow() {
 // Decision latency of every learned method (randomly initialised at its default size): the
 // observation builds and decisions of one macro step (several for D2SN, DECO and SMORE, as eval
 // measures them), greedy, one thread, over mid-day states of synthetic Hangzhou (every sensing
-// task still active), median of 3000 macro steps.
+// task still active), median of 3000 macro steps; each 12th one starts a new episode.
 void MeasureDecisions() {
   Config base = LoadConfigOver(JoinPath(bench::SyntheticCityDir(), "config.yaml"), {}, {});
   ScenarioSource source = ScenarioSource::FromCityFolder(base, bench::SyntheticCityDir());
@@ -159,6 +159,9 @@ void MeasureDecisions() {
       double decisions_sum = 0;
       for (int k = 0; k < 3300; ++k) {
         SensingEnv env = states[k % states.size()];  // a fresh copy: decisions change it
+        // A new episode every 12 macro steps, as a role period of DyPS's (which re-draws its
+        // roles then): its median is an ordinary step, its p99 a role step.
+        if (k % 12 == 0) dispatcher.Reset(k);
         double spent = 0;
         const int decisions = PlayDispatchStep(env, dispatcher, &obs, &spent);
         benchmark::DoNotOptimize(decisions);

@@ -5,6 +5,7 @@
 #include "learn/deco_net.h"
 #include "learn/dispatch_learner.h"
 #include "learn/dispatch_net.h"
+#include "learn/dyps_net.h"
 #include "learn/smore_net.h"
 
 namespace tsrl {
@@ -16,6 +17,7 @@ const std::vector<LearnerSpec>& Learners() {
       {"deco", MakeDecoLearner},
       {"smore", MakeSmoreLearner},
       {"d2sn", MakeD2snLearner},
+      {"dyps", MakeDypsLearner},
   };
   return learners;
 }

@@ -102,45 +102,54 @@ TEST_F(CliResume, AnInterruptedTrainLowResumesBitForBit) {
 }
 
 TEST_F(CliResume, AnInterruptedTrainHighResumesBitForBit) {
-  testing::TempDir low, straight, broken;
+  testing::TempDir low;
   ASSERT_EQ(RunTsrl(TrainLow(low.path(), "1500")).exit_code, 0);
-  auto high = [&](const std::string& out) {
-    return std::vector<std::string>{"train-high",
-                                    "--data",
-                                    city_->path(),
-                                    "--low",
-                                    low.path(),
-                                    "--steps",
-                                    "600",
-                                    "--set",
-                                    "high.ppo.rollout=64",
-                                    "--set",
-                                    "high.train.checkpoint_every=2",
-                                    "--set",
-                                    "high.train.eval_every=3",
-                                    "--set",
-                                    "high.train.bc_decisions=300",
-                                    "--set",
-                                    "high.embed=32",
-                                    "--set",
-                                    "high.hidden=32",
-                                    "--set",
-                                    "high.head_hidden=32",
-                                    "--out",
-                                    out};
-  };
-  auto a = RunTsrl(high(straight.path()));
-  ASSERT_EQ(a.exit_code, 0) << a.err;
-  auto b = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:3"}, high(broken.path()));
-  ASSERT_EQ(b.exit_code, 130) << b.err;
-  auto resume = high(broken.path());
-  resume.push_back("--resume");
-  auto c = RunTsrl(resume);
-  ASSERT_EQ(c.exit_code, 0) << c.err;
-  EXPECT_EQ(CurveWithoutTiming(broken.File("curve.csv")),
-            CurveWithoutTiming(straight.File("curve.csv")));
-  EXPECT_EQ(testing::ReadText(broken.File("policy.bin")),
-            testing::ReadText(straight.File("policy.bin")));
+  // TSRL, and DyPS, whose policy carries episode state (roles, trajectories) in the checkpoint.
+  for (const std::string method : {"tsrl", "dyps"}) {
+    SCOPED_TRACE(method);
+    testing::TempDir straight, broken;
+    auto high = [&](const std::string& out) {
+      return std::vector<std::string>{"train-high",
+                                      "--method",
+                                      method,
+                                      "--data",
+                                      city_->path(),
+                                      "--low",
+                                      low.path(),
+                                      "--steps",
+                                      "600",
+                                      "--set",
+                                      "high.ppo.rollout=64",
+                                      "--set",
+                                      "high.train.checkpoint_every=2",
+                                      "--set",
+                                      "high.train.eval_every=3",
+                                      "--set",
+                                      "high.train.bc_decisions=300",
+                                      "--set",
+                                      "high.embed=32",
+                                      "--set",
+                                      "high.hidden=32",
+                                      "--set",
+                                      "high.head_hidden=32",
+                                      "--out",
+                                      out};
+    };
+    auto a = RunTsrl(high(straight.path()));
+    ASSERT_EQ(a.exit_code, 0) << a.err;
+    auto b = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:3"}, high(broken.path()));
+    ASSERT_EQ(b.exit_code, 130) << b.err;
+    auto resume = high(broken.path());
+    resume.push_back("--resume");
+    auto c = RunTsrl(resume);
+    ASSERT_EQ(c.exit_code, 0) << c.err;
+    EXPECT_EQ(CurveWithoutTiming(broken.File("curve.csv")),
+              CurveWithoutTiming(straight.File("curve.csv")));
+    EXPECT_EQ(testing::ReadText(broken.File("policy.bin")),
+              testing::ReadText(straight.File("policy.bin")));
+    EXPECT_EQ(testing::ReadText(broken.File("last_policy.bin")),
+              testing::ReadText(straight.File("last_policy.bin")));
+  }
 }
 
 TEST_F(CliResume, AFullDiskWhileSavingACheckpointFailsCleanly) {

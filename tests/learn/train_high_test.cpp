@@ -140,19 +140,21 @@ TEST_P(EveryLearnerInATinyWorld, ATrainedModelBeatsRandom) {
   std::printf("tiny world: %s %.0f, Random %.0f cents/day\n", card.method.c_str(), learned, random);
 }
 
+// Every registered learner but TSRL, which has its own test above: a new learner is in this
+// suite by registering it.
+std::vector<std::string> LearnersButTsrl() {
+  std::vector<std::string> names;
+  for (const auto& l : Learners())
+    if (l.name != "tsrl") names.push_back(l.name);
+  return names;
+}
+
 INSTANTIATE_TEST_SUITE_P(Registered, EveryLearnerInATinyWorld,
-                         ::testing::Values("wo-sd", "deco", "smore", "d2sn"), [](const auto& info) {
+                         ::testing::ValuesIn(LearnersButTsrl()), [](const auto& info) {
                            std::string n;
                            for (char c : std::string(info.param)) n += std::isalnum(c) ? c : '_';
                            return n;
                          });
-
-TEST(EveryLearnerInATinyWorldList, CoversEveryLearnerButTsrlWhichHasItsOwnTest) {
-  std::vector<std::string> names;
-  for (const auto& l : Learners())
-    if (l.name != "tsrl") names.push_back(l.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"wo-sd", "deco", "smore", "d2sn"}));
-}
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
   testing::TempDir out;

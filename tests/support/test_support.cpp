@@ -17,6 +17,7 @@
 
 #include "core/config/config.h"
 #include "core/data/preprocess.h"
+#include "core/infer/dyps_model.h"
 #include "core/infer/low_model.h"
 #include "core/infer/weights.h"
 #include "core/policy/model_card.h"
@@ -195,6 +196,48 @@ void WriteRandomDecoModel(const std::string& model_dir, uint64_t seed) {
   card.baseline = true;
   card.variant = "deco";
   card.architecture = {{"trunk", widths[0]}};
+  WriteModelCard(model_dir, card);
+}
+
+void WriteRandomDypsModel(const std::string& model_dir, uint64_t seed) {
+  using namespace dyps;
+  Rng rng(seed);
+  constexpr int kFu = DispatchObservation::kUavFeatures, kFz = DispatchObservation::kTaskFeatures,
+                kFg = DispatchObservation::kGlobalFeatures;
+  // Narrower than the trained network (the loader reads the widths from the weights).
+  constexpr int kEmbed = 32, kLstmHidden = 24;
+  EnsureDirectory(model_dir);
+  WeightFile w;
+  auto mlp = [&](const std::string& prefix, int in) {
+    for (int k = 0; k < 3; ++k, in = kEmbed)
+      PutRandomLinear(&w, &rng, prefix + "." + std::to_string(k), kEmbed, in);
+  };
+  for (int r = 0; r < kRoles; ++r) {
+    const std::string p = "role" + std::to_string(r);
+    mlp(p + ".state", kFu + kFg);
+    mlp(p + ".task", kFz + 1);
+    std::vector<float> fake(kEmbed);
+    for (auto& x : fake) x = static_cast<float>(rng.Normal());
+    w.Put(p + ".fake", {kEmbed}, fake);
+  }
+  std::vector<float> id(size_t(kMaxAgents) * kRoleEmbed);
+  for (auto& x : id) x = static_cast<float>(rng.Normal());
+  w.Put("roles.id", {kMaxAgents, kRoleEmbed}, id);
+  PutRandomLinear(&w, &rng, "roles.behaviour.0", kRoleEmbed, kLstmHidden);
+  PutRandomLinear(&w, &rng, "roles.mid.0", kRoleHidden, 2 * kRoleEmbed);
+  PutRandomLinear(&w, &rng, "roles.out.0", kRoles, kRoleHidden);
+  PutRandomLinear(&w, &rng, "lstm.ih.0", 4 * kLstmHidden, kStepFeatures);
+  PutRandomLinear(&w, &rng, "lstm.hh.0", 4 * kLstmHidden, kLstmHidden);
+  PutIdentityNorm(&w, "norm_uav", kFu);
+  PutIdentityNorm(&w, "norm_task", kFz);
+  PutIdentityNorm(&w, "norm_global", kFg);
+  w.Save(model_dir + "/policy.bin");
+  ModelCard card;
+  card.method = "DyPS";
+  card.dispatcher = "dyps";
+  card.baseline = true;
+  card.variant = "dyps";
+  card.architecture = {{"embed", kEmbed}, {"lstm_hidden", kLstmHidden}, {"roles", kRoles}};
   WriteModelCard(model_dir, card);
 }
 

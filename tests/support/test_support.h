@@ -44,6 +44,8 @@ void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
                        const std::string& variant, uint64_t seed);
 // A randomly initialised DECO dispatcher folder (policy.bin + model.yaml; core/infer/deco_model.h).
 void WriteRandomDecoModel(const std::string& model_dir, uint64_t seed);
+// A randomly initialised DyPS folder (dispatcher "dyps"), torch-free.
+void WriteRandomDypsModel(const std::string& model_dir, uint64_t seed);
 
 struct CommandResult {
   int exit_code = -1;

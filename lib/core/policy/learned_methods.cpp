@@ -3,6 +3,7 @@
 #include "core/infer/d2sn_model.h"
 #include "core/infer/deco_model.h"
 #include "core/infer/dispatch_model.h"
+#include "core/infer/dyps_model.h"
 #include "core/infer/smore_model.h"
 #include "core/infer/weights.h"
 #include "core/util/atomic_file.h"
@@ -58,6 +59,10 @@ const std::vector<LearnedMethod>& LearnedMethods() {
       {"d2sn", "D2SN", true, "learned",
        "set encoders, cross-attention both ways, UAV x task pair scores + HOLD",
        "PPO over the inner assignment steps", LoadSized<D2snModel, D2snInfo>},
+      {"dyps", "DyPS", true, "learned",
+       "UAV agents with 3 role-specific pointers, roles re-drawn hourly from an LSTM behaviour "
+       "embedding",
+       "IPPO per role + PPO on the roles", LoadPolicy<DypsModel>},
   };
   return methods;
 }

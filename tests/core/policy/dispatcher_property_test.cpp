@@ -117,6 +117,7 @@ class EveryMethod : public ::testing::TestWithParam<std::string> {
     testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/tsrl"), "tsrl", 1);
     testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/wo-sd"), "wo-sd", 2);
     testing::WriteRandomDecoModel(dir_->File("models/deco"), 3);
+    testing::WriteRandomDypsModel(dir_->File("models/dyps"), 4);
     source_ = new ScenarioSource(ScenarioSource::FromCityFolder(
         LoadConfigOver(dir_->File("config.yaml"), {}, {}), dir_->path()));
   }
@@ -152,7 +153,7 @@ TEST_P(EveryMethod, KeepsTheInvariantsOverRandomDaysAndSeeds) {
 // tests/learn/learner_conformance_test.cpp (EveryLearner.PlaysWholeDaysWithinTheMasks).
 bool HasTorchFreeRandomModel(const MethodSpec& m) {
   return !m.learned() || m.dispatcher == "tsrl" || m.dispatcher == "wo-sd" ||
-         m.dispatcher == "deco";
+         m.dispatcher == "deco" || m.dispatcher == "dyps";
 }
 
 std::vector<std::string> AllRegisteredMethods() {

@@ -1,0 +1,200 @@
+// DyPS beyond the generic conformance test: the LSTM block against libtorch and by hand, the
+// role decisions (one per UAV per role period, scored by the learner as the policy scores them)
+// and the reward-prediction loss that trains the trajectory encoder.
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "core/infer/dyps_model.h"
+#include "core/infer/lstm.h"
+#include "core/infer/weights.h"
+#include "learn/dispatch_fixtures.h"
+#include "learn/dispatch_learner.h"
+#include "learn/dyps_net.h"
+#include "learn/flat_adam.h"
+#include "learn/lstm.h"
+
+namespace tsrl {
+namespace {
+
+double Sigmoid(double x) { return 1 / (1 + std::exp(-x)); }
+
+TEST(Lstm, OneUnitByHand) {
+  // I = H = 1, gates i f g o: W_ih = (0.5, -1, 2, 1), W_hh = (1, 0, -0.5, 0.5), biases 0.1.
+  WeightFile w;
+  w.Put("l.ih.0.weight", {4, 1}, {0.5f, -1.f, 2.f, 1.f});
+  w.Put("l.ih.0.bias", {4}, {0.1f, 0.1f, 0.1f, 0.1f});
+  w.Put("l.hh.0.weight", {4, 1}, {1.f, 0.f, -0.5f, 0.5f});
+  w.Put("l.hh.0.bias", {4}, {0.f, 0.f, 0.f, 0.f});
+  Lstm lstm = Lstm::FromWeights(w, "l");
+  const float x[2] = {1.f, -2.f};
+  double h = 0, c = 0;
+  for (float xt : x) {
+    const double i = Sigmoid(0.5 * xt + 0.1 + 1 * h), f = Sigmoid(-1 * xt + 0.1);
+    const double g = std::tanh(2 * xt + 0.1 - 0.5 * h), o = Sigmoid(1 * xt + 0.1 + 0.5 * h);
+    c = f * c + i * g;
+    h = o * std::tanh(c);
+  }
+  float out = 0;
+  lstm.Run(x, 2, &out);
+  EXPECT_NEAR(out, h, 1e-6);
+  lstm.Run(x, 0, &out);
+  EXPECT_EQ(out, 0.f) << "no steps: the zero state";
+}
+
+TEST(Lstm, TheTorchFreeLayerEqualsLibtorch) {
+  torch::manual_seed(3);
+  LstmNet net(7, 5);
+  WeightFile w;
+  net->Export(&w, "lstm");
+  Lstm lstm = Lstm::FromWeights(w, "lstm");
+  auto x = torch::randn({1, 9, 7});
+  torch::NoGradGuard g;
+  auto expected = net->forward(x).select(1, -1).squeeze(0);
+  float out[5];
+  lstm.Run(x.contiguous().data_ptr<float>(), 9, out);
+  for (int k = 0; k < 5; ++k) EXPECT_NEAR(out[k], expected[k].item<float>(), 1e-5);
+}
+
+TEST(Lstm, ABatchEqualsItsRowsOneByOne) {
+  torch::manual_seed(4);
+  LstmNet net(6, 5);
+  WeightFile w;
+  net->Export(&w, "lstm");
+  Lstm lstm = Lstm::FromWeights(w, "lstm");
+  const int rows = 3, steps = 4;
+  auto x = torch::randn({rows, steps, 6}).contiguous();
+  auto h0 = torch::randn({rows, 5}).contiguous(), c0 = torch::randn({rows, 5}).contiguous();
+  const int start[rows] = {0, 2, 4};  // the last row runs no step: its h0 comes back
+  std::vector<float> batch(rows * 5);
+  lstm.RunBatch(x.data_ptr<float>(), rows, steps, start, h0.data_ptr<float>(), c0.data_ptr<float>(),
+                batch.data());
+  for (int r = 0; r < rows; ++r) {
+    float one[5];
+    lstm.RunFrom(h0.data_ptr<float>() + r * 5, c0.data_ptr<float>() + r * 5,
+                 x.data_ptr<float>() + (r * steps + start[r]) * 6, steps - start[r], one);
+    for (int k = 0; k < 5; ++k) EXPECT_NEAR(batch[r * 5 + k], one[k], 1e-6) << r << " " << k;
+  }
+}
+
+class Dyps : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    torch::manual_seed(11);
+    learner_ = MakeDypsLearner(LoadConfig({}, {}));
+    torch::NoGradGuard g;
+    for (auto& p : learner_->module().parameters()) p.add_(torch::randn_like(p) * 0.2);
+    WeightFile w;
+    learner_->ExportWeights(&w);
+    ExportNormalizers(norms_.u, norms_.z, norms_.g, &w);
+    policy_ = std::make_unique<DypsModel>(DypsModel::FromWeights(w));
+    policy_->Reset(5);
+  }
+  // Plays every decision of a macro step at `time_min` (one per valid UAV; the observation is
+  // not changed by them) and returns their inner decisions.
+  std::vector<InnerDecision> StepAt(DispatchObservation obs, double time_min, Rng* rng) {
+    obs.time_min = time_min;
+    std::vector<InnerDecision> inner;
+    for (obs.decision = 0;; ++obs.decision) {
+      if (policy_->Decide(obs, /*greedy=*/false, rng).is_stop()) break;
+      for (InnerDecision& d : policy_->TakeInnerDecisions()) inner.push_back(std::move(d));
+      if (!policy_->WantsAnother()) break;
+    }
+    return inner;
+  }
+  Norms norms_;
+  std::unique_ptr<DispatchLearner> learner_;
+  std::unique_ptr<DypsModel> policy_;
+};
+
+TEST_F(Dyps, DrawsEachDecidingUavsRoleOncePerRolePeriod) {
+  DispatchObservation obs = RandomObs(5, 4, 21, 0.8);
+  for (int j = 0; j <= 4; ++j) obs.pair_mask[4 * 5 + j] = 0;  // UAV 4 never decides
+  obs.uav_mask[4] = 0;
+  int valid = 0;
+  for (int i = 0; i < 5; ++i) valid += obs.uav_mask[i];
+  ASSERT_GT(valid, 1);
+  Rng rng(1);
+  std::vector<InnerDecision> first = StepAt(obs, 480, &rng);
+  ASSERT_EQ(first.size(), size_t(valid)) << "a role for every UAV that decides, none for others";
+  for (const InnerDecision& d : first) {
+    EXPECT_TRUE(obs.uav_mask[d.uav]);
+    EXPECT_GE(d.key, 0);
+    EXPECT_LT(d.key, dyps::kRoles);
+    EXPECT_EQ(policy_->RoleOf(d.uav), d.key);
+    EXPECT_EQ(d.context[0], 1.f) << "marked as a role decision";
+    EXPECT_EQ(d.context[2 + (dyps::kPeriodSteps - 1) * dyps::kStepFeatures + dyps::kStepPresent],
+              0.f)
+        << "no trajectory before the day's first period";
+  }
+  for (double t : {485.0, 490.0, 535.0}) EXPECT_TRUE(StepAt(obs, t, &rng).empty()) << t;
+  std::vector<InnerDecision> second = StepAt(obs, 540, &rng);  // 9:00, the next period
+  ASSERT_EQ(second.size(), size_t(valid));
+  // Its trajectories hold the four steps of 8:00-8:59, padded in front.
+  const float* steps = &second[0].context[2];
+  int present = 0;
+  for (int t = 0; t < dyps::kPeriodSteps; ++t)
+    present += steps[t * dyps::kStepFeatures + dyps::kStepPresent] > 0.5f;
+  EXPECT_EQ(present, 4);
+  EXPECT_EQ(steps[(dyps::kPeriodSteps - 5) * dyps::kStepFeatures + dyps::kStepPresent], 0.f);
+  policy_->Reset(5);
+  EXPECT_EQ(StepAt(obs, 540, &rng).size(), size_t(valid)) << "a new episode draws them again";
+}
+
+TEST_F(Dyps, TheLearnerScoresRoleDecisionsAsThePolicyDoes) {
+  DispatchObservation obs = RandomObs(4, 5, 22, 0.8);
+  Rng rng(2);
+  StepAt(obs, 480, &rng);
+  StepAt(obs, 500, &rng);
+  std::vector<InnerDecision> roles = StepAt(obs, 540, &rng);
+  ASSERT_FALSE(roles.empty());
+  for (const InnerDecision& d : roles) {
+    for (int role = 0; role < dyps::kRoles; ++role) {
+      DispatchBatch b = ToBatch(obs, norms_);
+      b.context = torch::tensor(d.context).view({1, dyps::kContextWidth});
+      torch::NoGradGuard g;
+      PolicyEval e =
+          learner_->Evaluate(b, torch::tensor({int64_t(d.uav)}), torch::tensor({int64_t(role)}));
+      EXPECT_NEAR(e.logp.item<double>(), policy_->RoleLogProb(d.uav, d.context.data(), role), 1e-5);
+      ASSERT_TRUE(e.aux_loss.defined()) << "role rows carry the reward-prediction loss";
+    }
+  }
+}
+
+TEST_F(Dyps, TheRewardPredictionLossTrainsTheTrajectoryEncoder) {
+  // Trajectories where the reward is the UAV's first feature: the loss must fall.
+  Rng rng(3);
+  const int rows = 32;
+  std::vector<float> context(size_t(rows) * dyps::kContextWidth, 0.f);
+  for (int r = 0; r < rows; ++r) {
+    float* c = &context[size_t(r) * dyps::kContextWidth];
+    c[0] = 1;
+    for (int t = 0; t < dyps::kPeriodSteps; ++t) {
+      float* step = c + 2 + t * dyps::kStepFeatures;
+      step[0] = static_cast<float>(rng.Normal());
+      step[dyps::kStepGain] = step[0] > 0 ? 1.f : 0.f;
+      step[dyps::kStepPresent] = 1;
+    }
+  }
+  DispatchObservation obs = RandomObs(3, 3, 23, 0.8);
+  DispatchBatch single = ToBatch(obs, norms_);
+  auto index = torch::zeros({rows}, torch::kInt64);
+  DispatchBatch b = SelectRows(single, index);
+  b.context = torch::from_blob(context.data(), {rows, dyps::kContextWidth}).clone();
+  auto uav = torch::zeros({rows}, torch::kInt64), key = torch::zeros({rows}, torch::kInt64);
+  FlatAdam adam(learner_->module().parameters(), 1e-2);
+  double first = 0, last = 0;
+  for (int step = 0; step < 60; ++step) {
+    PolicyEval e = learner_->Evaluate(b, uav, key);
+    adam.ZeroGrad();
+    e.aux_loss.backward();
+    adam.Step(10.0);
+    (step == 0 ? first : last) = e.aux_loss.item<double>();
+  }
+  EXPECT_LT(last, 0.5 * first) << "first " << first << " last " << last;
+}
+
+}  // namespace
+}  // namespace tsrl
