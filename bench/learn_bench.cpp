@@ -159,8 +159,9 @@ void MeasureDecisions() {
       double decisions_sum = 0;
       for (int k = 0; k < 3300; ++k) {
         SensingEnv env = states[k % states.size()];  // a fresh copy: decisions change it
-        // A new episode every 12 macro steps, as a role period of DyPS's (which re-draws its
-        // roles then): its median is an ordinary step, its p99 a role step.
+        // A new episode every 12 macro steps, as a role period of DyPS's: its median is an
+        // ordinary step, its p99 one that draws roles (from empty trajectories here, so
+        // without the LSTM's cost, which eval's decision times include).
         if (k % 12 == 0) dispatcher.Reset(k);
         double spent = 0;
         const int decisions = PlayDispatchStep(env, dispatcher, &obs, &spent);

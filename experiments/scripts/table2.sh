@@ -6,7 +6,7 @@
 # fleet size), runs/low (Stage I), runs/tsrl (Stage II), eval/speed (SFG flown by max, tuned and
 # learned), eval/table2 (every heuristic and TSRL, each with every speed controller) and a
 # traced eval of SFG, DFG and TSRL on two test days (eval/trace, for figures and replay), then
-# the learned baselines (TSRL_TABLE2_LEARNED, default "smore d2sn deco"; each trained by the
+# the learned baselines (TSRL_TABLE2_LEARNED, default "smore d2sn deco dyps"; each trained by the
 # same Stage II trainer over the same Stage I) and the full table eval/full: every method flown
 # by the learned controller and at v_max (the learned ones found under runs/ by their --method
 # name). Pass
@@ -39,7 +39,7 @@ rm -rf "$OUT/runs"
 "$TSRL" eval --data "$CITY" --model "$OUT/runs/tsrl" --baseline SFG,DFG --low "$OUT/runs/low" \
   --uavs 20 --days 2 --trace "$OUT/eval/trace" --out "$OUT/eval/traced"
 # The learned baselines and the full Table 2.
-read -r -a LEARNED <<<"${TSRL_TABLE2_LEARNED:-smore d2sn deco}"
+read -r -a LEARNED <<<"${TSRL_TABLE2_LEARNED:-smore d2sn deco dyps}"
 NAMES=Random,SFG,DFG
 for method in "${LEARNED[@]}"; do
   "$TSRL" train-high --method "$method" --data "$CITY" --low "$OUT/runs/low" \
