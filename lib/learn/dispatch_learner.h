@@ -80,6 +80,9 @@ using LearnerFactory = std::function<std::unique_ptr<DispatchLearner>(const Conf
 struct LearnerSpec {
   std::string name;
   LearnerFactory make;
+  // Whether permuting the UAV rows permutes its decisions' log-probabilities (the conformance
+  // test checks it); false when a UAV's index is an input (DyPS's agent-id embedding).
+  bool uav_permutation_equivariant = true;
 };
 const std::vector<LearnerSpec>& Learners();
 // UsageError listing the names when unknown.

@@ -17,7 +17,7 @@ const std::vector<LearnerSpec>& Learners() {
       {"deco", MakeDecoLearner},
       {"smore", MakeSmoreLearner},
       {"d2sn", MakeD2snLearner},
-      {"dyps", MakeDypsLearner},
+      {"dyps", MakeDypsLearner, /*uav_permutation_equivariant=*/false},
   };
   return learners;
 }

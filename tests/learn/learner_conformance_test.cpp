@@ -31,6 +31,12 @@ Config SmallConfig() {
   return c;
 }
 
+const LearnerSpec& FindLearner(const std::string& name) {
+  for (const auto& l : Learners())
+    if (l.name == name) return l;
+  throw std::logic_error("no learner " + name);
+}
+
 class EveryLearner : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
@@ -104,6 +110,73 @@ TEST_P(EveryLearner, TheTorchFreeLogProbEqualsTheLearners) {
       EXPECT_LE(torch_free, 1e-9);
     }
   }
+}
+
+// obs with its task rows in the order `order` (new row k is old task order[k]).
+DispatchObservation PermuteTasks(const DispatchObservation& obs, const std::vector<int>& order) {
+  DispatchObservation p = obs;
+  const int n = obs.num_uavs, m = obs.num_tasks;
+  for (int k = 0; k < m; ++k) {
+    const int j = order[k];
+    std::copy_n(&obs.task[size_t(j) * kFz], kFz, &p.task[size_t(k) * kFz]);
+    p.task_mask[k] = obs.task_mask[j];
+    for (int i = 0; i < n; ++i) {
+      p.pair_mask[size_t(i) * (m + 1) + k + 1] = obs.pair_mask[size_t(i) * (m + 1) + j + 1];
+      p.added_distance_m[size_t(i) * m + k] = obs.added_distance_m[size_t(i) * m + j];
+      p.distance_m[size_t(i) * m + k] = obs.distance_m[size_t(i) * m + j];
+    }
+  }
+  return p;
+}
+
+// obs with its UAV rows in the order `order` (new row r is old UAV order[r]).
+DispatchObservation PermuteUavs(const DispatchObservation& obs, const std::vector<int>& order) {
+  DispatchObservation p = obs;
+  const int n = obs.num_uavs, m = obs.num_tasks;
+  for (int r = 0; r < n; ++r) {
+    const int i = order[r];
+    std::copy_n(&obs.uav[size_t(i) * kFu], kFu, &p.uav[size_t(r) * kFu]);
+    p.uav_mask[r] = obs.uav_mask[i];
+    p.carrying[r] = obs.carrying[i];
+    std::copy_n(&obs.pair_mask[size_t(i) * (m + 1)], m + 1, &p.pair_mask[size_t(r) * (m + 1)]);
+    std::copy_n(&obs.added_distance_m[size_t(i) * m], m, &p.added_distance_m[size_t(r) * m]);
+    std::copy_n(&obs.distance_m[size_t(i) * m], m, &p.distance_m[size_t(r) * m]);
+  }
+  return p;
+}
+
+TEST_P(EveryLearner, PermutingTheRowsPermutesTheLogProbs) {
+  const bool uavs_too = FindLearner(GetParam()).uav_permutation_equivariant;
+  Rng rng(9);
+  int checked = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    DispatchObservation obs = RandomObs(4, 5, 600 + trial, 0.7);
+    if (!obs.any_valid) continue;
+    std::vector<int> tasks = {3, 0, 4, 1, 2}, uavs = {2, 3, 1, 0};
+    DispatchObservation by_task = PermuteTasks(obs, tasks);
+    DispatchObservation by_uav = PermuteUavs(obs, uavs);
+    std::vector<int> task_at(5), uav_at(4);  // old index -> new row
+    for (int k = 0; k < 5; ++k) task_at[tasks[k]] = k;
+    for (int r = 0; r < 4; ++r) uav_at[uavs[r]] = r;
+    for (int i = 0; i < 4; ++i) {
+      if (!obs.uav_mask[i]) continue;
+      for (int j = -1; j < 5; ++j) {
+        if (j >= 0 && !obs.PairValid(i, j)) continue;
+        const double lp = policy_->LogProb(obs, {i, j});
+        const double tol = 1e-5 * (1 + std::abs(lp));
+        auto same = [&](double permuted, const char* what) {
+          if (std::isinf(lp))  // a decision the method never makes (SMORE's null)
+            EXPECT_EQ(permuted, lp) << what << ": uav " << i << " task " << j;
+          else
+            EXPECT_NEAR(permuted, lp, tol) << what << ": uav " << i << " task " << j;
+        };
+        same(policy_->LogProb(by_task, {i, j < 0 ? j : task_at[j]}), "tasks permuted");
+        if (uavs_too) same(policy_->LogProb(by_uav, {uav_at[i], j}), "UAVs permuted");
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 10);
 }
 
 TEST_P(EveryLearner, SamplingFollowsTheLogProb) {

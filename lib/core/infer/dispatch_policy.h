@@ -22,21 +22,21 @@ namespace tsrl {
 
 class WeightFile;
 
-// The frozen observation statistics every learned dispatcher's policy.bin carries ("norm_uav",
-// "norm_task", "norm_global").
 // The observation's UAV, task and global rows after normalisation (reused scratch).
 struct NormalizedRows {
   std::vector<float> uav, task, global;
 };
 
+// The frozen observation statistics every learned dispatcher's policy.bin carries ("norm_uav",
+// "norm_task", "norm_global").
 struct ObservationNormalizers {
   RunningMeanStd uav, task, global;
   static ObservationNormalizers Load(const WeightFile& weights);
   void Apply(const DispatchObservation& obs, NormalizedRows* out) const;
 };
 
-// A decision a policy makes about itself rather than the world (DyPS: the role of a UAV for
-// the next role period). The trainer stores it as a row with the observation of the Decide that
+// A decision a policy makes about itself rather than the world (DyPS: a UAV's role for the
+// current role period). The trainer stores it as a row with the observation of the Decide that
 // made it and trains it by the same PPO; `context` is its row context (ContextWidth() floats).
 struct InnerDecision {
   int uav = -1;
