@@ -58,27 +58,6 @@ TEST(Lstm, TheTorchFreeLayerEqualsLibtorch) {
   for (int k = 0; k < 5; ++k) EXPECT_NEAR(out[k], expected[k].item<float>(), 1e-5);
 }
 
-TEST(Lstm, ABatchEqualsItsRowsOneByOne) {
-  torch::manual_seed(4);
-  LstmNet net(6, 5);
-  WeightFile w;
-  net->Export(&w, "lstm");
-  Lstm lstm = Lstm::FromWeights(w, "lstm");
-  const int rows = 3, steps = 4;
-  auto x = torch::randn({rows, steps, 6}).contiguous();
-  auto h0 = torch::randn({rows, 5}).contiguous(), c0 = torch::randn({rows, 5}).contiguous();
-  const int start[rows] = {0, 2, 4};  // the last row runs no step: its h0 comes back
-  std::vector<float> batch(rows * 5);
-  lstm.RunBatch(x.data_ptr<float>(), rows, steps, start, h0.data_ptr<float>(), c0.data_ptr<float>(),
-                batch.data());
-  for (int r = 0; r < rows; ++r) {
-    float one[5];
-    lstm.RunFrom(h0.data_ptr<float>() + r * 5, c0.data_ptr<float>() + r * 5,
-                 x.data_ptr<float>() + (r * steps + start[r]) * 6, steps - start[r], one);
-    for (int k = 0; k < 5; ++k) EXPECT_NEAR(batch[r * 5 + k], one[k], 1e-6) << r << " " << k;
-  }
-}
-
 class Dyps : public ::testing::Test {
  protected:
   void SetUp() override {

@@ -129,42 +129,30 @@ void DypsModel::Trajectory(int uav, float* out) const {
             out + size_t(kPeriodSteps - used) * kStepFeatures);
 }
 
-void DypsModel::RoleLogits(int rows, const int* uav, const float* trajectories, float* out) {
-  const int hidden = lstm_.hidden(), width = kPeriodSteps * kStepFeatures;
-  // Each trajectory's leading padding (all-zero steps) is skipped: its state is pad_h_/pad_c_.
-  std::vector<int> start(rows);
-  std::vector<float> h0(size_t(rows) * hidden), c0(size_t(rows) * hidden);
+void DypsModel::RoleLogits(int uav, const float* trajectory, float out[kRoles]) {
+  const int hidden = lstm_.hidden();
+  // The leading padding (all-zero steps) is skipped: the state after it is pad_h_/pad_c_.
+  int pad = 0;
   auto zero = [](float v) { return v == 0.f; };
-  for (int r = 0; r < rows; ++r) {
-    const float* t = trajectories + size_t(r) * width;
-    int pad = 0;
-    while (pad < kPeriodSteps &&
-           std::all_of(t + size_t(pad) * kStepFeatures, t + size_t(pad + 1) * kStepFeatures, zero))
-      ++pad;
-    start[r] = pad;
-    std::copy(pad_h_[pad].begin(), pad_h_[pad].end(), &h0[size_t(r) * hidden]);
-    std::copy(pad_c_[pad].begin(), pad_c_[pad].end(), &c0[size_t(r) * hidden]);
-  }
-  h_.resize(size_t(rows) * hidden);
-  lstm_.RunBatch(trajectories, rows, kPeriodSteps, start.data(), h0.data(), c0.data(), h_.data());
+  while (pad < kPeriodSteps && std::all_of(trajectory + size_t(pad) * kStepFeatures,
+                                           trajectory + size_t(pad + 1) * kStepFeatures, zero))
+    ++pad;
+  h_.resize(hidden);
+  lstm_.RunFrom(pad_h_[pad].data(), pad_c_[pad].data(), trajectory + size_t(pad) * kStepFeatures,
+                kPeriodSteps - pad, h_.data());
   // [ELU(Id[i]) ; ELU(H(h_i))] -> ELU(Mid) -> Out
-  in_.resize(size_t(rows) * 2 * kRoleEmbed);
-  const float* b = role_policy_.behaviour.Forward(h_.data(), rows);
-  for (int r = 0; r < rows; ++r) {
-    float* x = &in_[size_t(r) * 2 * kRoleEmbed];
-    std::copy_n(&role_policy_.id[size_t(uav[r] % kMaxAgents) * kRoleEmbed], kRoleEmbed, x);
-    std::copy_n(b + size_t(r) * kRoleEmbed, kRoleEmbed, x + kRoleEmbed);
-  }
-  EluInPlace(in_.data(), rows * 2 * kRoleEmbed);
-  const float* m = role_policy_.mid.Forward(in_.data(), rows);
-  std::vector<float> mid(m, m + size_t(rows) * kRoleHidden);
-  EluInPlace(mid.data(), rows * kRoleHidden);
-  std::copy_n(role_policy_.out.Forward(mid.data(), rows), size_t(rows) * kRoles, out);
+  float x[2 * kRoleEmbed], mid[kRoleHidden];
+  std::copy_n(&role_policy_.id[size_t(uav % kMaxAgents) * kRoleEmbed], kRoleEmbed, x);
+  std::copy_n(role_policy_.behaviour.Forward(h_.data(), 1), kRoleEmbed, x + kRoleEmbed);
+  EluInPlace(x, 2 * kRoleEmbed);
+  std::copy_n(role_policy_.mid.Forward(x, 1), kRoleHidden, mid);
+  EluInPlace(mid, kRoleHidden);
+  std::copy_n(role_policy_.out.Forward(mid, 1), kRoles, out);
 }
 
 double DypsModel::RoleLogProb(int uav, const float* context, int role) {
   float logits[kRoles];
-  RoleLogits(1, &uav, context + 2, logits);
+  RoleLogits(uav, context + 2, logits);
   std::vector<double> p;
   SoftmaxOf(logits, kRoles, &p);
   return std::log(p[role]);
@@ -180,7 +168,7 @@ void DypsModel::DrawRole(int i, bool greedy, Rng* rng, bool imitating) {
     d.key = static_cast<int>(rng_.UniformInt(kRoles));
   } else {
     float logits[kRoles];
-    RoleLogits(1, &i, &d.context[2], logits);
+    RoleLogits(i, &d.context[2], logits);
     d.key = ChooseIndex(logits, kRoles, greedy, rng);
   }
   d.context[1] = static_cast<float>(d.key);
@@ -225,8 +213,9 @@ void DypsModel::PointerLogits(const DispatchObservation& obs, int i, int r) {
   std::copy_n(&rows_.uav[size_t(i) * kFu], kFu, in_.begin());
   std::copy(rows_.global.begin(), rows_.global.end(), in_.begin() + kFu);
   const float* sp = role.state.Forward(in_.data(), 1);
-  std::vector<float> s(sp, sp + embed_);
-  std::vector<int> tasks;
+  state_.assign(sp, sp + embed_);
+  std::vector<int>& tasks = tasks_;
+  tasks.clear();
   for (int j = 0; j < m; ++j)
     if (obs.PairValid(i, j)) tasks.push_back(j);
   in_.resize(tasks.size() * (kFz + 1));
@@ -240,7 +229,7 @@ void DypsModel::PointerLogits(const DispatchObservation& obs, int i, int r) {
   const float scale = 1.f / std::sqrt(static_cast<float>(embed_));
   auto dot = [&](const float* key) {
     float acc = 0;
-    for (int e = 0; e < embed_; ++e) acc += s[e] * key[e];
+    for (int e = 0; e < embed_; ++e) acc += state_[e] * key[e];
     return acc * scale;
   };
   logits_.assign(m + 1, kMaskedLogitF);

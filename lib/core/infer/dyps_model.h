@@ -100,9 +100,8 @@ class DypsModel : public DispatchPolicy {
   // UAV i's last kPeriodSteps steps of the previous period, zero-padded in front, into out
   // (kPeriodSteps x step).
   void Trajectory(int uav, float* out) const;
-  // Role logits (rows x kRoles) of UAVs uav[rows] from their trajectories (rows x steps), in
-  // one batch.
-  void RoleLogits(int rows, const int* uav, const float* trajectories, float* out);
+  // The role logits of UAV i from its trajectory (kPeriodSteps x step).
+  void RoleLogits(int uav, const float* trajectory, float out[dyps::kRoles]);
   // Keys 0..M of UAV i under role r into logits_: the no-sensing key and the tasks it may take.
   void PointerLogits(const DispatchObservation& obs, int uav, int role);
   void RecordAssignment(const DispatchObservation& obs, int uav, int task);
@@ -126,7 +125,8 @@ class DypsModel : public DispatchPolicy {
   Rng rng_;  // the uniform roles of imitation
   std::vector<InnerDecision> inner_;
   // Scratch.
-  std::vector<float> in_, logits_, h_;
+  std::vector<float> in_, logits_, h_, state_;
+  std::vector<int> tasks_;
 };
 
 }  // namespace tsrl

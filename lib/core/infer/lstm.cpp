@@ -56,34 +56,4 @@ void Lstm::RunFrom(const float* h0, const float* c0, const float* x, int steps, 
   if (c_last) std::copy(c_.begin(), c_.end(), c_last);
 }
 
-void Lstm::RunBatch(const float* x, int rows, int steps, const int* start, const float* h0,
-                    const float* c0, float* h_last) {
-  const int n = hidden(), in = input();
-  h_.assign(h0, h0 + size_t(rows) * n);
-  c_.assign(c0, c0 + size_t(rows) * n);
-  for (int t = 0; t < steps; ++t) {
-    active_.clear();
-    for (int r = 0; r < rows; ++r)
-      if (start[r] <= t) active_.push_back(r);
-    const int a = static_cast<int>(active_.size());
-    if (a == 0) continue;
-    xs_.resize(size_t(a) * in);
-    hs_.resize(size_t(a) * n);
-    for (int k = 0; k < a; ++k) {
-      const int r = active_[k];
-      std::copy_n(x + (size_t(r) * steps + t) * in, in, &xs_[size_t(k) * in]);
-      std::copy_n(&h_[size_t(r) * n], n, &hs_[size_t(k) * n]);
-    }
-    const float* pre = ih_.Forward(xs_.data(), a);
-    pre_.assign(pre, pre + size_t(a) * 4 * n);
-    const float* rec = hh_.Forward(hs_.data(), a);
-    for (int k = 0; k < a; ++k) {
-      const int r = active_[k];
-      Cell(&pre_[size_t(k) * 4 * n], rec + size_t(k) * 4 * n, n, &h_[size_t(r) * n],
-           &c_[size_t(r) * n]);
-    }
-  }
-  std::copy(h_.begin(), h_.end(), h_last);
-}
-
 }  // namespace tsrl

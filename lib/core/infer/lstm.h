@@ -27,16 +27,10 @@ class Lstm {
   // when given.
   void RunFrom(const float* h0, const float* c0, const float* x, int steps, float* h_last,
                float* c_last = nullptr);
-  // `rows` sequences in lock-step, each step one batched product: x is rows x steps x input();
-  // row r starts at step start[r] from state (h0[r], c0[r]) (rows x hidden() each; its earlier
-  // steps are not read) and its last hidden state goes to h_last[r] (rows x hidden()).
-  void RunBatch(const float* x, int rows, int steps, const int* start, const float* h0,
-                const float* c0, float* h_last);
 
  private:
   Mlp ih_, hh_;
-  std::vector<float> pre_, h_, c_, xs_, hs_;
-  std::vector<int> active_;
+  std::vector<float> pre_, h_, c_;
 };
 
 }  // namespace tsrl
