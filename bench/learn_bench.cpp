@@ -16,8 +16,8 @@
 #include "core/data/preprocess.h"
 #include "core/eval/tables.h"
 #include "core/infer/dense.h"
-#include "core/infer/dispatch_model.h"
 #include "core/infer/low_model.h"
+#include "core/infer/tsrl_model.h"
 #include "core/infer/weights.h"
 #include "core/policy/dispatch_step.h"
 #include "core/policy/heuristics.h"
@@ -32,10 +32,11 @@
 #include "core/util/strings.h"
 #include "core/weather/fetch.h"
 #include "learn/dispatch_learner.h"
-#include "learn/dispatch_net.h"
+#include "learn/learners.h"
 #include "learn/low_policy.h"
 #include "learn/torch_runtime.h"
 #include "learn/train_low.h"
+#include "learn/tsrl_net.h"
 
 namespace tsrl {
 namespace {
@@ -130,18 +131,18 @@ void MeasureDecisions() {
   ScenarioSource source = ScenarioSource::FromCityFolder(base, bench::SyntheticCityDir());
   std::vector<DayScenario> days;
   for (Date d : source.Days(DaySplit::kTrain, 6)) days.push_back(source.Make(d, 1));
-  for (const LearnerSpec& spec : Learners()) {
+  for (const auto& [network, factory] : LearnerFactories()) {
     torch::manual_seed(0);
-    std::unique_ptr<DispatchLearner> learner = spec.make(base);
+    std::unique_ptr<DispatchLearner> learner = factory(base);
     RunningMeanStd nu(DispatchObservation::kUavFeatures), nz(DispatchObservation::kTaskFeatures),
         ng(DispatchObservation::kGlobalFeatures);
     WeightFile w;
     learner->ExportWeights(&w);
     ExportNormalizers(nu, nz, ng, &w);
     ModelCard card;
-    card.dispatcher = spec.name;
+    card.dispatcher = network;
     card.architecture = learner->Architecture();
-    std::unique_ptr<DispatchPolicy> policy = FindLearnedMethod(spec.name).load(w, card);
+    std::unique_ptr<DispatchPolicy> policy = FindLearnedMethod(network).load(w, card);
     for (int uavs : {20, 25, 30}) {
       Config config = base;
       config.uav.count = uavs;
@@ -171,7 +172,7 @@ void MeasureDecisions() {
         per_decision.push_back(spent / decisions);
         decisions_sum += decisions;
       }
-      std::string name = spec.name;
+      std::string name = network;
       std::replace(name.begin(), name.end(), '-', '_');
       const std::string fleet = std::to_string(uavs);
       bench::RecordResult(name + "_decision_us_" + fleet, Percentile(us, 50), "us");

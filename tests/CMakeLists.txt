@@ -4,7 +4,7 @@ include(GoogleTest)
 file(GLOB TSRL_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_library(tsrl_test_support STATIC ${TSRL_TEST_SUPPORT_SOURCES})
 target_include_directories(tsrl_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tsrl_test_support PUBLIC tsrl_core)
+target_link_libraries(tsrl_test_support PUBLIC tsrl_core GTest::gtest)
 target_compile_definitions(tsrl_test_support PUBLIC
   TSRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TSRL_BINARY_DIR="${CMAKE_BINARY_DIR}")
 

@@ -1,7 +1,7 @@
-# One file per subcommand (cmd_*.cpp); the training ones only with libtorch.
+# One file per subcommand (cmd_*.cpp); the ones that build networks only with libtorch.
 file(GLOB TSRL_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(NOT TSRL_WITH_TORCH)
-  list(FILTER TSRL_APP_SOURCES EXCLUDE REGEX "cmd_train_[a-z_]+\\.cpp$")
+  list(FILTER TSRL_APP_SOURCES EXCLUDE REGEX "cmd_(train_[a-z_]+|init_model)\\.cpp$")
 endif()
 add_executable(tsrl ${TSRL_APP_SOURCES})
 target_link_libraries(tsrl PRIVATE tsrl_core CLI11::CLI11)

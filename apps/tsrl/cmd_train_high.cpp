@@ -5,6 +5,7 @@
 
 #include "commands.h"
 #include "core/policy/learned_methods.h"
+#include "core/util/error.h"
 #include "core/util/log.h"
 #include "core/util/strings.h"
 #include "learn/train_high.h"
@@ -18,6 +19,7 @@ void AddTrainHigh(CLI::App& root, RunFn* run) {
     TrainHighOptions options;
     TrainingFlags flags;
     std::string variant;
+    bool method_given = false;
   };
   auto s = std::make_shared<State>();
   auto* app = root.add_subcommand(
@@ -26,19 +28,25 @@ void AddTrainHigh(CLI::App& root, RunFn* run) {
   app->add_option("--data", o.data_dir, "city folder")->required();
   app->add_option("--low", o.low_dir, "the frozen velocity controller (a train-low folder)")
       ->required();
-  app->add_option("--method", o.method,
-                  "the learned dispatcher to train: " + Join(TrainingMethodNames(), ", ") +
-                      " (wo-sd: single-stage ablation, wo-sr: TSRL without shaping)");
+  auto* method =
+      app->add_option("--method", o.method,
+                      "the learned dispatcher to train: " + Join(LearnedMethodNames(), ", ") +
+                          " (wo-sd: single-stage ablation, wo-sr: TSRL without shaping)");
   app->add_option("--variant", s->variant, "deprecated alias of --method");
   app->add_flag("--allow-incomplete", o.allow_incomplete,
                 "accept a --low folder whose training did not complete");
   s->flags.Add(app, "high", "dispatcher decisions", &o.resume);
   AddCommonOptions(app, &s->common,
                    "output folder (policy.bin, model.yaml, curve.csv, checkpoint.pt)");
-  app->callback([run, s] {
+  app->callback([run, s, method] {
+    s->method_given = method->count() > 0;
     *run = [s] {
       if (!s->variant.empty()) {
         log::Warn("--variant is deprecated: use --method {}", s->variant);
+        if (s->method_given &&
+            FindLearnedMethod(s->variant).name != FindLearnedMethod(s->options.method).name)
+          throw UsageError("--method " + s->options.method + " and --variant " + s->variant +
+                           " name different methods; give --method only");
         s->options.method = s->variant;
       }
       PrepareTraining("train-high", "high", s->common, s->flags, &s->options);

@@ -15,6 +15,7 @@ void AddEval(CLI::App& root, RunFn* run);
 void AddTuneSpeed(CLI::App& root, RunFn* run);
 void AddTrainLow(CLI::App& root, RunFn* run);   // needs libtorch
 void AddTrainHigh(CLI::App& root, RunFn* run);  // needs libtorch
+void AddInitModel(CLI::App& root, RunFn* run);  // needs libtorch
 void AddSweep(CLI::App& root, RunFn* run);
 void AddAblate(CLI::App& root, RunFn* run);
 void AddConfig(CLI::App& root, RunFn* run);

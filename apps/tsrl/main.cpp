@@ -23,14 +23,13 @@ namespace {
 using AddFn = void (*)(CLI::App&, tsrl::cli::RunFn*);
 
 constexpr AddFn kCommands[] = {
-    tsrl::cli::AddPreprocess, tsrl::cli::AddFetchWeather,
-    tsrl::cli::AddEval,       tsrl::cli::AddTuneSpeed,
+    tsrl::cli::AddPreprocess, tsrl::cli::AddFetchWeather, tsrl::cli::AddEval,
+    tsrl::cli::AddTuneSpeed,
 #ifdef TSRL_WITH_TORCH
-    tsrl::cli::AddTrainLow,   tsrl::cli::AddTrainHigh,
+    tsrl::cli::AddTrainLow,   tsrl::cli::AddTrainHigh,    tsrl::cli::AddInitModel,
 #endif
-    tsrl::cli::AddSweep,      tsrl::cli::AddAblate,
-    tsrl::cli::AddConfig,     tsrl::cli::AddFeatures,
-    tsrl::cli::AddReplay,
+    tsrl::cli::AddSweep,      tsrl::cli::AddAblate,       tsrl::cli::AddConfig,
+    tsrl::cli::AddFeatures,   tsrl::cli::AddReplay,
 };
 
 // CLI11 reports an unknown first word as a missing subcommand; name it instead.

@@ -69,7 +69,7 @@ CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
 
 std::string CheckpointReader::Bytes(const std::string& key) {
   torch::Tensor t;
-  archive_.read(key, t);
+  Read(key, &t);
   t = t.contiguous();
   return std::string(reinterpret_cast<const char*>(t.data_ptr<uint8_t>()), t.numel());
 }
@@ -79,16 +79,40 @@ bool CheckpointReader::Has(const std::string& key) {
   return archive_.try_read(key, t);
 }
 
+namespace {
+
+// libtorch's message without its C++ backtrace: the first line.
+std::string FirstLine(const c10::Error& e) {
+  std::string text = e.what_without_backtrace();
+  return text.substr(0, text.find('\n'));
+}
+
+}  // namespace
+
 void CheckpointReader::Module(const std::string& key, torch::nn::Module& module) {
-  torch::serialize::InputArchive sub;
-  archive_.read(key, sub);
-  module.load(sub);
+  try {
+    torch::serialize::InputArchive sub;
+    archive_.read(key, sub);
+    module.load(sub);
+  } catch (const c10::Error& e) {
+    throw UsageError(path_ + ": its '" + key + "' network does not fit this run's (" +
+                     FirstLine(e) + "); was it trained with another method or widths?");
+  }
+}
+
+void CheckpointReader::Read(const std::string& key, torch::Tensor* out) {
+  try {
+    archive_.read(key, *out);
+  } catch (const c10::Error& e) {
+    throw UsageError(path_ + ": no '" + key + "' (" + FirstLine(e) +
+                     "); written by another tsrl version, or damaged");
+  }
 }
 
 void CheckpointReader::Optimizer(const std::string& key, FlatAdam* optimizer) {
   torch::Tensor m, v;
-  archive_.read(key + ".m", m);
-  archive_.read(key + ".v", v);
+  Read(key + ".m", &m);
+  Read(key + ".v", &v);
   if (m.numel() != optimizer->first_moment().numel())
     throw UsageError(path_ + ": optimiser state has " + std::to_string(m.numel()) +
                      " values, the network " + std::to_string(optimizer->first_moment().numel()) +
@@ -101,20 +125,20 @@ void CheckpointReader::Optimizer(const std::string& key, FlatAdam* optimizer) {
 
 int64_t CheckpointReader::Int(const std::string& key) {
   torch::Tensor t;
-  archive_.read(key, t);
+  Read(key, &t);
   return t.item<int64_t>();
 }
 
 double CheckpointReader::Double(const std::string& key) {
   torch::Tensor t;
-  archive_.read(key, t);
+  Read(key, &t);
   return t.item<double>();
 }
 
 void CheckpointReader::Normalizer(const std::string& key, RunningMeanStd* s) {
   torch::Tensor mean, var;
-  archive_.read(key + ".mean", mean);
-  archive_.read(key + ".var", var);
+  Read(key + ".mean", &mean);
+  Read(key + ".var", &var);
   mean = mean.contiguous();
   var = var.contiguous();
   s->Set(std::vector<double>(mean.data_ptr<double>(), mean.data_ptr<double>() + mean.numel()),
@@ -124,7 +148,7 @@ void CheckpointReader::Normalizer(const std::string& key, RunningMeanStd* s) {
 
 void CheckpointReader::RngState(const std::string& key, Rng* rng) {
   torch::Tensor words;
-  archive_.read(key + ".s", words);
+  Read(key + ".s", &words);
   words = words.contiguous();
   Rng::State st;
   std::memcpy(st.s, words.data_ptr<int64_t>(), sizeof st.s);

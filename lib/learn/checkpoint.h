@@ -35,6 +35,7 @@ class CheckpointReader {
  public:
   // Throws UsageError naming the file when it cannot be read.
   explicit CheckpointReader(const std::string& path);
+  // UsageError naming the file when the saved network does not fit `module`.
   void Module(const std::string& key, torch::nn::Module& module);
   void Optimizer(const std::string& key, FlatAdam* optimizer);
   int64_t Int(const std::string& key);
@@ -45,6 +46,8 @@ class CheckpointReader {
   bool Has(const std::string& key);
 
  private:
+  // UsageError naming the file and the key when it is missing.
+  void Read(const std::string& key, torch::Tensor* out);
   std::string path_;
   torch::serialize::InputArchive archive_;
 };

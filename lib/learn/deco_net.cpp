@@ -4,7 +4,6 @@
 
 #include "core/infer/weights.h"
 #include "learn/attention.h"
-#include "learn/dispatch_net.h"
 #include "learn/distributions.h"
 #include "learn/low_policy.h"
 

@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include "core/infer/dispatch_model.h"
+#include "core/infer/pair_features.h"
 #include "core/infer/weights.h"
 #include "core/util/error.h"
 #include "core/util/strings.h"
@@ -79,14 +79,12 @@ DispatchBatch ObservationStore::Tensors() {
   return t;
 }
 
-std::unique_ptr<DispatchLearner> MakeLearner(const std::string& name, const Config& config) {
-  std::vector<std::string> names;
-  for (const LearnerSpec& spec : Learners()) {
-    if (spec.name == name) return spec.make(config);
-    names.push_back(spec.name);
-  }
-  throw UsageError("no trainable network for dispatcher '" + name +
-                   "' (registered: " + Join(names, ", ") + ")");
+torch::Tensor UavTaskSummary(const DispatchBatch& b) {
+  const int64_t M = b.task.size(1);
+  auto valid = b.pair_mask.narrow(2, 1, M);  // [B, N, M]
+  auto cheapest = b.pair_cost.masked_fill(valid.logical_not(), 1.0).clamp_max(1.0).amin(-1, true);
+  auto count = valid.to(torch::kFloat32).sum(-1, true) / double(M);
+  return torch::cat({cheapest, count}, -1);  // [B, N, 2]
 }
 
 void ExportNormalizers(const RunningMeanStd& nu, const RunningMeanStd& nz, const RunningMeanStd& ng,

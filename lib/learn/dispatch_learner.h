@@ -1,13 +1,12 @@
 #pragma once
 // What a learned dispatcher's network implements to be trained by the one Stage II trainer
-// (learn/train_high.h; docs/extending.md §2). The trainer stores observations and (UAV, key)
+// (learn/train_high.h; docs/extending.md §4). The trainer stores observations and (UAV, key)
 // decisions (key 0 = null or HOLD, j + 1 = task j; see core/infer/dispatch_policy.h), and asks
 // the learner to score them; the learner exports its weights for its torch-free policy, which
 // is what the rollouts sample from and what `eval` plays.
 
 #include <torch/torch.h>
 
-#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -37,6 +36,9 @@ struct DispatchBatch {
 
 // The rows `index` of a batch.
 DispatchBatch SelectRows(const DispatchBatch& b, const torch::Tensor& index);
+
+// A UAV's options as UavTaskSummary (core/infer/pair_features.h) computes them: [B, N, 2].
+torch::Tensor UavTaskSummary(const DispatchBatch& b);
 
 // Observations stored for training: normalised features, masks and pair costs of many states.
 struct ObservationStore {
@@ -72,21 +74,6 @@ class DispatchLearner {
   // The widths the loader needs, recorded under model.yaml's `architecture`.
   virtual std::map<std::string, int> Architecture() const = 0;
 };
-
-using LearnerFactory = std::function<std::unique_ptr<DispatchLearner>(const Config&)>;
-
-// The networks the trainer can train, by learned-method name (core/policy/learned_methods.h
-// lists the same names with their tables' labels and inference).
-struct LearnerSpec {
-  std::string name;
-  LearnerFactory make;
-  // Whether permuting the UAV rows permutes its decisions' log-probabilities (the conformance
-  // test checks it); false when a UAV's index is an input (DyPS's agent-id embedding).
-  bool uav_permutation_equivariant = true;
-};
-const std::vector<LearnerSpec>& Learners();
-// UsageError listing the names when unknown.
-std::unique_ptr<DispatchLearner> MakeLearner(const std::string& name, const Config& config);
 
 // Writes the three observation normalisers the policies read ("norm_uav", "norm_task",
 // "norm_global").

@@ -1,17 +1,17 @@
 #include "learn/train_high.h"
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
-#include <csignal>
-#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
 
 #include "core/eval/episode.h"
 #include "core/eval/paired.h"
-#include "core/infer/dispatch_model.h"
 #include "core/infer/low_model.h"
+#include "core/infer/tsrl_model.h"
 #include "core/infer/weights.h"
 #include "core/policy/dispatch_step.h"
 #include "core/policy/heuristics.h"
@@ -28,13 +28,10 @@
 #include "core/util/error.h"
 #include "core/util/interrupt.h"
 #include "core/util/log.h"
-#include "core/util/progress.h"
 #include "core/util/strings.h"
-#include "learn/checkpoint.h"
 #include "learn/dispatch_learner.h"
-#include "learn/gae.h"
-#include "learn/ppo.h"
-#include "learn/training_log.h"
+#include "learn/learners.h"
+#include "learn/ppo_run.h"
 
 namespace tsrl {
 
@@ -116,6 +113,15 @@ class PolicyEpisodeState : public Dispatcher {
   DispatchPolicy* policy_;
 };
 
+// SFG's decisions for behaviour cloning, each as the method would make it, with the
+// observation it was made on and its row context.
+struct Demonstrations {
+  std::vector<DispatchObservation> observations;
+  std::vector<MacroAction> decisions;
+  std::vector<std::vector<float>> contexts;
+  int64_t size() const { return static_cast<int64_t>(observations.size()); }
+};
+
 // One environment with its frozen velocity controller.
 struct HighEnv {
   std::unique_ptr<SensingEnv> env;
@@ -125,8 +131,6 @@ struct HighEnv {
   DispatchObservation obs;
   SpeedObservation speed_obs;
   std::vector<double> fractions, airspeed;
-  int open_row = -1;
-  double discount = 1;  // gamma^(macro steps since open_row's decision)
   double episode_return = 0;
   double km = 0;  // ground distance flown, for the curve's energy per km
 };
@@ -146,154 +150,117 @@ void RunMacroStep(HighEnv& h, int k) {
   }
 }
 
-// What a validation measures, means per episode, and the per-episode profits for pairing.
-struct ValScore {
-  std::vector<double> profits;
-  double profit = 0, orders_done = 0, sensing_done = 0, energy_kwh = 0;
-};
-
-// Plays the validation episodes with the greedy dispatcher over the frozen velocity controller.
-ValScore Validate(const ScenarioSource& source, const Config& config,
-                  const std::vector<EpisodeKey>& episodes, const LowModel& low,
-                  const DispatchPolicy& model, int threads) {
-  auto metrics = PlayEpisodes(
-      source, config, episodes,
-      [&] {
-        return Components{std::make_unique<LearnedDispatcher>(model.Clone(), /*sample=*/false),
-                          std::make_unique<LearnedSpeedController>(low)};
-      },
-      threads);
-  ValScore v;
-  v.profits = Profits(metrics);
-  for (const auto& m : metrics) {
-    v.profit += m.profit;
-    v.orders_done += m.orders_done;
-    v.sensing_done += m.sensing_done;
-    v.energy_kwh += m.energy_j / 3.6e6;
-  }
-  const double n = std::max<size_t>(1, metrics.size());
-  v.profit /= n;
-  v.orders_done /= n;
-  v.sensing_done /= n;
-  v.energy_kwh /= n;
-  return v;
+StageSpec HighSpec(const Config& c) {
+  const HighTrainConfig& t = c.high.train;
+  StageSpec s;
+  s.command = "train-high";
+  s.unit = "decisions";
+  s.seed_key = "high.train.seed";
+  SetSchedule(t, &s);
+  s.ppo = c.high.ppo;
+  s.agents = t.num_envs;  // one decision stream per environment
+  s.discounted = true;    // a decision's transition spans the macro steps until the next one
+  s.curve_columns = {"macro_reward", "profit"};
+  s.val_columns = {
+      {"orders_done", 2, [](const EpisodeMetrics& m) { return double(m.orders_done); }},
+      {"sensing_done", 2, [](const EpisodeMetrics& m) { return double(m.sensing_done); }},
+      {"energy_kwh", 3, [](const EpisodeMetrics& m) { return m.energy_j / 3.6e6; }},
+  };
+  return s;
 }
 
 // The method's network, initialised from the training seed.
-std::unique_ptr<DispatchLearner> MakeSeededLearner(const Config& c, const std::string& name) {
-  torch::manual_seed(DeriveSeed(c.high.train.seed, {HashString("high-init")}) & 0x7fffffffffffull);
-  return MakeLearner(name, c);
+std::unique_ptr<DispatchLearner> MakeSeededLearner(const Config& c, const LearnedMethod& method) {
+  SeedNetworkInit(c.high.train.seed, "high-init");
+  return MakeLearner(method, c);
 }
 
-class HighTrainer {
+class HighTrainer : public PpoRun {
  public:
-  explicit HighTrainer(const TrainHighOptions& opt)
-      : opt_(opt),
-        config_(opt.config),
-        method_(TrainingMethod(opt.method, &label_)),
-        lambda_shape_(opt.method == "wo-sr" ? 0.0 : opt.config.reward.lambda_shape),
-        source_(ScenarioSource::FromCityFolder(opt.config, opt.data_dir)),
+  HighTrainer(const TrainHighOptions& opt, const LearnedMethod& method)
+      : PpoRun(opt.config, HighSpec(opt.config), {opt.data_dir, opt.out_dir, opt.resume, opt.run}),
+        method_(method),
+        low_dir_(opt.low_dir),
         low_(LowModel::Load(opt.low_dir)),
-        learner_(MakeSeededLearner(opt.config, method_.name)),
-        ppo_(opt.config.high.ppo, learner_->module().parameters(), opt.config.high.train.seed),
+        learner_(MakeSeededLearner(opt.config, method_)),
         norm_uav_(kFu),
         norm_task_(kFz),
         norm_global_(kFg),
-        scaler_(opt.config.high.train.num_envs, opt.config.high.ppo.gamma),
-        rng_(DeriveSeed(opt.config.high.train.seed, {HashString("train-high")})),
-        curve_(JoinPath(opt.out_dir, "curve.csv"), CurveColumns({"macro_reward", "profit"})),
-        val_(JoinPath(opt.out_dir, "val.csv"),
-             ValColumns({"orders_done", "sensing_done", "energy_kwh"})) {
-    train_days_ = source_.Days(DaySplit::kTrain);
-    std::vector<Date> val_days = source_.Days(DaySplit::kVal, config_.high.train.val_days);
-    if (train_days_.empty()) throw UsageError(opt.data_dir + " has no train days");
-    if (val_days.empty()) val_days = {train_days_.back()};
-    val_episodes_ = EpisodeGrid(val_days, config_.high.train.val_seeds);
-    card_.method = label_;
-    card_.dispatcher = method_.name;
-    card_.speed = method_.speed;
+        card_(CardFor(method_, config_)) {
     card_.low_dir = std::filesystem::absolute(opt.low_dir).string();
-    card_.baseline = method_.baseline;
-    card_.variant = opt.method;
     card_.architecture = learner_->Architecture();
-    card_.trained_uavs = config_.uav.count;
-    card_.city = config_.city.name;
   }
 
-  TrainingResult Run();
-
  private:
+  torch::nn::Module& network() override { return learner_->module(); }
+  std::string network_key() const override { return "net"; }
+  void Start() override {
+    if (config_.high.train.init == HighInit::kSfg) CloneSfg();
+  }
+  void Restore(CheckpointReader& ck) override;
+  void Save(CheckpointWriter* ck) const override;
+  void SetUpEnvs(CheckpointReader* restore_from) override;
+  void Sync() override;
+  int Collect() override;
+  EvaluateFn Evaluator(int rows) override;
+  std::vector<float> BootstrapValues() override;
+  std::vector<EpisodeMetrics> PlayValidation() override;
+  void KeepPolicy(const Validation& v) override;
+  void ExportPolicy(const std::string& path) override;
+  CurveWindow TakeCurveWindow() override;
+  std::string Summary(const TrainingResult& result, bool resumed) override;
+  RunIdentity Identity() const override {
+    return {{"method", method_.name},
+            {"low", FilesFingerprint(low_dir_, {"policy.bin", "low.yaml"})}};
+  }
+
   void ResetEnv(int e);
-  int CollectRollout();
-  PpoStats Update(int rows);
-  void Sync();
-  void Export(const std::string& path);
-  void SaveCheckpoint();
-  void LoadCheckpoint(CheckpointReader* ck);
-  // Builds the environments; fresh on random train days, or restored from the checkpoint.
-  void SetUpEnvs(CheckpointReader* restore_from);
-  void WriteCurves();
-  void Bootstrap(int e);
   // A simulator flown by the frozen velocity controller, before its first day.
   void InitEnv(HighEnv* h) const;
+  // Plays one macro step of environment e with the rollout policy, storing its decisions.
+  void PlayMacroStep(int e);
   // The day of environment e ended: its open transition is terminal or bootstraps
   // (high.train.day_end).
   void EndDay(int e);
-  // Behaviour cloning of the sensing-first greedy dispatcher (high.train.init = sfg): the
-  // network learns SFG's decisions before PPO starts from it.
-  void CloneSfg();
-  // Validates the current policy, keeps it when it beats the best so far (paired), and
-  // records the comparison in val.csv.
-  void ValidateAndSelect();
+  void Bootstrap(int e);
   // Stores a decision of environment e (its observation before the decision is applied).
   void RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
                       const std::vector<float>& context);
+  // Behaviour cloning of the sensing-first greedy dispatcher (high.train.init = sfg): the
+  // network learns SFG's decisions before PPO starts from it.
+  void CloneSfg();
+  Demonstrations Demonstrate(Rng* rng);
+  double FitDemonstrations(const Demonstrations& demos, Rng* rng);
+  double Agreement(const Demonstrations& demos);
 
-  const TrainHighOptions& opt_;
-  Config config_;
-  std::string label_;  // the method as tables print it
   const LearnedMethod& method_;
-  double lambda_shape_;
-  ScenarioSource source_;
+  std::string low_dir_;
   LowModel low_;
-  std::vector<Date> train_days_;
-  std::vector<EpisodeKey> val_episodes_;
   std::unique_ptr<DispatchLearner> learner_;
-  Ppo ppo_;
   RunningMeanStd norm_uav_, norm_task_, norm_global_;  // live statistics
   RunningMeanStd snap_uav_, snap_task_, snap_global_;  // what the rollout policy uses
-  RewardScaler scaler_;
-  Rng rng_;
   std::unique_ptr<DispatchPolicy> model_;  // the rollout policy (snapshot of the learner)
   ModelCard card_;                         // model.yaml, completed by model selection
   std::vector<HighEnv> envs_;
 
+  // The rollout beside the transition store: observations and decisions per row, bootstrap
+  // states, and this rollout's raw rows for the statistics.
   ObservationStore obs_, boot_;
   std::vector<int64_t> act_uav_, act_key_;
-  std::vector<float> rew_, discounts_;
-  std::vector<int> next_, boot_row_;
-  std::vector<uint8_t> term_;
-  std::vector<float> raw_uav_, raw_task_,
-      raw_global_;  // this rollout's raw rows, for the statistics
+  std::vector<float> raw_uav_, raw_task_, raw_global_;
 
-  TrainingProgress progress_;
-  std::vector<double> best_profits_;  // the selected policy's validation profits, per episode
+  // The curve's window.
   double reward_sum_ = 0;
   int reward_n_ = 0;
   double day_return_sum_ = 0, day_profit_sum_ = 0, day_energy_ = 0, day_km_ = 0;
   int days_done_ = 0, day_orders_ = 0, day_late_ = 0;
-  TrainingTable curve_, val_;
 };
 
 void HighTrainer::ResetEnv(int e) {
   HighEnv& h = envs_[e];
-  Date date = train_days_[rng_.UniformInt(train_days_.size())];
-  uint64_t seed = rng_.UniformInt(1u << 30);
-  h.day = std::make_unique<DayScenario>(source_.Make(date, seed));
+  h.day = DrawTrainDay(&rng());
   h.env->Reset(*h.day);
-  if (h.policy) h.policy->Reset(seed);
-  h.open_row = -1;
-  h.discount = 1;
+  if (h.policy) h.policy->Reset(h.day->seed);
   h.episode_return = 0;
 }
 
@@ -312,7 +279,7 @@ void HighTrainer::Sync() {
   }
 }
 
-void HighTrainer::Export(const std::string& path) {
+void HighTrainer::ExportPolicy(const std::string& path) {
   WeightFile w;
   learner_->ExportWeights(&w);
   ExportNormalizers(snap_uav_, snap_task_, snap_global_, &w);
@@ -321,180 +288,128 @@ void HighTrainer::Export(const std::string& path) {
 
 void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
                                  const std::vector<float>& context) {
-  HighEnv& h = envs_[e];
-  const int row = obs_.size();
+  transitions().Open(e);
   obs_.Add(obs, snap_uav_, snap_task_, snap_global_, context);
   raw_uav_.insert(raw_uav_.end(), obs.uav.begin(), obs.uav.end());
   raw_task_.insert(raw_task_.end(), obs.task.begin(), obs.task.end());
   raw_global_.insert(raw_global_.end(), obs.global.begin(), obs.global.end());
   act_uav_.push_back(uav);
   act_key_.push_back(key);
-  rew_.push_back(0.f);
-  discounts_.push_back(static_cast<float>(config_.high.ppo.gamma));
-  next_.push_back(-1);
-  term_.push_back(0);
-  // The previous decision's transition ends here: after the macro steps since it, or, for a
-  // second decision in the same macro step, at once (discount 1, no reward in between).
-  if (h.open_row >= 0) {
-    next_[h.open_row] = row;
-    discounts_[h.open_row] = static_cast<float>(h.discount);
-  }
-  h.open_row = row;
-  h.discount = 1;
-  ++progress_.steps;
 }
 
 void HighTrainer::EndDay(int e) {
-  HighEnv& h = envs_[e];
-  if (config_.high.train.day_end == DayEnd::kBootstrap || h.open_row < 0) return Bootstrap(e);
-  term_[h.open_row] = 1;  // nothing after the day counts in J
-  discounts_[h.open_row] = static_cast<float>(h.discount);
-  h.open_row = -1;
+  if (config_.high.train.day_end == DayEnd::kBootstrap || !transitions().is_open(e))
+    return Bootstrap(e);
+  transitions().Terminate(e);  // nothing after the day counts in J
 }
 
 void HighTrainer::Bootstrap(int e) {
+  if (!transitions().is_open(e)) return;
   HighEnv& h = envs_[e];
-  if (h.open_row < 0) return;
   h.env->BuildDispatchObservation(&h.obs);
   boot_.Add(h.obs, snap_uav_, snap_task_, snap_global_);
-  boot_row_.push_back(h.open_row);
-  discounts_[h.open_row] = static_cast<float>(h.discount);
-  h.open_row = -1;
+  transitions().Bootstrap(e);
 }
 
-int HighTrainer::CollectRollout() {
+void HighTrainer::PlayMacroStep(int e) {
+  HighEnv& h = envs_[e];
+  SensingEnv& env = *h.env;
+  RecordingDispatcher rollout(
+      h.policy.get(), &rng(),
+      [&](const DispatchObservation& obs, int uav, int64_t key, const std::vector<float>& context) {
+        RecordDecision(e, obs, uav, key, context);
+      });
+  PlayDispatchStep(env, rollout, &h.obs);
+  MacroRewardMeter meter(config_, config_.reward.lambda_shape);
+  meter.Begin(env);
+  const double energy_before = env.metrics().energy_j;
+  const double km_before = h.km;
+  RunMacroStep(h, config_.sim.K);
+  day_km_ += h.km - km_before;
+  const double r = meter.End(env).total();
+  h.episode_return += r;
+  day_energy_ += env.metrics().energy_j - energy_before;
+  if (transitions().is_open(e)) {
+    transitions().AddReward(e, ScaleReward(e, r, env.done()));
+    reward_sum_ += r;
+    ++reward_n_;
+  }
+  if (!env.done()) return;
+  EndDay(e);
+  const EpisodeMetrics& m = env.metrics();
+  day_return_sum_ += h.episode_return;
+  day_profit_sum_ += m.profit;
+  day_orders_ += m.orders_done;
+  day_late_ += m.orders_late;
+  ++days_done_;
+  ResetEnv(e);
+}
+
+int HighTrainer::Collect() {
+  transitions().Clear();
   obs_.Clear();
   boot_.Clear();
   act_uav_.clear();
   act_key_.clear();
-  rew_.clear();
-  discounts_.clear();
-  next_.clear();
-  term_.clear();
-  boot_row_.clear();
   raw_uav_.clear();
   raw_task_.clear();
   raw_global_.clear();
-  const double gamma = config_.high.ppo.gamma;
-  while (obs_.size() < config_.high.ppo.rollout) {
+  while (transitions().rows() < spec_.ppo.rollout) {
     CheckInterrupt();
-    for (size_t e = 0; e < envs_.size(); ++e) {
-      HighEnv& h = envs_[e];
-      SensingEnv& env = *h.env;
-      RecordingDispatcher rollout(h.policy.get(), &rng_,
-                                  [&](const DispatchObservation& obs, int uav, int64_t key,
-                                      const std::vector<float>& context) {
-                                    RecordDecision(static_cast<int>(e), obs, uav, key, context);
-                                  });
-      PlayDispatchStep(env, rollout, &h.obs);
-      MacroRewardMeter meter(config_, lambda_shape_);
-      meter.Begin(env);
-      double energy_before = env.metrics().energy_j;
-      const double km_before = h.km;
-      RunMacroStep(h, config_.sim.K);
-      day_km_ += h.km - km_before;
-      double r = meter.End(env).total();
-      h.episode_return += r;
-      day_energy_ += env.metrics().energy_j - energy_before;
-      if (h.open_row >= 0) {
-        float scaled = config_.high.ppo.normalize_rewards
-                           ? scaler_.Scale(static_cast<int>(e), r, env.done())
-                           : static_cast<float>(r);
-        rew_[h.open_row] += static_cast<float>(h.discount) * scaled;
-        h.discount *= gamma;
-        reward_sum_ += r;
-        ++reward_n_;
-      }
-      if (env.done()) {
-        EndDay(static_cast<int>(e));
-        const EpisodeMetrics& m = env.metrics();
-        day_return_sum_ += h.episode_return;
-        day_profit_sum_ += m.profit;
-        day_orders_ += m.orders_done;
-        day_late_ += m.orders_late;
-        ++days_done_;
-        ResetEnv(static_cast<int>(e));
-      }
-    }
+    for (size_t e = 0; e < envs_.size(); ++e) PlayMacroStep(static_cast<int>(e));
   }
   for (size_t e = 0; e < envs_.size(); ++e) Bootstrap(static_cast<int>(e));
   // The statistics take this rollout's observations for the next one.
   norm_uav_.Update(raw_uav_.data(), static_cast<int>(raw_uav_.size() / kFu));
   norm_task_.Update(raw_task_.data(), static_cast<int>(raw_task_.size() / kFz));
   norm_global_.Update(raw_global_.data(), static_cast<int>(raw_global_.size() / kFg));
-  return obs_.size();
+  return transitions().rows();
 }
 
-PpoStats HighTrainer::Update(int rows) {
+EvaluateFn HighTrainer::Evaluator(int rows) {
   DispatchBatch all = obs_.Tensors();
   auto uav = torch::from_blob(act_uav_.data(), {rows}, torch::kInt64);
   auto key = torch::from_blob(act_key_.data(), {rows}, torch::kInt64);
-  EvaluateFn evaluate = [&](const torch::Tensor& index) {
+  return [this, all, uav, key](const torch::Tensor& index) {
     return learner_->Evaluate(SelectRows(all, index), uav.index_select(0, index),
                               key.index_select(0, index));
   };
-  AdvantageFn advantages = [&](const std::vector<float>& values, std::vector<float>* adv,
-                               std::vector<float>* ret) {
-    GaeInput in;
-    in.rewards = rew_;
-    in.values = values;
-    in.terminal = term_;
-    in.next_index = next_;
-    in.discounts = discounts_;
-    in.next_values.assign(rows, 0.f);
-    if (!boot_row_.empty()) {
-      torch::NoGradGuard no_grad;
-      auto v = learner_->Values(boot_.Tensors()).contiguous();
-      for (size_t k = 0; k < boot_row_.size(); ++k)
-        in.next_values[boot_row_[k]] = v.data_ptr<float>()[k];
-    }
-    ComputeGae(in, config_.high.ppo.gamma, config_.high.ppo.gae_lambda, adv, ret);
-  };
-  return ppo_.Update(rows, evaluate, advantages,
-                     double(progress_.steps) / double(config_.high.train.total_steps));
 }
 
-void HighTrainer::SaveCheckpoint() {
-  CheckpointWriter ck;
-  ck.Module("net", learner_->module());
-  ck.Normalizer("norm_uav", norm_uav_);
-  ck.Normalizer("norm_task", norm_task_);
-  ck.Normalizer("norm_global", norm_global_);
-  ck.Normalizer("reward_norm", scaler_.stats());
-  SaveTrainingState(&ck, ppo_, rng_, progress_);
+std::vector<float> HighTrainer::BootstrapValues() {
+  torch::NoGradGuard no_grad;
+  auto v = learner_->Values(boot_.Tensors()).contiguous();
+  return std::vector<float>(v.data_ptr<float>(), v.data_ptr<float>() + boot_.size());
+}
+
+void HighTrainer::Save(CheckpointWriter* ck) const {
+  ck->Normalizer("norm_uav", norm_uav_);
+  ck->Normalizer("norm_task", norm_task_);
+  ck->Normalizer("norm_global", norm_global_);
   std::vector<double> returns, km;
   for (size_t e = 0; e < envs_.size(); ++e) {
     PolicyEpisodeState policy(envs_[e].policy.get());
-    SaveEpisode(&ck, "env" + std::to_string(e), *envs_[e].env, &policy);
+    SaveEpisode(ck, "env" + std::to_string(e), *envs_[e].env, &policy);
     returns.push_back(envs_[e].episode_return);
     km.push_back(envs_[e].km);
   }
-  SaveDoubles(&ck, "episode_returns", returns);
-  SaveDoubles(&ck, "episode_km", km);
-  SaveDoubles(&ck, "reward_returns", scaler_.returns());
-  SaveDoubles(&ck, "day_sums",
+  SaveDoubles(ck, "episode_returns", returns);
+  SaveDoubles(ck, "episode_km", km);
+  SaveDoubles(ck, "day_sums",
               {day_return_sum_, day_profit_sum_, double(days_done_), double(day_orders_),
                double(day_late_)});
-  SaveDoubles(&ck, "best_val_profits", best_profits_);
-  ck.Save(CheckpointPath(opt_.out_dir));
 }
 
-void HighTrainer::LoadCheckpoint(CheckpointReader* ck) {
-  ck->Module("net", learner_->module());
-  ck->Normalizer("norm_uav", &norm_uav_);
-  ck->Normalizer("norm_task", &norm_task_);
-  ck->Normalizer("norm_global", &norm_global_);
-  ck->Normalizer("reward_norm", &scaler_.stats());
-  LoadTrainingState(ck, &ppo_, &rng_, &progress_);
-  std::vector<double> sums = RestoreDoubles(ck, "day_sums", 5);
+void HighTrainer::Restore(CheckpointReader& ck) {
+  ck.Normalizer("norm_uav", &norm_uav_);
+  ck.Normalizer("norm_task", &norm_task_);
+  ck.Normalizer("norm_global", &norm_global_);
+  std::vector<double> sums = RestoreDoubles(&ck, "day_sums", 5);
   day_return_sum_ = sums[0];
   day_profit_sum_ = sums[1];
   days_done_ = static_cast<int>(sums[2]);
   day_orders_ = static_cast<int>(sums[3]);
   day_late_ = static_cast<int>(sums[4]);
-  best_profits_ = RestoreDoubles(ck, "best_val_profits", val_episodes_.size());
-  curve_.Reload();
-  val_.Reload();
 }
 
 void HighTrainer::InitEnv(HighEnv* h) const {
@@ -526,68 +441,55 @@ void HighTrainer::SetUpEnvs(CheckpointReader* restore_from) {
     envs_[e].episode_return = returns[e];
     envs_[e].km = km[e];
   }
-  scaler_.set_returns(RestoreDoubles(restore_from, "reward_returns", scaler_.returns().size()));
 }
 
-void HighTrainer::WriteCurves() {
-  curve_.Write();
-  val_.Write();
-}
-
-void HighTrainer::CloneSfg() {
-  const auto t0 = std::chrono::steady_clock::now();
-  const int64_t wanted = config_.high.train.bc_decisions;
-  Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
-  std::vector<DispatchObservation> seen;
-  std::vector<MacroAction> taken;
-  std::vector<std::vector<float>> contexts;
-  Sync();  // the policy that says how this method would make each demonstrated decision
-  // The demonstrations come from SFG's episodes, each decision as this method would make it.
+// Plays SFG's episodes until there are enough demonstrations, each decision as this method
+// would make it.
+Demonstrations HighTrainer::Demonstrate(Rng* rng) {
+  Demonstrations demos;
   ImitatingDispatcher demo(model_.get(), [&](const DispatchObservation& obs, int uav, int64_t key,
                                              const std::vector<float>& context) {
-    seen.push_back(obs);
-    taken.push_back({uav, static_cast<int>(key) - 1});
-    contexts.push_back(context);
+    demos.observations.push_back(obs);
+    demos.decisions.push_back({uav, static_cast<int>(key) - 1});
+    demos.contexts.push_back(context);
   });
+  const int64_t wanted = config_.high.train.bc_decisions;
   HighEnv h;
   InitEnv(&h);
-  while (static_cast<int64_t>(seen.size()) < wanted) {
-    const Date date = train_days_[rng.UniformInt(train_days_.size())];
-    h.day = std::make_unique<DayScenario>(source_.Make(date, rng.UniformInt(1u << 30)));
+  while (demos.size() < wanted) {
+    h.day = DrawTrainDay(rng);
     h.env->Reset(*h.day);
     model_->Reset(h.day->seed);
-    while (!h.env->done() && static_cast<int64_t>(seen.size()) < wanted) {
+    while (!h.env->done() && demos.size() < wanted) {
       CheckInterrupt();
       PlayDispatchStep(*h.env, demo, &h.obs);
       RunMacroStep(h, config_.sim.K);
     }
   }
-  // The observation statistics start from SFG's states, as PPO's rollouts would have them.
-  for (const auto& o : seen) {
-    norm_uav_.Update(o.uav.data(), o.num_uavs);
-    norm_task_.Update(o.task.data(), o.num_tasks);
-    norm_global_.Update(o.global.data(), 1);
-  }
-  Sync();
+  return demos;
+}
+
+// Minimises the cross-entropy of the demonstrated decisions; returns the last epoch's.
+double HighTrainer::FitDemonstrations(const Demonstrations& demos, Rng* rng) {
   ObservationStore store;
   std::vector<int64_t> uav, key;
-  for (size_t k = 0; k < seen.size(); ++k) {
-    store.Add(seen[k], snap_uav_, snap_task_, snap_global_, contexts[k]);
-    uav.push_back(taken[k].uav);
-    key.push_back(KeyOf(taken[k]));
+  for (int64_t k = 0; k < demos.size(); ++k) {
+    store.Add(demos.observations[k], snap_uav_, snap_task_, snap_global_, demos.contexts[k]);
+    uav.push_back(demos.decisions[k].uav);
+    key.push_back(KeyOf(demos.decisions[k]));
   }
   DispatchBatch all = store.Tensors();
   auto uav_t = torch::from_blob(uav.data(), {int64_t(uav.size())}, torch::kInt64);
   auto key_t = torch::from_blob(key.data(), {int64_t(key.size())}, torch::kInt64);
-  const int64_t n = static_cast<int64_t>(seen.size());
+  const int64_t n = demos.size();
   const int64_t batch = std::max(1, config_.high.ppo.rollout / config_.high.ppo.minibatches);
-  FlatAdam& adam = ppo_.optimizer();
+  FlatAdam& adam = ppo().optimizer();
   adam.set_lr(config_.high.ppo.lr);
   double last_loss = 0;
   for (int epoch = 0; epoch < config_.high.train.bc_epochs; ++epoch) {
     std::vector<int64_t> order(n);
     for (int64_t k = 0; k < n; ++k) order[k] = k;
-    for (int64_t k = n - 1; k > 0; --k) std::swap(order[k], order[rng.UniformInt(k + 1)]);
+    for (int64_t k = n - 1; k > 0; --k) std::swap(order[k], order[rng->UniformInt(k + 1)]);
     double loss_sum = 0;
     int batches = 0;
     for (int64_t start = 0; start < n; start += batch) {
@@ -611,129 +513,88 @@ void HighTrainer::CloneSfg() {
   adam.first_moment().zero_();
   adam.second_moment().zero_();
   adam.set_steps(0);
-  Sync();
-  // Replayed in order, so a method's state within a macro step evolves as it did.
+  return last_loss;
+}
+
+// The share of demonstrations the greedy policy now makes itself, replayed in order so a
+// method's state within a macro step evolves as it did.
+double HighTrainer::Agreement(const Demonstrations& demos) {
   int agree = 0;
   model_->Reset(0);
-  for (size_t k = 0; k < seen.size(); ++k) {
-    MacroAction a = model_->Decide(seen[k], /*greedy=*/true, nullptr);
+  for (int64_t k = 0; k < demos.size(); ++k) {
+    MacroAction a = model_->Decide(demos.observations[k], /*greedy=*/true, nullptr);
     model_->TakeInnerDecisions();
-    agree += a.uav == taken[k].uav && a.task == taken[k].task;
+    agree += a.uav == demos.decisions[k].uav && a.task == demos.decisions[k].task;
   }
+  return double(agree) / std::max<int64_t>(1, demos.size());
+}
+
+void HighTrainer::CloneSfg() {
+  const auto t0 = std::chrono::steady_clock::now();
+  Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
+  Sync();  // the policy that says how this method would make each demonstrated decision
+  const Demonstrations demos = Demonstrate(&rng);
+  // The observation statistics start from SFG's states, as PPO's rollouts would have them.
+  for (const auto& o : demos.observations) {
+    norm_uav_.Update(o.uav.data(), o.num_uavs);
+    norm_task_.Update(o.task.data(), o.num_tasks);
+    norm_global_.Update(o.global.data(), 1);
+  }
+  Sync();
+  const double loss = FitDemonstrations(demos, &rng);
+  Sync();
   log::Info(
       "cloned SFG from {} decisions in {:.0f} s: cross-entropy {:.3f}, the greedy policy "
       "takes the demonstrated decision {:.1f} % of the time",
-      n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), last_loss,
-      100.0 * agree / std::max<size_t>(1, seen.size()));
+      demos.size(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+      loss, 100.0 * Agreement(demos));
 }
 
-void HighTrainer::ValidateAndSelect() {
-  ValScore v = Validate(source_, config_, val_episodes_, low_, *model_, opt_.run.threads);
-  const SelectionStep selection =
-      SelectCandidate(v.profits, v.profit, config_.high.train.select, &best_profits_, &progress_);
-  const PairedDelta& d = selection.vs_kept;
-  const bool best = selection.keep;
-  log::Debug(
-      "validation at update {}: profit {:.0f}, {} vs the best so far, orders {:.1f}, "
-      "sensing {:.1f}{}",
-      progress_.updates, v.profit, FormatRelative(d), v.orders_done, v.sensing_done,
-      best ? " (best)" : "");
-  CsvLine row = ValRow(progress_.updates, progress_.steps, v.profit, d, selection.had_kept);
-  if (best) {
-    Export(JoinPath(opt_.out_dir, "policy.bin"));
-    card_.selected_update = progress_.updates;
-    card_.selected_step = progress_.steps;
-    card_.val_profit = v.profit;
-    WriteModelCard(opt_.out_dir, card_);
-  }
-  val_.Append(row.AddFixed(v.orders_done, 2)
-                  .AddFixed(v.sensing_done, 2)
-                  .AddFixed(v.energy_kwh, 3)
-                  .Add(best ? 1 : 0)
-                  .Finish());
+std::vector<EpisodeMetrics> HighTrainer::PlayValidation() {
+  return PlayEpisodes(
+      source_, config_, val_episodes(),
+      [&] {
+        return Components{std::make_unique<LearnedDispatcher>(model_->Clone(), /*sample=*/false),
+                          std::make_unique<LearnedSpeedController>(low_)};
+      },
+      threads());
 }
 
-TrainingResult HighTrainer::Run() {
-  auto t_start = std::chrono::steady_clock::now();
-  RunInfo run = opt_.run;
-  run.seeds["high.train.seed"] = std::to_string(config_.high.train.seed);
-  TrainingRun training = OpenTrainingRun(opt_.out_dir, config_, run, opt_.resume);
-  RunFolder& folder = *training.folder;
-  const bool resumed = training.resumed;
-  std::unique_ptr<CheckpointReader> checkpoint;
-  if (resumed) {
-    checkpoint = std::make_unique<CheckpointReader>(CheckpointPath(opt_.out_dir));
-    LoadCheckpoint(checkpoint.get());
-    log::Info("resuming at step {} (update {})", progress_.steps, progress_.updates);
-  } else if (config_.high.train.init == HighInit::kSfg) {
-    CloneSfg();
-  }
-  Sync();
-  SetUpEnvs(checkpoint.get());
-  checkpoint.reset();
-  // The starting policy is the first candidate of model selection: training must beat it.
-  if (!resumed) ValidateAndSelect();
-  Progress progress("train-high", config_.high.train.total_steps, "decisions");
-  progress.Set(progress_.steps);
-  const int64_t first_step = progress_.steps;
-  const int interrupt_after = InjectedUpdateInterrupt();
-  while (progress_.steps < config_.high.train.total_steps) {
-    auto t0 = std::chrono::steady_clock::now();
-    const int64_t steps_before = progress_.steps;
-    int rows = CollectRollout();
-    PpoStats st = Update(rows);
-    ++progress_.updates;
-    Sync();
-    if (progress_.updates == interrupt_after) SetInterruptForTesting(SIGINT);
-    double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    double sps = secs > 0 ? double(progress_.steps - steps_before) / secs : 0;
-    double day_return = days_done_ ? day_return_sum_ / days_done_ : 0;
-    double day_profit = days_done_ ? day_profit_sum_ / days_done_ : 0;
-    curve_.Append(CurveRow(progress_.steps, day_return, st, day_km_ > 0 ? day_energy_ / day_km_ : 0,
-                           day_orders_ ? double(day_late_) / day_orders_ : 0, sps)
-                      .AddFixed(reward_n_ ? reward_sum_ / reward_n_ : 0, 3)
-                      .AddFixed(day_profit, 2)
-                      .Finish());
-    if (days_done_) {
-      day_return_sum_ = day_profit_sum_ = 0;
-      days_done_ = day_orders_ = day_late_ = 0;
-    }
-    reward_sum_ = 0;
-    reward_n_ = 0;
-    day_energy_ = day_km_ = 0;
-    progress.Set(progress_.steps);
-    char note[160];
-    std::snprintf(note, sizeof note, "day profit %.0f  %.0f decisions/s", day_profit, sps);
-    if (day_profit != 0) progress.SetNote(note);
+void HighTrainer::KeepPolicy(const Validation& v) {
+  ExportPolicy(JoinPath(out_dir(), "policy.bin"));
+  card_.selected_update = progress().updates;
+  card_.selected_step = progress().steps;
+  card_.val_profit = v.profit;
+  WriteModelCard(out_dir(), card_);
+}
 
-    const bool last = progress_.steps >= config_.high.train.total_steps;
-    if (progress_.updates % config_.high.train.eval_every == 0 || last) ValidateAndSelect();
-    if (progress_.updates % config_.high.train.checkpoint_every == 0 || last) {
-      WriteCurves();
-      SaveCheckpoint();
-      log::Debug("checkpoint at update {} (step {})", progress_.updates, progress_.steps);
-    }
+CurveWindow HighTrainer::TakeCurveWindow() {
+  CurveWindow w;
+  const double day_profit = days_done_ ? day_profit_sum_ / days_done_ : 0;
+  w.episode_return = days_done_ ? day_return_sum_ / days_done_ : 0;
+  w.energy_per_km = day_km_ > 0 ? day_energy_ / day_km_ : 0;
+  w.late_rate = day_orders_ ? double(day_late_) / day_orders_ : 0;
+  w.columns = {{reward_n_ ? reward_sum_ / reward_n_ : 0, 3}, {day_profit, 2}};
+  if (day_profit != 0) w.note = fmt::format("day profit {:.0f}", day_profit);
+  // A window without a finished day keeps collecting toward the next one.
+  if (days_done_) {
+    day_return_sum_ = day_profit_sum_ = 0;
+    days_done_ = day_orders_ = day_late_ = 0;
   }
-  progress.Finish();
-  WriteCurves();
-  Export(JoinPath(opt_.out_dir, "last_policy.bin"));
+  reward_sum_ = 0;
+  reward_n_ = 0;
+  day_energy_ = day_km_ = 0;
+  return w;
+}
 
-  TrainingResult result = FinishedRun(progress_, first_step, t_start);
-  char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "train-high (%s): %lld decisions, %d updates in %.0f s (%.0f decisions/s)%s\n"
-                "  best on %zu val episodes at update %d: profit %.0f cents/day -> %s/policy.bin, "
-                "model.yaml\n",
-                label_.c_str(), static_cast<long long>(progress_.steps), progress_.updates,
-                result.seconds, result.samples_per_s, resumed ? " (resumed)" : "",
-                val_episodes_.size(), progress_.best_update, progress_.best_score,
-                opt_.out_dir.c_str());
-  result.summary = buf;
-  folder.Complete({{"steps", std::to_string(progress_.steps)},
-                   {"updates", std::to_string(progress_.updates)},
-                   {"best_update", std::to_string(progress_.best_update)},
-                   {"seconds", FormatFixed(result.seconds, 1)}});
-  return result;
+std::string HighTrainer::Summary(const TrainingResult& result, bool resumed) {
+  return fmt::format(
+      "train-high ({}): {} decisions, {} updates in {:.0f} s ({:.0f} decisions/s){}\n"
+      "  best on {} val episodes at update {}: profit {:.0f} cents/day -> {}/policy.bin, "
+      "model.yaml\n",
+      method_.label, result.steps, result.updates, result.seconds, result.samples_per_s,
+      resumed ? " (resumed)" : "", val_episodes().size(), result.best_update, result.best_val_score,
+      out_dir());
 }
 
 }  // namespace
@@ -743,9 +604,13 @@ TrainingResult RunTrainHigh(const TrainHighOptions& options) {
   if (options.low_dir.empty()) throw UsageError("train-high needs --low DIR (a train-low folder)");
   if (options.out_dir.empty()) throw UsageError("train-high needs --out DIR");
   RequireCompleteRun(options.low_dir, "--low", options.allow_incomplete);
-  std::string label;
-  TrainingMethod(options.method, &label);  // an unknown --method fails before any work
-  HighTrainer trainer(options);
+  const LearnedMethod& method = FindLearnedMethod(options.method);
+  WarnIfOtherCity(ReadLowModelCard(options.low_dir).city, options.config.city.name,
+                  "--low " + options.low_dir);
+  TrainHighOptions resolved = options;
+  resolved.config = MethodConfig(method, options.config, options.run.overrides);
+  for (const std::string& set : method.overrides) resolved.run.overrides.push_back(set);
+  HighTrainer trainer(resolved, method);
   return trainer.Run();
 }
 

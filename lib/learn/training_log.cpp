@@ -1,11 +1,16 @@
 #include "learn/training_log.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
+
 #include "core/util/atomic_file.h"
 #include "core/util/byte_stream.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/fault.h"
 #include "core/util/log.h"
+#include "core/util/sha256.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -81,21 +86,61 @@ void CheckResumedConfig(const std::string& out_dir, const Config& config) {
 
 }  // namespace
 
-TrainingRun OpenTrainingRun(const std::string& out_dir, const Config& config, RunInfo run,
-                            bool resume) {
-  FolderLock lock(out_dir, run.command);
-  const bool exists = FileExists(CheckpointPath(out_dir));
+// One "key=value" line per entry (keys and values are names and hex digests).
+void SaveIdentity(CheckpointWriter* ck, const RunIdentity& identity) {
+  std::string text;
+  for (const auto& [key, value] : identity) text += key + "=" + value + "\n";
+  ck->Bytes("identity", text);
+}
+
+std::string FilesFingerprint(const std::string& dir, const std::vector<std::string>& names) {
+  std::string digests;
+  for (const auto& name : names) {
+    const std::string path = JoinPath(dir, name);
+    if (!FileExists(path)) return "";
+    digests += Sha256OfFile(path);
+  }
+  return Sha256Hex(digests);
+}
+
+namespace {
+
+// Checkpoints written before the identity was recorded pass unchecked.
+void CheckResumedIdentity(const std::string& path, const RunIdentity& identity) {
+  CheckpointReader ck(path);
+  if (!ck.Has("identity")) return;
+  RunIdentity saved;
+  for (const std::string& line : Split(ck.Bytes("identity"), '\n')) {
+    const size_t eq = line.find('=');
+    if (eq != std::string::npos) saved[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  std::vector<std::string> changed;
+  for (const auto& [key, value] : identity) {
+    auto it = saved.find(key);
+    if (it != saved.end() && it->second != value)
+      changed.push_back(key + " (" + it->second + " -> " + value + ")");
+  }
+  if (!changed.empty())
+    throw UsageError("--resume: " + path + " was trained with another " + Join(changed, ", ") +
+                     "; resume with the same --method, --data and --low, or train into another "
+                     "--out");
+}
+
+}  // namespace
+
+bool ContinuesCheckpoint(const std::string& out_dir, const Config& config,
+                         const RunIdentity& identity, bool resume) {
+  const std::string path = CheckpointPath(out_dir);
+  const bool exists = FileExists(path);
   if (exists && !resume)
     throw UsageError(out_dir +
                      " already holds a checkpoint: pass --resume to continue it or choose "
                      "another --out");
   if (resume && !exists) log::Info("--resume: no checkpoint in {}, starting fresh", out_dir);
-  if (exists) CheckResumedConfig(out_dir, config);
-  TrainingRun r;
-  r.resumed = exists;
-  r.folder = std::make_unique<RunFolder>(out_dir, config, std::move(run),
-                                         RunFolderOptions::InPlace(exists), std::move(lock));
-  return r;
+  if (!exists) return false;
+  CheckResumedConfig(out_dir, config);
+  CheckResumedIdentity(path, identity);
+  return true;
 }
 
 void SaveEpisode(CheckpointWriter* ck, const std::string& key, const SensingEnv& env,
@@ -149,7 +194,7 @@ int InjectedUpdateInterrupt() {
   return update;
 }
 
-std::vector<std::string> ValColumns(std::initializer_list<const char*> extra) {
+std::vector<std::string> ValColumns(const std::vector<std::string>& extra) {
   std::vector<std::string> columns = {"update",        "step",         "profit",
                                       "delta_vs_best", "delta_ci_low", "delta_ci_high"};
   columns.insert(columns.end(), extra.begin(), extra.end());
@@ -167,7 +212,7 @@ CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& d, bo
   return row;
 }
 
-std::vector<std::string> CurveColumns(std::initializer_list<const char*> extra) {
+std::vector<std::string> CurveColumns(const std::vector<std::string>& extra) {
   std::vector<std::string> columns = {
       "step",     "episode_return", "policy_loss",   "value_loss", "entropy", "approx_kl",
       "clipfrac", "explained_var",  "energy_per_km", "late_rate",  "sps"};
@@ -216,6 +261,42 @@ SelectionStep SelectCandidate(const std::vector<double>& profits, double profit,
     progress->best_update = progress->updates;
   }
   return step;
+}
+
+PhaseClock::PhaseClock() : last_(std::chrono::steady_clock::now()) {}
+
+void PhaseClock::Mark(const std::string& phase) {
+  const auto now = std::chrono::steady_clock::now();
+  const double seconds = std::chrono::duration<double>(now - last_).count();
+  last_ = now;
+  for (auto& [name, total] : phases_)
+    if (name == phase) {
+      total += seconds;
+      return;
+    }
+  phases_.emplace_back(phase, seconds);
+}
+
+double PhaseClock::total_seconds() const {
+  double total = 0;
+  for (const auto& [name, seconds] : phases_) total += seconds;
+  return total;
+}
+
+std::string PhaseClock::Csv() const {
+  const double total = std::max(1e-12, total_seconds());
+  std::string csv = CsvHeader({"phase", "seconds", "share"});
+  for (const auto& [name, seconds] : phases_)
+    csv += CsvLine().Add(name).AddFixed(seconds, 3).AddFixed(seconds / total, 4).Finish();
+  return csv;
+}
+
+std::string PhaseClock::Shares() const {
+  const double total = std::max(1e-12, total_seconds());
+  std::vector<std::string> parts;
+  for (const auto& [name, seconds] : phases_)
+    parts.push_back(fmt::format("{} {:.0f} %", name, 100 * seconds / total));
+  return Join(parts, ", ");
 }
 
 }  // namespace tsrl

@@ -6,7 +6,7 @@
 // the common curve.csv columns, and the final counters.
 
 #include <chrono>
-#include <initializer_list>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -52,17 +52,21 @@ void LoadTrainingState(CheckpointReader* ck, Ppo* ppo, Rng* rng, TrainingProgres
 
 std::string CheckpointPath(const std::string& out_dir);
 
-// A training run's folder, opened before anything is written to it: locked, then checked.
+// What a checkpoint must match, besides the config, for --resume to continue it ("method" ->
+// "deco", "data" -> a fingerprint of the city folder, ...): none of it is in config.yaml.
+using RunIdentity = std::map<std::string, std::string>;
+void SaveIdentity(CheckpointWriter* ck, const RunIdentity& identity);
+// A digest of the named files of `dir` (their SHA-256 digests, hashed), "" when one is missing.
+std::string FilesFingerprint(const std::string& dir, const std::vector<std::string>& names);
+
+// Whether the training run in `out_dir` (which the caller has locked) continues its checkpoint.
 // Without `resume` a folder holding a checkpoint is refused (a finished or interrupted run is
 // never overwritten by accident); with it, the run continues that checkpoint, refusing a config
-// that differs from the checkpoint's in anything but the budget (*.train.total_steps), and
-// starting fresh, with a note, when there is none. Throws UsageError; changes nothing then.
-struct TrainingRun {
-  std::unique_ptr<RunFolder> folder;
-  bool resumed = false;
-};
-TrainingRun OpenTrainingRun(const std::string& out_dir, const Config& config, RunInfo run,
-                            bool resume);
+// that differs from the checkpoint's in anything but the budget (*.train.total_steps) or an
+// identity that differs, and starting fresh, with a note, when there is none. Throws UsageError
+// naming what differs; reads only.
+bool ContinuesCheckpoint(const std::string& out_dir, const Config& config,
+                         const RunIdentity& identity, bool resume);
 
 // One environment's episode in flight (its day, simulator and, when there is one, scripted
 // dispatcher state) under `key`, so a resumed run continues it exactly instead of starting a
@@ -82,7 +86,7 @@ int InjectedUpdateInterrupt();
 
 // val.csv: update, step, profit (mean J over the validation episodes), its paired Δ against the
 // best policy so far with the 95 % interval (fractions), the stage's `extra` columns, best.
-std::vector<std::string> ValColumns(std::initializer_list<const char*> extra);
+std::vector<std::string> ValColumns(const std::vector<std::string>& extra);
 // Whether a candidate with paired Δ `vs_kept` against the kept policy replaces it.
 inline bool Improves(const PairedDelta& vs_kept, SelectRule rule) {
   return rule == SelectRule::kMean ? vs_kept.delta > 0
@@ -104,7 +108,7 @@ SelectionStep SelectCandidate(const std::vector<double>& profits, double profit,
 CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& vs_best, bool has_best);
 
 // curve.csv: the columns both stages write, then the stage's `extra` ones.
-std::vector<std::string> CurveColumns(std::initializer_list<const char*> extra = {});
+std::vector<std::string> CurveColumns(const std::vector<std::string>& extra = {});
 
 // A curve.csv row with the common columns filled; the caller adds its extra ones and Finish()es.
 CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double energy_per_km,
@@ -113,5 +117,23 @@ CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double
 // The counters of a finished run; `first_step` is where this invocation started (after a resume).
 TrainingResult FinishedRun(const TrainingProgress& p, int64_t first_step,
                            std::chrono::steady_clock::time_point start);
+
+// Where a run's wall time goes (timing.csv): every moment since construction is counted toward
+// the phase named at the next Mark(), so the phases sum to the wall time.
+class PhaseClock {
+ public:
+  PhaseClock();
+  // Counts the time since the previous mark (or the start) toward `phase`.
+  void Mark(const std::string& phase);
+  double total_seconds() const;
+  // phase, seconds, share (of the total), in the order the phases first appeared.
+  std::string Csv() const;
+  // "collect 61 %, update 30 %, ..." for the log.
+  std::string Shares() const;
+
+ private:
+  std::vector<std::pair<std::string, double>> phases_;
+  std::chrono::steady_clock::time_point last_;
+};
 
 }  // namespace tsrl

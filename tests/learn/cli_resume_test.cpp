@@ -191,6 +191,61 @@ TEST_F(CliResume, ARefusedResumeChangesNothingInTheFolder) {
   EXPECT_THAT(f.err, HasSubstr("no checkpoint in " + fresh.path() + ", starting fresh"));
 }
 
+// A train-high folder resumed with another --method or another Stage I controller: refused with
+// exit 2 naming what differs, before anything in the folder changes, so its model stays usable.
+TEST_F(CliResume, AResumeWithAnotherMethodOrControllerIsRefusedAndTheModelStaysIntact) {
+  testing::TempDir low, other_low, run, eval;
+  ASSERT_EQ(RunTsrl(TrainLow(low.path(), "600")).exit_code, 0);
+  std::vector<std::string> other = TrainLow(other_low.path(), "600");
+  other.insert(other.end(), {"--seed", "5"});  // other weights (the digest, not the path, counts)
+  ASSERT_EQ(RunTsrl(other).exit_code, 0);
+  auto high = [&](const std::string& method, const std::string& low_dir) {
+    return std::vector<std::string>{"train-high",
+                                    "--method",
+                                    method,
+                                    "--data",
+                                    city_->path(),
+                                    "--low",
+                                    low_dir,
+                                    "--steps",
+                                    "128",
+                                    "--set",
+                                    "high.ppo.rollout=64",
+                                    "--set",
+                                    "high.train.bc_decisions=100",
+                                    "--resume",
+                                    "--out",
+                                    run.path()};
+  };
+  ASSERT_EQ(RunTsrl(high("deco", low.path())).exit_code, 0);
+  const std::string manifest = testing::ReadText(run.File("manifest.yaml"));
+  const std::string config = testing::ReadText(run.File("config.yaml"));
+  auto method = RunTsrl(high("tsrl", low.path()));
+  EXPECT_EQ(method.exit_code, 2) << method.err;
+  EXPECT_THAT(method.err, HasSubstr("was trained with another method (deco -> tsrl)"));
+  EXPECT_THAT(method.err, Not(HasSubstr("Exception raised from")));  // no libtorch backtrace
+  auto controller = RunTsrl(high("deco", other_low.path()));
+  EXPECT_EQ(controller.exit_code, 2) << controller.err;
+  EXPECT_THAT(controller.err, HasSubstr("was trained with another low ("));
+  EXPECT_EQ(testing::ReadText(run.File("manifest.yaml")), manifest);
+  EXPECT_EQ(testing::ReadText(run.File("config.yaml")), config);
+  auto r = RunTsrl({"eval", "--data", city_->path(), "--model", run.path(), "--low", low.path(),
+                    "--uavs", "3", "--out", eval.path()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+// Interrupted before its first checkpoint, a run says so rather than promising one.
+TEST_F(CliResume, AnInterruptBeforeTheFirstCheckpointSaysThereIsNone) {
+  testing::TempDir run;
+  std::vector<std::string> args = TrainLow(run.path(), "4000");
+  args.insert(args.end(), {"--set", "low.train.checkpoint_every=100"});
+  auto r = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:1"}, args);
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_FALSE(FileExists(run.File("checkpoint.pt")));
+  EXPECT_THAT(r.err, HasSubstr("no checkpoint was written to " + run.path()));
+  EXPECT_THAT(r.err, Not(HasSubstr("is kept")));
+}
+
 TEST_F(CliResume, SigintDuringTrainingMarksTheRunInterrupted) {
   testing::TempDir run;
   testing::BackgroundTsrl training(TrainLow(run.path(), "100000000"));

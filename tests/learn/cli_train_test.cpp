@@ -3,6 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <set>
+
+#include "core/config/run_folder.h"
 #include "core/util/atomic_file.h"
 #include "support/test_support.h"
 
@@ -41,6 +44,58 @@ TEST(CliTrain, TrainLowThenTrainHighThenEvalTheModel) {
       testing::RunTsrl({"train-low", "--data", city.path(), "--steps", "100", "--out", low.path()});
   EXPECT_EQ(again.exit_code, 2);
   EXPECT_THAT(again.err, HasSubstr("--resume"));
+}
+
+// timing.csv says where a run's wall time went; its phases sum to the run's seconds.
+TEST(CliTrain, TimingAccountsForTheWholeRun) {
+  testing::TempDir city, low;
+  testing::MakeSyntheticCity(city.path(), 6, "shanghai",
+                             {"uav.count=3", "sensing.count=4", "episode.end=10:00"});
+  auto l = testing::RunTsrl({"train-low", "--data", city.path(), "--steps", "1200", "--set",
+                             "low.hidden=32", "--out", low.path()});
+  ASSERT_EQ(l.exit_code, 0) << l.err;
+  double sum = 0;
+  std::set<std::string> phases;
+  auto rows = testing::ReadCsvRows(low.File("timing.csv"));
+  ASSERT_EQ(rows[0], (std::vector<std::string>{"phase", "seconds", "share"}));
+  for (size_t k = 1; k < rows.size(); ++k) {
+    phases.insert(rows[k][0]);
+    sum += std::stod(rows[k][1]);
+  }
+  for (const char* phase : {"start", "validation", "collect", "update", "checkpoint"})
+    EXPECT_TRUE(phases.count(phase)) << phase;
+  const double seconds = std::stod(ManifestValue(low.path(), "", "seconds"));
+  EXPECT_NEAR(sum, seconds, 0.05 * seconds + 0.1);
+}
+
+// An untrained model folder of any learned method is what eval reads.
+TEST(CliTrain, InitModelWritesAnUntrainedFolderThatEvalFlies) {
+  testing::TempDir city, low, deco, eval;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  ASSERT_EQ(testing::RunTsrl(
+                {"init-model", "--method", "low", "--data", city.path(), "--out", low.path()})
+                .exit_code,
+            0);
+  auto d = testing::RunTsrl({"init-model", "--method", "DECO", "--data", city.path(), "--low",
+                             low.path(), "--out", deco.path()});
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  EXPECT_THAT(testing::ReadText(deco.File("model.yaml")), HasSubstr("method: \"DECO\""));
+  EXPECT_EQ(ManifestValue(deco.path(), "", "untrained"), "true");
+  auto e = testing::RunTsrl({"eval", "--data", city.path(), "--model", deco.path(), "--uavs", "3",
+                             "--split", "val", "--out", eval.path()});
+  ASSERT_EQ(e.exit_code, 0) << e.err;  // the controller is the one model.yaml names
+  EXPECT_THAT(testing::ReadText(eval.File("summary.csv")), HasSubstr(",DECO,3,"));
+  auto bad = testing::RunTsrl({"init-model", "--method", "decoo", "--out", eval.path() + "/x"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("unknown learned method 'decoo'"));
+}
+
+TEST(CliTrain, MethodAndVariantThatDisagreeAreRefused) {
+  testing::TempDir out;
+  auto r = testing::RunTsrl({"train-high", "--data", out.path(), "--low", out.path(), "--method",
+                             "deco", "--variant", "tsrl", "--out", out.path()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--method deco and --variant tsrl name different methods"));
 }
 
 }  // namespace

@@ -1,13 +1,13 @@
 #pragma once
-// Observations and batches for the dispatcher-network tests (dispatch_net_test and the
+// Observations and batches for the dispatcher-network tests (tsrl_net_test and the
 // conformance test over every registered learner).
 
 #include <torch/torch.h>
 
 #include <vector>
 
-#include "core/infer/dispatch_model.h"
 #include "core/infer/normalizer.h"
+#include "core/infer/tsrl_model.h"
 #include "core/sim/observation.h"
 #include "core/util/rng.h"
 #include "learn/dispatch_learner.h"

@@ -14,9 +14,10 @@
 #include "core/policy/learned_methods.h"
 #include "core/sim/env.h"
 #include "core/sim/scenario.h"
+#include "core/util/byte_stream.h"
 #include "learn/checkpoint.h"
 #include "learn/dispatch_fixtures.h"
-#include "learn/dispatch_learner.h"
+#include "learn/learners.h"
 #include "support/test_support.h"
 
 namespace tsrl {
@@ -31,17 +32,11 @@ Config SmallConfig() {
   return c;
 }
 
-const LearnerSpec& FindLearner(const std::string& name) {
-  for (const auto& l : Learners())
-    if (l.name == name) return l;
-  throw std::logic_error("no learner " + name);
-}
-
 class EveryLearner : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
     torch::manual_seed(HashString(GetParam()) & 0xffff);
-    learner_ = MakeLearner(GetParam(), SmallConfig());
+    learner_ = MakeLearner(FindLearnedMethod(GetParam()), SmallConfig());
     torch::NoGradGuard g;
     for (auto& p : learner_->module().parameters())  // heads away from their ~uniform start
       p.add_(torch::randn_like(p) * 0.05);
@@ -146,7 +141,7 @@ DispatchObservation PermuteUavs(const DispatchObservation& obs, const std::vecto
 }
 
 TEST_P(EveryLearner, PermutingTheRowsPermutesTheLogProbs) {
-  const bool uavs_too = FindLearner(GetParam()).uav_permutation_equivariant;
+  const bool uavs_too = FindLearnedMethod(GetParam()).uav_equivariant;
   Rng rng(9);
   int checked = 0;
   for (int trial = 0; trial < 6; ++trial) {
@@ -225,7 +220,8 @@ TEST_P(EveryLearner, CheckpointAndExportRoundTripKeepTheOutputs) {
   ck.Module("net", learner_->module());
   ck.Save(tmp.File("ck.pt"));
   torch::manual_seed(12345);
-  std::unique_ptr<DispatchLearner> fresh = MakeLearner(GetParam(), SmallConfig());
+  std::unique_ptr<DispatchLearner> fresh =
+      MakeLearner(FindLearnedMethod(GetParam()), SmallConfig());
   CheckpointReader in(tmp.File("ck.pt"));
   in.Module("net", fresh->module());
   std::unique_ptr<DispatchPolicy> again = Export(*fresh);
@@ -262,9 +258,10 @@ TEST_P(EveryLearner, PlaysWholeDaysWithinTheMasks) {
   }
 }
 
+// Every network once, by the learned method that owns it.
 std::vector<std::string> LearnerNames() {
   std::vector<std::string> names;
-  for (const auto& l : Learners()) names.push_back(l.name);
+  for (const auto& [network, factory] : LearnerFactories()) names.push_back(network);
   return names;
 }
 
@@ -275,9 +272,27 @@ INSTANTIATE_TEST_SUITE_P(Registered, EveryLearner, ::testing::ValuesIn(LearnerNa
                            return n;
                          });
 
-TEST(Learners, EveryLearnedMethodHasALearnerAndEveryLearnerAMethod) {
-  for (const auto& m : LearnedMethods()) EXPECT_NO_THROW(MakeLearner(m.name, SmallConfig()));
-  for (const auto& l : Learners()) EXPECT_NO_THROW(FindLearnedMethod(l.name));
+TEST(Learners, EveryDescriptorHasItsNetworkAndEveryNetworkItsOwnDescriptor) {
+  for (const auto& m : LearnedMethods()) {
+    EXPECT_EQ(LearnerFactories().count(m.network), 1u) << m.name;
+    EXPECT_NO_THROW(MakeLearner(m, SmallConfig())) << m.name;
+  }
+  for (const auto& [network, factory] : LearnerFactories()) {
+    const LearnedMethod& owner = FindLearnedMethod(network);
+    EXPECT_EQ(owner.network, network) << "network " << network << " has no method of its name";
+  }
+}
+
+// A method declared stateful keeps episode state (DispatchPolicy::SaveState writes it), and one
+// declared stateless keeps none: the trainer's checkpoints rely on the flag being true.
+TEST_P(EveryLearner, DeclaredStateMatchesWhatThePolicyKeeps) {
+  DispatchObservation obs = RandomObs(4, 5, 77);
+  policy_->Reset(3);
+  Rng rng(1);
+  if (obs.any_valid) policy_->Decide(obs, false, &rng);
+  ByteWriter state;
+  policy_->SaveState(&state);
+  EXPECT_EQ(!state.bytes().empty(), FindLearnedMethod(GetParam()).stateful);
 }
 
 }  // namespace

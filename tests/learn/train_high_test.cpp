@@ -12,6 +12,7 @@
 #include "core/util/error.h"
 #include "core/util/progress.h"
 #include "learn/dispatch_learner.h"
+#include "learn/learners.h"
 #include "learn/train_low.h"
 #include "support/test_support.h"
 
@@ -50,13 +51,14 @@ class TinyWorld : public ::testing::Test {
     delete low_;
     delete city_;
   }
-  TrainHighOptions Options(const std::string& out, int64_t steps) {
+  TrainHighOptions Options(const std::string& out, int64_t steps,
+                           std::vector<std::string> sets = {}) {
     TrainHighOptions o;
     o.data_dir = city_->path();
     o.low_dir = low_->path();
     o.out_dir = out;
-    o.config = LoadConfigOver(city_->File("config.yaml"), {},
-                              {"high.train.total_steps=" + std::to_string(steps)});
+    sets.push_back("high.train.total_steps=" + std::to_string(steps));
+    o.config = LoadConfigOver(city_->File("config.yaml"), {}, sets);
     o.run.command = "train-high";
     return o;
   }
@@ -144,8 +146,8 @@ TEST_P(EveryLearnerInATinyWorld, ATrainedModelBeatsRandom) {
 // suite by registering it.
 std::vector<std::string> LearnersButTsrl() {
   std::vector<std::string> names;
-  for (const auto& l : Learners())
-    if (l.name != "tsrl") names.push_back(l.name);
+  for (const auto& [network, factory] : LearnerFactories())
+    if (network != "tsrl") names.push_back(network);
   return names;
 }
 
@@ -184,6 +186,31 @@ TEST_F(TinyWorld, VariantsNameTheirMethods) {
   TrainHighOptions bad = Options(sr.path(), 300);
   bad.method = "nope";
   EXPECT_THROW(RunTrainHigh(bad), UsageError);
+}
+
+// w/o SR is one descriptor: every spelling trains TSRL's network without the shaping reward,
+// recorded as such in config.yaml and model.yaml.
+TEST_F(TinyWorld, EverySpellingOfWithoutShapingTrainsWithoutIt) {
+  for (const std::string spelling : {"wo-sr", "WO-SR", "w/o SR"}) {
+    SCOPED_TRACE(spelling);
+    testing::TempDir out;
+    TrainHighOptions o = Options(out.path(), 200, {"high.train.init=random"});
+    o.method = spelling;
+    RunTrainHigh(o);
+    const ModelCard card = ReadModelCard(out.path());
+    EXPECT_EQ(card.method, "w/o SR");
+    EXPECT_EQ(card.variant, "wo-sr");
+    EXPECT_EQ(card.dispatcher, "tsrl");
+    const Config trained = LoadConfigOver(out.File("config.yaml"), {}, {});
+    EXPECT_EQ(trained.reward.lambda_shape, 0.0);
+  }
+  // A --set that contradicts the method is refused, not silently overridden.
+  testing::TempDir out;
+  TrainHighOptions o = Options(out.path(), 200);
+  o.method = "wo-sr";
+  o.run.overrides = {"reward.lambda_shape=0.001"};
+  o.config.reward.lambda_shape = 0.001;
+  EXPECT_THROW(RunTrainHigh(o), UsageError);
 }
 
 }  // namespace

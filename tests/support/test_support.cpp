@@ -1,6 +1,7 @@
 #include "support/test_support.h"
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,10 +18,6 @@
 
 #include "core/config/config.h"
 #include "core/data/preprocess.h"
-#include "core/infer/dyps_model.h"
-#include "core/infer/low_model.h"
-#include "core/infer/weights.h"
-#include "core/policy/model_card.h"
 #include "core/sim/observation.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
@@ -94,151 +91,43 @@ void MakeSyntheticCity(const std::string& dir, int days, const std::string& pres
   RunFetchWeather(weather);
 }
 
-namespace {
-
-void PutRandomLinear(WeightFile* w, Rng* rng, const std::string& name, int out, int in) {
-  std::vector<float> weight(size_t(out) * in), bias(out);
-  const double scale = 1.0 / std::sqrt(double(in));
-  for (auto& x : weight) x = static_cast<float>(rng->Normal() * scale);
-  for (auto& x : bias) x = static_cast<float>(rng->Normal() * 0.01);
-  w->Put(name + ".weight", {out, in}, weight);
-  w->Put(name + ".bias", {out}, bias);
-}
-
-void PutIdentityNorm(WeightFile* w, const std::string& name, int dims) {
-  w->Put(name + ".mean", {dims}, std::vector<float>(dims, 0.f));
-  w->Put(name + ".var", {dims}, std::vector<float>(dims, 1.f));
-  w->Put(name + ".count", {1}, {1.f});
-}
-
-}  // namespace
-
-void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
-                       const std::string& variant, uint64_t seed) {
-  Rng rng(seed);
-  constexpr int kF = SpeedObservation::kFeatures;
-  EnsureDirectory(low_dir);
-  WeightFile low;
-  PutRandomLinear(&low, &rng, "actor.0", 64, kF);
-  PutRandomLinear(&low, &rng, "actor.1", 64, 64);
-  PutRandomLinear(&low, &rng, "actor.2", 1, 64);
-  low.Put("log_std", {1}, {-1.f});
-  low.Put("obs_mean", {kF}, std::vector<float>(kF, 0.f));
-  low.Put("obs_var", {kF}, std::vector<float>(kF, 1.f));
-  low.Put("obs_count", {1}, {1.f});
-  low.Save(low_dir + "/policy.bin");
-  WriteLowModelInfo(low_dir + "/low.yaml", {kF, 64, 0.3, 0.7, true}, "");
-
-  EnsureDirectory(model_dir);
-  constexpr int kFu = DispatchObservation::kUavFeatures, kFz = DispatchObservation::kTaskFeatures,
-                kFg = DispatchObservation::kGlobalFeatures;
-  const int e = 32, h = 64, hh = 32;
-  WeightFile w;
-  PutRandomLinear(&w, &rng, "uav_enc.0", h, kFu + kFg);
-  PutRandomLinear(&w, &rng, "uav_enc.1", e, h);
-  PutRandomLinear(&w, &rng, "task_enc.0", h, kFz + kFg);
-  PutRandomLinear(&w, &rng, "task_enc.1", e, h);
-  for (const char* n : {"attn_q.0", "attn_k.0", "attn_v.0", "attn_o.0"})
-    PutRandomLinear(&w, &rng, n, e, e);
-  PutRandomLinear(&w, &rng, "fuse.0", e, 2 * e);
-  PutRandomLinear(&w, &rng, "uav_head.0", hh, 2 * e + kFg + 2);
-  PutRandomLinear(&w, &rng, "uav_head.1", 1, hh);
-  PutRandomLinear(&w, &rng, "task_head.0", hh, 3 * e + 1);
-  PutRandomLinear(&w, &rng, "task_head.1", 1, hh);
-  PutRandomLinear(&w, &rng, "critic.0", hh, 2 * e + kFg);
-  PutRandomLinear(&w, &rng, "critic.1", 1, hh);
-  std::vector<float> null_key(e);
-  for (auto& x : null_key) x = static_cast<float>(rng.Normal() * 0.1);
-  w.Put("null_key", {e}, null_key);
-  w.Put("attn_cost", {4}, {-1.f, -0.5f, 0.f, 0.5f});
-  PutIdentityNorm(&w, "norm_uav", kFu);
-  PutIdentityNorm(&w, "norm_task", kFz);
-  PutIdentityNorm(&w, "norm_global", kFg);
-  w.Save(model_dir + "/policy.bin");
-  ModelCard card;
-  card.method = variant == "wo-sd" ? "w/o SD" : "TSRL";
-  card.dispatcher = variant;
-  card.low_dir = low_dir;
-  card.variant = variant;
-  card.architecture = {{"embed", e}, {"hidden", h}, {"head_hidden", hh}, {"heads", 4}};
-  WriteModelCard(model_dir, card);
-}
-
-void WriteRandomDecoModel(const std::string& model_dir, uint64_t seed) {
-  Rng rng(seed);
-  constexpr int kFu = DispatchObservation::kUavFeatures, kFz = DispatchObservation::kTaskFeatures,
-                kFg = DispatchObservation::kGlobalFeatures;
-  EnsureDirectory(model_dir);
-  WeightFile w;
-  // Narrower than the trained network's 512 -> ... -> 32 trunk: the loader reads the widths.
-  const int widths[] = {32, 16, 16, 8, 8};
-  auto trunk = [&](const std::string& prefix, int in, int out) {
-    for (int k = 0; k < 6; ++k) {
-      const int width = k < 5 ? widths[k] : out;
-      const std::string name = prefix + "." + std::to_string(k);
-      PutRandomLinear(&w, &rng, name, width, in);
-      if (k < 4) {
-        w.Put(name + ".norm.weight", {width}, std::vector<float>(width, 1.f));
-        w.Put(name + ".norm.bias", {width}, std::vector<float>(width, 0.f));
-      }
-      in = width;
-    }
-  };
-  trunk("selector", kFu + kFg + 3, 2);
-  trunk("scheduler", kFu + kFz + kFg + 1, 1);
-  PutIdentityNorm(&w, "norm_uav", kFu);
-  PutIdentityNorm(&w, "norm_task", kFz);
-  PutIdentityNorm(&w, "norm_global", kFg);
-  w.Save(model_dir + "/policy.bin");
-  ModelCard card;
-  card.method = "DECO";
-  card.dispatcher = "deco";
-  card.baseline = true;
-  card.variant = "deco";
-  card.architecture = {{"trunk", widths[0]}};
-  WriteModelCard(model_dir, card);
-}
-
-void WriteRandomDypsModel(const std::string& model_dir, uint64_t seed) {
-  using namespace dyps;
-  Rng rng(seed);
-  constexpr int kFu = DispatchObservation::kUavFeatures, kFz = DispatchObservation::kTaskFeatures,
-                kFg = DispatchObservation::kGlobalFeatures;
-  // Narrower than the trained network (the loader reads the widths from the weights).
-  constexpr int kEmbed = 32, kLstmHidden = 24;
-  EnsureDirectory(model_dir);
-  WeightFile w;
-  auto mlp = [&](const std::string& prefix, int in) {
-    for (int k = 0; k < 3; ++k, in = kEmbed)
-      PutRandomLinear(&w, &rng, prefix + "." + std::to_string(k), kEmbed, in);
-  };
-  for (int r = 0; r < kRoles; ++r) {
-    const std::string p = "role" + std::to_string(r);
-    mlp(p + ".state", kFu + kFg);
-    mlp(p + ".task", kFz + 1);
-    std::vector<float> fake(kEmbed);
-    for (auto& x : fake) x = static_cast<float>(rng.Normal());
-    w.Put(p + ".fake", {kEmbed}, fake);
+std::string UntrainedModel(const std::string& method) {
+  namespace fs = std::filesystem;
+  const fs::path binary = fs::path(TSRL_BINARY_DIR) / "tsrl";
+  std::error_code ec;
+  // Keyed by the binary's build time, so a rebuilt network is never flown from a stale folder.
+  const auto built = fs::last_write_time(binary, ec).time_since_epoch().count();
+  if (ec) return "";
+  const fs::path cache = fs::path(TSRL_BINARY_DIR) / "test-models" / std::to_string(built);
+  const fs::path dir = cache / method;
+  if (fs::exists(dir / "manifest.yaml")) return dir.string();
+  fs::create_directories(cache);
+  // Several test processes may want it at once: each writes its own, the first rename wins.
+  const std::string scratch = (cache / (method + ".XXXXXX")).string();
+  std::vector<char> name(scratch.begin(), scratch.end());
+  name.push_back('\0');
+  if (!mkdtemp(name.data())) return "";
+  const std::string tmp = name.data();
+  CommandResult r = RunTsrl({"init-model", "--method", method, "--out", tmp + "/model"});
+  if (r.exit_code != 0) {
+    fs::remove_all(tmp, ec);
+    if (r.err.find("unknown subcommand") != std::string::npos) return "";  // built without torch
+    ADD_FAILURE() << "tsrl init-model --method " << method << ": " << r.err;
+    return "";
   }
-  std::vector<float> id(size_t(kMaxAgents) * kRoleEmbed);
-  for (auto& x : id) x = static_cast<float>(rng.Normal());
-  w.Put("roles.id", {kMaxAgents, kRoleEmbed}, id);
-  PutRandomLinear(&w, &rng, "roles.behaviour.0", kRoleEmbed, kLstmHidden);
-  PutRandomLinear(&w, &rng, "roles.mid.0", kRoleHidden, 2 * kRoleEmbed);
-  PutRandomLinear(&w, &rng, "roles.out.0", kRoles, kRoleHidden);
-  PutRandomLinear(&w, &rng, "lstm.ih.0", 4 * kLstmHidden, kStepFeatures);
-  PutRandomLinear(&w, &rng, "lstm.hh.0", 4 * kLstmHidden, kLstmHidden);
-  PutIdentityNorm(&w, "norm_uav", kFu);
-  PutIdentityNorm(&w, "norm_task", kFz);
-  PutIdentityNorm(&w, "norm_global", kFg);
-  w.Save(model_dir + "/policy.bin");
-  ModelCard card;
-  card.method = "DyPS";
-  card.dispatcher = "dyps";
-  card.baseline = true;
-  card.variant = "dyps";
-  card.architecture = {{"embed", kEmbed}, {"lstm_hidden", kLstmHidden}, {"roles", kRoles}};
-  WriteModelCard(model_dir, card);
+  fs::rename(tmp + "/model", dir, ec);
+  fs::remove_all(tmp, ec);
+  return fs::exists(dir / "manifest.yaml") ? dir.string() : "";
+}
+
+bool CopyUntrainedModel(const std::string& method, const std::string& dir) {
+  const std::string from = UntrainedModel(method);
+  if (from.empty()) return false;
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy(
+      from, dir,
+      std::filesystem::copy_options::recursive | std::filesystem::copy_options::overwrite_existing);
+  return true;
 }
 
 CommandResult RunTsrl(const std::vector<std::string>& args) { return RunTsrlWithEnv({}, args); }

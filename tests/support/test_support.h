@@ -37,15 +37,13 @@ std::vector<std::vector<std::string>> ReadCsvRows(const std::string& path);  // 
 void MakeSyntheticCity(const std::string& dir, int days, const std::string& preset = "hangzhou",
                        std::vector<std::string> sets = {});
 
-// Writes a randomly initialised velocity controller (train-low layout) into low_dir and a TSRL
-// dispatcher (train-high layout, `variant` tsrl or wo-sd) into model_dir, torch-free, so tests of
-// the core library can fly every registered method.
-void WriteRandomModels(const std::string& low_dir, const std::string& model_dir,
-                       const std::string& variant, uint64_t seed);
-// A randomly initialised DECO dispatcher folder (policy.bin + model.yaml; core/infer/deco_model.h).
-void WriteRandomDecoModel(const std::string& model_dir, uint64_t seed);
-// A randomly initialised DyPS folder (dispatcher "dyps"), torch-free.
-void WriteRandomDypsModel(const std::string& model_dir, uint64_t seed);
+// A model folder of `method` (a learned method's name, or "low" for the velocity controller)
+// with freshly initialised weights, exported by `tsrl init-model` once per build of tsrl into
+// build/test-models/ and shared by the tests, which never write weight names of their own.
+// Empty when this tsrl has no libtorch (the caller skips).
+std::string UntrainedModel(const std::string& method);
+// That folder's files copied into `dir` (created); false when there is none.
+bool CopyUntrainedModel(const std::string& method, const std::string& dir);
 
 struct CommandResult {
   int exit_code = -1;

@@ -270,6 +270,9 @@ Config LoadConfig(const std::vector<std::string>& files, const std::vector<std::
 Config LoadConfigOver(const std::string& base_file, const std::vector<std::string>& files,
                       const std::vector<std::string>& sets);
 
+// `config` with every "key=value" of `sets` applied, checked as --set values are.
+Config ApplySets(const Config& config, const std::vector<std::string>& sets);
+
 // The fully resolved config as YAML, every key present, in schema order.
 std::string ConfigToYaml(const Config& config);
 

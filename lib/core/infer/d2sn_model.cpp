@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/infer/choice.h"
-#include "core/infer/dispatch_model.h"
+#include "core/infer/pair_features.h"
 #include "core/infer/weights.h"
 
 namespace tsrl {
@@ -58,8 +58,7 @@ void D2snModel::Logits(const DispatchObservation& obs) {
       if (!obs.PairValid(i, j)) continue;
       float s = 0;
       for (int d = 0; d < e; ++d) s += q_[size_t(i) * e + d] * k_[size_t(j) * e + d];
-      const float cost =
-          static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM);
+      const float cost = PairCost(obs, i, j);
       logits_[size_t(i) * m + j] = 10.f * std::tanh(s * scale + cost_weight_ * cost);
     }
   // HOLD from the pooled sets and the global row.

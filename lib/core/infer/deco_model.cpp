@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/infer/choice.h"
-#include "core/infer/dispatch_model.h"
+#include "core/infer/pair_features.h"
 #include "core/infer/weights.h"
 
 namespace tsrl {
@@ -54,8 +54,7 @@ void DecoModel::SchedulerLogits(const DispatchObservation& obs, int i) {
     std::copy_n(&rows_.uav[size_t(i) * kFu], kFu, row);
     std::copy_n(&rows_.task[size_t(j) * kFz], kFz, row + kFu);
     std::copy(rows_.global.begin(), rows_.global.end(), row + kFu + kFz);
-    row[kFu + kFz + kFg] =
-        static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM);
+    row[kFu + kFz + kFg] = PairCost(obs, i, j);
   }
   const float* y = scheduler_.Forward(in_.data(), static_cast<int>(tasks.size()));
   logits_.assign(m + 1, kMaskedLogitF);

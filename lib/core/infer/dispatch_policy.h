@@ -1,6 +1,6 @@
 #pragma once
 // A learned dispatcher's torch-free inference: what `eval` plays and what the Stage II rollouts
-// sample from. One implementation per architecture (TSRL's DispatchModel, DECO, ...), each built
+// sample from. One implementation per architecture (TSRL's TsrlModel, DECO, ...), each built
 // from exported weights by its entry in core/policy/learned_methods.h; the libtorch twin that
 // trains it implements learn/dispatch_learner.h, and the two are tested to agree.
 //

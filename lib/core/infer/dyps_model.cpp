@@ -5,7 +5,7 @@
 #include <limits>
 
 #include "core/infer/choice.h"
-#include "core/infer/dispatch_model.h"
+#include "core/infer/pair_features.h"
 #include "core/infer/weights.h"
 #include "core/util/error.h"
 
@@ -222,8 +222,7 @@ void DypsModel::PointerLogits(const DispatchObservation& obs, int i, int r) {
   for (size_t t = 0; t < tasks.size(); ++t) {
     const int j = tasks[t];
     std::copy_n(&rows_.task[size_t(j) * kFz], kFz, &in_[t * (kFz + 1)]);
-    in_[t * (kFz + 1) + kFz] =
-        static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM);
+    in_[t * (kFz + 1) + kFz] = PairCost(obs, i, j);
   }
   const float* k = role.task.Forward(in_.data(), static_cast<int>(tasks.size()));
   const float scale = 1.f / std::sqrt(static_cast<float>(embed_));

@@ -20,20 +20,31 @@ double CapFraction(double fraction, float margin_at_max, double plan_fraction) {
   return margin_at_max < 0 ? std::min(fraction, plan_fraction) : fraction;
 }
 
-void WriteLowModelInfo(const std::string& path, const LowModelInfo& info,
-                       const std::string& extra_yaml) {
-  std::string y = "kind: velocity-controller\n";
-  y += "features: " + std::to_string(info.features) + "\n";
-  y += "hidden: " + std::to_string(info.hidden) + "\n";
-  y +=
-      std::string("activation: ") + (info.activation == Activation::kTanh ? "tanh" : "relu") + "\n";
-  y += "min_speed_fraction: " + FormatDouble(info.min_speed_fraction) + "\n";
-  y += "plan_speed_fraction: " + FormatDouble(info.plan_speed_fraction) + "\n";
-  y += std::string("safety_cap: ") + (info.safety_cap ? "true" : "false") + "\n";
-  WriteFileAtomically(path, y + extra_yaml);
+void WriteLowModelCard(const std::string& dir, const LowModelCard& card) {
+  // Numbers as their shortest round-trip text, so the card reads as it was computed.
+  auto number = [](double v) { return FormatDouble(v); };
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "kind" << YAML::Value << "velocity-controller";
+  y << YAML::Key << "features" << YAML::Value << card.info.features;
+  y << YAML::Key << "hidden" << YAML::Value << card.info.hidden;
+  y << YAML::Key << "activation" << YAML::Value
+    << (card.info.activation == Activation::kTanh ? "tanh" : "relu");
+  y << YAML::Key << "min_speed_fraction" << YAML::Value << number(card.info.min_speed_fraction);
+  y << YAML::Key << "plan_speed_fraction" << YAML::Value << number(card.info.plan_speed_fraction);
+  y << YAML::Key << "safety_cap" << YAML::Value << card.info.safety_cap;
+  y << YAML::Key << "city" << YAML::Value << YAML::DoubleQuoted << card.city;
+  y << YAML::Key << "selected_update" << YAML::Value << card.selected_update;
+  y << YAML::Key << "selected_step" << YAML::Value << card.selected_step;
+  y << YAML::Key << "val_profit" << YAML::Value << number(card.val_profit);
+  y << YAML::Key << "minute_value" << YAML::Value << number(card.minute_value);
+  y << YAML::Key << "init_fraction" << YAML::Value << number(card.init_fraction);
+  y << YAML::EndMap;
+  WriteFileAtomically(JoinPath(dir, "low.yaml"), std::string(y.c_str()) + "\n");
 }
 
-LowModelInfo ReadLowModelInfo(const std::string& path) {
+LowModelCard ReadLowModelCard(const std::string& dir) {
+  const std::string path = JoinPath(dir, "low.yaml");
   if (!FileExists(path))
     throw UsageError(
         "'" + path +
@@ -42,7 +53,8 @@ LowModelInfo ReadLowModelInfo(const std::string& path) {
     YAML::Node n = YAML::LoadFile(path);
     if (n["kind"].as<std::string>("") != "velocity-controller")
       throw UsageError(path + ": kind is not velocity-controller");
-    LowModelInfo info;
+    LowModelCard card;
+    LowModelInfo& info = card.info;
     info.features = n["features"].as<int>();
     info.hidden = n["hidden"].as<int>();
     info.min_speed_fraction = n["min_speed_fraction"].as<double>();
@@ -52,7 +64,13 @@ LowModelInfo ReadLowModelInfo(const std::string& path) {
     if (act != "relu" && act != "tanh")
       throw UsageError(path + ": activation must be relu or tanh, not " + act);
     info.activation = act == "tanh" ? Activation::kTanh : Activation::kRelu;
-    return info;
+    card.city = n["city"].as<std::string>("");
+    card.selected_update = n["selected_update"].as<int>(-1);
+    card.selected_step = n["selected_step"].as<int64_t>(-1);
+    card.val_profit = n["val_profit"].as<double>(0);
+    card.minute_value = n["minute_value"].as<double>(0);
+    card.init_fraction = n["init_fraction"].as<double>(0);
+    return card;
   } catch (const YAML::Exception& e) {
     throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
@@ -76,7 +94,7 @@ LowModel LowModel::FromWeights(const WeightFile& w, const LowModelInfo& info) {
 }
 
 LowModel LowModel::Load(const std::string& dir) {
-  LowModelInfo info = ReadLowModelInfo(JoinPath(dir, "low.yaml"));
+  LowModelInfo info = ReadLowModelCard(dir).info;
   std::string weights = JoinPath(dir, "policy.bin");
   if (!FileExists(weights)) throw UsageError("'" + weights + "' not found (train-low writes it)");
   return FromWeights(WeightFile::Load(weights), info);

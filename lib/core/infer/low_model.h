@@ -5,6 +5,7 @@
 // Files in a train-low folder: policy.bin (tensors actor.k.weight/bias, critic.k.*, log_std,
 // obs_mean, obs_var, obs_count) and low.yaml (features, hidden, speed fractions, provenance).
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -56,8 +57,21 @@ class LowModel {
   double log_std_ = 0;
 };
 
-void WriteLowModelInfo(const std::string& path, const LowModelInfo& info,
-                       const std::string& extra_yaml);
-LowModelInfo ReadLowModelInfo(const std::string& path);
+// low.yaml, the card of a train-low folder (docs/formats.md §8.1): what the controller needs
+// besides its weights, the city it was trained in, and how model selection picked it.
+struct LowModelCard {
+  LowModelInfo info;
+  std::string city;
+  int selected_update = -1;
+  int64_t selected_step = -1;
+  double val_profit = 0;
+  double minute_value = 0;   // cents per UAV-minute the micro reward priced
+  double init_fraction = 0;  // the best-constant start, 0 for none
+};
+
+// Writes dir/low.yaml atomically.
+void WriteLowModelCard(const std::string& dir, const LowModelCard& card);
+// Reads dir/low.yaml; UsageError naming the file (and line) when it is missing or malformed.
+LowModelCard ReadLowModelCard(const std::string& dir);
 
 }  // namespace tsrl

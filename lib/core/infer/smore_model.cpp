@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "core/infer/choice.h"
-#include "core/infer/dispatch_model.h"
+#include "core/infer/pair_features.h"
 #include "core/infer/weights.h"
 
 namespace tsrl {
@@ -87,7 +87,7 @@ void SmoreModel::TaskLogits(const DispatchObservation& obs, int w) {
   valid_.resize(m);
   for (int j = 0; j < m; ++j) {
     gain_[j] = obs.task[size_t(j) * kFz + task_col::kCoverageGain];
-    cost_[j] = static_cast<float>(obs.added_distance_m[size_t(w) * m + j] / kPairCostScaleM);
+    cost_[j] = PairCost(obs, w, j);
     valid_[j] = obs.PairValid(w, j);
     float* row = &kv_[size_t(j) * (e + 2)];
     std::copy_n(&h_z_[size_t(j) * e], e, row);

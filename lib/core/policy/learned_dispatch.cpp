@@ -24,25 +24,19 @@ void RegisterLearnedDispatchers(std::map<std::string, DispatcherFactory>* dispat
         c.models ? c.models->Dispatch(c.model_dir) : LoadDispatchPolicy(c.model_dir), c.sample);
   };
   for (const LearnedMethod& m : LearnedMethods()) {
-    (*dispatchers)[m.name] = factory;
-    methods->push_back({m.label, m.name, m.speed, m.baseline, m.doc, {m.name}, m.label, m.name});
+    if (m.network == m.name) (*dispatchers)[m.network] = factory;
+    methods->push_back({m.label, m.network, m.speed, m.baseline, m.doc, {m.name}, m.label, m.name});
   }
+  // TSRL's dispatcher without the learned controller: an eval-time ablation of a TSRL folder.
+  const LearnedMethod& tsrl = FindLearnedMethod("tsrl");
   methods->push_back({"w/o VS",
-                      "tsrl",
+                      tsrl.network,
                       "max",
                       false,
                       "ablation: TSRL dispatcher at max speed",
                       {"wo-vs"},
-                      "TSRL",
-                      "tsrl"});
-  methods->push_back({"w/o SR",
-                      "tsrl",
-                      "learned",
-                      false,
-                      "ablation: trained without shaping",
-                      {"wo-sr"},
-                      "w/o SR",
-                      "wo-sr"});
+                      tsrl.label,
+                      tsrl.name});
 }
 
 }  // namespace tsrl

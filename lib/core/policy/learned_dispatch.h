@@ -1,8 +1,8 @@
 #pragma once
-// Every learned dispatcher (core/policy/learned_methods.h) as a registered Dispatcher over its
+// Every learned network (core/policy/learned_methods.h) as a registered Dispatcher over its
 // train-high folder, and the methods built on them: each learned method flown with its default
-// speed controller, plus TSRL's ablations w/o VS (the TSRL dispatcher at max speed) and w/o SR
-// (TSRL trained without shaping). Greedy at evaluation unless `sample`.
+// speed controller, plus w/o VS (a TSRL folder flown at max speed). Greedy at evaluation unless
+// `sample`.
 
 #include <map>
 #include <memory>

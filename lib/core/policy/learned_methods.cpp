@@ -2,9 +2,9 @@
 
 #include "core/infer/d2sn_model.h"
 #include "core/infer/deco_model.h"
-#include "core/infer/dispatch_model.h"
 #include "core/infer/dyps_model.h"
 #include "core/infer/smore_model.h"
+#include "core/infer/tsrl_model.h"
 #include "core/infer/weights.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -14,15 +14,15 @@ namespace tsrl {
 
 namespace {
 
-PolicyLoader TsrlLoader(DispatchVariant variant) {
+PolicyLoader TsrlLoader(TsrlVariant variant) {
   return [variant](const WeightFile& w, const ModelCard& card) -> std::unique_ptr<DispatchPolicy> {
-    DispatchModelInfo info;
+    TsrlModelInfo info;
     info.variant = variant;
     info.embed = card.Architecture("embed");
     info.hidden = card.Architecture("hidden");
     info.head_hidden = card.Architecture("head_hidden");
     info.heads = card.Architecture("heads");
-    return std::make_unique<DispatchModel>(DispatchModel::FromWeights(w, info));
+    return std::make_unique<TsrlModel>(TsrlModel::FromWeights(w, info));
   };
 }
 
@@ -42,69 +42,140 @@ std::unique_ptr<DispatchPolicy> LoadSized(const WeightFile& w, const ModelCard& 
   return std::make_unique<Policy>(Policy::FromWeights(w, info));
 }
 
+LearnedMethod Method(std::string name, std::string label, std::string doc,
+                     std::string original_rule, PolicyLoader load) {
+  LearnedMethod m;
+  m.network = name;
+  m.name = std::move(name);
+  m.label = std::move(label);
+  m.doc = std::move(doc);
+  m.original_rule = std::move(original_rule);
+  m.load = std::move(load);
+  return m;
+}
+
+// TSRL and its ablations: not baselines for Δ.
+LearnedMethod Ours(LearnedMethod m) {
+  m.baseline = false;
+  return m;
+}
+
+std::vector<LearnedMethod> Descriptors() {
+  LearnedMethod tsrl =
+      Ours(Method("tsrl", "TSRL", "factorised UAV-then-task cross-attention dispatcher", "PPO",
+                  TsrlLoader(TsrlVariant::kFactorised)));
+  LearnedMethod wo_sd =
+      Ours(Method("wo-sd", "w/o SD", "ablation: one softmax over all UAV x task pairs", "PPO",
+                  TsrlLoader(TsrlVariant::kSingleStage)));
+  LearnedMethod wo_sr = Ours(Method(
+      "wo-sr", "w/o SR", "ablation: TSRL trained without the shaping reward", "PPO", tsrl.load));
+  wo_sr.network = tsrl.network;
+  wo_sr.overrides = {"reward.lambda_shape=0"};
+  LearnedMethod dyps = Method(
+      "dyps", "DyPS",
+      "UAV agents with 3 role-specific pointers, roles re-drawn hourly from an LSTM behaviour "
+      "embedding",
+      "IPPO per role + PPO on the roles", LoadPolicy<DypsModel>);
+  dyps.uav_equivariant = false;  // its agent-id embedding reads a UAV's index
+  dyps.stateful = true;          // roles and trajectories
+  return {
+      tsrl,
+      wo_sd,
+      wo_sr,
+      Method("deco", "DECO",
+             "hierarchical: per-UAV event selector (assign?) and task scheduler under the time "
+             "mask",
+             "one-step actor-critic with replay", LoadPolicy<DecoModel>),
+      Method("smore", "SMORE",
+             "transformer encoders, UAV pointer then task pointer with the value/cost prior",
+             "REINFORCE with a learned baseline", LoadSized<SmoreModel, SmoreInfo>),
+      Method("d2sn", "D2SN",
+             "set encoders, cross-attention both ways, UAV x task pair scores + HOLD",
+             "PPO over the inner assignment steps", LoadSized<D2snModel, D2snInfo>),
+      dyps,
+  };
+}
+
+// Spellings that name one method: case, spaces and '/' do not count ("w/o SR" = "wo-sr").
+std::string Spelling(const std::string& name) {
+  std::string out;
+  for (char c : ToLower(Trim(name)))
+    if (c != '/' && c != ' ' && c != '-' && c != '_') out += c;
+  return out;
+}
+
 }  // namespace
 
 const std::vector<LearnedMethod>& LearnedMethods() {
-  static const std::vector<LearnedMethod> methods = {
-      {"tsrl", "TSRL", false, "learned", "factorised UAV-then-task cross-attention dispatcher",
-       "PPO", TsrlLoader(DispatchVariant::kFactorised)},
-      {"wo-sd", "w/o SD", false, "learned", "ablation: one softmax over all UAV x task pairs",
-       "PPO", TsrlLoader(DispatchVariant::kSingleStage)},
-      {"deco", "DECO", true, "learned",
-       "hierarchical: per-UAV event selector (assign?) and task scheduler under the time mask",
-       "one-step actor-critic with replay", LoadPolicy<DecoModel>},
-      {"smore", "SMORE", true, "learned",
-       "transformer encoders, UAV pointer then task pointer with the value/cost prior",
-       "REINFORCE with a learned baseline", LoadSized<SmoreModel, SmoreInfo>},
-      {"d2sn", "D2SN", true, "learned",
-       "set encoders, cross-attention both ways, UAV x task pair scores + HOLD",
-       "PPO over the inner assignment steps", LoadSized<D2snModel, D2snInfo>},
-      {"dyps", "DyPS", true, "learned",
-       "UAV agents with 3 role-specific pointers, roles re-drawn hourly from an LSTM behaviour "
-       "embedding",
-       "IPPO per role + PPO on the roles", LoadPolicy<DypsModel>},
-  };
+  static const std::vector<LearnedMethod> methods = Descriptors();
   return methods;
 }
 
 const LearnedMethod& FindLearnedMethod(const std::string& name) {
-  const std::string key = ToLower(Trim(name));
+  const std::string key = Spelling(name);
   for (const auto& m : LearnedMethods())
-    if (m.name == key || ToLower(m.label) == key) return m;
-  std::vector<std::string> names;
-  for (const auto& m : LearnedMethods()) names.push_back(m.name);
-  throw UsageError("unknown learned dispatcher '" + name + "' (registered: " + Join(names, ", ") +
-                   ")");
+    if (Spelling(m.name) == key || Spelling(m.label) == key) return m;
+  throw UsageError("unknown learned method '" + name + "' (one of " +
+                   Join(LearnedMethodNames(), ", ") + ")");
 }
 
-const LearnedMethod& TrainingMethod(const std::string& method, std::string* label) {
-  if (ToLower(Trim(method)) == "wo-sr") {
-    *label = "w/o SR";
-    return FindLearnedMethod("tsrl");
-  }
-  try {
-    const LearnedMethod& m = FindLearnedMethod(method);
-    *label = m.label;
-    return m;
-  } catch (const UsageError&) {
-    throw UsageError("--method must be one of " + Join(TrainingMethodNames(), ", ") + ", not '" +
-                     method + "'");
-  }
-}
-
-std::vector<std::string> TrainingMethodNames() {
+std::vector<std::string> LearnedMethodNames() {
   std::vector<std::string> names;
   for (const auto& m : LearnedMethods()) names.push_back(m.name);
-  names.push_back("wo-sr");
   return names;
 }
 
-std::unique_ptr<DispatchPolicy> LoadDispatchPolicy(const std::string& dir) {
+Config MethodConfig(const LearnedMethod& method, const Config& config,
+                    const std::vector<std::string>& user_sets) {
+  const Config forced = ApplySets(config, method.overrides);
+  for (const std::string& override : method.overrides) {
+    const std::string key(Trim(override.substr(0, override.find('='))));
+    for (const std::string& set : user_sets)
+      if (Trim(set.substr(0, set.find('='))) == key &&
+          ConfigValueText(config, key) != ConfigValueText(forced, key))
+        throw UsageError("--set " + set + " contradicts --method " + method.name +
+                         ", which trains with " + override);
+  }
+  return forced;
+}
+
+ModelCard CardFor(const LearnedMethod& method, const Config& config) {
+  ModelCard card;
+  card.method = method.label;
+  card.dispatcher = method.network;
+  card.speed = method.speed;
+  card.baseline = method.baseline;
+  card.variant = method.name;
+  card.trained_uavs = config.uav.count;
+  card.city = config.city.name;
+  return card;
+}
+
+ModelCard ReadCheckedModelCard(const std::string& dir) {
   ModelCard card = ReadModelCard(dir);
-  const LearnedMethod& method = FindLearnedMethod(card.dispatcher);
+  const LearnedMethod* method = nullptr;
+  try {
+    method = &FindLearnedMethod(card.variant);
+  } catch (const UsageError& e) {
+    throw UsageError(card.path + ": variant: " + e.what());
+  }
+  if (method->network != card.dispatcher || method->label != card.method)
+    throw UsageError(card.path + " is inconsistent: method '" + card.method + "', dispatcher '" +
+                     card.dispatcher + "', variant '" + card.variant + "', but a " + method->name +
+                     " folder has method '" + method->label + "' and dispatcher '" +
+                     method->network + "' (was model.yaml edited?)");
+  return card;
+}
+
+std::unique_ptr<DispatchPolicy> LoadDispatchPolicy(const std::string& dir) {
+  ModelCard card = ReadCheckedModelCard(dir);
   const std::string weights = JoinPath(dir, "policy.bin");
   if (!FileExists(weights)) throw UsageError("'" + weights + "' not found (train-high writes it)");
-  return method.load(WeightFile::Load(weights), card);
+  try {
+    return FindLearnedMethod(card.variant).load(WeightFile::Load(weights), card);
+  } catch (const UsageError& e) {
+    throw UsageError(weights + " does not hold a " + card.method + " network: " + e.what());
+  }
 }
 
 }  // namespace tsrl

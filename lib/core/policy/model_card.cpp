@@ -4,6 +4,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/log.h"
 
 namespace tsrl {
 
@@ -82,6 +83,13 @@ void WriteModelCard(const std::string& dir, const ModelCard& card) {
   y << YAML::Key << "val_profit" << YAML::Value << card.val_profit;
   y << YAML::EndMap;
   WriteFileAtomically(JoinPath(dir, "model.yaml"), std::string(y.c_str()) + "\n");
+}
+
+void WarnIfOtherCity(const std::string& trained_city, const std::string& city,
+                     const std::string& what) {
+  if (trained_city.empty() || city.empty() || trained_city == city) return;
+  log::Warn("{} was trained in {}, not {}: it runs, but it learned another city's orders and wind",
+            what, trained_city, city);
 }
 
 }  // namespace tsrl

@@ -33,4 +33,9 @@ ModelCard ReadModelCard(const std::string& dir);
 // Writes dir/model.yaml atomically.
 void WriteModelCard(const std::string& dir, const ModelCard& card);
 
+// Warns when `what` (a trained model, "--low DIR") was trained in `trained_city` but is used in
+// `city`: it runs, but it learned another city's orders and wind. Silent when either is unknown.
+void WarnIfOtherCity(const std::string& trained_city, const std::string& city,
+                     const std::string& what);
+
 }  // namespace tsrl

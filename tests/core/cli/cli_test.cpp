@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "core/data/city.h"
 #include "core/util/atomic_file.h"
 #include "support/test_support.h"
@@ -81,8 +83,9 @@ TEST(Cli, RealShanghaiFileReportsWhatItKeptAndRejected) {
 TEST(CliEval, LearnedMethodsAreFoundUnderModelsByTheirTrainingName) {
   testing::TempDir city, low, models, out;
   testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
-  const std::string tsrl_dir = models.path() + "/tsrl";
-  testing::WriteRandomModels(low.path(), tsrl_dir, "tsrl", 7);
+  if (!testing::CopyUntrainedModel("tsrl", models.path() + "/tsrl") ||
+      !testing::CopyUntrainedModel("low", low.path()))
+    GTEST_SKIP() << "tsrl built without libtorch";
   auto r =
       testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,TSRL,wo-vs", "--models",
                         models.path(), "--low", low.path(), "--uavs", "3", "--out", out.path()});
@@ -133,7 +136,9 @@ TEST(CliEval, EvaluatesTwoDaysAndPrintsTheTable) {
 TEST(CliEval, AblationWithoutVelocitySelectionFliesTheModelsDispatcherAtMaxSpeed) {
   testing::TempDir city, low, model, out;
   testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
-  testing::WriteRandomModels(low.path(), model.path(), "tsrl", 7);
+  if (!testing::CopyUntrainedModel("tsrl", model.path()) ||
+      !testing::CopyUntrainedModel("low", low.path()))
+    GTEST_SKIP() << "tsrl built without libtorch";
   // Without a model the method cannot be built: said before any episode runs.
   auto missing = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,wo-vs",
                                    "--uavs", "3", "--out", out.path()});
@@ -147,6 +152,53 @@ TEST(CliEval, AblationWithoutVelocitySelectionFliesTheModelsDispatcherAtMaxSpeed
   const std::string summary = testing::ReadText(out.File("summary.csv"));
   EXPECT_THAT(summary, HasSubstr(",w/o VS,3,"));
   EXPECT_THAT(summary, HasSubstr(",TSRL,3,"));
+}
+
+// A method named twice, in any spelling, or a speed given twice, is one method: its episodes
+// are played once, so the paired intervals are not narrowed by duplicated episodes.
+TEST(CliEval, AMethodNamedTwiceIsEvaluatedOnce) {
+  testing::TempDir city, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"data.orders_per_day=60"});
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,Random,sfg",
+                             "--speed", "max,max", "--split", "val", "--uavs", "3", "--seeds",
+                             "0,1", "--out", out.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--baseline names SFG twice (sfg): evaluated once"));
+  int sfg = 0;
+  for (const auto& row : testing::ReadCsvRows(out.File("results.csv")))
+    sfg += std::count(row.begin(), row.end(), "SFG") > 0;
+  EXPECT_EQ(sfg, 2);  // 1 val day x 2 seeds
+}
+
+// model.yaml says which method a folder is; one whose label was edited to another method's is
+// refused rather than printed under the wrong name.
+TEST(CliEval, AModelCardLabelledAsAnotherMethodIsRefused) {
+  testing::TempDir city, low, model, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  if (!testing::CopyUntrainedModel("tsrl", model.path()) ||
+      !testing::CopyUntrainedModel("low", low.path()))
+    GTEST_SKIP() << "tsrl built without libtorch";
+  std::string card = testing::ReadText(model.File("model.yaml"));
+  card.replace(card.find("method: \"TSRL\""), 14, "method: \"DECO\"");
+  testing::WriteText(model.File("model.yaml"), card);
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--model", model.path(), "--low",
+                             low.path(), "--uavs", "3", "--out", out.path()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("model.yaml is inconsistent: method 'DECO', dispatcher 'tsrl'"));
+}
+
+// A model trained in another city runs, with a warning naming both cities.
+TEST(CliEval, AModelFromAnotherCityIsFlownWithAWarning) {
+  testing::TempDir city, low, model, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  if (!testing::CopyUntrainedModel("tsrl", model.path()) ||
+      !testing::CopyUntrainedModel("low", low.path()))
+    GTEST_SKIP() << "tsrl built without libtorch";
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--model", model.path(), "--low",
+                             low.path(), "--uavs", "3", "--split", "val", "--out", out.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("was trained in hangzhou, not shanghai"));
+  EXPECT_THAT(r.err, HasSubstr("the velocity controller " + low.path()));
 }
 
 }  // namespace

@@ -195,7 +195,11 @@ TEST_F(CliRobustness, ALogInTheRunFolderHoldsWhatWasReadAndEveryEpisode) {
 // A trained model folder with a weight file the test then damages.
 class DamagedModels : public CliRobustness {
  protected:
-  void SetUp() override { testing::WriteRandomModels(low_.path(), model_.path(), "tsrl", 5); }
+  void SetUp() override {
+    if (!testing::CopyUntrainedModel("tsrl", model_.path()) ||
+        !testing::CopyUntrainedModel("low", low_.path()))
+      GTEST_SKIP() << "tsrl built without libtorch";
+  }
   testing::CommandResult EvalModel() {
     return RunTsrl({"eval", "--data", City(), "--model", model_.path(), "--low", low_.path(),
                     "--split", "val", "--uavs", "5", "--out", out_.path()});

@@ -10,6 +10,7 @@
 
 #include "core/eval/episode.h"
 #include "core/policy/heuristics.h"
+#include "core/policy/learned_methods.h"
 #include "core/policy/registry.h"
 #include "core/sim/scenario.h"
 #include "core/util/rng.h"
@@ -113,11 +114,13 @@ class EveryMethod : public ::testing::TestWithParam<std::string> {
   static void SetUpTestSuite() {
     dir_ = new testing::TempDir;
     testing::MakeSyntheticCity(dir_->path(), 6, "hangzhou");
-    // Randomly initialised learned components, so every registered method can fly.
-    testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/tsrl"), "tsrl", 1);
-    testing::WriteRandomModels(dir_->File("models/low"), dir_->File("models/wo-sd"), "wo-sd", 2);
-    testing::WriteRandomDecoModel(dir_->File("models/deco"), 3);
-    testing::WriteRandomDypsModel(dir_->File("models/dyps"), 4);
+    // Untrained learned components (tsrl init-model), so every registered method can fly.
+    models_ = testing::UntrainedModel("low").empty() ? "" : dir_->File("models");
+    if (!models_.empty()) {
+      testing::CopyUntrainedModel("low", models_ + "/low");
+      for (const LearnedMethod& m : LearnedMethods())
+        if (m.network == m.name) testing::CopyUntrainedModel(m.name, models_ + "/" + m.name);
+    }
     source_ = new ScenarioSource(ScenarioSource::FromCityFolder(
         LoadConfigOver(dir_->File("config.yaml"), {}, {}), dir_->path()));
   }
@@ -127,11 +130,15 @@ class EveryMethod : public ::testing::TestWithParam<std::string> {
   }
   static testing::TempDir* dir_;
   static ScenarioSource* source_;
+  static std::string models_;  // empty without libtorch: the learned methods skip
 };
 testing::TempDir* EveryMethod::dir_ = nullptr;
+std::string EveryMethod::models_;
 ScenarioSource* EveryMethod::source_ = nullptr;
 
 TEST_P(EveryMethod, KeepsTheInvariantsOverRandomDaysAndSeeds) {
+  if (FindMethod(GetParam()).learned() && models_.empty())
+    GTEST_SKIP() << "tsrl built without libtorch: no untrained models";
   Rng rng(HashString(GetParam()));
   const auto& days = source_->city().days;
   for (int trial = 0; trial < 4; ++trial) {
@@ -140,26 +147,17 @@ TEST_P(EveryMethod, KeepsTheInvariantsOverRandomDaysAndSeeds) {
     int uavs = trial % 2 ? 30 : 5;  // a tight fleet too, to exercise queues and forced returns
     SCOPED_TRACE(FormatIsoDate(date) + " seed " + std::to_string(seed) + " uavs " +
                  std::to_string(uavs));
-    Played a = Play(GetParam(), *source_, date, seed, uavs, dir_->File("models"));
-    Played b = Play(GetParam(), *source_, date, seed, uavs, dir_->File("models"));
+    Played a = Play(GetParam(), *source_, date, seed, uavs, models_);
+    Played b = Play(GetParam(), *source_, date, seed, uavs, models_);
     EXPECT_EQ(a.digest, b.digest) << "rerun differs";
     EXPECT_EQ(a.metrics.profit, b.metrics.profit);
     EXPECT_GT(a.metrics.orders_done, 0);
   }
 }
 
-// The learned methods whose random folders test support can write torch-free; the others
-// (transformer-based: SMORE, D2SN) play whole days from exported random learners in
-// tests/learn/learner_conformance_test.cpp (EveryLearner.PlaysWholeDaysWithinTheMasks).
-bool HasTorchFreeRandomModel(const MethodSpec& m) {
-  return !m.learned() || m.dispatcher == "tsrl" || m.dispatcher == "wo-sd" ||
-         m.dispatcher == "deco" || m.dispatcher == "dyps";
-}
-
 std::vector<std::string> AllRegisteredMethods() {
   std::vector<std::string> names;
-  for (const auto& m : Methods())
-    if (HasTorchFreeRandomModel(m)) names.push_back(m.name);
+  for (const auto& m : Methods()) names.push_back(m.name);
   return names;
 }
 

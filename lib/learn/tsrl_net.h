@@ -1,11 +1,11 @@
 #pragma once
-// The TSRL dispatcher network in libtorch, for training (see core/infer/dispatch_model.h for
+// The TSRL dispatcher network in libtorch, for training (see core/infer/tsrl_model.h for
 // the architecture; the two are tested to agree). Inputs are batches of normalised
 // observations; padding to the environment's fixed sizes comes from the observation itself.
 
 #include <torch/torch.h>
 
-#include "core/infer/dispatch_model.h"
+#include "core/infer/tsrl_model.h"
 #include "core/infer/weights.h"
 #include "learn/dispatch_learner.h"
 #include "learn/ppo.h"
@@ -14,14 +14,14 @@ namespace tsrl {
 
 class RunningMeanStd;
 
-struct DispatchHeads {
+struct TsrlHeads {
   torch::Tensor uav_logits;   // [B, N] masked (factorised), or
   torch::Tensor pair_logits;  // [B, N * (M + 1)] masked (single-stage)
   torch::Tensor value;        // [B]
 };
 
-struct DispatchNetImpl : torch::nn::Module {
-  explicit DispatchNetImpl(const DispatchModelInfo& info);
+struct TsrlNetImpl : torch::nn::Module {
+  explicit TsrlNetImpl(const TsrlModelInfo& info);
 
   // Encoders, attention and pooling; returns f_u [B, N, E], keys [B, M + 1, E], p_z [B, E].
   std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> Encode(const DispatchBatch& b);
@@ -37,7 +37,7 @@ struct DispatchNetImpl : torch::nn::Module {
   PolicyEval Evaluate(const DispatchBatch& b, const torch::Tensor& uav, const torch::Tensor& key);
   torch::Tensor Values(const DispatchBatch& b);
 
-  DispatchModelInfo info;
+  TsrlModelInfo info;
   torch::nn::Linear uav_enc0{nullptr}, uav_enc1{nullptr}, task_enc0{nullptr}, task_enc1{nullptr};
   torch::nn::Linear attn_q{nullptr}, attn_k{nullptr}, attn_v{nullptr}, attn_o{nullptr},
       fuse{nullptr};
@@ -47,21 +47,16 @@ struct DispatchNetImpl : torch::nn::Module {
   torch::Tensor null_key;
   torch::Tensor attn_cost;  // [heads]: weight of the pair's insertion cost in the attention scores
 };
-TORCH_MODULE(DispatchNet);
+TORCH_MODULE(TsrlNet);
 
-// The UAV head's view of a UAV's options: its cheapest insertion cost (/ 10 km, 1 when it has
-// no task) and the fraction of the tasks it may take. [B, N, 2].
-torch::Tensor UavTaskSummary(const DispatchBatch& b);
-
-// Writes the network's weights in the layout DispatchModel::FromWeights reads (without the
-// normalisers; ExportDispatchNet adds them).
-void ExportDispatchNetWeights(DispatchNet& net, WeightFile* out);
+// Writes the network's weights in the layout TsrlModel::FromWeights reads (without the
+// normalisers; ExportTsrlNet adds them).
+void ExportTsrlNetWeights(TsrlNet& net, WeightFile* out);
 // The network and the three normalisers: a complete policy.bin.
-void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& norm_uav,
-                       const RunningMeanStd& norm_task, const RunningMeanStd& norm_global,
-                       WeightFile* out);
+void ExportTsrlNet(TsrlNet& net, const RunningMeanStd& norm_uav, const RunningMeanStd& norm_task,
+                   const RunningMeanStd& norm_global, WeightFile* out);
 
 // TSRL's network (and w/o SD's, `variant`) as a learner, widths from high.*.
-std::unique_ptr<DispatchLearner> MakeTsrlLearner(const Config& config, DispatchVariant variant);
+std::unique_ptr<DispatchLearner> MakeTsrlLearner(const Config& config, TsrlVariant variant);
 
 }  // namespace tsrl

@@ -1,4 +1,4 @@
-#include "learn/dispatch_net.h"
+#include "learn/tsrl_net.h"
 
 #include <cmath>
 
@@ -21,7 +21,7 @@ torch::Tensor MaskedFill(const torch::Tensor& x, const torch::Tensor& mask) {
 
 }  // namespace
 
-DispatchNetImpl::DispatchNetImpl(const DispatchModelInfo& i) : info(i) {
+TsrlNetImpl::TsrlNetImpl(const TsrlModelInfo& i) : info(i) {
   const int e = info.embed, h = info.hidden, hh = info.head_hidden;
   uav_enc0 = register_module("uav_enc0", torch::nn::Linear(kFu + kFg, h));
   uav_enc1 = register_module("uav_enc1", torch::nn::Linear(h, e));
@@ -50,7 +50,7 @@ DispatchNetImpl::DispatchNetImpl(const DispatchModelInfo& i) : info(i) {
   OrthogonalInit(critic1, 1.0);
 }
 
-std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> DispatchNetImpl::Encode(
+std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> TsrlNetImpl::Encode(
     const DispatchBatch& b) {
   const int64_t B = b.uav.size(0), N = b.uav.size(1), M = b.task.size(1);
   const int e = info.embed, heads = info.heads, dh = e / heads;
@@ -78,9 +78,9 @@ std::tuple<torch::Tensor, torch::Tensor, torch::Tensor> DispatchNetImpl::Encode(
   return {f_u, keys, p_z};
 }
 
-torch::Tensor DispatchNetImpl::TaskLogits(const DispatchBatch& b, const torch::Tensor& f_u,
-                                          const torch::Tensor& keys, const torch::Tensor& p_z,
-                                          const torch::Tensor& uav) {
+torch::Tensor TsrlNetImpl::TaskLogits(const DispatchBatch& b, const torch::Tensor& f_u,
+                                      const torch::Tensor& keys, const torch::Tensor& p_z,
+                                      const torch::Tensor& uav) {
   const int64_t B = b.uav.size(0), M = b.task.size(1);
   const int e = info.embed;
   auto rows = torch::arange(B, torch::kInt64);
@@ -94,20 +94,20 @@ torch::Tensor DispatchNetImpl::TaskLogits(const DispatchBatch& b, const torch::T
   return MaskedFill(logits, b.pair_mask.index({rows, uav}));
 }
 
-torch::Tensor DispatchNetImpl::Value(const DispatchBatch& b, const torch::Tensor& f_u,
-                                     const torch::Tensor& p_z) {
+torch::Tensor TsrlNetImpl::Value(const DispatchBatch& b, const torch::Tensor& f_u,
+                                 const torch::Tensor& p_z) {
   auto in = torch::cat({f_u.mean(1), p_z, b.global}, -1);
   return critic1(torch::relu(critic0(in))).squeeze(-1);
 }
 
-PolicyEval DispatchNetImpl::Evaluate(const DispatchBatch& b, const torch::Tensor& uav,
-                                     const torch::Tensor& key) {
+PolicyEval TsrlNetImpl::Evaluate(const DispatchBatch& b, const torch::Tensor& uav,
+                                 const torch::Tensor& key) {
   auto [f_u, keys, p_z] = Encode(b);
   const int64_t B = b.uav.size(0), N = b.uav.size(1), M = b.task.size(1);
   const int e = info.embed;
   PolicyEval out;
   out.value = Value(b, f_u, p_z);
-  if (info.variant == DispatchVariant::kSingleStage) {
+  if (info.variant == TsrlVariant::kSingleStage) {
     // Every (UAV, key) pair through the task head, one softmax over all of them.
     auto cost =
         torch::cat({torch::zeros({B, N, 1}), b.pair_cost}, 2).unsqueeze(-1);  // [B, N, M+1, 1]
@@ -133,20 +133,12 @@ PolicyEval DispatchNetImpl::Evaluate(const DispatchBatch& b, const torch::Tensor
   return out;
 }
 
-torch::Tensor UavTaskSummary(const DispatchBatch& b) {
-  const int64_t M = b.task.size(1);
-  auto valid = b.pair_mask.narrow(2, 1, M);  // [B, N, M]
-  auto cheapest = b.pair_cost.masked_fill(valid.logical_not(), 1.0).clamp_max(1.0).amin(-1, true);
-  auto count = valid.to(torch::kFloat32).sum(-1, true) / double(M);
-  return torch::cat({cheapest, count}, -1);  // [B, N, 2]
-}
-
-torch::Tensor DispatchNetImpl::Values(const DispatchBatch& b) {
+torch::Tensor TsrlNetImpl::Values(const DispatchBatch& b) {
   auto [f_u, keys, p_z] = Encode(b);
   return Value(b, f_u, p_z);
 }
 
-void ExportDispatchNetWeights(DispatchNet& net, WeightFile* out) {
+void ExportTsrlNetWeights(TsrlNet& net, WeightFile* out) {
   PutLinear(out, "uav_enc.0", net->uav_enc0);
   PutLinear(out, "uav_enc.1", net->uav_enc1);
   PutLinear(out, "task_enc.0", net->task_enc0);
@@ -170,9 +162,9 @@ void ExportDispatchNetWeights(DispatchNet& net, WeightFile* out) {
            std::vector<float>(nk.data_ptr<float>(), nk.data_ptr<float>() + nk.numel()));
 }
 
-void ExportDispatchNet(DispatchNet& net, const RunningMeanStd& nu, const RunningMeanStd& nz,
-                       const RunningMeanStd& ng, WeightFile* out) {
-  ExportDispatchNetWeights(net, out);
+void ExportTsrlNet(TsrlNet& net, const RunningMeanStd& nu, const RunningMeanStd& nz,
+                   const RunningMeanStd& ng, WeightFile* out) {
+  ExportTsrlNetWeights(net, out);
   ExportNormalizers(nu, nz, ng, out);
 }
 
@@ -180,16 +172,16 @@ namespace {
 
 class TsrlLearner : public DispatchLearner {
  public:
-  explicit TsrlLearner(const DispatchModelInfo& info) : net_(info) {}
+  explicit TsrlLearner(const TsrlModelInfo& info) : net_(info) {}
   torch::nn::Module& module() override { return *net_; }
   PolicyEval Evaluate(const DispatchBatch& b, const torch::Tensor& uav,
                       const torch::Tensor& key) override {
     return net_->Evaluate(b, uav, key);
   }
   torch::Tensor Values(const DispatchBatch& b) override { return net_->Values(b); }
-  void ExportWeights(WeightFile* out) override { ExportDispatchNetWeights(net_, out); }
+  void ExportWeights(WeightFile* out) override { ExportTsrlNetWeights(net_, out); }
   std::map<std::string, int> Architecture() const override {
-    const DispatchModelInfo& i = net_->info;
+    const TsrlModelInfo& i = net_->info;
     return {{"embed", i.embed},
             {"hidden", i.hidden},
             {"head_hidden", i.head_hidden},
@@ -197,13 +189,13 @@ class TsrlLearner : public DispatchLearner {
   }
 
  private:
-  DispatchNet net_;
+  TsrlNet net_;
 };
 
 }  // namespace
 
-std::unique_ptr<DispatchLearner> MakeTsrlLearner(const Config& c, DispatchVariant variant) {
-  DispatchModelInfo info;
+std::unique_ptr<DispatchLearner> MakeTsrlLearner(const Config& c, TsrlVariant variant) {
+  TsrlModelInfo info;
   info.variant = variant;
   info.embed = c.high.embed;
   info.hidden = c.high.hidden;

@@ -1,7 +1,7 @@
 // The TSRL dispatcher network: masks, the factorised log-probability, equivariance, the
 // torch-free path against libtorch, and checkpoints.
 
-#include "learn/dispatch_net.h"
+#include "learn/tsrl_net.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -9,8 +9,8 @@
 #include <cmath>
 #include <numeric>
 
-#include "core/infer/dispatch_model.h"
 #include "core/infer/normalizer.h"
+#include "core/infer/tsrl_model.h"
 #include "core/infer/weights.h"
 #include "core/sim/observation.h"
 #include "core/util/rng.h"
@@ -22,29 +22,29 @@
 namespace tsrl {
 namespace {
 
-DispatchNet RandomNet(DispatchVariant variant, uint64_t seed) {
+TsrlNet RandomNet(TsrlVariant variant, uint64_t seed) {
   torch::manual_seed(seed);
-  DispatchModelInfo info;
+  TsrlModelInfo info;
   info.variant = variant;
-  DispatchNet net(info);
+  TsrlNet net(info);
   torch::NoGradGuard g;
   for (auto& p : net->parameters()) p.add_(torch::randn_like(p) * 0.05);  // heads away from ~0
   return net;
 }
 
-DispatchModel ToModel(DispatchNet& net, const Norms& nm) {
+TsrlModel ToModel(TsrlNet& net, const Norms& nm) {
   WeightFile w;
-  ExportDispatchNet(net, nm.u, nm.z, nm.g, &w);
+  ExportTsrlNet(net, nm.u, nm.z, nm.g, &w);
   testing::TempDir tmp;
   w.Save(tmp.File("policy.bin"));
-  return DispatchModel::FromWeights(WeightFile::Load(tmp.File("policy.bin")), net->info);
+  return TsrlModel::FromWeights(WeightFile::Load(tmp.File("policy.bin")), net->info);
 }
 
-TEST(DispatchNet, TheTorchFreePathMatchesLibtorch) {
+TEST(TsrlNet, TheTorchFreePathMatchesLibtorch) {
   Norms nm;
-  for (auto variant : {DispatchVariant::kFactorised, DispatchVariant::kSingleStage}) {
-    DispatchNet net = RandomNet(variant, 5);
-    DispatchModel model = ToModel(net, nm);
+  for (auto variant : {TsrlVariant::kFactorised, TsrlVariant::kSingleStage}) {
+    TsrlNet net = RandomNet(variant, 5);
+    TsrlModel model = ToModel(net, nm);
     for (int trial = 0; trial < 4; ++trial) {
       const int n = 3 + 9 * trial, m = 4 + 5 * trial;
       DispatchObservation obs = RandomObs(n, m, 100 + trial);
@@ -53,7 +53,7 @@ TEST(DispatchNet, TheTorchFreePathMatchesLibtorch) {
       torch::NoGradGuard g;
       auto [f_u, keys, p_z] = net->Encode(b);
       EXPECT_NEAR(model.Value(obs), net->Value(b, f_u, p_z).item<double>(), 1e-4);
-      if (variant == DispatchVariant::kFactorised) {
+      if (variant == TsrlVariant::kFactorised) {
         auto in = torch::cat({f_u, p_z.unsqueeze(1).expand({1, n, net->info.embed}),
                               b.global.unsqueeze(1).expand({1, n, kFg}), UavTaskSummary(b)},
                              -1);
@@ -87,10 +87,10 @@ TEST(DispatchNet, TheTorchFreePathMatchesLibtorch) {
   }
 }
 
-TEST(DispatchNet, TheFactorisedLogProbIsTheSumOfItsParts) {
+TEST(TsrlNet, TheFactorisedLogProbIsTheSumOfItsParts) {
   Norms nm;
-  DispatchNet net = RandomNet(DispatchVariant::kFactorised, 6);
-  DispatchModel model = ToModel(net, nm);
+  TsrlNet net = RandomNet(TsrlVariant::kFactorised, 6);
+  TsrlModel model = ToModel(net, nm);
   DispatchObservation obs = RandomObs(6, 7, 3);
   DispatchBatch b = ToBatch(obs, nm);
   auto pu = model.UavProbabilities(obs);
@@ -106,11 +106,11 @@ TEST(DispatchNet, TheFactorisedLogProbIsTheSumOfItsParts) {
   }
 }
 
-TEST(DispatchNet, NeverChoosesAnInvalidPairAndTheNullActionIsAlwaysThere) {
+TEST(TsrlNet, NeverChoosesAnInvalidPairAndTheNullActionIsAlwaysThere) {
   Norms nm;
-  for (auto variant : {DispatchVariant::kFactorised, DispatchVariant::kSingleStage}) {
-    DispatchNet net = RandomNet(variant, 7);
-    DispatchModel model = ToModel(net, nm);
+  for (auto variant : {TsrlVariant::kFactorised, TsrlVariant::kSingleStage}) {
+    TsrlNet net = RandomNet(variant, 7);
+    TsrlModel model = ToModel(net, nm);
     Rng rng(1);
     for (int trial = 0; trial < 60; ++trial) {
       DispatchObservation obs = RandomObs(8, 10, 200 + trial, trial % 3 == 0 ? 0.05 : 0.4);
@@ -138,10 +138,10 @@ TEST(DispatchNet, NeverChoosesAnInvalidPairAndTheNullActionIsAlwaysThere) {
   }
 }
 
-TEST(DispatchNet, PermutingUavOrTaskRowsPermutesTheOutputs) {
+TEST(TsrlNet, PermutingUavOrTaskRowsPermutesTheOutputs) {
   Norms nm;
-  DispatchNet net = RandomNet(DispatchVariant::kFactorised, 8);
-  DispatchModel model = ToModel(net, nm);
+  TsrlNet net = RandomNet(TsrlVariant::kFactorised, 8);
+  TsrlModel model = ToModel(net, nm);
   const int n = 6, m = 5;
   DispatchObservation obs = RandomObs(n, m, 11, 0.7);
   std::vector<int> up = {3, 0, 5, 1, 4, 2}, tp = {2, 4, 0, 3, 1};
@@ -173,9 +173,9 @@ TEST(DispatchNet, PermutingUavOrTaskRowsPermutesTheOutputs) {
   }
 }
 
-TEST(DispatchNet, CheckpointRoundTripKeepsTheOutputs) {
+TEST(TsrlNet, CheckpointRoundTripKeepsTheOutputs) {
   Norms nm;
-  DispatchNet net = RandomNet(DispatchVariant::kFactorised, 9);
+  TsrlNet net = RandomNet(TsrlVariant::kFactorised, 9);
   DispatchObservation obs = RandomObs(5, 5, 12);
   DispatchBatch b = ToBatch(obs, nm);
   testing::TempDir tmp;
@@ -184,7 +184,7 @@ TEST(DispatchNet, CheckpointRoundTripKeepsTheOutputs) {
     ck.Module("net", *net);
     ck.Save(tmp.File("ck.pt"));
   }
-  DispatchNet restored = RandomNet(DispatchVariant::kFactorised, 10);
+  TsrlNet restored = RandomNet(TsrlVariant::kFactorised, 10);
   CheckpointReader ck(tmp.File("ck.pt"));
   ck.Module("net", *restored);
   torch::NoGradGuard g;

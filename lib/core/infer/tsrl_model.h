@@ -1,6 +1,6 @@
 #pragma once
 // The TSRL sensing dispatcher (docs/methods.md §5) over exported weights, torch-free: what `eval
-// --model` and the Stage II rollouts run. learn/dispatch_net.h is the same network in libtorch for
+// --model` and the Stage II rollouts run. learn/tsrl_net.h is the same network in libtorch for
 // training; the two are tested to agree.
 //
 // Per macro state, with the observation normalised (frozen statistics) and g the global vector:
@@ -26,6 +26,7 @@
 #include "core/infer/dense.h"
 #include "core/infer/dispatch_policy.h"
 #include "core/infer/normalizer.h"
+#include "core/infer/pair_features.h"
 #include "core/sim/observation.h"
 #include "core/sim/types.h"
 #include "core/util/rng.h"
@@ -34,32 +35,25 @@ namespace tsrl {
 
 class WeightFile;
 
-enum class DispatchVariant { kFactorised, kSingleStage };
+enum class TsrlVariant { kFactorised, kSingleStage };
 
-struct DispatchModelInfo {
-  DispatchVariant variant = DispatchVariant::kFactorised;
+struct TsrlModelInfo {
+  TsrlVariant variant = TsrlVariant::kFactorised;
   int embed = 128, hidden = 256, head_hidden = 128, heads = 4;
 };
 
-// The scale of the pair cost input of the task head.
-inline constexpr double kPairCostScaleM = 10000.0;
-
-// A UAV's options as the heads see them: its cheapest insertion cost (/ 10 km, 1 when it has no
-// task) and the share of the tasks it may take.
-void UavTaskSummary(const DispatchObservation& obs, int uav, float out[2]);
-
-class DispatchModel : public DispatchPolicy {
+class TsrlModel : public DispatchPolicy {
  public:
-  static DispatchModel FromWeights(const WeightFile& weights, const DispatchModelInfo& info);
+  static TsrlModel FromWeights(const WeightFile& weights, const TsrlModelInfo& info);
 
-  const DispatchModelInfo& info() const { return info_; }
+  const TsrlModelInfo& info() const { return info_; }
 
   // One decision. Greedy takes the argmax of each head; otherwise samples with `rng`.
   // obs.any_valid must hold.
   MacroAction Decide(const DispatchObservation& obs, bool greedy, Rng* rng) override;
   double LogProb(const DispatchObservation& obs, MacroAction a) override;
   std::unique_ptr<DispatchPolicy> Clone() const override {
-    return std::make_unique<DispatchModel>(*this);
+    return std::make_unique<TsrlModel>(*this);
   }
 
   // Probabilities, for tests: the UAV head's distribution (factorised) or, for the single-stage
@@ -79,7 +73,7 @@ class DispatchModel : public DispatchPolicy {
   // UAV-head logits into logits_ (masked).
   void UavLogits(const DispatchObservation& obs);
 
-  DispatchModelInfo info_;
+  TsrlModelInfo info_;
   ObservationNormalizers norm_;
   Mlp uav_enc_, task_enc_, attn_q_, attn_k_, attn_v_, attn_o_, fuse_, uav_head_, task_head_,
       critic_;

@@ -1,4 +1,4 @@
-#include "core/infer/dispatch_model.h"
+#include "core/infer/tsrl_model.h"
 
 #include <algorithm>
 #include <cmath>
@@ -22,22 +22,8 @@ inline void Relu(float* x, size_t n) {
 
 }  // namespace
 
-void UavTaskSummary(const DispatchObservation& obs, int i, float out[2]) {
-  const int m = obs.num_tasks;
-  float cheapest = 1.f;
-  int valid = 0;
-  for (int j = 0; j < m; ++j) {
-    if (!obs.pair_mask[size_t(i) * (m + 1) + j + 1]) continue;
-    ++valid;
-    cheapest = std::min(
-        cheapest, static_cast<float>(obs.added_distance_m[size_t(i) * m + j] / kPairCostScaleM));
-  }
-  out[0] = cheapest;
-  out[1] = static_cast<float>(double(valid) / m);
-}
-
-DispatchModel DispatchModel::FromWeights(const WeightFile& w, const DispatchModelInfo& info) {
-  DispatchModel m;
+TsrlModel TsrlModel::FromWeights(const WeightFile& w, const TsrlModelInfo& info) {
+  TsrlModel m;
   m.info_ = info;
   m.norm_ = ObservationNormalizers::Load(w);
   m.uav_enc_ = Mlp::FromWeights(w, "uav_enc", Activation::kRelu);
@@ -62,7 +48,7 @@ DispatchModel DispatchModel::FromWeights(const WeightFile& w, const DispatchMode
   return m;
 }
 
-void DispatchModel::Encode(const DispatchObservation& obs, bool all_uavs) {
+void TsrlModel::Encode(const DispatchObservation& obs, bool all_uavs) {
   const int n = obs.num_uavs, m = obs.num_tasks, e = info_.embed, heads = info_.heads,
             dh = e / heads;
   n_ = n;
@@ -160,7 +146,7 @@ void DispatchModel::Encode(const DispatchObservation& obs, bool all_uavs) {
     for (auto& x : p_z_) x /= active;
 }
 
-void DispatchModel::TaskLogits(const DispatchObservation& obs, int i, float* out) {
+void TsrlModel::TaskLogits(const DispatchObservation& obs, int i, float* out) {
   const int m = obs.num_tasks, e = info_.embed, width = 3 * e + 1;
   head_in_.resize(size_t(m + 1) * width);
   for (int key = 0; key <= m; ++key) {
@@ -179,10 +165,10 @@ void DispatchModel::TaskLogits(const DispatchObservation& obs, int i, float* out
   for (int key = 0; key <= m; ++key) out[key] = mask[key] ? logits[key] : kMasked;
 }
 
-MacroAction DispatchModel::Decide(const DispatchObservation& obs, bool greedy, Rng* rng) {
+MacroAction TsrlModel::Decide(const DispatchObservation& obs, bool greedy, Rng* rng) {
   Encode(obs, /*all_uavs=*/false);
   const int n = obs.num_uavs, m = obs.num_tasks;
-  if (info_.variant == DispatchVariant::kSingleStage) {
+  if (info_.variant == TsrlVariant::kSingleStage) {
     logits_.assign(size_t(n) * (m + 1), kMasked);
     for (int i : uavs_) TaskLogits(obs, i, &logits_[size_t(i) * (m + 1)]);
     int pair = ChooseIndex(logits_.data(), n * (m + 1), greedy, rng);
@@ -197,7 +183,7 @@ MacroAction DispatchModel::Decide(const DispatchObservation& obs, bool greedy, R
   return {i, key == 0 ? MacroAction::kNoTask : key - 1};
 }
 
-void DispatchModel::UavLogits(const DispatchObservation& obs) {
+void TsrlModel::UavLogits(const DispatchObservation& obs) {
   const int n = obs.num_uavs, e = info_.embed, width = 2 * e + kFg + 2,
             nu = static_cast<int>(uavs_.size());
   head_in_.resize(size_t(nu) * width);
@@ -214,7 +200,7 @@ void DispatchModel::UavLogits(const DispatchObservation& obs) {
     if (obs.uav_mask[uavs_[r]]) logits_[uavs_[r]] = u[r];
 }
 
-std::vector<double> DispatchModel::UavProbabilities(const DispatchObservation& obs) {
+std::vector<double> TsrlModel::UavProbabilities(const DispatchObservation& obs) {
   Encode(obs, /*all_uavs=*/false);
   UavLogits(obs);
   std::vector<double> p;
@@ -222,7 +208,7 @@ std::vector<double> DispatchModel::UavProbabilities(const DispatchObservation& o
   return p;
 }
 
-std::vector<double> DispatchModel::TaskProbabilities(const DispatchObservation& obs, int uav) {
+std::vector<double> TsrlModel::TaskProbabilities(const DispatchObservation& obs, int uav) {
   Encode(obs, /*all_uavs=*/false);
   std::vector<float> logits(obs.num_tasks + 1);
   TaskLogits(obs, uav, logits.data());
@@ -231,7 +217,7 @@ std::vector<double> DispatchModel::TaskProbabilities(const DispatchObservation& 
   return p;
 }
 
-std::vector<double> DispatchModel::PairProbabilities(const DispatchObservation& obs) {
+std::vector<double> TsrlModel::PairProbabilities(const DispatchObservation& obs) {
   Encode(obs, /*all_uavs=*/false);
   const int n = obs.num_uavs, m = obs.num_tasks;
   std::vector<float> logits(size_t(n) * (m + 1), kMasked);
@@ -241,14 +227,14 @@ std::vector<double> DispatchModel::PairProbabilities(const DispatchObservation& 
   return p;
 }
 
-double DispatchModel::LogProb(const DispatchObservation& obs, MacroAction a) {
+double TsrlModel::LogProb(const DispatchObservation& obs, MacroAction a) {
   const int key = a.task == MacroAction::kNoTask ? 0 : a.task + 1;
-  if (info_.variant == DispatchVariant::kSingleStage)
+  if (info_.variant == TsrlVariant::kSingleStage)
     return std::log(PairProbabilities(obs)[size_t(a.uav) * (obs.num_tasks + 1) + key]);
   return std::log(UavProbabilities(obs)[a.uav]) + std::log(TaskProbabilities(obs, a.uav)[key]);
 }
 
-double DispatchModel::Value(const DispatchObservation& obs) {
+double TsrlModel::Value(const DispatchObservation& obs) {
   Encode(obs, /*all_uavs=*/true);
   const int n = obs.num_uavs, e = info_.embed;
   std::vector<float> row(2 * e + kFg, 0.f);
