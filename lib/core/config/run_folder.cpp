@@ -88,7 +88,47 @@ void RemoveAll(const std::string& path) {
   if (ec) throw RuntimeError("cannot remove '" + path + "': " + ec.message());
 }
 
+// What tsrl itself leaves in a folder besides a run's outputs: the lock, the staging area and a
+// failed run's leftovers.
+bool IsHousekeeping(const std::string& name) {
+  return name.starts_with(".") || name == kLastFailed;
+}
+
 }  // namespace
+
+void RequireOwnFolder(const std::string& dir, const std::string& command,
+                      const RunFolderOptions& options) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return;
+  const std::string own = ManifestValue(dir, options.prefix, "command");
+  if (!own.empty()) {
+    if (own == command) return;
+    throw UsageError("'" + dir + "' holds the output of `tsrl " + own + "` (" + options.prefix +
+                     "manifest.yaml): " + command + " does not write into another command's " +
+                     "folder; choose another --out");
+  }
+  if (!options.prefix.empty()) {
+    const std::string host = ManifestValue(dir, "", "command");
+    if (!host.empty() &&
+        std::find(options.joins.begin(), options.joins.end(), host) != options.joins.end())
+      return;
+    if (!host.empty())
+      throw UsageError("'" + dir + "' holds the output of `tsrl " + host + "`: " + command +
+                       " writes only into " + Join(options.joins, ", ") + " folders");
+  }
+  auto expected = [&](const std::string& name) {
+    return std::any_of(options.expected.begin(), options.expected.end(), [&](const auto& e) {
+      return e.ends_with("*") ? name.starts_with(e.substr(0, e.size() - 1)) : name == e;
+    });
+  };
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec))
+    if (const std::string name = entry.path().filename().string();
+        !IsHousekeeping(name) && !expected(name))
+      throw UsageError("'" + dir + "' is not empty and holds no tsrl " + command + " run (no " +
+                       options.prefix + "manifest.yaml): tsrl writes only into a new or empty " +
+                       "folder or one of its own runs; choose another --out");
+  if (ec) throw UsageError("cannot read '" + dir + "': " + ec.message());
+}
 
 RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, RunFolderOptions options,
                      FolderLock lock)
@@ -96,13 +136,21 @@ RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, RunFol
       options_(std::move(options)),
       info_(std::move(info)),
       started_(UtcNowIso()),
-      lock_(lock.held() ? std::move(lock) : FolderLock(dir_, info_.command)) {
+      // Checked before the lock file is made, so a refused folder is left as it was, and again
+      // once the lock is held.
+      lock_(lock.held() ? std::move(lock)
+                        : (RequireOwnFolder(dir_, info_.command, options_),
+                           FolderLock(dir_, info_.command))) {
+  RequireOwnFolder(dir_, info_.command, options_);
   work_dir_ = dir_;
   if (options_.mode == RunMode::kTransactional) {
     work_dir_ = JoinPath(dir_, kStaging);
     RemoveAll(work_dir_);  // left by a run that was killed outright
     EnsureDirectory(work_dir_);
   }
+  // The manifest first: a run that fails at any later point has claimed the folder as its
+  // command's, so the next run of the command may write there (RequireOwnFolder).
+  WriteManifest("running", {});
   log_ = std::make_unique<log::FileLog>(Path("log.txt"), options_.resumed);
   log::Debug("{} {}: run folder {}{}", info_.command, options_.resumed ? "resumes" : "starts", dir_,
              options_.mode == RunMode::kTransactional ? " (outputs staged until complete)" : "");
@@ -113,7 +161,6 @@ RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, RunFol
   if (options_.resumed && FileExists(Path("overrides.txt")))
     overrides = ReadFile(Path("overrides.txt")) + overrides;
   WriteFileAtomically(Path("overrides.txt"), overrides);
-  WriteManifest("running", {});
 }
 
 RunFolder::~RunFolder() {
@@ -131,8 +178,12 @@ RunFolder::~RunFolder() {
     } else if (interrupted) {
       std::vector<std::string> argv = info_.argv;
       if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) argv.push_back("--resume");
-      SetInterruptAdvice("the last checkpoint in " + dir_ +
-                         " is kept; resume with: " + CommandLine(argv));
+      if (FileExists(JoinPath(dir_, "checkpoint.pt")))
+        SetInterruptAdvice("the last checkpoint in " + dir_ +
+                           " is kept; resume with: " + CommandLine(argv));
+      else
+        SetInterruptAdvice("no checkpoint was written to " + dir_ + " yet; run again with: " +
+                           CommandLine(argv) + " (it starts afresh there)");
     }
   } catch (...) {
     // Already unwinding from the real error (a full disk, say); it is the one to report.

@@ -44,11 +44,18 @@ struct RunFolderOptions {
   // An incremental run continuing the one in the folder: its log and overrides.txt are
   // appended to, not replaced.
   bool resumed = false;
+  // A prefixed run may also write into the folders of these commands (fetch-weather into a
+  // preprocess city folder).
+  std::vector<std::string> joins;
+  // Files the caller put in the folder for this run before it starts (a sweep cell's cell.log;
+  // "slurm-*" for names that start so).
+  std::vector<std::string> expected;
 
-  static RunFolderOptions Staged(std::string prefix = "") {
+  static RunFolderOptions Staged(std::string prefix = "", std::vector<std::string> joins = {}) {
     RunFolderOptions o;
     o.mode = RunMode::kTransactional;
     o.prefix = std::move(prefix);
+    o.joins = std::move(joins);
     return o;
   }
   static RunFolderOptions InPlace(bool resumed) {
@@ -58,11 +65,19 @@ struct RunFolderOptions {
   }
 };
 
+// Refuses (UsageError, exit 2) to let `command` write into `dir` when the folder belongs to
+// someone else: another command's run (its manifest names it), or a folder with files tsrl did
+// not write (no manifest). A new or empty folder, or one of the same command's runs, passes;
+// `options.joins` lets a prefixed run into those commands' folders. Reads only.
+void RequireOwnFolder(const std::string& dir, const std::string& command,
+                      const RunFolderOptions& options = {});
+
 class RunFolder {
  public:
-  // Takes the folder's lock (unless `lock` already holds it), opens its log.txt and writes the
-  // provenance files with `status: running`. Throws UsageError when another process writes
-  // the folder.
+  // Takes the folder's lock (unless `lock` already holds it), checks that the folder is this
+  // command's (RequireOwnFolder), opens its log.txt and writes the provenance files with
+  // `status: running`. Throws UsageError when another process writes the folder or it belongs
+  // to someone else.
   RunFolder(std::string dir, const Config& config, RunInfo info, RunFolderOptions options = {},
             FolderLock lock = {});
   // A run that ends before Complete() is marked `status: failed`, or `interrupted` after a

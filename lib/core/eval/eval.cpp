@@ -10,10 +10,12 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include "core/eval/episode.h"
 #include "core/eval/trace.h"
+#include "core/infer/low_model.h"
 #include "core/policy/learned_methods.h"
 #include "core/policy/model_card.h"
 #include "core/policy/model_store.h"
@@ -124,7 +126,7 @@ std::string FindTrainedModel(const MethodSpec& spec, const std::string& models_d
   if (!FileExists(JoinPath(dir, "model.yaml")))
     throw UsageError("method " + spec.name + " needs a trained dispatcher: looked in " + dir +
                      " (no model.yaml); " + how);
-  ModelCard card = ReadModelCard(dir);
+  ModelCard card = ReadCheckedModelCard(dir);
   if (ToLower(card.method) != ToLower(spec.model))
     throw UsageError("method " + spec.name + ": " + dir + "/model.yaml is a " + card.method +
                      " model, not " + spec.model + "; " + how);
@@ -142,7 +144,14 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
     bool taken = false;  // evaluated under a --baseline name already
   };
   std::vector<TrainedFolder> folders;
-  for (const auto& dir : opt.model_dirs) folders.push_back({dir, ReadModelCard(dir)});
+  std::set<std::string> seen_dirs;
+  for (const auto& dir : opt.model_dirs) {
+    if (!seen_dirs.insert(std::filesystem::weakly_canonical(dir).string()).second) {
+      log::Warn("--model {} is given twice: evaluated once", dir);
+      continue;
+    }
+    folders.push_back({dir, ReadCheckedModelCard(dir)});
+  }
   auto make_run = [&](const std::string& name, const std::string& dispatcher,
                       const std::string& speed, bool baseline, const std::string& model_dir,
                       const std::string& trained_low_dir) {
@@ -154,8 +163,13 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
     return m;
   };
   std::vector<MethodRun> methods;
+  std::set<std::string> named;  // one run per method, however it is spelled
   for (const auto& name : opt.baselines) {
     const MethodSpec& spec = FindMethod(name);
+    if (!named.insert(spec.name).second) {
+      log::Warn("--baseline names {} twice ({}): evaluated once", spec.name, name);
+      continue;
+    }
     std::string dir, low_dir;
     for (auto& f : folders) {
       if (!spec.learned() || !dir.empty() || ToLower(f.card.method) != ToLower(spec.model))
@@ -170,9 +184,13 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
         make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, dir, low_dir));
   }
   for (const auto& f : folders)
-    if (!f.taken)
+    if (!f.taken) {
+      if (!named.insert(f.card.method).second)
+        throw UsageError("--model " + f.dir + " is a second " + f.card.method +
+                         " folder: one run per method (evaluate each folder on its own)");
       methods.push_back(make_run(f.card.method, f.card.dispatcher, f.card.speed, f.card.baseline,
                                  f.dir, f.card.low_dir));
+    }
   return methods;
 }
 
@@ -202,7 +220,9 @@ EvalResult RunEval(const EvalOptions& opt) {
           r.speed = speed;
           r.name += "+" + speed;  // e.g. SFG+learned: keeps tables from different speeds apart
         }
-        flown.push_back(r);
+        if (std::none_of(flown.begin(), flown.end(),
+                         [&](const MethodRun& f) { return f.name == r.name; }))
+          flown.push_back(r);
       }
     methods = flown;
   }
@@ -215,9 +235,18 @@ EvalResult RunEval(const EvalOptions& opt) {
       throw UsageError("method " + m.name +
                        " flies the tuned constant speed: give --tuned DIR (from tsrl tune-speed)");
   }
-  for (const auto& m : methods)
-    if (!m.context.model_dir.empty())
+  std::set<std::string> warned;  // each folder's city is checked once
+  for (const auto& m : methods) {
+    if (!m.context.model_dir.empty()) {
       RequireCompleteRun(m.context.model_dir, "--model", opt.allow_incomplete);
+      if (warned.insert(m.context.model_dir).second)
+        WarnIfOtherCity(ReadModelCard(m.context.model_dir).city, base.city.name,
+                        m.name + " (" + m.context.model_dir + ")");
+    }
+    if (m.speed == "learned" && warned.insert(m.context.low_dir).second)
+      WarnIfOtherCity(ReadLowModelCard(m.context.low_dir).city, base.city.name,
+                      "the velocity controller " + m.context.low_dir);
+  }
   ModelStore models;
   for (auto& m : methods) {
     m.context.models = &models;

@@ -103,10 +103,10 @@ TuneSpeedResult RunTuneSpeed(const TuneSpeedOptions& opt) {
     log::Info("{} UAVs: constant {} v_max has the best J", n, FormatFixed(chosen, 2));
   }
   WriteFileAtomically(folder.Path("tuning.csv"), csv);
-  WriteTunedSpeeds(folder.Path("tuned.yaml"), result.tuned,
-                   "split: " + std::string(SplitName(opt.split)) +
-                       "\ndays: " + std::to_string(days.size()) +
-                       "\nseeds: " + std::to_string(opt.seeds) + "\n");
+  result.tuned.split = SplitName(opt.split);
+  result.tuned.days = static_cast<int>(days.size());
+  result.tuned.seeds = opt.seeds;
+  WriteTunedSpeeds(folder.Path("tuned.yaml"), result.tuned);
   folder.Complete();
   return result;
 }

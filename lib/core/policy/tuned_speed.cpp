@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <vector>
+
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/strings.h"
@@ -17,6 +19,9 @@ TunedSpeeds ReadTunedSpeeds(const std::string& dir) {
   try {
     YAML::Node n = YAML::LoadFile(path);
     t.dispatcher = n["dispatcher"].as<std::string>("");
+    t.split = n["split"].as<std::string>("");
+    t.days = n["days"].as<int>(0);
+    t.seeds = n["seeds"].as<int>(0);
     for (const auto& kv : n["fractions"]) {
       double f = kv.second.as<double>();
       if (!(f > 0 && f <= 1))
@@ -30,21 +35,33 @@ TunedSpeeds ReadTunedSpeeds(const std::string& dir) {
   return t;
 }
 
-void WriteTunedSpeeds(const std::string& path, const TunedSpeeds& t, const std::string& extra) {
-  std::string y = "kind: tuned-speed\ndispatcher: " + t.dispatcher +
-                  "\nfractions:  # fleet size: airspeed / v_max\n";
+void WriteTunedSpeeds(const std::string& path, const TunedSpeeds& t) {
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "kind" << YAML::Value << "tuned-speed";
+  y << YAML::Key << "dispatcher" << YAML::Value << t.dispatcher;
+  y << YAML::Key << "fractions" << YAML::Value << YAML::BeginMap;  // fleet size: airspeed / v_max
   for (const auto& [uavs, f] : t.fraction)
-    y += "  " + std::to_string(uavs) + ": " + FormatDouble(f) + "\n";
-  WriteFileAtomically(path, y + extra);
+    y << YAML::Key << uavs << YAML::Value << FormatDouble(f);  // shortest round-trip text
+  y << YAML::EndMap;
+  y << YAML::Key << "split" << YAML::Value << t.split;
+  y << YAML::Key << "days" << YAML::Value << t.days;
+  y << YAML::Key << "seeds" << YAML::Value << t.seeds;
+  y << YAML::EndMap;
+  WriteFileAtomically(path, std::string(y.c_str()) + "\n");
 }
 
 double TunedFractionFor(const TunedSpeeds& t, int uavs, const std::string& dir) {
   auto it = t.fraction.find(uavs);
-  if (it == t.fraction.end())
-    throw UsageError(JoinPath(dir, "tuned.yaml") + " has no speed for " + std::to_string(uavs) +
-                     " UAVs; add it with tsrl tune-speed --uavs " + std::to_string(uavs) +
-                     " --out " + dir);
-  return it->second;
+  if (it != t.fraction.end()) return it->second;
+  std::vector<std::string> fleets;
+  std::map<int, double> all = t.fraction;
+  all[uavs] = 0;
+  for (const auto& [n, f] : all) fleets.push_back(std::to_string(n));
+  throw UsageError(JoinPath(dir, "tuned.yaml") + " has no speed for " + std::to_string(uavs) +
+                   " UAVs; tune every fleet size again (tune-speed rewrites the file) with tsrl "
+                   "tune-speed --data CITY --uavs " +
+                   Join(fleets, ",") + " --out " + dir);
 }
 
 }  // namespace tsrl

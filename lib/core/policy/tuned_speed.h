@@ -11,12 +11,16 @@ namespace tsrl {
 struct TunedSpeeds {
   std::string dispatcher;          // the dispatcher it was tuned under
   std::map<int, double> fraction;  // fleet size -> airspeed / v_max
+  // The validation episodes it was tuned on (provenance).
+  std::string split;
+  int days = 0, seeds = 0;
 };
 
 // Reads DIR/tuned.yaml; throws UsageError naming the file when it is missing or malformed.
 TunedSpeeds ReadTunedSpeeds(const std::string& dir);
-void WriteTunedSpeeds(const std::string& path, const TunedSpeeds& tuned, const std::string& extra);
-// The fraction for `uavs`; throws UsageError naming the folder and the command that adds it.
+void WriteTunedSpeeds(const std::string& path, const TunedSpeeds& tuned);
+// The fraction for `uavs`; throws UsageError naming the folder and the command that adds it
+// (with every fleet size already tuned: tune-speed rewrites tuned.yaml).
 double TunedFractionFor(const TunedSpeeds& tuned, int uavs, const std::string& dir);
 
 }  // namespace tsrl

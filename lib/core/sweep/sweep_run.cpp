@@ -270,8 +270,10 @@ void RunCell(const SweepOptions& o, size_t index) {
   PrepareSweepFolder(o);
   const std::string dir = CellDir(o, index);
   const bool resumed = FileExists(JoinPath(dir, "manifest.yaml"));
-  RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run,
-                   RunFolderOptions::InPlace(resumed));
+  RunFolderOptions cell = RunFolderOptions::InPlace(resumed);
+  // This process's output, as the sweep or Slurm logs it, and a stage `ablate --model` links in.
+  cell.expected = {"cell.log", "slurm-*", "train-high"};
+  RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run, cell);
   WriteFileAtomically(JoinPath(dir, "point.yaml"), PointYaml(o.spec.points[index]));
   log::Info("{}: {}", CellName(index), PointText(o.spec.points[index]));
   CellPaths paths{o.spec.data, o.spec.low, "", ""};

@@ -93,7 +93,7 @@ FetchWeatherResult RunFetchWeather(const FetchWeatherOptions& opt) {
   RunInfo run = opt.run;
   if (opt.synthetic)
     run.seeds["weather.synthetic.seed"] = std::to_string(config.weather.synthetic.seed);
-  RunFolder folder(opt.out_dir, config, run, RunFolderOptions::Staged("weather_"));
+  RunFolder folder(opt.out_dir, config, run, RunFolderOptions::Staged("weather_", {"preprocess"}));
 
   FetchWeatherResult result;
   WeatherSeries series;

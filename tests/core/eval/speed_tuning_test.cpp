@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include "core/eval/paired.h"
+#include "core/policy/tuned_speed.h"
 #include "core/util/atomic_file.h"
+#include "core/util/error.h"
 #include "core/util/progress.h"
 #include "support/test_support.h"
 
@@ -67,11 +69,25 @@ TEST_F(SpeedTuning, TuneSpeedWritesTunedYamlThatEvalFliesByName) {
                                    "tuned", "--tuned", tuned.path(), "--uavs", "5", "--split",
                                    "val", "--out", out.path()});
   EXPECT_EQ(missing.exit_code, 2);
-  EXPECT_THAT(missing.err, HasSubstr("has no speed for 5 UAVs; add it with tsrl tune-speed"));
+  EXPECT_THAT(missing.err, HasSubstr("has no speed for 5 UAVs; tune every fleet size again"));
   auto none = testing::RunTsrl({"eval", "--data", city_->path(), "--baseline", "SFG", "--speed",
                                 "tuned", "--split", "val", "--out", out.path()});
   EXPECT_EQ(none.exit_code, 2);
   EXPECT_THAT(none.err, HasSubstr("--tuned DIR"));
+}
+
+// The advice for a missing fleet size tunes every fleet size again: tune-speed rewrites
+// tuned.yaml, so advice naming only the missing one would delete the others.
+TEST(TunedSpeeds, AMissingFleetSizeIsAdvisedWithEveryFleetSize) {
+  TunedSpeeds t;
+  t.fraction = {{20, 0.8}, {25, 0.9}};
+  EXPECT_EQ(TunedFractionFor(t, 25, "runs/tuned"), 0.9);
+  try {
+    TunedFractionFor(t, 30, "runs/tuned");
+    FAIL();
+  } catch (const UsageError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("--uavs 20,25,30 --out runs/tuned"));
+  }
 }
 
 }  // namespace

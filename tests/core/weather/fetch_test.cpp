@@ -168,10 +168,10 @@ TEST(FetchWeather, ShortGapIsFilledAndCountedLongGapIsAnError) {
 }
 
 TEST(FetchWeather, FromFileAndSyntheticWriteTheSameFormat) {
-  testing::TempDir tmp;
-  testing::WriteText(tmp.File("dl.json"), ArchiveBody(48));
+  testing::TempDir tmp, downloads;
+  testing::WriteText(downloads.File("dl.json"), ArchiveBody(48));
   FetchWeatherOptions opt = Options(tmp.path(), "http://127.0.0.1:9");
-  opt.from_file = tmp.File("dl.json");
+  opt.from_file = downloads.File("dl.json");
   EXPECT_EQ(RunFetchWeather(opt).hours, 48);
   opt.from_file.clear();
   opt.synthetic = true;
