@@ -98,7 +98,12 @@ std::string FormatTable1(const CityMeta& m) {
 namespace {
 
 std::string MetaYaml(const CityMeta& m) {
-  auto q = [](const std::string& s) { return "\"" + s + "\""; };
+  // Double-quoted YAML with its escapes, so a city name holding quotes or backslashes reads back.
+  auto q = [](const std::string& s) {
+    YAML::Emitter e;
+    e << YAML::DoubleQuoted << s;
+    return std::string(e.c_str());
+  };
   std::string out;
   out += "city: " + q(m.city) + "\n";
   out += std::string("synthetic: ") + (m.synthetic ? "true" : "false") + "\n";

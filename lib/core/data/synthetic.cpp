@@ -1,11 +1,14 @@
 #include "core/data/synthetic.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <iterator>
 #include <vector>
 
 #include "core/util/atomic_file.h"
+#include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/rng.h"
 #include "core/util/strings.h"
@@ -97,18 +100,34 @@ class DestinationSampler {
   double scale_ = 1;
 };
 
-void FormatLadeTime(Date ds, double minutes, char* out, size_t size) {
+std::string FormatLadeTime(Date ds, double minutes) {
   int64_t m = static_cast<int64_t>(std::floor(minutes));
   int64_t day_offset = m >= 0 ? m / 1440 : -((-m + 1439) / 1440);
   int rest = static_cast<int>(m - day_offset * 1440);
   int y, mo, d;
   YmdFromDate(ds + static_cast<int>(day_offset), &y, &mo, &d);
-  std::snprintf(out, size, "%02d-%02d %02d:%02d:00", mo, d, rest / 60, rest % 60);
+  return fmt::format("{:02d}-{:02d} {:02d}:{:02d}:00", mo, d, rest / 60, rest % 60);
+}
+
+// The city column as a CSV field: quoted when the name holds a comma or a quote. A line break (or
+// any control character) cannot be written: a CSV field may not span lines (docs/formats.md §1),
+// so every row would be rejected as malformed.
+std::string CityField(const std::string& name) {
+  for (size_t k = 0; k < name.size(); ++k) {
+    const auto c = static_cast<unsigned char>(name[k]);
+    if (c < 0x20 || c == 0x7f)
+      throw UsageError(fmt::format(
+          "city.name: character {} is a control character (code {}: a line break, a tab, ...), "
+          "which the synthetic city's CSV cannot hold; give a name on one line",
+          k + 1, int(c)));
+  }
+  return CsvLine().Add(name).text();
 }
 
 }  // namespace
 
 SyntheticLadeStats WriteSyntheticLade(const Config& c, const std::string& path) {
+  const std::string city = CityField(c.city.name);  // before the calibration's seconds
   SyntheticLadeStats stats;
   const uint64_t base = c.data.seed;
   Rng rng(DeriveSeed(base, {HashString("synthetic-city")}));
@@ -157,7 +176,6 @@ SyntheticLadeStats WriteSyntheticLade(const Config& c, const std::string& path) 
       "accept_gps_lng,accept_gps_lat,delivery_time,delivery_gps_time,delivery_gps_lng,"
       "delivery_gps_lat,ds\n");
   std::string chunk;
-  char line[512], accept[32], delivery[32];
   int64_t order_id = 1000000;
   Projection depot_proj(depot);
   for (Date day = c.city.start_date; day <= c.city.end_date; day = day + 1) {
@@ -176,16 +194,17 @@ SyntheticLadeStats WriteSyntheticLade(const Config& c, const std::string& path) 
       LngLat stop = sampler.Sample(day_rng, &dist);
       // The courier accepts the parcel at the station: GPS a few tens of metres off the depot.
       LngLat gps = depot_proj.ToLngLat(30 * day_rng.Normal(), 30 * day_rng.Normal());
-      FormatLadeTime(day, accept_min, accept, sizeof accept);
-      FormatLadeTime(day, accept_min + delay, delivery, sizeof delivery);
+      const std::string accept = FormatLadeTime(day, accept_min);
+      const std::string delivery = FormatLadeTime(day, accept_min + delay);
       int courier = 1 + static_cast<int>(day_rng.UniformInt(60));
-      std::snprintf(line, sizeof line,
-                    "%lld,1,%s,%d,%.5f,%.5f,%d,%d,%s,%s,%.5f,%.5f,%s,%s,%.5f,%.5f,%02d%02d\n",
-                    static_cast<long long>(order_id++), c.city.name.c_str(), courier, stop.lng,
-                    stop.lat, static_cast<int>(day_rng.UniformInt(5000)),
-                    static_cast<int>(day_rng.UniformInt(16)), accept, accept, gps.lng, gps.lat,
-                    delivery, delivery, stop.lng, stop.lat, mo, d);
-      chunk += line;
+      // aoi_type is drawn before aoi_id, as the cities written so far had them.
+      const int aoi_type = static_cast<int>(day_rng.UniformInt(16));
+      const int aoi_id = static_cast<int>(day_rng.UniformInt(5000));
+      fmt::format_to(std::back_inserter(chunk),
+                     "{},1,{},{},{:.5f},{:.5f},{},{},{},{},{:.5f},{:.5f},{},{},{:.5f},{:.5f},"
+                     "{:02d}{:02d}\n",
+                     order_id++, city, courier, stop.lng, stop.lat, aoi_id, aoi_type, accept,
+                     accept, gps.lng, gps.lat, delivery, delivery, stop.lng, stop.lat, mo, d);
       ++stats.rows;
     }
     if (chunk.size() > (1 << 20)) {

@@ -1,8 +1,10 @@
 #include "core/data/synthetic.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "core/data/preprocess.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/progress.h"
 #include "core/util/sha256.h"
@@ -62,6 +64,46 @@ TEST(SyntheticLade, UnreachableDistanceIsAUsageError) {
   testing::TempDir tmp;
   Config c = LoadConfig({}, {"data.avg_od_km=60", "city.end_date=2022-05-02"});
   EXPECT_THROW(WriteSyntheticLade(c, tmp.File("x.csv")), UsageError);
+}
+
+// The city name is a label: with a comma, quotes or a backslash, or 400 characters long, every
+// synthetic row is kept and the name reaches meta.yaml and results.csv intact.
+TEST(SyntheticLade, AnyOneLineCityNameKeepsEveryRowEndToEnd) {
+  const std::string punctuated = "Hangzhou, West Lake \"Xihu\" \\ district";
+  for (const std::string& name : {punctuated, std::string(400, 'x')}) {
+    testing::TempDir city;
+    auto pre = testing::RunTsrl({"preprocess", "--synthetic", "--set", "city.name=" + name, "--set",
+                                 "city.end_date=2022-05-03", "--out", city.path(), "-q"});
+    ASSERT_EQ(pre.exit_code, 0) << pre.err;
+    const City loaded = LoadCity(city.path());
+    EXPECT_EQ(loaded.meta.city, name);
+    EXPECT_EQ(loaded.meta.rows_rejected, 0);
+    EXPECT_EQ(loaded.meta.rows_read, loaded.meta.rows_kept);
+    EXPECT_GT(loaded.orders.size(), 100u);
+    if (name != punctuated) continue;
+    testing::TempDir eval;
+    ASSERT_EQ(
+        testing::RunTsrl({"fetch-weather", "--synthetic", "--out", city.path(), "-q"}).exit_code,
+        0);
+    auto e = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG", "--uavs", "2",
+                               "--split", "val", "--out", eval.path(), "-q"});
+    ASSERT_EQ(e.exit_code, 0) << e.err;
+    const auto results = testing::ReadCsvRows(eval.File("results.csv"));
+    ASSERT_GE(results.size(), 2u);
+    EXPECT_EQ(results[0][0], "city");
+    EXPECT_EQ(results[1][0], name);
+  }
+}
+
+// A line break cannot go into a CSV field (docs/formats.md §1): refused up front, naming the key.
+TEST(SyntheticLade, ACityNameWithALineBreakIsRefusedNamingTheKey) {
+  testing::TempDir city;
+  auto r = testing::RunTsrl({"preprocess", "--synthetic", "--set", "city.name=\"Hang\\nzhou\"",
+                             "--set", "city.end_date=2022-05-03", "--out", city.path()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err,
+              ::testing::HasSubstr("city.name: character 5 is a control character (code 10"));
+  EXPECT_FALSE(FileExists(city.File("meta.yaml")));
 }
 
 }  // namespace
