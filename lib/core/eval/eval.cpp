@@ -53,62 +53,6 @@ std::string FolderName(const std::string& method) {
   return out;
 }
 
-// Writes the traces of finished episodes in job order, one folder per (method, fleet size),
-// as they arrive from the workers: only episodes that finished ahead of an earlier one wait in
-// memory, not the whole evaluation.
-class TraceWriter {
- public:
-  TraceWriter(std::string dir, std::vector<std::string> folder_of_job)
-      : dir_(std::move(dir)), folder_of_job_(std::move(folder_of_job)) {}
-
-  void Add(size_t job, std::string steps, std::string events) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    waiting_[job] = {std::move(steps), std::move(events)};
-    for (auto it = waiting_.find(next_); it != waiting_.end(); it = waiting_.find(next_)) {
-      Open(folder_of_job_[next_]);
-      steps_->Write(it->second.first);
-      events_->Write(it->second.second);
-      waiting_.erase(it);
-      ++next_;
-    }
-  }
-  // Commits the last folder (every job must have been added).
-  void Finish() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (next_ != folder_of_job_.size()) throw RuntimeError("trace: episodes missing (internal)");
-    Commit();
-  }
-
- private:
-  void Open(const std::string& folder) {
-    if (folder == open_) return;
-    Commit();
-    std::string dir = JoinPath(dir_, folder);
-    EnsureDirectory(dir);
-    steps_ = std::make_unique<AtomicFileWriter>(JoinPath(dir, "steps.csv"));
-    events_ = std::make_unique<AtomicFileWriter>(JoinPath(dir, "events.csv"));
-    steps_->Write(TraceRecorder::StepsHeader());
-    events_->Write(TraceRecorder::EventsHeader());
-    open_ = folder;
-  }
-  void Commit() {
-    if (!steps_) return;
-    steps_->Commit();
-    events_->Commit();
-    steps_.reset();
-    events_.reset();
-    open_.clear();
-  }
-
-  std::string dir_;
-  std::vector<std::string> folder_of_job_;
-  std::mutex mutex_;
-  size_t next_ = 0;
-  std::map<size_t, std::pair<std::string, std::string>> waiting_;
-  std::string open_;
-  std::unique_ptr<AtomicFileWriter> steps_, events_;
-};
-
 // The trained folder of a learned method named in --baseline that no --model gave:
 // <models_dir>/<train-high --method>, whose model.yaml must name the method.
 std::string FindTrainedModel(const MethodSpec& spec, const std::string& models_dir,

@@ -1,8 +1,12 @@
 #include "core/eval/trace.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 
+#include "core/util/build_info.h"
 #include "core/util/csv.h"
+#include "core/util/error.h"
 
 namespace tsrl {
 
@@ -97,6 +101,105 @@ void TraceRecorder::OnMicroStepEnd(const SensingEnv& env) {
                             .Add(env.uav_battery_j(i) / 1000)
                             .Finish();
   }
+}
+
+void WriteTraceManifest(const std::string& dir, const TraceManifest& m) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "status" << YAML::Value << m.status;
+  out << YAML::Key << "episodes" << YAML::Value << m.episodes;
+  out << YAML::Key << "steps_rows" << YAML::Value << m.steps_rows;
+  out << YAML::Key << "events_rows" << YAML::Value << m.events_rows;
+  out << YAML::Key << "steps_csv_sha256" << YAML::Value << m.steps_csv_sha256;
+  out << YAML::Key << "events_csv_sha256" << YAML::Value << m.events_csv_sha256;
+  out << YAML::Key << "tsrl_version" << YAML::Value << YAML::DoubleQuoted << m.tsrl_version;
+  out << YAML::EndMap;
+  WriteFileAtomically(JoinPath(dir, kTraceManifestFile),
+                      "# written by tsrl eval --trace after steps.csv and events.csv "
+                      "(docs/formats.md section 7.3)\n" +
+                          std::string(out.c_str()) + "\n");
+}
+
+std::optional<TraceManifest> ReadTraceManifest(const std::string& dir) {
+  const std::string path = JoinPath(dir, kTraceManifestFile);
+  if (!FileExists(path)) return std::nullopt;
+  RejectDirectory(path);
+  TraceManifest m;
+  try {
+    const YAML::Node node = YAML::LoadFile(path);
+    auto required = [&](const char* key) {
+      if (!node[key]) throw UsageError(path + ": missing key " + key);
+      return node[key];
+    };
+    m.status = required("status").as<std::string>();
+    m.episodes = required("episodes").as<int64_t>();
+    m.steps_rows = required("steps_rows").as<int64_t>();
+    m.events_rows = required("events_rows").as<int64_t>();
+    m.steps_csv_sha256 = required("steps_csv_sha256").as<std::string>();
+    m.events_csv_sha256 = required("events_csv_sha256").as<std::string>();
+    m.tsrl_version = node["tsrl_version"].as<std::string>("");
+  } catch (const YAML::Exception& e) {
+    throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  return m;
+}
+
+void TraceWriter::CountedFile::Write(std::string_view text) {
+  file.Write(text);
+  hash.Update(text);
+  lines += std::count(text.begin(), text.end(), '\n');
+}
+
+TraceWriter::TraceWriter(std::string dir, std::vector<std::string> folder_of_job)
+    : dir_(std::move(dir)), folder_of_job_(std::move(folder_of_job)) {}
+
+void TraceWriter::Add(size_t job, std::string steps, std::string events) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  waiting_[job] = {std::move(steps), std::move(events)};
+  for (auto it = waiting_.find(next_); it != waiting_.end(); it = waiting_.find(next_)) {
+    Open(folder_of_job_[next_]);
+    steps_->Write(it->second.first);
+    events_->Write(it->second.second);
+    ++open_episodes_;
+    waiting_.erase(it);
+    ++next_;
+  }
+}
+
+void TraceWriter::Finish() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (next_ != folder_of_job_.size()) throw RuntimeError("trace: episodes missing (internal)");
+  Commit();
+}
+
+void TraceWriter::Open(const std::string& folder) {
+  if (folder == open_) return;
+  Commit();
+  const std::string dir = JoinPath(dir_, folder);
+  EnsureDirectory(dir);
+  steps_ = std::make_unique<CountedFile>(JoinPath(dir, "steps.csv"));
+  events_ = std::make_unique<CountedFile>(JoinPath(dir, "events.csv"));
+  steps_->Write(TraceRecorder::StepsHeader());
+  events_->Write(TraceRecorder::EventsHeader());
+  open_ = folder;
+  open_episodes_ = 0;
+}
+
+void TraceWriter::Commit() {
+  if (!steps_) return;
+  steps_->file.Commit();
+  events_->file.Commit();
+  TraceManifest manifest;
+  manifest.episodes = open_episodes_;
+  manifest.steps_rows = steps_->lines - 1;
+  manifest.events_rows = events_->lines - 1;
+  manifest.steps_csv_sha256 = steps_->hash.HexDigest();
+  manifest.events_csv_sha256 = events_->hash.HexDigest();
+  manifest.tsrl_version = TsrlVersion();
+  WriteTraceManifest(JoinPath(dir_, open_), manifest);
+  steps_.reset();
+  events_.reset();
+  open_.clear();
 }
 
 }  // namespace tsrl

@@ -2,17 +2,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <regex>
 #include <unordered_map>
 
+#include "core/eval/trace.h"
 #include "core/sim/types.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/interrupt.h"
 #include "core/util/log.h"
+#include "core/util/sha256.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -273,6 +276,68 @@ class EpisodeEvents {
   std::map<int, ReplayTask> tasks_;
 };
 
+// A file's SHA-256 and its number of complete (newline-ended) lines, in one pass.
+struct FileDigest {
+  std::string sha256;
+  int64_t lines = 0;
+};
+
+FileDigest DigestFile(const std::string& path) {
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (!file) throw UsageError(path + ": cannot be read");
+  Sha256 hash;
+  FileDigest digest;
+  std::vector<char> buffer(1 << 20);
+  size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), file)) > 0) {
+    hash.Update(buffer.data(), n);
+    digest.lines += std::count(buffer.begin(), buffer.begin() + n, '\n');
+  }
+  const bool failed = std::ferror(file);
+  std::fclose(file);
+  if (failed) throw UsageError(path + ": cannot be read");
+  digest.sha256 = hash.HexDigest();
+  return digest;
+}
+
+// eval --trace writes trace.yaml after the two files: a file that is shorter than it says was cut
+// short (a truncated copy, a full disk), one that differs otherwise was edited or rewritten by an
+// eval that did not finish. Either would replay a day that did not happen as recorded.
+void CheckAgainstManifest(const std::string& path, int64_t rows, const std::string& sha256) {
+  const FileDigest digest = DigestFile(path);
+  if (digest.sha256 == sha256) return;
+  const int64_t found = std::max<int64_t>(0, digest.lines - 1);
+  const std::string manifest = kTraceManifestFile;
+  if (found < rows)
+    throw UsageError(path + ": incomplete trace: " + std::to_string(found) + " rows, but " +
+                     manifest + " (written with it by tsrl eval --trace) says " +
+                     std::to_string(rows) +
+                     "; the file was cut short. Rerun tsrl eval --trace to write it again");
+  throw UsageError(path + ": does not match " + manifest + " (its SHA-256 differs; " +
+                   std::to_string(found) + " rows, " + std::to_string(rows) +
+                   " recorded): it was edited or rewritten since. Rerun tsrl eval --trace, or "
+                   "delete " +
+                   manifest + " to replay the file unchecked");
+}
+
+void CheckTraceComplete(const std::string& dir) {
+  const std::optional<TraceManifest> manifest = ReadTraceManifest(dir);
+  if (!manifest) {
+    log::Warn(
+        "{} has no {} (written by an older tsrl): a file cut short or edited cannot be detected; "
+        "rerun tsrl eval --trace to add it",
+        dir, kTraceManifestFile);
+    return;
+  }
+  if (manifest->status != "complete")
+    throw UsageError(JoinPath(dir, kTraceManifestFile) + ": status '" + manifest->status +
+                     "', not complete");
+  CheckAgainstManifest(JoinPath(dir, "steps.csv"), manifest->steps_rows,
+                       manifest->steps_csv_sha256);
+  CheckAgainstManifest(JoinPath(dir, "events.csv"), manifest->events_rows,
+                       manifest->events_csv_sha256);
+}
+
 // "SFG_u20" -> ("SFG", 20), so u5 sorts before u20; other names sort as they are, first.
 std::pair<std::string, int> MethodAndUavs(const std::string& folder) {
   static const std::regex pattern("^(.*)_u([0-9]{1,6})$");
@@ -313,6 +378,7 @@ ReplayTrace ReadTrace(const std::string& dir, const std::string& name) {
   ReplayTrace trace;
   trace.name = name;
   bool any_position = false;
+  CheckTraceComplete(dir);
   const std::string steps_path = JoinPath(dir, "steps.csv");
   const std::string events_path = JoinPath(dir, "events.csv");
   auto steps = ReadSteps(steps_path, &trace, &any_position);

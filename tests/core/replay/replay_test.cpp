@@ -11,6 +11,7 @@
 #include "core/replay/trace_reader.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/sha256.h"
 #include "support/test_support.h"
 
 namespace tsrl {
@@ -18,6 +19,7 @@ namespace {
 
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr const char* kStepsHeader =
     "date,seed,t_min,uav,status,x_m,y_m,lng,lat,airspeed_mpm,groundspeed_mpm,flight_min,"
@@ -187,10 +189,10 @@ class ReplayCli : public ::testing::Test {
     WriteTrace(trace_.File("X_u2"), std::string(kStepsHeader) + kSteps,
                std::string(kEventsHeader) + kEvents);
   }
-  testing::CommandResult Replay(const std::string& trace_dir) {
+  testing::CommandResult Replay(const std::string& trace_dir, const std::string& out = "") {
     return testing::RunTsrl({"replay", "--trace", trace_dir, "--leaflet", leaflet_.path(),
                              "--leaflet-licence", leaflet_.File("copyright"), "--out",
-                             out_.path()});
+                             out.empty() ? out_.path() : out});
   }
   testing::TempDir leaflet_, trace_, out_;
 };
@@ -243,6 +245,55 @@ TEST_F(ReplayCli, BadInputExitsTwoNamingThePathAndChangesNothing) {
   EXPECT_THAT(no_leaflet.err, HasSubstr("Leaflet: " + empty.File("leaflet.js") +
                                         " is missing; install Debian's package libjs-leaflet"));
   EXPECT_FALSE(FileExists(out_.File("index.html")));
+}
+
+// eval --trace writes a folder's trace.yaml after its two files (docs/formats.md §7.3): replay
+// refuses a file cut short, even at a line boundary where every row left reads fine, or edited
+// since; a folder without trace.yaml (from an older tsrl) is read with a warning.
+TEST_F(ReplayCli, ATraceCutShortOrEditedIsRefusedAndOneWithoutTraceYamlIsReadWithAWarning) {
+  testing::TempDir city, eval, trace, site;
+  testing::MakeSyntheticCity(city.path(), 3);
+  auto e = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG", "--uavs", "2",
+                             "--split", "val", "--trace", trace.path(), "--out", eval.path()});
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  const std::string folder = trace.File("SFG_u2");
+  const std::string events_csv = JoinPath(folder, "events.csv");
+  const std::string manifest = testing::ReadText(JoinPath(folder, "trace.yaml"));
+  const size_t steps_rows = testing::ReadCsvRows(JoinPath(folder, "steps.csv")).size() - 1;
+  const size_t events_rows = testing::ReadCsvRows(events_csv).size() - 1;
+  EXPECT_THAT(manifest, HasSubstr("status: complete"));
+  EXPECT_THAT(manifest, HasSubstr("episodes: 1\n"));
+  EXPECT_THAT(manifest, HasSubstr("steps_rows: " + std::to_string(steps_rows) + "\n"));
+  EXPECT_THAT(manifest, HasSubstr("events_rows: " + std::to_string(events_rows) + "\n"));
+  EXPECT_THAT(manifest, HasSubstr("events_csv_sha256: " + Sha256OfFile(events_csv)));
+  auto whole = Replay(trace.path(), site.path());
+  ASSERT_EQ(whole.exit_code, 0) << whole.err;
+  EXPECT_THAT(whole.err, Not(HasSubstr("trace.yaml")));
+
+  const std::string text = testing::ReadText(events_csv);
+  size_t end = text.size() - 1;  // the last newline
+  for (int k = 0; k < 10; ++k) end = text.rfind('\n', end - 1);
+  testing::WriteText(events_csv, text.substr(0, end + 1));
+  auto cut = Replay(trace.path());
+  EXPECT_EQ(cut.exit_code, 2);
+  EXPECT_THAT(cut.err,
+              HasSubstr(events_csv + ": incomplete trace: " + std::to_string(events_rows - 10) +
+                        " rows, but trace.yaml " + "(written with it by tsrl eval --trace) says " +
+                        std::to_string(events_rows) + "; the file was cut short"));
+
+  std::string edited = text;
+  edited[edited.size() - 2] = edited[edited.size() - 2] == '1' ? '2' : '1';  // a digit of lat
+  testing::WriteText(events_csv, edited);
+  auto changed = Replay(trace.path());
+  EXPECT_EQ(changed.exit_code, 2);
+  EXPECT_THAT(changed.err, HasSubstr(events_csv + ": does not match trace.yaml"));
+  EXPECT_FALSE(FileExists(out_.File("index.html")));
+
+  testing::WriteText(events_csv, text);
+  std::filesystem::remove(JoinPath(folder, "trace.yaml"));
+  auto old = Replay(trace.path());
+  EXPECT_EQ(old.exit_code, 0) << old.err;
+  EXPECT_THAT(old.err, HasSubstr(folder + " has no trace.yaml (written by an older tsrl)"));
 }
 
 }  // namespace
