@@ -52,6 +52,14 @@ void CopyLeaflet(const ReplayOptions& o, const RunFolder& folder) {
   WriteFileAtomically(JoinPath(to, "LICENSE"), ReadFile(o.leaflet_licence));
 }
 
+// The depot and the box become the page's origin and map bounds, in integer micro-degrees
+// (docs/replay.md §3): a meta.yaml point off the globe (say 1e308) would reach it overflowed.
+void RequireOnGlobe(const std::string& meta_path, const std::string& key, double lng, double lat) {
+  if (std::abs(lng) <= 180 && std::abs(lat) <= 90) return;
+  throw UsageError(meta_path + ": " + key + ": (" + FormatDouble(lng) + ", " + FormatDouble(lat) +
+                   ") is not a longitude in [-180, 180] and a latitude in [-90, 90]");
+}
+
 // The city box and the depot: the city folder's when given (docs/formats.md §3.3), else the
 // traces' extent and where their UAVs stand at x_m = y_m = 0.
 void PlaceScene(const ReplayOptions& o, ReplayScene* scene) {
@@ -60,6 +68,10 @@ void PlaceScene(const ReplayOptions& o, ReplayScene* scene) {
     if (t.depot && !trace_depot) trace_depot = t.depot;
   if (!o.data_dir.empty()) {
     const CityMeta meta = LoadCity(o.data_dir).meta;
+    const std::string meta_path = JoinPath(o.data_dir, "meta.yaml");
+    RequireOnGlobe(meta_path, "depot", meta.depot.lng, meta.depot.lat);
+    RequireOnGlobe(meta_path, "bbox", meta.bbox.lng_min, meta.bbox.lat_min);
+    RequireOnGlobe(meta_path, "bbox", meta.bbox.lng_max, meta.bbox.lat_max);
     scene->city = meta.city;
     scene->synthetic = meta.synthetic;
     scene->box = meta.bbox;

@@ -1,5 +1,6 @@
 #include "core/replay/replay_data.h"
 
+
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -62,13 +63,13 @@ json EpisodeJson(const ReplayEpisode& e, int64_t lng0, int64_t lat0) {
   for (uint8_t s : e.status) status.push_back(s);
   return {{"uavs", e.num_uavs},
           {"t_min", e.t_min},
-          {"wind_cms", Scaled(e.wind_ms, 100)},
+          {"wind_cms", Scaled(e.wind_ms, kWindScale)},
           {"lng", Offsets(e.lng_e6, lng0)},
           {"lat", Offsets(e.lat_e6, lat0)},
           {"status", status},
-          {"battery_dkj", Scaled(e.battery_kj, 10)},
-          {"airspeed_mpm", Scaled(e.airspeed_mpm, 1)},
-          {"groundspeed_mpm", Scaled(e.groundspeed_mpm, 1)},
+          {"battery_dkj", Scaled(e.battery_kj, kBatteryScale)},
+          {"airspeed_mpm", Scaled(e.airspeed_mpm, kSpeedScale)},
+          {"groundspeed_mpm", Scaled(e.groundspeed_mpm, kSpeedScale)},
           {"order", e.carried},
           {"orders", e.orders},
           {"tasks", TasksJson(e.tasks, lng0, lat0)},
@@ -114,7 +115,9 @@ std::string ReplayDataJs(const ReplayScene& scene) {
   for (int s = 0; s < kNumUavStatuses; ++s) statuses.push_back(UavStatusName(UavStatus(s)));
   for (int s = 0; s < kNumReplayTaskStates; ++s)
     task_states.push_back(ReplayTaskStateName(ReplayTaskState(s)));
-  for (const auto& [date, seed] : days) day_list.push_back({{"date", date}, {"seed", seed}});
+  // Seeds as text: JavaScript numbers hold integers exactly only up to 2^53.
+  for (const auto& [date, seed] : days)
+    day_list.push_back({{"date", date}, {"seed", std::to_string(seed)}});
   for (const auto& trace : scene.traces) methods.push_back(MethodJson(trace, days, lng0, lat0));
   json data = {
       {"format", 1},

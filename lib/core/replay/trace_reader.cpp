@@ -1,9 +1,11 @@
 #include "core/replay/trace_reader.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <regex>
 #include <unordered_map>
@@ -62,19 +64,49 @@ struct EventRow {
                    what);
 }
 
-double Number(const CsvReader& csv, size_t index, const std::string& column) {
+// The range a column's numbers must lie in. The page gets positions as integer micro-degrees and
+// several columns as integers in a finer unit (docs/replay.md §3), which JavaScript holds exactly
+// only up to 2^53; a number beyond that (1e308 in a lat column) would reach it overflowed.
+struct Range {
+  double min, max;
+};
+constexpr double kExactInJs = 9007199254740992.0;  // 2^53
+constexpr Range kAnyNumber = {-std::numeric_limits<double>::max(),
+                              std::numeric_limits<double>::max()};
+constexpr Range kLongitude = {-180, 180}, kLatitude = {-90, 90};
+constexpr Range ScaledRange(double scale) { return {-kExactInJs / scale, kExactInJs / scale}; }
+
+// ParseDouble already refuses nan, inf and numbers beyond the range of a double.
+double Number(const CsvReader& csv, size_t index, const std::string& column,
+              Range range = kAnyNumber) {
   auto v = ParseDouble(csv.field(index));
   if (!v) BadField(csv, column, "expected a number, got '" + std::string(csv.field(index)) + "'");
+  if (*v < range.min || *v > range.max)
+    BadField(csv, column,
+             "expected a number in [" + FormatDouble(range.min) + ", " + FormatDouble(range.max) +
+                 "], got '" + std::string(Trim(csv.field(index))) + "'");
   return *v;
 }
 
-int64_t Integer(const CsvReader& csv, size_t index, const std::string& column, int64_t min) {
+// A UAV or task index: an integer >= `min` that fits an int, with room for the count one past it.
+int64_t Integer(const CsvReader& csv, size_t index, const std::string& column, int64_t min,
+                int64_t max = std::numeric_limits<int>::max() - 1) {
   auto v = ParseInt(csv.field(index));
-  if (!v || *v < min)
+  if (!v || *v < min || *v > max)
     BadField(csv, column,
-             "expected an integer >= " + std::to_string(min) + ", got '" +
-                 std::string(csv.field(index)) + "'");
+             "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) +
+                 "], got '" + std::string(csv.field(index)) + "'");
   return *v;
+}
+
+// Seeds are any uint64 (eval --seeds).
+uint64_t Seed(const CsvReader& csv, size_t index) {
+  const std::string_view text = Trim(csv.field(index));
+  uint64_t v = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size())
+    BadField(csv, "seed", "expected an integer in [0, 2^64), got '" + std::string(text) + "'");
+  return v;
 }
 
 int64_t MicroDegrees(double degrees) { return std::llround(degrees * 1e6); }
@@ -113,19 +145,20 @@ std::map<EpisodeKey, std::vector<StepRow>> ReadSteps(const std::string& path, Re
   while (csv.Next()) {
     if (csv.malformed() || csv.size() <= *std::max_element(c.begin(), c.end()))
       throw UsageError(path + ":" + std::to_string(csv.line()) + ": malformed row");
-    EpisodeKey key{std::string(csv.field(c[0])), uint64_t(Integer(csv, c[1], "seed", 0))};
+    EpisodeKey key{std::string(csv.field(c[0])), Seed(csv, c[1])};
     const double x = Number(csv, c[5], "x_m"), y = Number(csv, c[6], "y_m");
-    const double lng = Number(csv, c[7], "lng"), lat = Number(csv, c[8], "lat");
+    const double lng = Number(csv, c[7], "lng", kLongitude);
+    const double lat = Number(csv, c[8], "lat", kLatitude);
     StepRow row{Number(csv, c[2], "t_min"),
                 int(Integer(csv, c[3], "uav", 0)),
                 StatusCode(csv, c[4]),
                 MicroDegrees(lng),
                 MicroDegrees(lat),
-                Number(csv, c[9], "airspeed_mpm"),
-                Number(csv, c[10], "groundspeed_mpm"),
-                Number(csv, c[11], "wind_u_ms"),
-                Number(csv, c[12], "wind_v_ms"),
-                Number(csv, c[13], "battery_kj")};
+                Number(csv, c[9], "airspeed_mpm", ScaledRange(kSpeedScale)),
+                Number(csv, c[10], "groundspeed_mpm", ScaledRange(kSpeedScale)),
+                Number(csv, c[11], "wind_u_ms", ScaledRange(kWindScale)),
+                Number(csv, c[12], "wind_v_ms", ScaledRange(kWindScale)),
+                Number(csv, c[13], "battery_kj", ScaledRange(kBatteryScale))};
     if (!trace->depot && x == 0 && y == 0) trace->depot = LngLat{lng, lat};
     Extend(trace, any_position, lng, lat);
     rows[key].push_back(row);
@@ -181,8 +214,9 @@ std::map<EpisodeKey, std::vector<EventRow>> ReadEvents(const std::string& path, 
   while (csv.Next()) {
     if (csv.malformed() || csv.size() <= *std::max_element(c.begin(), c.end()))
       throw UsageError(path + ":" + std::to_string(csv.line()) + ": malformed row");
-    EpisodeKey key{std::string(csv.field(c[0])), uint64_t(Integer(csv, c[1], "seed", 0))};
-    const double lng = Number(csv, c[7], "lng"), lat = Number(csv, c[8], "lat");
+    EpisodeKey key{std::string(csv.field(c[0])), Seed(csv, c[1])};
+    const double lng = Number(csv, c[7], "lng", kLongitude);
+    const double lat = Number(csv, c[8], "lat", kLatitude);
     EventRow row{csv.line(),
                  Number(csv, c[2], "t_min"),
                  int(Integer(csv, c[3], "uav", -1)),

@@ -13,6 +13,12 @@
 
 namespace tsrl {
 
+// The integer units in which the page's data file holds these columns (docs/replay.md §3):
+// value * scale, rounded.
+inline constexpr double kWindScale = 100;    // m/s -> cm/s
+inline constexpr double kBatteryScale = 10;  // kJ -> 0.1 kJ
+inline constexpr double kSpeedScale = 1;     // m/min
+
 // What a sensing task is at the end of a step; before its first event it is not shown.
 enum class ReplayTaskState : uint8_t { kOpen, kAssigned, kDone, kExpired };
 inline constexpr int kNumReplayTaskStates = 4;

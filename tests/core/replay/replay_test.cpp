@@ -6,7 +6,9 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
 
+#include "core/eval/trace.h"
 #include "core/replay/replay_data.h"
 #include "core/replay/trace_reader.h"
 #include "core/util/atomic_file.h"
@@ -173,6 +175,62 @@ TEST(ReplayTrace, UnreadableTracesAreUsageErrorsNamingFileAndColumn) {
   EXPECT_THAT(UsageErrorOf(dir), HasSubstr("episode 2022-05-03 seed 0 has no rows in steps.csv"));
 }
 
+std::string Replaced(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return at == std::string::npos ? text : text.replace(at, from.size(), to);
+}
+
+// docs/replay.md §3: positions reach the page as integer micro-degree offsets and several columns
+// as integers in a finer unit; a number beyond what they hold would arrive overflowed.
+TEST(ReplayTrace, NumbersOutOfRangeAreUsageErrorsNamingFileLineAndColumn) {
+  testing::TempDir tmp;
+  const std::string steps = std::string(kStepsHeader) + kSteps;
+  const std::string events = std::string(kEventsHeader) + kEvents;
+  WriteTrace(tmp.path(), Replaced(steps, "120.201038", "1e308"), events);
+  EXPECT_THAT(UsageErrorOf(tmp.path()),
+              HasSubstr("steps.csv:3: column lng: expected a number in [-180, 180], got '1e308'"));
+  WriteTrace(tmp.path(), Replaced(steps, "30.304497", "-90.5"), events);
+  EXPECT_THAT(UsageErrorOf(tmp.path()),
+              HasSubstr("steps.csv:4: column lat: expected a number in [-90, 90], got '-90.5'"));
+  WriteTrace(tmp.path(), Replaced(steps, ",990.5", ",1e300"), events);
+  EXPECT_THAT(UsageErrorOf(tmp.path()), HasSubstr("steps.csv:3: column battery_kj: expected a "
+                                                  "number in [-900719925474099.2, "));
+  WriteTrace(tmp.path(), Replaced(steps, ",-2.25,", ",-1e15,"), events);
+  EXPECT_THAT(UsageErrorOf(tmp.path()), HasSubstr("steps.csv:2: column wind_v_ms: "));
+  WriteTrace(tmp.path(), Replaced(steps, "2022-05-02,0,365,1,", "2022-05-02,0,365,4294967297,"),
+             events);
+  EXPECT_THAT(UsageErrorOf(tmp.path()),
+              HasSubstr("steps.csv:3: column uav: expected an integer in [0, 2147483646], got "
+                        "'4294967297'"));
+  WriteTrace(tmp.path(), steps, Replaced(events, "30.3018", "inf"));
+  EXPECT_THAT(UsageErrorOf(tmp.path()), HasSubstr("events.csv:5: column lat: expected a number"));
+  WriteTrace(tmp.path(), steps, Replaced(events, "120.2026", "1e308"));
+  EXPECT_THAT(UsageErrorOf(tmp.path()), HasSubstr("events.csv:6: column lng: expected a number in "
+                                                  "[-180, 180], got '1e308'"));
+  WriteTrace(tmp.path(), steps, Replaced(events, ",,7,", ",,99999999999,"));
+  EXPECT_THAT(UsageErrorOf(tmp.path()), HasSubstr("events.csv:5: column task_id: expected an "
+                                                  "integer in [0, 2147483646]"));
+}
+
+// Seeds are any uint64; JavaScript numbers would round those above 2^53, so the page gets text.
+TEST(ReplayTrace, SeedsReachTheDataFileExactly) {
+  testing::TempDir tmp;
+  const std::string seed = "18446744073709551615";
+  auto with_seed = [&](std::string text) {
+    for (size_t at; (at = text.find("2022-05-02,0,")) != std::string::npos;)
+      text.replace(at, 13, "2022-05-02," + seed + ",");
+    return text;
+  };
+  WriteTrace(tmp.path(), with_seed(std::string(kStepsHeader) + kSteps),
+             with_seed(std::string(kEventsHeader) + kEvents));
+  ReplayScene scene;
+  scene.traces.push_back(ReadTrace(tmp.path(), "X_u2"));
+  EXPECT_EQ(scene.traces[0].episodes[0].seed, 18446744073709551615u);
+  const std::string js = ReplayDataJs(scene);
+  EXPECT_THAT(js, HasSubstr("\"days\":[{\"date\":\"2022-05-02\",\"seed\":\"" + seed + "\"}]"));
+}
+
 // A stand-in for Debian's libjs-leaflet, so these tests do not need it installed.
 void WriteFakeLeaflet(const std::string& dir) {
   EnsureDirectory(JoinPath(dir, "images"));
@@ -214,6 +272,42 @@ TEST_F(ReplayCli, WritesASelfContainedSiteWithProvenance) {
   const std::string data = testing::ReadText(out_.File("replay-data.js"));
   EXPECT_THAT(data, HasSubstr("\"box_source\":\"trace\""));
   EXPECT_THAT(data, HasSubstr("\"box\":[120.1948,30.3,120.2103,30.3099]"));
+}
+
+// The CLI end to end: a trace coordinate of 1e308 used to write an overflowed offset and exit 0.
+TEST_F(ReplayCli, AnOverflowingCoordinateExitsTwoNamingFileAndLineAndWritesNothing) {
+  WriteTrace(trace_.File("X_u2"),
+             std::string(kStepsHeader) + Replaced(kSteps, "30.308094", "1e308"),
+             std::string(kEventsHeader) + kEvents);
+  auto r = Replay(trace_.path());
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(trace_.File("X_u2/steps.csv") +
+                               ":6: column lat: expected a number in [-90, 90], got '1e308'"));
+  EXPECT_FALSE(FileExists(out_.File("index.html")));
+  EXPECT_FALSE(FileExists(out_.File("replay-data.js")));
+}
+
+// The --data depot becomes the page's origin in integer micro-degrees: one off the globe would
+// reach it overflowed. (A trace with a UAV at the depot would be refused as written on another
+// city; this one has none.)
+TEST_F(ReplayCli, ADataDepotOffTheGlobeExitsTwoNamingMetaYaml) {
+  testing::TempDir city;
+  testing::MakeSyntheticCity(city.path(), 3);
+  const std::string meta = testing::ReadText(city.File("meta.yaml"));
+  testing::WriteText(
+      city.File("meta.yaml"),
+      std::regex_replace(meta, std::regex("depot: \\[[^\\]]*\\]"), "depot: [1e308, 30.3]"));
+  std::string steps = std::string(kStepsHeader) + kSteps;
+  for (size_t at; (at = steps.find(",IDLE,0.00,")) != std::string::npos;)
+    steps.replace(at, 11, ",IDLE,1.00,");
+  WriteTrace(trace_.File("X_u2"), steps, std::string(kEventsHeader) + kEvents);
+  auto r = testing::RunTsrl({"replay", "--trace", trace_.path(), "--data", city.path(), "--leaflet",
+                             leaflet_.path(), "--leaflet-licence", leaflet_.File("copyright"),
+                             "--out", out_.path()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(city.File("meta.yaml") + ": depot: (1e+308, 30.3) is not a "
+                                                        "longitude in [-180, 180]"));
+  EXPECT_FALSE(FileExists(out_.File("replay-data.js")));
 }
 
 TEST_F(ReplayCli, BadInputExitsTwoNamingThePathAndChangesNothing) {
