@@ -1,5 +1,6 @@
 #include "core/replay/replay_data.h"
 
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +15,31 @@ namespace tsrl {
 namespace {
 
 using nlohmann::json;
+
+// JSON text that stays inside the script it is part of, even pasted into an HTML <script>
+// element: `<`, `>` and `&` (which could spell `</script>` or `<!--`) and U+2028, U+2029 (line
+// ends to pre-2019 JavaScript) become \u escapes. Outside strings JSON has none of them, so only
+// strings change, and they read back the same.
+std::string ScriptSafeJson(const json& value) {
+  const std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string out;
+  out.reserve(text.size());
+  for (size_t k = 0; k < text.size(); ++k) {
+    const char c = text[k];
+    if (c == '<' || c == '>' || c == '&') {
+      out += fmt::format("\\u{:04x}", int(c));
+    } else if (c == '\xe2' && text.compare(k + 1, 2, "\x80\xa8") == 0) {
+      out += "\\u2028";
+      k += 2;
+    } else if (c == '\xe2' && text.compare(k + 1, 2, "\x80\xa9") == 0) {
+      out += "\\u2029";
+      k += 2;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
 
 // Integers keep the file small: the page divides them back (docs/replay.md §3).
 json Scaled(const std::vector<double>& values, double scale) {
@@ -138,7 +164,7 @@ std::string ReplayDataJs(const ReplayScene& scene) {
   };
   return "// Written by tsrl replay: the data of this replay site (docs/replay.md section 3).\n"
          "window.TSRL_REPLAY = " +
-         data.dump(-1, ' ', false, json::error_handler_t::replace) + ";\n";
+         ScriptSafeJson(data) + ";\n";
 }
 
 }  // namespace tsrl

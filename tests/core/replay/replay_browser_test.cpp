@@ -226,5 +226,71 @@ TEST_F(ReplayBrowser, ScreenshotOfAStepIsATestArtefact) {
   EXPECT_EQ(image.substr(1, 3), "PNG");
 }
 
+// Strings from the data are text on the page, never markup (docs/replay.md §2). Each payload
+// would mark the body if its script ran: an order id, a date and a trace folder name as an image
+// whose onerror runs, the city name (the title) as a script that ends the script it is in, and
+// the tile URL (Leaflet's attribution is HTML) as another image.
+TEST(ReplayBrowserInjection, StringsFromTheDataAreShownAsTextAndRunNoScript) {
+  if (!FileExists(kChromium)) GTEST_SKIP() << kChromium << " absent (Debian package chromium)";
+  if (!FileExists(kLeaflet)) GTEST_SKIP() << kLeaflet << " absent (Debian package libjs-leaflet)";
+  auto payload = [](const std::string& what) {
+    return "<img src=x onerror=document.body.dataset.pwned" + what + "=1>";
+  };
+  const std::string city_name = "</script><script>document.body.dataset.pwnedCity=1</script>";
+  const std::string date = payload("Date"), order = payload("Order");
+  const std::string folder = payload("Folder") + "_u2";
+  testing::TempDir city, trace, site;
+  // The trace's depot, so that --data accepts the trace.
+  testing::MakeSyntheticCity(city.path(), 3, "hangzhou",
+                             {"city.name=" + city_name, "city.depot=[120.2, 30.3]"});
+  // Two UAVs, two steps; UAV 1 carries the order through step 0 and delivers it in step 1.
+  const std::string steps =
+      "date,seed,t_min,uav,status,x_m,y_m,lng,lat,airspeed_mpm,groundspeed_mpm,flight_min,"
+      "wind_u_ms,wind_v_ms,energy_j,battery_kj\n"
+      "D,0,365,0,IDLE,0.00,0.00,120.200000,30.300000,0,0,0,1.5,-2.25,0,1000\n"
+      "D,0,365,1,DELIVERING,100.00,0.00,120.201038,30.300000,500,480,5,1.5,-2.25,9500,990\n"
+      "D,0,370,0,IDLE,0.00,0.00,120.200000,30.300000,0,0,0,2,-2,0,1000\n"
+      "D,0,370,1,RETURNING,200.00,0.00,120.202076,30.300000,500,490,5,2,-2,9500,981\n";
+  const std::string events =
+      "date,seed,t_min,uav,event,order_id,task_id,x_m,y_m,lng,lat\n"
+      "D,0,360,1,order_assigned,O,,0.00,0.00,120.2,30.3\n"
+      "D,0,368,1,order_delivered,O,,250.00,0.00,120.2026,30.3001\n";
+  auto fill = [&](std::string text) {
+    text = std::regex_replace(text, std::regex("\nD,"), "\n" + date + ",");
+    return std::regex_replace(text, std::regex(",O,"), "," + order + ",");
+  };
+  EnsureDirectory(trace.File(folder));
+  testing::WriteText(trace.File(folder + "/steps.csv"), fill(steps));
+  testing::WriteText(trace.File(folder + "/events.csv"), fill(events));
+  auto replay = testing::RunTsrl(
+      {"replay", "--trace", trace.path(), "--data", city.path(), "--tiles",
+       "https://127.0.0.1:9/{z}/{x}/{y}.png?" + payload("Tiles"), "--out", site.path()});
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+
+  Browser b = RunChromium({"--enable-logging=stderr", "--v=0", "--dump-dom",
+                           "file://" + site.File("index.html") + "#step=0&uav=1"});
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const std::string& dom = b.out;
+  EXPECT_THAT(dom, HasSubstr("data-ready=\"1\""));
+  EXPECT_THAT(dom, HasSubstr("<pre id=\"errors\" hidden=\"\"></pre>"));
+  EXPECT_THAT(b.err, Not(HasSubstr("Uncaught")));
+  for (const char* what : {"City", "Date", "Order", "Folder", "Tiles"})
+    EXPECT_EQ(dom.find("data-pwned-" + ToLower(what)), std::string::npos)
+        << "the script in the " << what << " ran";
+  EXPECT_EQ(dom.find("<img src=\"x\""), std::string::npos) << "a string became an element";
+
+  auto text = [](const std::string& s) {  // as the DOM serialises a text node
+    return std::regex_replace(std::regex_replace(s, std::regex("<"), "&lt;"), std::regex(">"),
+                              "&gt;");
+  };
+  const std::string title = "tsrl replay: " + text(city_name) + " (synthetic)";
+  EXPECT_THAT(dom, HasSubstr("<title>" + title + "</title>"));
+  EXPECT_THAT(dom, HasSubstr("<h1 id=\"title\">" + title + "</h1>"));
+  EXPECT_THAT(dom, HasSubstr("<option value=\"0\">" + text(folder) + "</option>"));
+  EXPECT_THAT(dom, HasSubstr("<option value=\"0\">" + text(date) + " \u00b7 seed 0</option>"));
+  EXPECT_THAT(dom, HasSubstr("<span id=\"clock\">" + text(date) + " 06:05  step 0/1</span>"));
+  EXPECT_THAT(dom, HasSubstr("carrying order " + text(order) + "<br>"));
+}
+
 }  // namespace
 }  // namespace tsrl

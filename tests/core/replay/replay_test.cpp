@@ -231,6 +231,24 @@ TEST(ReplayTrace, SeedsReachTheDataFileExactly) {
   EXPECT_THAT(js, HasSubstr("\"days\":[{\"date\":\"2022-05-02\",\"seed\":\"" + seed + "\"}]"));
 }
 
+// Strings in replay-data.js cannot end the script they are in, even were it inlined in HTML,
+// and read back unchanged.
+TEST(ReplayTrace, DataFileStringsCannotEndTheirScript) {
+  const std::string title = "</script><script>alert(1)</script><!-- \u2028\u2029 & done";
+  ReplayScene scene;
+  scene.title = title;
+  scene.city = "a<b>c";
+  const std::string js = ReplayDataJs(scene);
+  for (const char* raw : {"</", "<!--", "<", ">", "&", "\u2028", "\u2029"})
+    EXPECT_THAT(js, Not(HasSubstr(raw))) << raw;
+  EXPECT_THAT(js, HasSubstr("\\u003c/script\\u003e"));
+  const std::string head = "window.TSRL_REPLAY = ";
+  const size_t begin = js.find(head) + head.size();
+  auto data = nlohmann::json::parse(js.substr(begin, js.rfind(';') - begin));
+  EXPECT_EQ(data["title"], title);
+  EXPECT_EQ(data["city"]["name"], "a<b>c");
+}
+
 // A stand-in for Debian's libjs-leaflet, so these tests do not need it installed.
 void WriteFakeLeaflet(const std::string& dir) {
   EnsureDirectory(JoinPath(dir, "images"));

@@ -21,6 +21,17 @@
   const LOW_BATTERY = 0.3;
 
   const $ = (id) => document.getElementById(id);
+  // Every string from the data (order ids, dates, folder and city names) reaches the page as
+  // text, never as markup (docs/replay.md section 2): elements are built here and strings are
+  // appended as text nodes. Leaflet's attribution is the one HTML string the page hands on.
+  const h = (tag, attributes, ...children) => {
+    const e = document.createElement(tag);
+    for (const [name, value] of Object.entries(attributes || {})) e.setAttribute(name, value);
+    e.append(...children.map((c) => (c instanceof Node ? c : String(c))));
+    return e;
+  };
+  const escapeHtml = (text) =>
+    String(text).replace(/[&<>"']/g, (c) => "&#" + c.charCodeAt(0) + ";");
   const body = document.body;
   const state = { m: 0, d: 0, step: 0, pos: 0, uav: -1, playing: false };
   let ep = null;  // the episode shown
@@ -69,19 +80,19 @@
     const line = { color: "#c8c8c0", weight: 1, interactive: false };
     const label = (lat, lng, text, anchor) =>
       L.marker([lat, lng], {
-        icon: L.divIcon({ className: "grid-label", html: text, iconSize: null,
+        icon: L.divIcon({ className: "grid-label", html: h("span", null, text), iconSize: null,
                           iconAnchor: anchor }),
         interactive: false, keyboard: false,
       }).addTo(gridLayer);
     for (let k = Math.ceil(b.getWest() / step); k * step <= b.getEast(); ++k) {
       const lng = k * step;
       L.polyline([[b.getSouth(), lng], [b.getNorth(), lng]], line).addTo(gridLayer);
-      label(b.getSouth(), lng, lng.toFixed(digits) + "&deg;E", [-2, 16]);
+      label(b.getSouth(), lng, lng.toFixed(digits) + "\u00b0E", [-2, 16]);
     }
     for (let k = Math.ceil(b.getSouth() / step); k * step <= b.getNorth(); ++k) {
       const lat = k * step;
       L.polyline([[lat, b.getWest()], [lat, b.getEast()]], line).addTo(gridLayer);
-      label(lat, b.getWest(), lat.toFixed(digits) + "&deg;N", [-4, 14]);
+      label(lat, b.getWest(), lat.toFixed(digits) + "\u00b0N", [-4, 14]);
     }
   }
 
@@ -100,7 +111,7 @@
     const tiles = L.tileLayer(D.tiles, {
       maxZoom: 19,
       attribution: osm ? '&copy; <a href="https://www.openstreetmap.org/copyright">' +
-                         "OpenStreetMap</a> contributors" : "map tiles: " + D.tiles,
+                         "OpenStreetMap</a> contributors" : "map tiles: " + escapeHtml(D.tiles),
     });
     let loaded = false;
     tiles.on("tileload", () => {
@@ -160,9 +171,8 @@
       icon: L.divIcon({ className: "delivery-marker", iconSize: [8, 8] }),
       keyboard: false, zIndexOffset: -800,
     }).addTo(deliveryLayer);
-    const order = ep.orders[dv.order[k]];
-    marker.bindTooltip("order " + order + " delivered by UAV " + dv.uav[k]);
     const el = marker.getElement();
+    el.title = "order " + ep.orders[dv.order[k]] + " delivered by UAV " + dv.uav[k];
     el.dataset.shown = "0";
     return el;
   }
@@ -267,13 +277,14 @@
     const u = ep.wind_cms[2 * s] / 100, v = ep.wind_cms[2 * s + 1] / 100;
     const toward = (Math.atan2(u, v) * 180 / Math.PI + 360) % 360;  // clockwise from north
     $("wind-needle").setAttribute("transform", "rotate(" + toward.toFixed(1) + ")");
-    $("wind-text").innerHTML = Math.hypot(u, v).toFixed(1) + " m/s<br>toward " +
-                               toward.toFixed(0) + "&deg; (u " + u.toFixed(1) + ", v " +
-                               v.toFixed(1) + ")";
+    $("wind-text").replaceChildren(Math.hypot(u, v).toFixed(1) + " m/s", h("br"), "toward " +
+                                   toward.toFixed(0) + "\u00b0 (u " + u.toFixed(1) + ", v " +
+                                   v.toFixed(1) + ")");
   }
 
   function row(swatch, name, count) {
-    return "<tr><td>" + swatch + "</td><td>" + name + '</td><td class="n">' + count + "</td></tr>";
+    return h("tr", null, h("td", null, swatch), h("td", null, name),
+             h("td", { class: "n" }, count));
   }
 
   function drawCounts(s) {
@@ -285,17 +296,19 @@
     }
     landedBadge.textContent = landed > 0 ? landed : "";
     landedBadge.title = landed + " UAVs at the depot";
-    $("uav-counts").innerHTML = D.statuses.map((name, c) =>
-      row('<span class="swatch" style="background:' + STATUS_COLOURS[name] + '"></span>',
-          name.toLowerCase().replace(/_/g, " "), counts[c])).join("");
+    $("uav-counts").replaceChildren(...D.statuses.map((name, c) => {
+      const swatch = h("span", { class: "swatch" });
+      swatch.style.background = STATUS_COLOURS[name];
+      return row(swatch, name.toLowerCase().replace(/_/g, " "), counts[c]);
+    }));
     const states = {};
     for (const t of tasks) states[t.state] = (states[t.state] || 0) + 1;
     const taskRows = D.task_states.map((name) =>
-      row('<span class="task-marker" data-state="' + name + '"><span></span></span>',
-          "task " + name, states[name] || 0));
-    taskRows.push(row('<span class="delivery-marker"></span>', "orders delivered",
+      row(h("span", { class: "task-marker", "data-state": name }, h("span")), "task " + name,
+          states[name] || 0));
+    taskRows.push(row(h("span", { class: "delivery-marker" }), "orders delivered",
                       ep.deliveries.by_step[s]));
-    $("task-counts").innerHTML = taskRows.join("");
+    $("task-counts").replaceChildren(...taskRows);
   }
 
   function drawSelected(s) {
@@ -313,11 +326,12 @@
     const order = ep.order[k] >= 0 ? ep.orders[ep.order[k]] : "none";
     box.dataset.status = status;
     box.dataset.order = order;
-    box.innerHTML = "<b>UAV " + i + "</b>: " + status + "<br>battery " + kj.toFixed(1) + " kJ" +
-      (capacity > 0 ? " (" + Math.round(100 * kj / capacity) + " %)" : "") +
-      "<br>airspeed " + speed(ep.airspeed_mpm[k]) + "<br>ground speed " +
-      speed(ep.groundspeed_mpm[k]) + "<br>carrying order " + order + "<br>at " +
-      lngOf(ep.lng[k]).toFixed(6) + ", " + latOf(ep.lat[k]).toFixed(6);
+    box.replaceChildren(
+      h("b", null, "UAV " + i), ": " + status, h("br"), "battery " + kj.toFixed(1) + " kJ" +
+      (capacity > 0 ? " (" + Math.round(100 * kj / capacity) + " %)" : ""), h("br"),
+      "airspeed " + speed(ep.airspeed_mpm[k]), h("br"),
+      "ground speed " + speed(ep.groundspeed_mpm[k]), h("br"), "carrying order " + order,
+      h("br"), "at " + lngOf(ep.lng[k]).toFixed(6) + ", " + latOf(ep.lat[k]).toFixed(6));
   }
 
   function draw() {
@@ -393,7 +407,7 @@
 
   function setPlaying(on) {
     state.playing = on;
-    $("play").innerHTML = on ? "&#10074;&#10074;" : "&#9654;";
+    $("play").textContent = on ? "\u275a\u275a" : "\u25b6";
     if (!on) {
       state.pos = Math.floor(state.pos);
       state.drawnStep = -1;
@@ -426,10 +440,9 @@
   function setUpControls() {
     document.title = D.title;
     $("title").textContent = D.title;
-    $("method").innerHTML = D.methods.map((x, m) => '<option value="' + m + '">' + x.name +
-                                                    "</option>").join("");
-    $("day").innerHTML = D.days.map((x, d) => '<option value="' + d + '">' + x.date +
-                                              " &middot; seed " + x.seed + "</option>").join("");
+    $("method").replaceChildren(...D.methods.map((x, m) => h("option", { value: m }, x.name)));
+    $("day").replaceChildren(...D.days.map((x, d) =>
+      h("option", { value: d }, x.date + " \u00b7 seed " + x.seed)));
     $("method-picker").hidden = D.methods.length < 2;
     $("day-picker").hidden = D.days.length < 2;
     $("method").addEventListener("change", (e) => {
