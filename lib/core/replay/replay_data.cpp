@@ -1,5 +1,7 @@
 #include "core/replay/replay_data.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -13,6 +15,31 @@ namespace tsrl {
 namespace {
 
 using nlohmann::json;
+
+// JSON text that stays inside the script it is part of, even pasted into an HTML <script>
+// element: `<`, `>` and `&` (which could spell `</script>` or `<!--`) and U+2028, U+2029 (line
+// ends to pre-2019 JavaScript) become \u escapes. Outside strings JSON has none of them, so only
+// strings change, and they read back the same.
+std::string ScriptSafeJson(const json& value) {
+  const std::string text = value.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string out;
+  out.reserve(text.size());
+  for (size_t k = 0; k < text.size(); ++k) {
+    const char c = text[k];
+    if (c == '<' || c == '>' || c == '&') {
+      out += fmt::format("\\u{:04x}", int(c));
+    } else if (c == '\xe2' && text.compare(k + 1, 2, "\x80\xa8") == 0) {
+      out += "\\u2028";
+      k += 2;
+    } else if (c == '\xe2' && text.compare(k + 1, 2, "\x80\xa9") == 0) {
+      out += "\\u2029";
+      k += 2;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
 
 // Integers keep the file small: the page divides them back (docs/replay.md §3).
 json Scaled(const std::vector<double>& values, double scale) {
@@ -62,13 +89,13 @@ json EpisodeJson(const ReplayEpisode& e, int64_t lng0, int64_t lat0) {
   for (uint8_t s : e.status) status.push_back(s);
   return {{"uavs", e.num_uavs},
           {"t_min", e.t_min},
-          {"wind_cms", Scaled(e.wind_ms, 100)},
+          {"wind_cms", Scaled(e.wind_ms, kWindScale)},
           {"lng", Offsets(e.lng_e6, lng0)},
           {"lat", Offsets(e.lat_e6, lat0)},
           {"status", status},
-          {"battery_dkj", Scaled(e.battery_kj, 10)},
-          {"airspeed_mpm", Scaled(e.airspeed_mpm, 1)},
-          {"groundspeed_mpm", Scaled(e.groundspeed_mpm, 1)},
+          {"battery_dkj", Scaled(e.battery_kj, kBatteryScale)},
+          {"airspeed_mpm", Scaled(e.airspeed_mpm, kSpeedScale)},
+          {"groundspeed_mpm", Scaled(e.groundspeed_mpm, kSpeedScale)},
           {"order", e.carried},
           {"orders", e.orders},
           {"tasks", TasksJson(e.tasks, lng0, lat0)},
@@ -114,7 +141,9 @@ std::string ReplayDataJs(const ReplayScene& scene) {
   for (int s = 0; s < kNumUavStatuses; ++s) statuses.push_back(UavStatusName(UavStatus(s)));
   for (int s = 0; s < kNumReplayTaskStates; ++s)
     task_states.push_back(ReplayTaskStateName(ReplayTaskState(s)));
-  for (const auto& [date, seed] : days) day_list.push_back({{"date", date}, {"seed", seed}});
+  // Seeds as text: JavaScript numbers hold integers exactly only up to 2^53.
+  for (const auto& [date, seed] : days)
+    day_list.push_back({{"date", date}, {"seed", std::to_string(seed)}});
   for (const auto& trace : scene.traces) methods.push_back(MethodJson(trace, days, lng0, lat0));
   json data = {
       {"format", 1},
@@ -135,7 +164,7 @@ std::string ReplayDataJs(const ReplayScene& scene) {
   };
   return "// Written by tsrl replay: the data of this replay site (docs/replay.md section 3).\n"
          "window.TSRL_REPLAY = " +
-         data.dump(-1, ' ', false, json::error_handler_t::replace) + ";\n";
+         ScriptSafeJson(data) + ";\n";
 }
 
 }  // namespace tsrl

@@ -1,18 +1,23 @@
 #include "core/replay/trace_reader.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <regex>
 #include <unordered_map>
 
+#include "core/eval/trace.h"
 #include "core/sim/types.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
 #include "core/util/interrupt.h"
 #include "core/util/log.h"
+#include "core/util/sha256.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -59,19 +64,49 @@ struct EventRow {
                    what);
 }
 
-double Number(const CsvReader& csv, size_t index, const std::string& column) {
+// The range a column's numbers must lie in. The page gets positions as integer micro-degrees and
+// several columns as integers in a finer unit (docs/replay.md §3), which JavaScript holds exactly
+// only up to 2^53; a number beyond that (1e308 in a lat column) would reach it overflowed.
+struct Range {
+  double min, max;
+};
+constexpr double kExactInJs = 9007199254740992.0;  // 2^53
+constexpr Range kAnyNumber = {-std::numeric_limits<double>::max(),
+                              std::numeric_limits<double>::max()};
+constexpr Range kLongitude = {-180, 180}, kLatitude = {-90, 90};
+constexpr Range ScaledRange(double scale) { return {-kExactInJs / scale, kExactInJs / scale}; }
+
+// ParseDouble already refuses nan, inf and numbers beyond the range of a double.
+double Number(const CsvReader& csv, size_t index, const std::string& column,
+              Range range = kAnyNumber) {
   auto v = ParseDouble(csv.field(index));
   if (!v) BadField(csv, column, "expected a number, got '" + std::string(csv.field(index)) + "'");
+  if (*v < range.min || *v > range.max)
+    BadField(csv, column,
+             "expected a number in [" + FormatDouble(range.min) + ", " + FormatDouble(range.max) +
+                 "], got '" + std::string(Trim(csv.field(index))) + "'");
   return *v;
 }
 
-int64_t Integer(const CsvReader& csv, size_t index, const std::string& column, int64_t min) {
+// A UAV or task index: an integer >= `min` that fits an int, with room for the count one past it.
+int64_t Integer(const CsvReader& csv, size_t index, const std::string& column, int64_t min,
+                int64_t max = std::numeric_limits<int>::max() - 1) {
   auto v = ParseInt(csv.field(index));
-  if (!v || *v < min)
+  if (!v || *v < min || *v > max)
     BadField(csv, column,
-             "expected an integer >= " + std::to_string(min) + ", got '" +
-                 std::string(csv.field(index)) + "'");
+             "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) +
+                 "], got '" + std::string(csv.field(index)) + "'");
   return *v;
+}
+
+// Seeds are any uint64 (eval --seeds).
+uint64_t Seed(const CsvReader& csv, size_t index) {
+  const std::string_view text = Trim(csv.field(index));
+  uint64_t v = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size())
+    BadField(csv, "seed", "expected an integer in [0, 2^64), got '" + std::string(text) + "'");
+  return v;
 }
 
 int64_t MicroDegrees(double degrees) { return std::llround(degrees * 1e6); }
@@ -110,19 +145,20 @@ std::map<EpisodeKey, std::vector<StepRow>> ReadSteps(const std::string& path, Re
   while (csv.Next()) {
     if (csv.malformed() || csv.size() <= *std::max_element(c.begin(), c.end()))
       throw UsageError(path + ":" + std::to_string(csv.line()) + ": malformed row");
-    EpisodeKey key{std::string(csv.field(c[0])), uint64_t(Integer(csv, c[1], "seed", 0))};
+    EpisodeKey key{std::string(csv.field(c[0])), Seed(csv, c[1])};
     const double x = Number(csv, c[5], "x_m"), y = Number(csv, c[6], "y_m");
-    const double lng = Number(csv, c[7], "lng"), lat = Number(csv, c[8], "lat");
+    const double lng = Number(csv, c[7], "lng", kLongitude);
+    const double lat = Number(csv, c[8], "lat", kLatitude);
     StepRow row{Number(csv, c[2], "t_min"),
                 int(Integer(csv, c[3], "uav", 0)),
                 StatusCode(csv, c[4]),
                 MicroDegrees(lng),
                 MicroDegrees(lat),
-                Number(csv, c[9], "airspeed_mpm"),
-                Number(csv, c[10], "groundspeed_mpm"),
-                Number(csv, c[11], "wind_u_ms"),
-                Number(csv, c[12], "wind_v_ms"),
-                Number(csv, c[13], "battery_kj")};
+                Number(csv, c[9], "airspeed_mpm", ScaledRange(kSpeedScale)),
+                Number(csv, c[10], "groundspeed_mpm", ScaledRange(kSpeedScale)),
+                Number(csv, c[11], "wind_u_ms", ScaledRange(kWindScale)),
+                Number(csv, c[12], "wind_v_ms", ScaledRange(kWindScale)),
+                Number(csv, c[13], "battery_kj", ScaledRange(kBatteryScale))};
     if (!trace->depot && x == 0 && y == 0) trace->depot = LngLat{lng, lat};
     Extend(trace, any_position, lng, lat);
     rows[key].push_back(row);
@@ -178,8 +214,9 @@ std::map<EpisodeKey, std::vector<EventRow>> ReadEvents(const std::string& path, 
   while (csv.Next()) {
     if (csv.malformed() || csv.size() <= *std::max_element(c.begin(), c.end()))
       throw UsageError(path + ":" + std::to_string(csv.line()) + ": malformed row");
-    EpisodeKey key{std::string(csv.field(c[0])), uint64_t(Integer(csv, c[1], "seed", 0))};
-    const double lng = Number(csv, c[7], "lng"), lat = Number(csv, c[8], "lat");
+    EpisodeKey key{std::string(csv.field(c[0])), Seed(csv, c[1])};
+    const double lng = Number(csv, c[7], "lng", kLongitude);
+    const double lat = Number(csv, c[8], "lat", kLatitude);
     EventRow row{csv.line(),
                  Number(csv, c[2], "t_min"),
                  int(Integer(csv, c[3], "uav", -1)),
@@ -273,6 +310,68 @@ class EpisodeEvents {
   std::map<int, ReplayTask> tasks_;
 };
 
+// A file's SHA-256 and its number of complete (newline-ended) lines, in one pass.
+struct FileDigest {
+  std::string sha256;
+  int64_t lines = 0;
+};
+
+FileDigest DigestFile(const std::string& path) {
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (!file) throw UsageError(path + ": cannot be read");
+  Sha256 hash;
+  FileDigest digest;
+  std::vector<char> buffer(1 << 20);
+  size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), file)) > 0) {
+    hash.Update(buffer.data(), n);
+    digest.lines += std::count(buffer.begin(), buffer.begin() + n, '\n');
+  }
+  const bool failed = std::ferror(file);
+  std::fclose(file);
+  if (failed) throw UsageError(path + ": cannot be read");
+  digest.sha256 = hash.HexDigest();
+  return digest;
+}
+
+// eval --trace writes trace.yaml after the two files: a file that is shorter than it says was cut
+// short (a truncated copy, a full disk), one that differs otherwise was edited or rewritten by an
+// eval that did not finish. Either would replay a day that did not happen as recorded.
+void CheckAgainstManifest(const std::string& path, int64_t rows, const std::string& sha256) {
+  const FileDigest digest = DigestFile(path);
+  if (digest.sha256 == sha256) return;
+  const int64_t found = std::max<int64_t>(0, digest.lines - 1);
+  const std::string manifest = kTraceManifestFile;
+  if (found < rows)
+    throw UsageError(path + ": incomplete trace: " + std::to_string(found) + " rows, but " +
+                     manifest + " (written with it by tsrl eval --trace) says " +
+                     std::to_string(rows) +
+                     "; the file was cut short. Rerun tsrl eval --trace to write it again");
+  throw UsageError(path + ": does not match " + manifest + " (its SHA-256 differs; " +
+                   std::to_string(found) + " rows, " + std::to_string(rows) +
+                   " recorded): it was edited or rewritten since. Rerun tsrl eval --trace, or "
+                   "delete " +
+                   manifest + " to replay the file unchecked");
+}
+
+void CheckTraceComplete(const std::string& dir) {
+  const std::optional<TraceManifest> manifest = ReadTraceManifest(dir);
+  if (!manifest) {
+    log::Warn(
+        "{} has no {} (written by an older tsrl): a file cut short or edited cannot be detected; "
+        "rerun tsrl eval --trace to add it",
+        dir, kTraceManifestFile);
+    return;
+  }
+  if (manifest->status != "complete")
+    throw UsageError(JoinPath(dir, kTraceManifestFile) + ": status '" + manifest->status +
+                     "', not complete");
+  CheckAgainstManifest(JoinPath(dir, "steps.csv"), manifest->steps_rows,
+                       manifest->steps_csv_sha256);
+  CheckAgainstManifest(JoinPath(dir, "events.csv"), manifest->events_rows,
+                       manifest->events_csv_sha256);
+}
+
 // "SFG_u20" -> ("SFG", 20), so u5 sorts before u20; other names sort as they are, first.
 std::pair<std::string, int> MethodAndUavs(const std::string& folder) {
   static const std::regex pattern("^(.*)_u([0-9]{1,6})$");
@@ -313,6 +412,7 @@ ReplayTrace ReadTrace(const std::string& dir, const std::string& name) {
   ReplayTrace trace;
   trace.name = name;
   bool any_position = false;
+  CheckTraceComplete(dir);
   const std::string steps_path = JoinPath(dir, "steps.csv");
   const std::string events_path = JoinPath(dir, "events.csv");
   auto steps = ReadSteps(steps_path, &trace, &any_position);

@@ -13,6 +13,12 @@
 
 namespace tsrl {
 
+// The integer units in which the page's data file holds these columns (docs/replay.md §3):
+// value * scale, rounded.
+inline constexpr double kWindScale = 100;    // m/s -> cm/s
+inline constexpr double kBatteryScale = 10;  // kJ -> 0.1 kJ
+inline constexpr double kSpeedScale = 1;     // m/min
+
 // What a sensing task is at the end of a step; before its first event it is not shown.
 enum class ReplayTaskState : uint8_t { kOpen, kAssigned, kDone, kExpired };
 inline constexpr int kNumReplayTaskStates = 4;
@@ -69,8 +75,10 @@ struct ReplayTrace {
 // the two files.
 std::vector<std::string> FindTraceFolders(const std::string& dir);
 
-// Reads DIR/steps.csv and DIR/events.csv. Throws UsageError naming the file, line and column of
-// anything it cannot read.
+// Reads DIR/steps.csv and DIR/events.csv, first checking them against DIR/trace.yaml
+// (docs/formats.md §7.3; a folder without one, from an older tsrl, is read with a warning).
+// Throws UsageError naming the file, line and column of anything it cannot read, and naming the
+// file that was cut short or edited.
 ReplayTrace ReadTrace(const std::string& dir, const std::string& name);
 
 }  // namespace tsrl
