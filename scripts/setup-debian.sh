@@ -14,6 +14,8 @@ packages=(
   libyaml-cpp-dev       # configs
   nlohmann-json3-dev    # Open-Meteo JSON
   libcurl4-openssl-dev  # fetch-weather
+  libssl-dev            # SHA-256 of inputs, city files and weight files (OpenSSL's EVP)
+  libfmt-dev            # text formatting (also what spdlog is built on)
   libgtest-dev libgmock-dev  # tests
   libbenchmark-dev      # make bench
   libspdlog-dev         # diagnostics (levels, the run folder's log.txt)

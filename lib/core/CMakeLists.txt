@@ -38,4 +38,4 @@ add_dependencies(tsrl_core tsrl_build_info)
 target_include_directories(tsrl_core PUBLIC ${CMAKE_SOURCE_DIR}/lib)
 target_link_libraries(tsrl_core
   PUBLIC yaml-cpp Eigen3::Eigen Threads::Threads spdlog::spdlog
-  PRIVATE nlohmann_json::nlohmann_json CURL::libcurl ${CMAKE_DL_LIBS})
+  PRIVATE nlohmann_json::nlohmann_json CURL::libcurl OpenSSL::Crypto fmt::fmt ${CMAKE_DL_LIBS})
