@@ -1,34 +1,35 @@
 #pragma once
-// SHA-256 (FIPS 180-4), streaming, to record which source file a city folder came from.
+// SHA-256 (FIPS 180-4), streaming, to record which source file a city folder came from and to
+// check weight files. OpenSSL's EVP digest does the work (with the CPU's SHA instructions where
+// it has them).
 
-#include <array>
-#include <cstddef>
-#include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
+
+struct evp_md_ctx_st;
 
 namespace tsrl {
 
 class Sha256 {
  public:
   Sha256();
+  ~Sha256();
+  Sha256(const Sha256& other);
+  Sha256& operator=(const Sha256& other);
+  Sha256(Sha256&&) noexcept;
+  Sha256& operator=(Sha256&&) noexcept;
+
   void Update(const void* data, size_t size);
   void Update(std::string_view s) { Update(s.data(), s.size()); }
   // Lower-case hex digest. The object must not be updated afterwards.
   std::string HexDigest();
 
-  // Whether the CPU's SHA instructions are used (where it has them); tests switch them off to
-  // check the portable code too. Returns the previous setting.
-  static bool SetAcceleratedForTesting(bool on);
-  static bool Accelerated();
-
  private:
-  void Blocks(const uint8_t* p, size_t blocks);
-  void Block(const uint8_t* p);  // the portable code
-  std::array<uint32_t, 8> h_;
-  std::array<uint8_t, 64> buffer_{};
-  size_t buffered_ = 0;
-  uint64_t total_bytes_ = 0;
+  struct ContextDeleter {
+    void operator()(evp_md_ctx_st* ctx) const;
+  };
+  std::unique_ptr<evp_md_ctx_st, ContextDeleter> ctx_;
 };
 
 std::string Sha256Hex(std::string_view data);

@@ -2,22 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include "core/util/error.h"
 #include "support/test_support.h"
 
 namespace tsrl {
 namespace {
 
-class Sha256Both : public ::testing::TestWithParam<bool> {
- protected:
-  void SetUp() override { was_ = Sha256::SetAcceleratedForTesting(GetParam()); }
-  void TearDown() override { Sha256::SetAcceleratedForTesting(was_); }
-  bool was_ = false;
-};
-
-// The CPU's SHA instructions (where it has them) and the portable code give the same digests.
-INSTANTIATE_TEST_SUITE_P(ShaInstructions, Sha256Both, ::testing::Bool());
-
-TEST_P(Sha256Both, MatchesFipsVectors) {
+TEST(Sha256, MatchesFipsVectors) {
   EXPECT_EQ(Sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
   EXPECT_EQ(Sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
   EXPECT_EQ(Sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
@@ -26,7 +17,7 @@ TEST_P(Sha256Both, MatchesFipsVectors) {
             "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
-TEST_P(Sha256Both, StreamingEqualsOneShot) {
+TEST(Sha256, StreamingEqualsOneShot) {
   std::string text;
   for (int i = 0; i < 1000; ++i) text += std::to_string(i * 7919) + ",";
   Sha256 h;
@@ -35,6 +26,28 @@ TEST_P(Sha256Both, StreamingEqualsOneShot) {
   testing::TempDir tmp;
   testing::WriteText(tmp.File("f"), text);
   EXPECT_EQ(Sha256OfFile(tmp.File("f")), Sha256Hex(text));
+}
+
+// A copy carries the state so far and then goes its own way.
+TEST(Sha256, ACopyContinuesFromTheStateItWasCopiedAt) {
+  Sha256 a;
+  a.Update("ab");
+  Sha256 b = a;
+  a.Update("c");
+  b.Update("d");
+  EXPECT_EQ(a.HexDigest(), Sha256Hex("abc"));
+  EXPECT_EQ(b.HexDigest(), Sha256Hex("abd"));
+}
+
+TEST(Sha256, AFileThatCannotBeReadIsAUsageErrorNamingIt) {
+  try {
+    Sha256OfFile("/nonexistent/orders.csv");
+    FAIL();
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(), "cannot open '/nonexistent/orders.csv'");
+  }
+  testing::TempDir tmp;  // a directory opens, but reading it fails
+  EXPECT_THROW(Sha256OfFile(tmp.path()), UsageError);
 }
 
 }  // namespace
