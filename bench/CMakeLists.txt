@@ -11,7 +11,10 @@ add_dependencies(tsrl_bench_preprocess tsrl)
 add_executable(tsrl_bench_core core_sim_bench.cpp)
 target_link_libraries(tsrl_bench_core PRIVATE tsrl_bench_results benchmark::benchmark)
 
-set(TSRL_BENCH_TARGETS tsrl_bench_preprocess tsrl_bench_core)
+add_executable(tsrl_bench_kernels core_kernels_bench.cpp)
+target_link_libraries(tsrl_bench_kernels PRIVATE tsrl_bench_results benchmark::benchmark)
+
+set(TSRL_BENCH_TARGETS tsrl_bench_preprocess tsrl_bench_core tsrl_bench_kernels)
 if(TSRL_WITH_TORCH)
   add_executable(tsrl_bench_learn learn_bench.cpp)
   target_link_libraries(tsrl_bench_learn PRIVATE tsrl_bench_results tsrl_learn benchmark::benchmark)
