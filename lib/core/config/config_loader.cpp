@@ -104,7 +104,7 @@ void MergeDocument(const std::string& text, const std::string& name, FlatConfig*
 
 void MergeFile(const std::string& file, FlatConfig* flat) {
   if (FileExists(file)) {
-    MergeDocument(ReadFile(file), file, flat);
+    MergeDocument(ReadSmallFile(file, kMaxConfigFileBytes, "config file"), file, flat);
     return;
   }
   std::string stem = file;

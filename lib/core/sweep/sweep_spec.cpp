@@ -226,7 +226,7 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   RejectDirectory(path);
   SweepSpec spec;
   spec.path = path;
-  spec.text = ReadFile(path);
+  spec.text = ReadSmallFile(path, kMaxConfigFileBytes, "sweep spec");
   SpecReader reader(path);
   YAML::Node root;
   try {

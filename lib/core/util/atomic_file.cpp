@@ -1,5 +1,7 @@
 #include "core/util/atomic_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -99,6 +101,59 @@ std::string ReadFile(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+namespace {
+
+const char* FileKind(mode_t mode) {
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "a special file";
+}
+
+class FdCloser {
+ public:
+  explicit FdCloser(int fd) : fd_(fd) {}
+  ~FdCloser() { ::close(fd_); }
+  FdCloser(const FdCloser&) = delete;
+  FdCloser& operator=(const FdCloser&) = delete;
+
+ private:
+  int fd_;
+};
+
+}  // namespace
+
+std::string ReadSmallFile(const std::string& path, size_t max_bytes, const std::string& what) {
+  RejectDirectory(path);
+  // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw UsageError("cannot read '" + path + "': " + std::strerror(errno));
+  FdCloser closer(fd);
+  struct stat st;
+  if (::fstat(fd, &st) != 0)
+    throw UsageError("cannot read '" + path + "': " + std::strerror(errno));
+  const std::string named = what + " '" + path + "'";
+  if (!S_ISREG(st.st_mode))
+    throw UsageError(named + " is " + FileKind(st.st_mode) + ", not a regular file");
+  auto too_large = [&](const std::string& size) {
+    return UsageError(named + " is " + size + " bytes, more than the limit of " +
+                      std::to_string(max_bytes) + " bytes");
+  };
+  if (static_cast<uintmax_t>(st.st_size) > max_bytes) throw too_large(std::to_string(st.st_size));
+  std::string content;
+  char chunk[1 << 16];
+  while (true) {
+    const ssize_t n = ::read(fd, chunk, sizeof chunk);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw UsageError("cannot read '" + path + "': " + std::strerror(errno));
+    if (n == 0) return content;
+    content.append(chunk, static_cast<size_t>(n));
+    // A file that grows while it is read is refused too.
+    if (content.size() > max_bytes) throw too_large("more than " + std::to_string(max_bytes));
+  }
 }
 
 std::string JoinPath(const std::string& dir, const std::string& name) {

@@ -2,6 +2,7 @@
 // Output files are written under a temporary name and renamed into place, so a killed run
 // never leaves a half-written table that looks complete.
 
+#include <cstddef>
 #include <cstdio>
 #include <string>
 #include <string_view>
@@ -35,6 +36,14 @@ void EnsureDirectory(const std::string& dir);
 bool FileExists(const std::string& path);
 // Reads a whole (small) file; throws UsageError naming it if it cannot be read.
 std::string ReadFile(const std::string& path);
+
+// The most a config file or a sweep spec may hold; real ones are a few kB.
+inline constexpr size_t kMaxConfigFileBytes = size_t{4} << 20;
+// Reads a file given by the user that must be small (a config, a sweep spec) without ever
+// blocking or growing without bound: throws UsageError naming `what` and the path when it is
+// not a regular file (a FIFO would wait for a writer, /dev/zero never ends) or holds more than
+// `max_bytes`; otherwise the same errors as ReadFile.
+std::string ReadSmallFile(const std::string& path, size_t max_bytes, const std::string& what);
 // Throws UsageError when `path` is a directory where a file is expected (opening one for
 // reading succeeds on Linux and reads nothing, which would pass for an empty file).
 void RejectDirectory(const std::string& path);
