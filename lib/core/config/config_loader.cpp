@@ -215,7 +215,7 @@ Config LoadConfigOver(const std::string& base_file, const std::vector<std::strin
 std::string ConfigValueText(const Config& config, const std::string& key) {
   const Field* f = FindField(key);
   if (!f) throw UsageError("unknown key '" + key + "'" + Suggest(key));
-  return f->text(config);
+  return schema::ValueText(*f, config);
 }
 
 int64_t ParseIntegerAs(const std::string& key, const std::string& text, const std::string& origin) {
@@ -227,7 +227,7 @@ int64_t ParseIntegerAs(const std::string& key, const std::string& text, const st
   } catch (const FieldError& e) {
     throw UsageError(origin + ": '" + text + "' (as " + key + "): " + e.message);
   }
-  return std::stoll(f->text(scratch));
+  return std::stoll(schema::ValueText(*f, scratch));
 }
 
 int64_t ParseIntegerIn(const std::string& text, int64_t lo, int64_t hi, const std::string& origin) {

@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <exception>
@@ -25,23 +26,17 @@ std::map<std::string, std::string>& Facts() {
 }
 std::mutex g_facts_mutex;
 
-std::string YamlString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (c == '\n') {
-      out += "\\n";
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
+// The manifest's free-text values are double-quoted, so that ManifestValue can read every
+// top-level value from its line.
+void EmitQuoted(YAML::Emitter& m, const std::string& key, const std::string& value) {
+  m << YAML::Key << key << YAML::Value << YAML::DoubleQuoted << value;
 }
 
-std::string YamlList(const std::vector<std::string>& items) {
-  std::vector<std::string> quoted;
-  for (const auto& s : items) quoted.push_back(YamlString(s));
-  return "[" + Join(quoted, ", ") + "]";
+void EmitQuotedList(YAML::Emitter& m, const std::string& key,
+                    const std::vector<std::string>& items) {
+  m << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& item : items) m << YAML::DoubleQuoted << item;
+  m << YAML::EndSeq;
 }
 
 }  // namespace
@@ -209,32 +204,40 @@ void RunFolder::WriteManifest(const std::string& status,
                               const std::map<std::string, std::string>& extra) {
   char host[256] = "unknown";
   gethostname(host, sizeof host - 1);
-  std::string m;
-  m += "command: " + info_.command + "\n";
-  m += "status: " + status + "\n";
-  m += "tsrl_version: " + std::string(TsrlVersion()) + "\n";
-  m += "git_commit: " + std::string(GitCommit()) + "\n";
-  m += "build_type: " + std::string(BuildType()) + "\n";
-  m += "started: " + started_ + "\n";
-  if (status != "running") m += "finished: " + UtcNowIso() + "\n";
-  if (options_.resumed) m += "resumed: true\n";
-  m += "host: " + YamlString(host) + "\n";
-  m += "pid: " + std::to_string(::getpid()) + "\n";
-  m += "threads: " + std::to_string(info_.threads) + "\n";
-  m += "seeds:\n";
-  for (const auto& [k, v] : info_.seeds) m += "  " + k + ": " + v + "\n";
-  if (info_.seeds.empty()) m.replace(m.size() - 1, 1, " {}\n");
-  m += "blas: " + YamlString(DescribeBlas()) + "\n";
+  YAML::Emitter m;
+  auto plain = [&m](const std::string& key, const std::string& value) {
+    m << YAML::Key << key << YAML::Value << value;
+  };
+  m << YAML::BeginMap;
+  plain("command", info_.command);
+  plain("status", status);
+  plain("tsrl_version", TsrlVersion());
+  plain("git_commit", GitCommit());
+  plain("build_type", BuildType());
+  plain("started", started_);
+  if (status != "running") plain("finished", UtcNowIso());
+  if (options_.resumed) m << YAML::Key << "resumed" << YAML::Value << true;
+  EmitQuoted(m, "host", host);
+  plain("pid", std::to_string(::getpid()));
+  plain("threads", std::to_string(info_.threads));
+  m << YAML::Key << "seeds" << YAML::Value;
+  if (info_.seeds.empty()) m << YAML::Flow;  // seeds: {}
+  m << YAML::BeginMap;
+  for (const auto& [k, v] : info_.seeds) plain(k, v);
+  m << YAML::EndMap;
+  EmitQuoted(m, "blas", DescribeBlas());
   {
     std::lock_guard<std::mutex> lock(g_facts_mutex);
-    if (!Facts().count("libtorch")) m += "libtorch: \"not linked\"\n";
-    for (const auto& [k, v] : Facts()) m += k + ": " + YamlString(v) + "\n";
+    if (!Facts().count("libtorch")) EmitQuoted(m, "libtorch", "not linked");
+    for (const auto& [k, v] : Facts()) EmitQuoted(m, k, v);
   }
-  m += "config_files: " + YamlList(info_.config_files) + "\n";
-  m += "overrides: " + YamlList(info_.overrides) + "\n";
-  m += "command_line: " + YamlString(CommandLine(info_.argv)) + "\n";
-  for (const auto& [k, v] : extra) m += k + ": " + YamlString(v) + "\n";
-  WriteFileAtomically(Path("manifest.yaml"), m);
+  EmitQuotedList(m, "config_files", info_.config_files);
+  EmitQuotedList(m, "overrides", info_.overrides);
+  EmitQuoted(m, "command_line", CommandLine(info_.argv));
+  for (const auto& [k, v] : extra) EmitQuoted(m, k, v);
+  m << YAML::EndMap;
+  if (!m.good()) throw RuntimeError("cannot write manifest.yaml: " + m.GetLastError());
+  WriteFileAtomically(Path("manifest.yaml"), std::string(m.c_str()) + "\n");
 }
 
 }  // namespace tsrl

@@ -6,6 +6,8 @@
 
 #include <initializer_list>
 
+#include "core/util/error.h"
+
 namespace tsrl::schema {
 
 namespace {
@@ -25,7 +27,7 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
     f.push_back(
         {key, doc,
          [=](Config& c, const YAML::Node& n) { get(c).*member = ParseReal(n, lo, hi, false, exp); },
-         [=](const Config& c) { return FormatDouble(get(c).*member); }});
+         [=](YAML::Emitter& e, const Config& c) { e << FormatDouble(get(c).*member); }});
   };
   auto integer = [&](const char* name, double lo, double hi, const char* doc, auto member) {
     std::string key = k(name);
@@ -34,7 +36,7 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
                  [=](Config& c, const YAML::Node& n) {
                    get(c).*member = static_cast<int>(ParseInteger(n, lo, hi, exp));
                  },
-                 [=](const Config& c) { return std::to_string(get(c).*member); }});
+                 [=](YAML::Emitter& e, const Config& c) { e << std::to_string(get(c).*member); }});
   };
   auto flag = [&](const char* name, const char* doc, auto member) {
     f.push_back(Flag(
@@ -293,22 +295,27 @@ namespace tsrl {
 using schema::Schema;
 
 std::string ConfigToYaml(const Config& config) {
-  std::string out;
-  std::vector<std::string> open;  // currently open sections
+  YAML::Emitter e;
+  schema::ConfigureEmitter(&e);
+  e << YAML::BeginMap;
+  std::vector<std::string> open;  // the sections the emitter is inside
   for (const auto& field : Schema()) {
     std::vector<std::string> parts = Split(field.key, '.');
     size_t common = 0;
     while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common])
       ++common;
-    open.resize(common);
+    for (; open.size() > common; open.pop_back()) e << YAML::EndMap;
     for (size_t i = common; i + 1 < parts.size(); ++i) {
-      out += std::string(2 * i, ' ') + parts[i] + ":\n";
+      e << YAML::Key << parts[i] << YAML::Value << YAML::BeginMap;
       open.push_back(parts[i]);
     }
-    out +=
-        std::string(2 * (parts.size() - 1), ' ') + parts.back() + ": " + field.text(config) + "\n";
+    e << YAML::Key << parts.back() << YAML::Value;
+    field.emit(e, config);
   }
-  return out;
+  for (; !open.empty(); open.pop_back()) e << YAML::EndMap;
+  e << YAML::EndMap;
+  if (!e.good()) throw RuntimeError("cannot write the config as YAML: " + e.GetLastError());
+  return std::string(e.c_str()) + "\n";
 }
 
 std::vector<std::string> ConfigKeys() {

@@ -3,6 +3,8 @@
 #include <array>
 #include <cmath>
 
+#include "core/util/error.h"
+
 namespace tsrl::schema {
 
 namespace {
@@ -47,13 +49,20 @@ int64_t ParseInteger(const YAML::Node& n, double lo, double hi, const std::strin
   return *v;
 }
 
-std::string Quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
+void ConfigureEmitter(YAML::Emitter* e) { e->SetNullFormat(YAML::LowerNull); }
+
+std::string ValueText(const Field& field, const Config& config) {
+  YAML::Emitter e;
+  ConfigureEmitter(&e);
+  field.emit(e, config);
+  if (!e.good()) throw RuntimeError("cannot write " + field.key + " as YAML: " + e.GetLastError());
+  return e.c_str();
+}
+
+void EmitFlowList(YAML::Emitter& e, const std::vector<std::string>& items) {
+  e << YAML::Flow << YAML::BeginSeq;
+  for (const auto& item : items) e << item;
+  e << YAML::EndSeq;
 }
 
 Field BboxField(const char* key, const char* doc) {
@@ -68,30 +77,31 @@ Field BboxField(const char* key, const char* doc) {
                                " with lat_min < lat_max <= 90 and lng_min < lng_max"};
             c.city.bbox = {v[0], v[1], v[2], v[3]};
           },
-          [=](const Config& c) {
+          [=](YAML::Emitter& e, const Config& c) {
             const Bbox& b = c.city.bbox;
-            return "[" + FormatDouble(b.lat_min) + ", " + FormatDouble(b.lat_max) + ", " +
-                   FormatDouble(b.lng_min) + ", " + FormatDouble(b.lng_max) + "]";
+            EmitFlowList(e, {FormatDouble(b.lat_min), FormatDouble(b.lat_max),
+                             FormatDouble(b.lng_min), FormatDouble(b.lng_max)});
           }};
 }
 
 Field DepotField(const char* key, const char* doc) {
   std::string exp = "null (median of the accept GPS) or [lng, lat]";
-  return {
-      key, doc,
-      [=](Config& c, const YAML::Node& n) {
-        if (n.IsNull() || (n.IsSequence() && n.size() == 0)) {
-          c.city.depot.reset();
-          return;
-        }
-        if (!n.IsSequence() || n.size() != 2) Bad(exp, n);
-        c.city.depot =
-            LngLat{ParseReal(n[0], -180, 180, false, exp), ParseReal(n[1], -90, 90, false, exp)};
-      },
-      [=](const Config& c) {
-        if (!c.city.depot) return std::string("null");
-        return "[" + FormatDouble(c.city.depot->lng) + ", " + FormatDouble(c.city.depot->lat) + "]";
-      }};
+  return {key, doc,
+          [=](Config& c, const YAML::Node& n) {
+            if (n.IsNull() || (n.IsSequence() && n.size() == 0)) {
+              c.city.depot.reset();
+              return;
+            }
+            if (!n.IsSequence() || n.size() != 2) Bad(exp, n);
+            c.city.depot = LngLat{ParseReal(n[0], -180, 180, false, exp),
+                                  ParseReal(n[1], -90, 90, false, exp)};
+          },
+          [=](YAML::Emitter& e, const Config& c) {
+            if (!c.city.depot)
+              e << YAML::Null;
+            else
+              EmitFlowList(e, {FormatDouble(c.city.depot->lng), FormatDouble(c.city.depot->lat)});
+          }};
 }
 
 Field LevelsField(const char* key, const char* doc) {
@@ -107,12 +117,11 @@ Field LevelsField(const char* key, const char* doc) {
               c.coverage.levels.push_back(b);
             }
           },
-          [=](const Config& c) {
-            std::vector<std::string> parts;
+          [=](YAML::Emitter& e, const Config& c) {
+            e << YAML::Flow << YAML::BeginSeq;
             for (auto& b : c.coverage.levels)
-              parts.push_back("[" + std::to_string(b[0]) + ", " + std::to_string(b[1]) + ", " +
-                              std::to_string(b[2]) + "]");
-            return "[" + Join(parts, ", ") + "]";
+              EmitFlowList(e, {std::to_string(b[0]), std::to_string(b[1]), std::to_string(b[2])});
+            e << YAML::EndSeq;
           }};
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // The field builders of the config schema (internal to lib/core/config): one Field per key,
 // holding how to parse its YAML value into Config (with the allowed values in the error) and
-// how to write it back as flow-style YAML text. The key table that uses them is schema.cpp.
+// how to write it back through yaml-cpp's emitter, in flow style. The key table that uses them
+// is schema.cpp.
 
 #include <yaml-cpp/yaml.h>
 
@@ -28,8 +29,16 @@ struct Field {
   std::string key;
   std::string doc;
   std::function<void(Config&, const YAML::Node&)> parse;
-  std::function<std::string(const Config&)> text;  // flow-style YAML
+  // Writes the value (a scalar or a flow sequence) where the emitter stands.
+  std::function<void(YAML::Emitter&, const Config&)> emit;
 };
+
+// The settings of every config YAML tsrl writes (`null` spelled out).
+void ConfigureEmitter(YAML::Emitter* e);
+// The value of `field` as YAML text on its own ("[20, 20]", "\"hangzhou\"", "0.5").
+std::string ValueText(const Field& field, const Config& config);
+// A flow sequence of the (plain) scalars `items`: [a, b, c].
+void EmitFlowList(YAML::Emitter& e, const std::vector<std::string>& items);
 
 // Throws FieldError "expected <expected>, got <what n holds>".
 [[noreturn]] void Bad(const std::string& expected, const YAML::Node& n);
@@ -37,8 +46,6 @@ struct Field {
 std::string RangeText(const char* what, double lo, double hi, bool lo_open);
 double ParseReal(const YAML::Node& n, double lo, double hi, bool lo_open, const std::string& exp);
 int64_t ParseInteger(const YAML::Node& n, double lo, double hi, const std::string& exp);
-// A double-quoted YAML string.
-std::string Quoted(const std::string& s);
 
 // The fields whose value spreads over several members of Config.
 Field BboxField(const char* key, const char* doc);
@@ -53,7 +60,7 @@ Field Real(const char* key, Get get, double lo, double hi, const char* doc, bool
   std::string exp = RangeText("number", lo, hi, lo_open);
   return {key, doc,
           [=](Config& c, const YAML::Node& n) { get(c) = ParseReal(n, lo, hi, lo_open, exp); },
-          [=](const Config& c) { return FormatDouble(get(c)); }};
+          [=](YAML::Emitter& e, const Config& c) { e << FormatDouble(get(c)); }};
 }
 
 template <class Get>
@@ -69,7 +76,7 @@ Field Int(const char* key, Get get, double lo, double hi, const char* doc) {
             get(c) = static_cast<std::remove_reference_t<decltype(get(c))>>(
                 ParseInteger(n, lo, hi, exp));
           },
-          [=](const Config& c) { return std::to_string(get(c)); }};
+          [=](YAML::Emitter& e, const Config& c) { e << std::to_string(get(c)); }};
 }
 
 template <class Get>
@@ -78,7 +85,7 @@ Field Seed(const char* key, Get get, const char* doc) {
           [=](Config& c, const YAML::Node& n) {
             get(c) = static_cast<uint64_t>(ParseInteger(n, 0, 9.0e15, "an integer seed >= 0"));
           },
-          [=](const Config& c) { return std::to_string(get(c)); }};
+          [=](YAML::Emitter& e, const Config& c) { e << std::to_string(get(c)); }};
 }
 
 template <class Get>
@@ -88,7 +95,7 @@ Field Text(const char* key, Get get, const char* doc) {
             if (!n.IsScalar() || Trim(n.Scalar()).empty()) Bad("a non-empty string", n);
             get(c) = std::string(Trim(n.Scalar()));
           },
-          [=](const Config& c) { return Quoted(get(c)); }};
+          [=](YAML::Emitter& e, const Config& c) { e << YAML::DoubleQuoted << get(c); }};
 }
 
 template <class Get>
@@ -103,7 +110,7 @@ Field Flag(const char* key, Get get, const char* doc) {
             else
               Bad("true or false", n);
           },
-          [=](const Config& c) { return std::string(get(c) ? "true" : "false"); }};
+          [=](YAML::Emitter& e, const Config& c) { e << static_cast<bool>(get(c)); }};
 }
 
 template <class E, class Get>
@@ -122,10 +129,13 @@ Field Choice(const char* key, Get get, std::vector<std::pair<std::string, E>> op
               }
             Bad(exp, n);
           },
-          [=](const Config& c) {
+          [=](YAML::Emitter& e, const Config& c) {
             for (auto& [name, value] : options)
-              if (get(c) == value) return name;
-            return std::string("?");
+              if (get(c) == value) {
+                e << name;
+                return;
+              }
+            e << YAML::DoubleQuoted << "?";
           }};
 }
 
@@ -138,19 +148,20 @@ Field DateField(const char* key, Get get, const char* doc) {
             if (!d) Bad("a date YYYY-MM-DD", n);
             get(c) = *d;
           },
-          [=](const Config& c) { return FormatIsoDate(get(c)); }};
+          [=](YAML::Emitter& e, const Config& c) { e << FormatIsoDate(get(c)); }};
 }
 
 template <class Get>
 Field Clock(const char* key, Get get, const char* doc) {
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            std::optional<int> m;
-            if (n.IsScalar()) m = ParseClock(n.Scalar());
-            if (!m) Bad("a local time HH:MM", n);
-            get(c) = *m;
-          },
-          [=](const Config& c) { return Quoted(FormatClock(get(c))); }};
+  return {
+      key, doc,
+      [=](Config& c, const YAML::Node& n) {
+        std::optional<int> m;
+        if (n.IsScalar()) m = ParseClock(n.Scalar());
+        if (!m) Bad("a local time HH:MM", n);
+        get(c) = *m;
+      },
+      [=](YAML::Emitter& e, const Config& c) { e << YAML::DoubleQuoted << FormatClock(get(c)); }};
 }
 
 template <size_t N, class Get>
@@ -164,11 +175,10 @@ Field IntArray(const char* key, Get get, double lo, double hi, const char* doc) 
             for (size_t i = 0; i < N; ++i)
               out[i] = static_cast<int>(ParseInteger(n[i], lo, hi, exp));
           },
-          [=](const Config& c) {
-            auto& a = get(c);
-            std::vector<std::string> parts;
-            for (int v : a) parts.push_back(std::to_string(v));
-            return "[" + Join(parts, ", ") + "]";
+          [=](YAML::Emitter& e, const Config& c) {
+            std::vector<std::string> items;
+            for (int v : get(c)) items.push_back(std::to_string(v));
+            EmitFlowList(e, items);
           }};
 }
 
@@ -184,10 +194,10 @@ Field RealList(const char* key, Get get, double lo, double hi, const char* doc) 
             out.clear();
             for (const auto& v : n) out.push_back(ParseReal(v, lo, hi, false, exp));
           },
-          [=](const Config& c) {
-            std::vector<std::string> parts;
-            for (double v : get(c)) parts.push_back(FormatDouble(v));
-            return "[" + Join(parts, ", ") + "]";
+          [=](YAML::Emitter& e, const Config& c) {
+            std::vector<std::string> items;
+            for (double v : get(c)) items.push_back(FormatDouble(v));
+            EmitFlowList(e, items);
           }};
 }
 
@@ -203,7 +213,9 @@ Field AutoOrReal(const char* key, Get get, const char* doc) {
             }
             get(c) = ParseReal(n, 0, kInf, false, exp);
           },
-          [=](const Config& c) { return get(c) ? FormatDouble(*get(c)) : std::string("auto"); }};
+          [=](YAML::Emitter& e, const Config& c) {
+            e << (get(c) ? FormatDouble(*get(c)) : std::string("auto"));
+          }};
 }
 
 }  // namespace tsrl::schema
