@@ -1,9 +1,9 @@
 #include "core/data/city.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
-#include <cstdio>
 
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
@@ -80,19 +80,15 @@ std::array<int, 3> AllocateSplit(int n_days, const std::array<int, 3>& split) {
 }
 
 std::string FormatTable1(const CityMeta& m) {
-  char buf[1024];
-  std::snprintf(buf, sizeof buf,
-                "Table 1: %s%s\n"
-                "  %-20s %s-%s\n"
-                "  %-20s [%.2f°N, %.2f°N]-[%.2f°E, %.2f°E]\n"
-                "  %-20s %lld\n"
-                "  %-20s %.2fkm\n",
-                m.city.c_str(), m.synthetic ? " (synthetic)" : "", "Time Span",
-                FormatSlashDate(m.start_date).c_str(), FormatSlashDate(m.end_date).c_str(),
-                "Spatial Range", m.bbox.lat_min, m.bbox.lat_max, m.bbox.lng_min, m.bbox.lng_max,
-                "Total Orders", static_cast<long long>(m.orders_total), "Aver O-D Distance",
-                m.avg_od_km);
-  return buf;
+  return fmt::format(
+      "Table 1: {}{}\n"
+      "  {:<20} {}-{}\n"
+      "  {:<20} [{:.2f}°N, {:.2f}°N]-[{:.2f}°E, {:.2f}°E]\n"
+      "  {:<20} {}\n"
+      "  {:<20} {:.2f}km\n",
+      m.city, m.synthetic ? " (synthetic)" : "", "Time Span", FormatSlashDate(m.start_date),
+      FormatSlashDate(m.end_date), "Spatial Range", m.bbox.lat_min, m.bbox.lat_max, m.bbox.lng_min,
+      m.bbox.lng_max, "Total Orders", m.orders_total, "Aver O-D Distance", m.avg_od_km);
 }
 
 namespace {

@@ -1,8 +1,9 @@
 #include "core/eval/tables.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <set>
 
@@ -180,35 +181,28 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
         methods.push_back(r.method);
     }
     std::sort(fleets.begin(), fleets.end());
-    char buf[256];
     out += city + (synthetic ? " (synthetic)" : "") +
            ": profit (x10^4 cents/day, mean +- std), Δ vs best baseline (paired over the same "
            "days and seeds; * = its 95 % interval excludes 0), T = decision ms\n";
-    std::snprintf(buf, sizeof buf, "  %-14s", "method");
-    out += buf;
-    for (int n : fleets) {
-      std::snprintf(buf, sizeof buf, " | %-28s", ("uavs=" + std::to_string(n)).c_str());
-      out += buf;
-    }
+    out += fmt::format("  {:<14}", "method");
+    for (int n : fleets) out += fmt::format(" | {:<28}", "uavs=" + std::to_string(n));
     out += "\n";
     for (const auto& m : methods) {
-      std::snprintf(buf, sizeof buf, "  %-14s", m.c_str());
-      out += buf;
+      out += fmt::format("  {:<14}", m);
       for (int n : fleets) {
         const SummaryRow* s = nullptr;
         for (const auto& r : rows)
           if (r.city == city && r.method == m && r.uavs == n) s = &r;
         if (!s) {
-          std::snprintf(buf, sizeof buf, " | %-28s", "");
+          out += fmt::format(" | {:<28}", "");
         } else {
           std::string delta =
               s->has_delta ? FormatFixed(100 * s->delta_vs_best_baseline, 1) + "%" : "-";
           if (s->has_delta && s->delta_vs_best_baseline > 0) delta = "+" + delta;
           if (s->delta_significant) delta += "*";
-          std::snprintf(buf, sizeof buf, " | %5.2f +- %4.2f %7s %6.3f", s->profit_mean / 1e4,
-                        s->profit_std / 1e4, delta.c_str(), s->decision_ms);
+          out += fmt::format(" | {:>5.2f} +- {:>4.2f} {:>7} {:>6.3f}", s->profit_mean / 1e4,
+                             s->profit_std / 1e4, delta, s->decision_ms);
         }
-        out += buf;
       }
       out += "\n";
     }

@@ -1,5 +1,6 @@
 #include "core/util/progress.h"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -19,14 +20,9 @@ bool QuietFromEnv() {
 }
 
 std::string FormatSeconds(double s) {
-  char buf[32];
-  if (s < 60)
-    std::snprintf(buf, sizeof buf, "%.0fs", s);
-  else if (s < 3600)
-    std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%dh%02dm", int(s) / 3600, (int(s) / 60) % 60);
-  return buf;
+  if (s < 60) return fmt::format("{:.0f}s", s);
+  if (s < 3600) return fmt::format("{}m{:02d}s", int(s) / 60, int(s) % 60);
+  return fmt::format("{}h{:02d}m", int(s) / 3600, (int(s) / 60) % 60);
 }
 
 }  // namespace
@@ -83,25 +79,21 @@ void Progress::MaybeDraw(bool force) {
   }
   int64_t done = done_;
   double elapsed = std::chrono::duration<double>(now - start_).count();
-  char line[512];
-  std::string counts;
+  std::string line;
   if (total_ > 0) {
     double frac = std::min(1.0, double(done) / double(total_));
     std::string eta = done > 0 && frac < 1 ? " eta " + FormatSeconds(elapsed / frac - elapsed) : "";
     if (tty_) {
       int width = 24, filled = int(frac * width);
       std::string bar = std::string(filled, '#') + std::string(width - filled, '.');
-      std::snprintf(line, sizeof line, "[%s] %3.0f%% %lld/%lld%s%s %s%s", bar.c_str(), 100 * frac,
-                    (long long)done, (long long)total_, unit_.empty() ? "" : " ", unit_.c_str(),
-                    FormatSeconds(elapsed).c_str(), eta.c_str());
+      line = fmt::format("[{}] {:>3.0f}% {}/{}{}{} {}{}", bar, 100 * frac, done, total_,
+                         unit_.empty() ? "" : " ", unit_, FormatSeconds(elapsed), eta);
     } else {
-      std::snprintf(line, sizeof line, "%3.0f%% %lld/%lld%s%s %s%s", 100 * frac, (long long)done,
-                    (long long)total_, unit_.empty() ? "" : " ", unit_.c_str(),
-                    FormatSeconds(elapsed).c_str(), eta.c_str());
+      line = fmt::format("{:>3.0f}% {}/{}{}{} {}{}", 100 * frac, done, total_,
+                         unit_.empty() ? "" : " ", unit_, FormatSeconds(elapsed), eta);
     }
   } else {
-    std::snprintf(line, sizeof line, "%lld%s%s %s", (long long)done, unit_.empty() ? "" : " ",
-                  unit_.c_str(), FormatSeconds(elapsed).c_str());
+    line = fmt::format("{}{}{} {}", done, unit_.empty() ? "" : " ", unit_, FormatSeconds(elapsed));
   }
   std::string text = label_ + " " + line + (note_.empty() ? "" : "  " + note_);
   if (file_line) {

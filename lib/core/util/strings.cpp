@@ -1,9 +1,10 @@
 #include "core/util/strings.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 
 namespace tsrl {
 
@@ -73,9 +74,7 @@ std::string FormatDouble(double v) {
 }
 
 std::string FormatFixed(double v, int decimals) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  std::string s(buf);
+  std::string s = fmt::format("{:.{}f}", v, decimals);
   if (s.size() > 1 && s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos)
     s.erase(0, 1);  // "-0.00" -> "0.00"
   return s;

@@ -1,7 +1,8 @@
 #include "core/weather/fetch.h"
 
+#include <fmt/format.h>
+
 #include <chrono>
-#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -74,8 +75,8 @@ std::string FetchWithRetries(const std::string& url, const WeatherConfig& w, int
 
 std::string OpenMeteoArchiveUrl(const Config& c) {
   LngLat centre = c.city.bbox.Centre();
-  char coords[96];
-  std::snprintf(coords, sizeof coords, "latitude=%.4f&longitude=%.4f", centre.lat, centre.lng);
+  const std::string coords =
+      fmt::format("latitude={:.4f}&longitude={:.4f}", centre.lat, centre.lng);
   std::string base = c.weather.base_url;
   while (!base.empty() && base.back() == '/') base.pop_back();
   return base + "/v1/archive?" + coords + "&start_date=" + FormatIsoDate(c.city.start_date) +
