@@ -1,22 +1,19 @@
 #include "core/util/civil_time.h"
 
-#include <cstdio>
-#include <ctime>
+#include <fmt/format.h>
+
+#include <chrono>
 
 #include "core/util/strings.h"
 
 namespace tsrl {
 
+namespace chrono = std::chrono;
+
 namespace {
 
-// Howard Hinnant's days_from_civil / civil_from_days.
-int32_t DaysFromCivil(int y, unsigned m, unsigned d) {
-  y -= m <= 2;
-  const int era = (y >= 0 ? y : y - 399) / 400;
-  const unsigned yoe = static_cast<unsigned>(y - era * 400);
-  const unsigned doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-  return era * 146097 + static_cast<int>(doe) - 719468;
+Date DateOf(chrono::sys_days day) {
+  return Date{static_cast<int32_t>(day.time_since_epoch().count())};
 }
 
 bool ParseDigits(std::string_view s, int* out) {
@@ -33,29 +30,26 @@ bool ParseDigits(std::string_view s, int* out) {
 }  // namespace
 
 Date DateFromYmd(int year, int month, int day) {
-  return Date{DaysFromCivil(year, static_cast<unsigned>(month), static_cast<unsigned>(day))};
+  // For a day past the month's end (30 February) sys_days counts on into the next month; callers
+  // check IsValidYmd first.
+  const chrono::year_month_day ymd{chrono::year{year}, chrono::month{static_cast<unsigned>(month)},
+                                   chrono::day{static_cast<unsigned>(day)}};
+  return DateOf(chrono::sys_days{ymd});
 }
 
 void YmdFromDate(Date date, int* year, int* month, int* day) {
-  int32_t z = date.days + 719468;
-  const int era = (z >= 0 ? z : z - 146096) / 146097;
-  const unsigned doe = static_cast<unsigned>(z - era * 146097);
-  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const int y = static_cast<int>(yoe) + era * 400;
-  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const unsigned mp = (5 * doy + 2) / 153;
-  const unsigned d = doy - (153 * mp + 2) / 5 + 1;
-  const unsigned m = mp < 10 ? mp + 3 : mp - 9;
-  *year = y + (m <= 2);
-  *month = static_cast<int>(m);
-  *day = static_cast<int>(d);
+  const chrono::year_month_day ymd{chrono::sys_days{chrono::days{date.days}}};
+  *year = static_cast<int>(ymd.year());
+  *month = static_cast<int>(static_cast<unsigned>(ymd.month()));
+  *day = static_cast<int>(static_cast<unsigned>(ymd.day()));
 }
 
 bool IsValidYmd(int year, int month, int day) {
+  // chrono::month and chrono::day hold only small unsigned values: range-check before building.
   if (month < 1 || month > 12 || day < 1 || day > 31) return false;
-  int y, m, d;
-  YmdFromDate(DateFromYmd(year, month, day), &y, &m, &d);
-  return y == year && m == month && d == day;
+  return chrono::year_month_day{chrono::year{year}, chrono::month{static_cast<unsigned>(month)},
+                                chrono::day{static_cast<unsigned>(day)}}
+      .ok();
 }
 
 std::optional<Date> ParseIsoDate(std::string_view s) {
@@ -68,21 +62,19 @@ std::optional<Date> ParseIsoDate(std::string_view s) {
   return DateFromYmd(y, m, d);
 }
 
-std::string FormatIsoDate(Date date) {
+namespace {
+
+std::string FormatDate(Date date, char sep) {
   int y, m, d;
   YmdFromDate(date, &y, &m, &d);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02d", y, m, d);
-  return buf;
+  return fmt::format("{:04d}{}{:02d}{}{:02d}", y, sep, m, sep, d);
 }
 
-std::string FormatSlashDate(Date date) {
-  int y, m, d;
-  YmdFromDate(date, &y, &m, &d);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%04d/%02d/%02d", y, m, d);
-  return buf;
-}
+}  // namespace
+
+std::string FormatIsoDate(Date date) { return FormatDate(date, '-'); }
+
+std::string FormatSlashDate(Date date) { return FormatDate(date, '/'); }
 
 std::optional<int> ParseClock(std::string_view s) {
   s = Trim(s);
@@ -96,9 +88,7 @@ std::optional<int> ParseClock(std::string_view s) {
 }
 
 std::string FormatClock(int minutes) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%02d:%02d", minutes / 60, minutes % 60);
-  return buf;
+  return fmt::format("{:02d}:{:02d}", minutes / 60, minutes % 60);
 }
 
 std::optional<int64_t> ParseIsoMinute(std::string_view s) {
@@ -111,18 +101,18 @@ std::optional<int64_t> ParseIsoMinute(std::string_view s) {
 }
 
 std::string FormatIsoMinute(int64_t minutes) {
-  int64_t day = minutes >= 0 ? minutes / 1440 : -((-minutes + 1439) / 1440);
-  int rest = static_cast<int>(minutes - day * 1440);
-  return FormatIsoDate(Date{static_cast<int32_t>(day)}) + "T" + FormatClock(rest);
+  const chrono::minutes since_epoch{minutes};
+  const chrono::days day = chrono::floor<chrono::days>(since_epoch);
+  const int rest = static_cast<int>((since_epoch - day).count());
+  return FormatIsoDate(DateOf(chrono::sys_days{day})) + "T" + FormatClock(rest);
 }
 
 std::string UtcNowIso() {
-  std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
+  const auto now = chrono::floor<chrono::seconds>(chrono::system_clock::now());
+  const chrono::sys_days today = chrono::floor<chrono::days>(now);
+  const chrono::hh_mm_ss time{now - today};
+  return fmt::format("{}T{:02d}:{:02d}:{:02d}Z", FormatIsoDate(DateOf(today)), time.hours().count(),
+                     time.minutes().count(), time.seconds().count());
 }
 
 }  // namespace tsrl

@@ -1,6 +1,8 @@
 #pragma once
 // Calendar dates and clock times without time zones: every time in tsrl is local time of the
-// city (Asia/Shanghai has no DST), counted in minutes.
+// city (Asia/Shanghai has no DST), counted in minutes. The calendar arithmetic is std::chrono's
+// (year_month_day, sys_days); parsing and formatting are written out here because GCC 12's
+// libstdc++ has neither chrono::parse nor chrono formatting (<format>).
 
 #include <cstdint>
 #include <optional>
@@ -17,6 +19,7 @@ struct Date {
   int operator-(const Date& o) const { return days - o.days; }
 };
 
+// Years -32767..32767 (std::chrono::year); DateFromYmd expects IsValidYmd to hold.
 Date DateFromYmd(int year, int month, int day);
 void YmdFromDate(Date d, int* year, int* month, int* day);
 bool IsValidYmd(int year, int month, int day);

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ctime>
 
 #include "core/util/civil_time.h"
 #include "core/util/geo.h"
@@ -26,6 +27,44 @@ TEST(CivilTime, ClockAndIsoMinutes) {
   int64_t t = *ParseIsoMinute("2022-05-01T13:00");
   EXPECT_EQ(FormatIsoMinute(t), "2022-05-01T13:00");
   EXPECT_EQ(t - MinutesAtMidnight(*ParseIsoDate("2022-05-01")), 780);
+}
+
+TEST(CivilTime, LeapYearsFollowTheGregorianRules) {
+  EXPECT_TRUE(IsValidYmd(2024, 2, 29));
+  EXPECT_FALSE(IsValidYmd(2023, 2, 29));
+  EXPECT_FALSE(IsValidYmd(1900, 2, 29));  // divisible by 100, not by 400
+  EXPECT_TRUE(IsValidYmd(2000, 2, 29));
+  EXPECT_FALSE(IsValidYmd(2022, 4, 31));
+  EXPECT_FALSE(IsValidYmd(2022, 13, 1));
+  EXPECT_FALSE(IsValidYmd(2022, 0, 1));
+  EXPECT_FALSE(IsValidYmd(2022, 1, 0));
+  // Days since 1970-01-01: 2000-03-01 is 30 years (7 leap days) and 60 days on.
+  EXPECT_EQ(DateFromYmd(2000, 3, 1).days, 30 * 365 + 7 + 60);
+  EXPECT_EQ(DateFromYmd(1969, 12, 31).days, -1);
+  int y, m, d;
+  YmdFromDate(Date{-1}, &y, &m, &d);
+  EXPECT_EQ(y * 10000 + m * 100 + d, 19691231);
+  EXPECT_EQ(FormatSlashDate(DateFromYmd(2022, 5, 1)), "2022/05/01");
+}
+
+TEST(CivilTime, MinutesBefore1970FloorToTheDayBefore) {
+  EXPECT_EQ(FormatIsoMinute(-1), "1969-12-31T23:59");
+  EXPECT_EQ(FormatIsoMinute(-1440), "1969-12-31T00:00");
+  EXPECT_EQ(FormatIsoMinute(0), "1970-01-01T00:00");
+  EXPECT_EQ(*ParseIsoMinute("1969-12-31T23:59"), -1);
+}
+
+TEST(CivilTime, UtcNowIsTheWallClockInIsoForm) {
+  const std::time_t before = std::time(nullptr);
+  const std::string now = UtcNowIso();
+  const std::time_t after = std::time(nullptr);
+  ASSERT_EQ(now.size(), 20u);
+  EXPECT_EQ(now.back(), 'Z');
+  std::tm tm{};
+  ASSERT_NE(strptime(now.c_str(), "%Y-%m-%dT%H:%M:%SZ", &tm), nullptr);
+  const std::time_t parsed = timegm(&tm);
+  EXPECT_LE(before, parsed);
+  EXPECT_LE(parsed, after);
 }
 
 TEST(Haversine, OneDegreeOfLatitudeIsRTimesPiOver180) {
