@@ -8,7 +8,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
-# No -march=native: tables must be identical on every machine of the cluster.
+# No -march=native: one binary runs on every machine of a cluster. The torch-free dense kernel
+# picks AVX-512, AVX2 or baseline x86-64 at run time (lib/core/infer/dense.h), so results are
+# identical on one machine and can differ in the last bits across instruction sets
+# (docs/running.md §9).
 # -Wno-restrict: GCC 12 false positives inside std::string operator+ (GCC bug 105329).
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict)
 
@@ -22,7 +25,6 @@ find_package(nlohmann_json REQUIRED)
 find_package(CURL REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(fmt REQUIRED)
-find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 find_package(spdlog REQUIRED)
 if(TSRL_WITH_TORCH)

@@ -9,7 +9,6 @@ packages=(
   libtorch-dev          # the torch library (networks, PPO); CPU-only 1.13
   libopenblas0-openmp   # without it libtorch falls back to netlib BLAS (~10x slower); the
                         # -pthread flavour ignores torch's thread setting and oversubscribes
-  libeigen3-dev         # torch-free inference and simulator maths
   libcli11-dev          # command line
   libyaml-cpp-dev       # configs
   nlohmann-json3-dev    # Open-Meteo JSON
