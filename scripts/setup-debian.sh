@@ -9,11 +9,12 @@ packages=(
   libtorch-dev          # the torch library (networks, PPO); CPU-only 1.13
   libopenblas0-openmp   # without it libtorch falls back to netlib BLAS (~10x slower); the
                         # -pthread flavour ignores torch's thread setting and oversubscribes
-  libeigen3-dev         # torch-free inference and simulator maths
   libcli11-dev          # command line
   libyaml-cpp-dev       # configs
   nlohmann-json3-dev    # Open-Meteo JSON
   libcurl4-openssl-dev  # fetch-weather
+  libssl-dev            # SHA-256 of inputs, city files and weight files (OpenSSL's EVP)
+  libfmt-dev            # text formatting (also what spdlog is built on)
   libgtest-dev libgmock-dev  # tests
   libbenchmark-dev      # make bench
   libspdlog-dev         # diagnostics (levels, the run folder's log.txt)

@@ -1,310 +1,20 @@
-// The config schema: every key, its type, its allowed values and where it lives in Config.
-// Loading flattens each YAML document to dotted leaf keys (so an unknown key is reported with the
-// file and line it came from), merges them in order, then parses every leaf into the struct.
+// The config schema's key table: every key, its type, its allowed values, its doc and where it
+// lives in Config, in the order `tsrl config` prints them. The field builders are in
+// schema_fields.h; loading files and --set values is config_loader.cpp.
 
-#include <yaml-cpp/yaml.h>
+#include "core/config/schema.h"
 
-#include <algorithm>
-#include <cmath>
-#include <functional>
-#include <limits>
-#include <map>
-#include <set>
-#include <sstream>
+#include <initializer_list>
 
-#include "core/config/config.h"
-#include "core/config/presets.h"
-#include "core/util/atomic_file.h"
 #include "core/util/error.h"
-#include "core/util/strings.h"
 
-namespace tsrl {
+namespace tsrl::schema {
 
 namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr const char* kDefaultPreset = "hangzhou";
-
-// What was wrong with a value; the loader prefixes where it came from and the key.
-struct FieldError {
-  std::string message;
-};
-
-struct Field {
-  std::string key;
-  std::string doc;
-  std::function<void(Config&, const YAML::Node&)> parse;
-  std::function<std::string(const Config&)> text;  // flow-style YAML
-};
-
-std::string Shown(const YAML::Node& n) {
-  if (!n.IsDefined() || n.IsNull()) return "nothing";
-  if (n.IsScalar()) return "'" + n.Scalar() + "'";
-  if (n.IsSequence()) return "a list of " + std::to_string(n.size());
-  return "a map";
-}
-
-[[noreturn]] void Bad(const std::string& expected, const YAML::Node& n) {
-  throw FieldError{"expected " + expected + ", got " + Shown(n)};
-}
-
-std::string RangeText(const char* what, double lo, double hi, bool lo_open) {
-  // Integral bounds as integers (1000000000000, not 1e+12), others as the shortest text.
-  auto f = [](double v) {
-    return v == std::floor(v) && std::abs(v) < 1e15 ? std::to_string(static_cast<int64_t>(v))
-                                                    : FormatDouble(v);
-  };
-  std::string base = std::string("a") + (what[0] == 'i' ? "n " : " ") + what;
-  if (lo == -kInf && hi == kInf) return base;
-  if (hi == kInf) return base + (lo_open ? " > " : " >= ") + f(lo);
-  if (lo == -kInf) return base + " <= " + f(hi);
-  return base + " in " + (lo_open ? "(" : "[") + f(lo) + ", " + f(hi) + "]";
-}
-
-double ParseReal(const YAML::Node& n, double lo, double hi, bool lo_open, const std::string& exp) {
-  if (!n.IsScalar()) Bad(exp, n);
-  auto v = ParseDouble(n.Scalar());
-  if (!v || *v < lo || *v > hi || (lo_open && *v == lo)) Bad(exp, n);
-  return *v;
-}
-
-int64_t ParseInteger(const YAML::Node& n, double lo, double hi, const std::string& exp) {
-  if (!n.IsScalar()) Bad(exp, n);
-  auto v = ParseInt(n.Scalar());
-  if (!v || *v < lo || *v > hi) Bad(exp, n);
-  return *v;
-}
-
-std::string Quoted(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
-}
-
-template <class Get>
-Field Real(const char* key, Get get, double lo, double hi, const char* doc, bool lo_open = false) {
-  std::string exp = RangeText("number", lo, hi, lo_open);
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) { get(c) = ParseReal(n, lo, hi, lo_open, exp); },
-          [=](const Config& c) { return FormatDouble(get(c)); }};
-}
-
-template <class Get>
-Field Positive(const char* key, Get get, double hi, const char* doc) {
-  return Real(key, get, 0, hi, doc, /*lo_open=*/true);
-}
-
-template <class Get>
-Field Int(const char* key, Get get, double lo, double hi, const char* doc) {
-  std::string exp = RangeText("integer", lo, hi, false);
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            get(c) = static_cast<std::remove_reference_t<decltype(get(c))>>(
-                ParseInteger(n, lo, hi, exp));
-          },
-          [=](const Config& c) { return std::to_string(get(c)); }};
-}
-
-template <class Get>
-Field Seed(const char* key, Get get, const char* doc) {
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            get(c) = static_cast<uint64_t>(ParseInteger(n, 0, 9.0e15, "an integer seed >= 0"));
-          },
-          [=](const Config& c) { return std::to_string(get(c)); }};
-}
-
-template <class Get>
-Field Text(const char* key, Get get, const char* doc) {
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (!n.IsScalar() || Trim(n.Scalar()).empty()) Bad("a non-empty string", n);
-            get(c) = std::string(Trim(n.Scalar()));
-          },
-          [=](const Config& c) { return Quoted(get(c)); }};
-}
-
-template <class E, class Get>
-Field Choice(const char* key, Get get, std::vector<std::pair<std::string, E>> options,
-             const char* doc) {
-  std::vector<std::string> names;
-  for (auto& [name, value] : options) names.push_back(name);
-  std::string exp = "one of: " + Join(names, ", ");
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (!n.IsScalar()) Bad(exp, n);
-            for (auto& [name, value] : options)
-              if (ToLower(Trim(n.Scalar())) == name) {
-                get(c) = value;
-                return;
-              }
-            Bad(exp, n);
-          },
-          [=](const Config& c) {
-            for (auto& [name, value] : options)
-              if (get(c) == value) return name;
-            return std::string("?");
-          }};
-}
-
-template <class Get>
-Field DateField(const char* key, Get get, const char* doc) {
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            std::optional<Date> d;
-            if (n.IsScalar()) d = ParseIsoDate(n.Scalar());
-            if (!d) Bad("a date YYYY-MM-DD", n);
-            get(c) = *d;
-          },
-          [=](const Config& c) { return FormatIsoDate(get(c)); }};
-}
-
-template <class Get>
-Field Clock(const char* key, Get get, const char* doc) {
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            std::optional<int> m;
-            if (n.IsScalar()) m = ParseClock(n.Scalar());
-            if (!m) Bad("a local time HH:MM", n);
-            get(c) = *m;
-          },
-          [=](const Config& c) { return Quoted(FormatClock(get(c))); }};
-}
-
-template <size_t N, class Get>
-Field IntArray(const char* key, Get get, double lo, double hi, const char* doc) {
-  std::string exp = "a list of " + std::to_string(N) + " integers in [" + FormatDouble(lo) + ", " +
-                    FormatDouble(hi) + "]";
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (!n.IsSequence() || n.size() != N) Bad(exp, n);
-            auto& out = get(c);
-            for (size_t i = 0; i < N; ++i)
-              out[i] = static_cast<int>(ParseInteger(n[i], lo, hi, exp));
-          },
-          [=](const Config& c) {
-            auto& a = get(c);
-            std::vector<std::string> parts;
-            for (int v : a) parts.push_back(std::to_string(v));
-            return "[" + Join(parts, ", ") + "]";
-          }};
-}
-
-// A non-empty list of numbers in [lo, hi].
-template <class Get>
-Field RealList(const char* key, Get get, double lo, double hi, const char* doc) {
-  std::string exp =
-      "a non-empty list of numbers in [" + FormatDouble(lo) + ", " + FormatDouble(hi) + "]";
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (!n.IsSequence() || n.size() == 0) Bad(exp, n);
-            auto& out = get(c);
-            out.clear();
-            for (const auto& v : n) out.push_back(ParseReal(v, lo, hi, false, exp));
-          },
-          [=](const Config& c) {
-            std::vector<std::string> parts;
-            for (double v : get(c)) parts.push_back(FormatDouble(v));
-            return "[" + Join(parts, ", ") + "]";
-          }};
-}
-
-// A number >= 0, or `auto` (stored as an empty optional: the value is measured).
-template <class Get>
-Field AutoOrReal(const char* key, Get get, const char* doc) {
-  std::string exp = "auto or a number >= 0";
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (n.IsScalar() && ToLower(Trim(n.Scalar())) == "auto") {
-              get(c).reset();
-              return;
-            }
-            get(c) = ParseReal(n, 0, kInf, false, exp);
-          },
-          [=](const Config& c) { return get(c) ? FormatDouble(*get(c)) : std::string("auto"); }};
-}
-
-Field BboxField(const char* key, const char* doc) {
-  std::string exp = "[lat_min, lat_max, lng_min, lng_max] in degrees";
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (!n.IsSequence() || n.size() != 4) Bad(exp, n);
-            double v[4];
-            for (int i = 0; i < 4; ++i) v[i] = ParseReal(n[i], -180, 180, false, exp);
-            if (!(v[0] < v[1]) || !(v[2] < v[3]) || v[0] < -90 || v[1] > 90)
-              throw FieldError{"expected " + exp +
-                               " with lat_min < lat_max <= 90 and lng_min < lng_max"};
-            c.city.bbox = {v[0], v[1], v[2], v[3]};
-          },
-          [=](const Config& c) {
-            const Bbox& b = c.city.bbox;
-            return "[" + FormatDouble(b.lat_min) + ", " + FormatDouble(b.lat_max) + ", " +
-                   FormatDouble(b.lng_min) + ", " + FormatDouble(b.lng_max) + "]";
-          }};
-}
-
-Field DepotField(const char* key, const char* doc) {
-  std::string exp = "null (median of the accept GPS) or [lng, lat]";
-  return {
-      key, doc,
-      [=](Config& c, const YAML::Node& n) {
-        if (n.IsNull() || (n.IsSequence() && n.size() == 0)) {
-          c.city.depot.reset();
-          return;
-        }
-        if (!n.IsSequence() || n.size() != 2) Bad(exp, n);
-        c.city.depot =
-            LngLat{ParseReal(n[0], -180, 180, false, exp), ParseReal(n[1], -90, 90, false, exp)};
-      },
-      [=](const Config& c) {
-        if (!c.city.depot) return std::string("null");
-        return "[" + FormatDouble(c.city.depot->lng) + ", " + FormatDouble(c.city.depot->lat) + "]";
-      }};
-}
-
-Field LevelsField(const char* key, const char* doc) {
-  std::string exp = "a list of [rows, cols, slots] block sizes, integers >= 1";
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            if (!n.IsSequence() || n.size() == 0) Bad(exp, n);
-            c.coverage.levels.clear();
-            for (const auto& lv : n) {
-              if (!lv.IsSequence() || lv.size() != 3) Bad(exp, lv);
-              std::array<int, 3> b;
-              for (int i = 0; i < 3; ++i) b[i] = static_cast<int>(ParseInteger(lv[i], 1, 1e6, exp));
-              c.coverage.levels.push_back(b);
-            }
-          },
-          [=](const Config& c) {
-            std::vector<std::string> parts;
-            for (auto& b : c.coverage.levels)
-              parts.push_back("[" + std::to_string(b[0]) + ", " + std::to_string(b[1]) + ", " +
-                              std::to_string(b[2]) + "]");
-            return "[" + Join(parts, ", ") + "]";
-          }};
-}
 
 // The key's name and an accessor that works on a Config and on a const Config.
 #define TSRL_KEY(path) \
 #path, [](auto& c) -> auto& { return c.path; }
-
-template <class T>
-Field Flag(const char* key, T get, const char* doc) {
-  return {key, doc,
-          [=](Config& c, const YAML::Node& n) {
-            std::string v = n.IsScalar() ? ToLower(Trim(n.Scalar())) : "";
-            if (v == "true" || v == "yes" || v == "on")
-              get(c) = true;
-            else if (v == "false" || v == "no" || v == "off")
-              get(c) = false;
-            else
-              Bad("true or false", n);
-          },
-          [=](const Config& c) { return std::string(get(c) ? "true" : "false"); }};
-}
 
 // The PPO block shared by both stages, under `prefix` (low.ppo, high.ppo).
 template <class Get>
@@ -317,7 +27,7 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
     f.push_back(
         {key, doc,
          [=](Config& c, const YAML::Node& n) { get(c).*member = ParseReal(n, lo, hi, false, exp); },
-         [=](const Config& c) { return FormatDouble(get(c).*member); }});
+         [=](YAML::Emitter& e, const Config& c) { e << FormatDouble(get(c).*member); }});
   };
   auto integer = [&](const char* name, double lo, double hi, const char* doc, auto member) {
     std::string key = k(name);
@@ -326,7 +36,7 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
                  [=](Config& c, const YAML::Node& n) {
                    get(c).*member = static_cast<int>(ParseInteger(n, lo, hi, exp));
                  },
-                 [=](const Config& c) { return std::to_string(get(c).*member); }});
+                 [=](YAML::Emitter& e, const Config& c) { e << std::to_string(get(c).*member); }});
   };
   auto flag = [&](const char* name, const char* doc, auto member) {
     f.push_back(Flag(
@@ -354,6 +64,8 @@ std::vector<Field> Concat(std::initializer_list<std::vector<Field>> parts) {
   for (const auto& p : parts) all.insert(all.end(), p.begin(), p.end());
   return all;
 }
+
+}  // namespace
 
 const std::vector<Field>& Schema() {
   static const std::vector<Field> fields = Concat(
@@ -576,188 +288,11 @@ bool IsSection(const std::string& prefix) {
   return false;
 }
 
-std::string Suggest(const std::string& key) {
-  std::string best;
-  int best_d = 1 << 30;
-  for (const auto& f : Schema()) {
-    int d = EditDistance(key, f.key);
-    if (d < best_d) best_d = d, best = f.key;
-  }
-  std::string msg;
-  if (best_d <= std::max<int>(2, key.size() / 3)) msg = "; did you mean '" + best + "'?";
-  // List the keys of the deepest existing section.
-  std::string section = key;
-  while (true) {
-    size_t dot = section.rfind('.');
-    if (dot == std::string::npos) {
-      section.clear();
-      break;
-    }
-    section = section.substr(0, dot);
-    if (IsSection(section)) break;
-  }
-  std::vector<std::string> list;  // in schema order
-  for (const auto& f : Schema()) {
-    if (!section.empty() && f.key.compare(0, section.size() + 1, section + ".") != 0) continue;
-    std::string rest = section.empty() ? f.key : f.key.substr(section.size() + 1);
-    size_t dot = rest.find('.');
-    std::string child = dot == std::string::npos ? rest : rest.substr(0, dot) + ".*";
-    if (std::find(list.begin(), list.end(), child) == list.end()) list.push_back(child);
-  }
-  msg += " (keys " +
-         (section.empty() ? std::string("at the top level") : "under '" + section + "'") + ": " +
-         Join(list, ", ") + ")";
-  return msg;
-}
+}  // namespace tsrl::schema
 
-struct Leaf {
-  YAML::Node value;
-  std::string origin;  // "file:line" or "--set k=v"
-};
-using FlatConfig = std::map<std::string, Leaf>;
+namespace tsrl {
 
-void Flatten(const YAML::Node& node, const std::string& prefix, const std::string& file,
-             FlatConfig* out) {
-  if (!node.IsMap()) {
-    std::string where = file + ":" + std::to_string(node.Mark().line + 1);
-    if (prefix.empty()) throw UsageError(where + ": a config file must be a map of keys");
-    throw UsageError(where + ": '" + prefix + "' is a section" + Suggest(prefix + ".x") +
-                     ", not a value");
-  }
-  for (auto it = node.begin(); it != node.end(); ++it) {
-    std::string name = it->first.Scalar();
-    std::string key = prefix.empty() ? name : prefix + "." + name;
-    std::string where = file + ":" + std::to_string(it->first.Mark().line + 1);
-    if (FindField(key)) {
-      (*out)[key] = Leaf{it->second, where};
-    } else if (IsSection(key)) {
-      Flatten(it->second, key, file, out);
-    } else {
-      throw UsageError(where + ": unknown key '" + key + "'" + Suggest(key));
-    }
-  }
-}
-
-void MergeDocument(const std::string& text, const std::string& name, FlatConfig* flat) {
-  YAML::Node doc;
-  try {
-    doc = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw UsageError(name + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
-  }
-  if (doc.IsNull()) return;  // an empty file changes nothing
-  Flatten(doc, "", name, flat);
-}
-
-void MergeFile(const std::string& file, FlatConfig* flat) {
-  if (FileExists(file)) {
-    MergeDocument(ReadFile(file), file, flat);
-    return;
-  }
-  std::string stem = file;
-  if (stem.size() > 5 && stem.substr(stem.size() - 5) == ".yaml") stem.resize(stem.size() - 5);
-  if (const char* preset = FindEmbeddedPreset(stem)) {
-    MergeDocument(preset, "preset " + stem, flat);
-    return;
-  }
-  std::vector<std::string> names;
-  for (const auto& p : EmbeddedPresets()) names.push_back(p.name);
-  throw UsageError("config file '" + file + "' not found (embedded presets: " + Join(names, ", ") +
-                   ")");
-}
-
-void ApplySet(const std::string& assignment, FlatConfig* flat) {
-  std::string origin = "--set " + assignment;
-  size_t eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0) throw UsageError(origin + ": expected dotted.key=value");
-  std::string key(Trim(assignment.substr(0, eq)));
-  std::string value = assignment.substr(eq + 1);
-  if (!FindField(key)) {
-    if (IsSection(key))
-      throw UsageError(origin + ": '" + key + "' is a section" + Suggest(key + ".x") +
-                       "; set one key at a time");
-    throw UsageError(origin + ": unknown key '" + key + "'" + Suggest(key));
-  }
-  YAML::Node node;
-  try {
-    node = YAML::Load(value);
-  } catch (const YAML::Exception& e) {
-    throw UsageError(origin + ": value is not a YAML scalar or flow value: " + e.msg);
-  }
-  (*flat)[key] = Leaf{node, origin};
-}
-
-void Check(bool ok, const std::string& message) {
-  if (!ok) throw UsageError("config: " + message);
-}
-
-// Rules that involve more than one key.
-void Validate(const Config& c) {
-  Check(c.city.end_date >= c.city.start_date, "city.end_date is before city.start_date");
-  Check(c.episode.end_min > c.episode.start_min, "episode.end must be after episode.start");
-  Check(c.orders.min_window_min <= c.orders.max_window_min,
-        "orders.min_window_min exceeds orders.max_window_min");
-  Check(c.sensing.window_min_h <= c.sensing.window_max_h,
-        "sensing.window_min_h exceeds sensing.window_max_h");
-  Check(c.data.split[0] + c.data.split[1] + c.data.split[2] > 0, "data.split sums to zero");
-  double episode_min = c.episode.end_min - c.episode.start_min;
-  double slots = episode_min / c.coverage.slot_min;
-  Check(std::abs(slots - std::round(slots)) < 1e-9,
-        "coverage.slot_min (" + FormatDouble(c.coverage.slot_min) +
-            ") must divide the episode length (" + FormatDouble(episode_min) + " min)");
-  int dims[3] = {c.coverage.grid[0], c.coverage.grid[1], static_cast<int>(std::round(slots))};
-  const char* names[3] = {"rows", "cols", "slots"};
-  for (size_t k = 0; k < c.coverage.levels.size(); ++k)
-    for (int d = 0; d < 3; ++d)
-      Check(dims[d] % c.coverage.levels[k][d] == 0,
-            "coverage.levels[" + std::to_string(k) + "] block " + names[d] + " " +
-                std::to_string(c.coverage.levels[k][d]) + " does not divide " + names[d] + " " +
-                std::to_string(dims[d]));
-  Check(c.high.embed % c.high.heads == 0, "high.heads must divide high.embed");
-  Check(c.coverage.levels[0] == (std::array<int, 3>{1, 1, 1}),
-        "coverage.levels[0] must be the finest level [1, 1, 1]");
-}
-
-Config Resolve(const FlatConfig& flat) {
-  Config config;
-  for (const auto& field : Schema()) {
-    auto it = flat.find(field.key);
-    if (it == flat.end()) throw UsageError("config: key '" + field.key + "' has no value");
-    try {
-      field.parse(config, it->second.value);
-    } catch (const FieldError& e) {
-      throw UsageError(it->second.origin + ": key '" + field.key + "': " + e.message);
-    }
-  }
-  Validate(config);
-  return config;
-}
-
-}  // namespace
-
-const char* FindEmbeddedPreset(const std::string& name) {
-  for (const auto& p : EmbeddedPresets())
-    if (name == p.name) return p.yaml;
-  return nullptr;
-}
-
-Config LoadConfig(const std::vector<std::string>& files, const std::vector<std::string>& sets) {
-  FlatConfig flat;
-  MergeDocument(FindEmbeddedPreset(kDefaultPreset), std::string("preset ") + kDefaultPreset, &flat);
-  for (const auto& f : files) MergeFile(f, &flat);
-  for (const auto& s : sets) ApplySet(s, &flat);
-  return Resolve(flat);
-}
-
-Config LoadConfigOver(const std::string& base_file, const std::vector<std::string>& files,
-                      const std::vector<std::string>& sets) {
-  FlatConfig flat;
-  MergeDocument(FindEmbeddedPreset(kDefaultPreset), std::string("preset ") + kDefaultPreset, &flat);
-  MergeFile(base_file, &flat);
-  for (const auto& f : files) MergeFile(f, &flat);
-  for (const auto& s : sets) ApplySet(s, &flat);
-  return Resolve(flat);
-}
+using schema::Schema;
 
 Config ApplySets(const Config& config, const std::vector<std::string>& sets) {
   FlatConfig flat;
@@ -767,55 +302,33 @@ Config ApplySets(const Config& config, const std::vector<std::string>& sets) {
 }
 
 std::string ConfigToYaml(const Config& config) {
-  std::string out;
-  std::vector<std::string> open;  // currently open sections
+  YAML::Emitter e;
+  schema::ConfigureEmitter(&e);
+  e << YAML::BeginMap;
+  std::vector<std::string> open;  // the sections the emitter is inside
   for (const auto& field : Schema()) {
     std::vector<std::string> parts = Split(field.key, '.');
     size_t common = 0;
     while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common])
       ++common;
-    open.resize(common);
+    for (; open.size() > common; open.pop_back()) e << YAML::EndMap;
     for (size_t i = common; i + 1 < parts.size(); ++i) {
-      out += std::string(2 * i, ' ') + parts[i] + ":\n";
+      e << YAML::Key << parts[i] << YAML::Value << YAML::BeginMap;
       open.push_back(parts[i]);
     }
-    out +=
-        std::string(2 * (parts.size() - 1), ' ') + parts.back() + ": " + field.text(config) + "\n";
+    e << YAML::Key << parts.back() << YAML::Value;
+    field.emit(e, config);
   }
-  return out;
+  for (; !open.empty(); open.pop_back()) e << YAML::EndMap;
+  e << YAML::EndMap;
+  if (!e.good()) throw RuntimeError("cannot write the config as YAML: " + e.GetLastError());
+  return std::string(e.c_str()) + "\n";
 }
 
 std::vector<std::string> ConfigKeys() {
   std::vector<std::string> keys;
   for (const auto& f : Schema()) keys.push_back(f.key);
   return keys;
-}
-
-std::string ConfigValueText(const Config& config, const std::string& key) {
-  const Field* f = FindField(key);
-  if (!f) throw UsageError("unknown key '" + key + "'" + Suggest(key));
-  return f->text(config);
-}
-
-int64_t ParseIntegerAs(const std::string& key, const std::string& text, const std::string& origin) {
-  const Field* f = FindField(key);
-  if (!f) throw UsageError("unknown key '" + key + "'" + Suggest(key));
-  Config scratch;
-  try {
-    f->parse(scratch, YAML::Node(std::string(Trim(text))));
-  } catch (const FieldError& e) {
-    throw UsageError(origin + ": '" + text + "' (as " + key + "): " + e.message);
-  }
-  return std::stoll(f->text(scratch));
-}
-
-int64_t ParseIntegerIn(const std::string& text, int64_t lo, int64_t hi, const std::string& origin) {
-  std::string exp = RangeText("integer", double(lo), double(hi), false);
-  try {
-    return ParseInteger(YAML::Node(std::string(Trim(text))), double(lo), double(hi), exp);
-  } catch (const FieldError& e) {
-    throw UsageError(origin + ": " + e.message);
-  }
 }
 
 }  // namespace tsrl
