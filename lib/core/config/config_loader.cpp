@@ -212,6 +212,13 @@ Config LoadConfigOver(const std::string& base_file, const std::vector<std::strin
   return Resolve(flat);
 }
 
+Config ApplySets(const Config& config, const std::vector<std::string>& sets) {
+  FlatConfig flat;
+  MergeDocument(ConfigToYaml(config), "the resolved config", &flat);
+  for (const auto& s : sets) ApplySet(s, &flat);
+  return Resolve(flat);
+}
+
 std::string ConfigValueText(const Config& config, const std::string& key) {
   const Field* f = FindField(key);
   if (!f) throw UsageError("unknown key '" + key + "'" + Suggest(key));

@@ -294,13 +294,6 @@ namespace tsrl {
 
 using schema::Schema;
 
-Config ApplySets(const Config& config, const std::vector<std::string>& sets) {
-  FlatConfig flat;
-  MergeDocument(ConfigToYaml(config), "the resolved config", &flat);
-  for (const auto& s : sets) ApplySet(s, &flat);
-  return Resolve(flat);
-}
-
 std::string ConfigToYaml(const Config& config) {
   YAML::Emitter e;
   schema::ConfigureEmitter(&e);
