@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <thread>
 
+#include "core/sweep/sweep_cell.h"
+#include "core/sweep/sweep_collect.h"
+#include "core/sweep/sweep_local.h"
 #include "core/util/error.h"
 #include "core/util/log.h"
 #include "core/util/strings.h"
@@ -17,12 +20,6 @@ namespace {
 int DefaultJobs(int threads) {
   const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
   return std::max(1, cores / std::max(1, threads));
-}
-
-std::string CellList(const std::vector<size_t>& cells) {
-  std::vector<std::string> names;
-  for (size_t i : cells) names.push_back(CellName(i));
-  return Join(names, ", ");
 }
 
 void Collect(const SweepOptions& o, const std::function<void()>& tables) {

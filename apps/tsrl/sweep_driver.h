@@ -7,7 +7,7 @@
 #include <string>
 
 #include "cli_common.h"
-#include "core/sweep/sweep_run.h"
+#include "core/sweep/sweep_slurm.h"
 
 namespace tsrl::cli {
 
@@ -25,8 +25,8 @@ void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* flags);
 SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
                               const std::string& command);
 
-// Runs the sweep as the flags say. `tables` runs after every collection (a local run's end or
-// --collect), to write the command's own tables from sweep's cells.
+// Runs the sweep as the flags say. `tables` runs after every collection that found every cell
+// complete (a local run's end or --collect), to write the command's own tables from its cells.
 void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& options,
                 const std::function<void()>& tables = {});
 

@@ -12,6 +12,8 @@
 #include <fstream>
 #include <thread>
 
+#include "core/util/subprocess.h"
+
 namespace tsrl::testing {
 
 namespace {
@@ -112,36 +114,35 @@ SlurmCluster::SlurmCluster(int cpus) {
   // Ready when our node is idle and both of our daemons still run (sinfo alone could be
   // answered by another cluster on the same port).
   ready_ = WaitFor(30, [this] {
-    return Alive(controller_pid_) && Alive(node_pid_) && Client("sinfo -h -o %t") == "idle\n";
+    return Alive(controller_pid_) && Alive(node_pid_) &&
+           Client({"sinfo", "-h", "-o", "%t"}) == "idle\n";
   });
   if (!ready_) error_ = "the cluster did not become idle:\n" + Logs();
 }
 
 SlurmCluster::~SlurmCluster() {
   if (Alive(controller_pid_)) {
-    Client("scancel --user=" + UserName());
-    WaitFor(20, [this] { return Client("squeue -h").empty(); });
+    Client({"scancel", "--user=" + UserName()});
+    WaitFor(20, [this] { return Client({"squeue", "-h"}).empty(); });
   }
   Stop(node_pid_);
   Stop(controller_pid_);
 }
 
-std::string SlurmCluster::Client(const std::string& command) const {
-  std::FILE* pipe = ::popen(("SLURM_CONF=" + conf_ + " " + command + " 2>/dev/null").c_str(), "r");
-  if (!pipe) return "";
-  std::string out;
-  char buffer[512];
-  while (std::fgets(buffer, sizeof buffer, pipe)) out += buffer;
-  ::pclose(pipe);
-  return out;
+std::string SlurmCluster::Client(const std::vector<std::string>& argv) const {
+  try {
+    return RunCapturing(argv, {ConfEnv()}).out;
+  } catch (const std::exception&) {
+    return "";  // the client is missing: as if it had said nothing
+  }
 }
 
 bool SlurmCluster::WaitForJob(const std::string& id, double seconds) const {
-  return WaitFor(seconds, [&] { return Client("squeue -h -j " + id).empty(); });
+  return WaitFor(seconds, [&] { return Client({"squeue", "-h", "-j", id}).empty(); });
 }
 
 std::string SlurmCluster::ShowJob(const std::string& id) const {
-  return Client("scontrol -o show job " + id);
+  return Client({"scontrol", "-o", "show", "job", id});
 }
 
 std::string SlurmCluster::Logs() const {

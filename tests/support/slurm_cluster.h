@@ -32,7 +32,8 @@ class SlurmCluster {
   std::string Logs() const;  // the daemons' logs, for failure messages
 
  private:
-  std::string Client(const std::string& command) const;
+  // A client command's stdout, run against this cluster (no shell).
+  std::string Client(const std::vector<std::string>& argv) const;
 
   TempDir dir_;
   std::string conf_;

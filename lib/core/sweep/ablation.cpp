@@ -1,9 +1,10 @@
 #include "core/sweep/ablation.h"
 
-#include <unistd.h>
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <cstdio>
+#include <filesystem>
 #include <map>
 #include <tuple>
 
@@ -27,8 +28,6 @@ struct Variant {
 constexpr Variant kVariants[] = {
     {"TSRL", 0, "TSRL"}, {"w/o SD", 1, "w/o SD"}, {"w/o SR", 2, "w/o SR"}, {"w/o VS", 0, "w/o VS"}};
 
-std::string Quoted(const std::string& text) { return "\"" + text + "\""; }
-
 void CheckTsrlModel(const std::string& model) {
   const ModelCard card = ReadModelCard(model);
   if (card.method != "TSRL")
@@ -42,14 +41,64 @@ void LinkModel(const AblationSetup& setup) {
   const std::string cell = JoinPath(setup.out_dir, CellName(0));
   const std::string link = JoinPath(cell, "train-high");
   EnsureDirectory(cell);
-  char target[4096];
-  const ssize_t n = ::readlink(link.c_str(), target, sizeof target - 1);
-  if (n > 0 && std::string(target, n) == setup.model) return;
+  std::error_code ec;
+  if (std::filesystem::read_symlink(link, ec).string() == setup.model && !ec) return;
   if (FileExists(link))
     throw UsageError(link + " already exists and is not a link to --model " + setup.model +
                      "; choose another --out");
-  if (::symlink(setup.model.c_str(), link.c_str()) != 0)
-    throw RuntimeError("cannot link " + link + " to " + setup.model);
+  std::filesystem::create_directory_symlink(setup.model, link, ec);
+  if (ec) throw RuntimeError("cannot link " + link + " to " + setup.model + ": " + ec.message());
+}
+
+// A YAML document's content, comments and layout aside.
+bool SameYaml(const YAML::Node& a, const YAML::Node& b) {
+  if (a.Type() != b.Type()) return false;
+  if (a.IsScalar()) return a.Scalar() == b.Scalar();
+  if (a.size() != b.size()) return false;
+  if (a.IsSequence()) {
+    for (size_t i = 0; i < a.size(); ++i)
+      if (!SameYaml(a[i], b[i])) return false;
+    return true;
+  }
+  for (auto x = a.begin(), y = b.begin(); x != a.end(); ++x, ++y)
+    if (x->first.Scalar() != y->first.Scalar() || !SameYaml(x->second, y->second)) return false;
+  return true;
+}
+
+std::string AblationSpecYaml(const AblationSetup& s) {
+  YAML::Emitter out;
+  out << YAML::Comment(
+      "The ablation study (docs/running.md §11), written by tsrl ablate: cell 0 trains TSRL and\n"
+      "evaluates it with w/o VS, cell 1 trains w/o SD, cell 2 w/o SR.");
+  out << YAML::BeginMap;
+  out << YAML::Key << "data" << YAML::Value << YAML::DoubleQuoted << s.data;
+  out << YAML::Key << "low" << YAML::Value << YAML::DoubleQuoted << s.low;
+  out << YAML::Key << "seeds" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& seed : Split(s.seeds, ','))
+    if (!Trim(seed).empty()) out << std::string(Trim(seed));
+  out << YAML::EndSeq;
+  for (const auto& [key, items] : {std::pair{"config", &s.configs}, std::pair{"set", &s.sets}}) {
+    if (items->empty()) continue;
+    out << YAML::Key << key << YAML::Value << YAML::BeginSeq;
+    for (const auto& item : *items) out << YAML::DoubleQuoted << item;
+    out << YAML::EndSeq;
+  }
+  out << YAML::Key << "stages" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "train-high" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::EndMap;
+  out << YAML::Key << "eval" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  out << YAML::Key << "uavs" << YAML::Value << YAML::DoubleQuoted << s.uavs;
+  out << YAML::Key << "split" << YAML::Value << s.split << YAML::EndMap;
+  out << YAML::EndMap;
+  out << YAML::Key << "points" << YAML::Value << YAML::BeginSeq;
+  for (const auto& [method, baseline] :
+       {std::pair{"tsrl", "wo-vs"}, std::pair{"wo-sd", ""}, std::pair{"wo-sr", ""}}) {
+    out << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "train-high.method" << YAML::Value << method;
+    out << YAML::Key << "eval.baseline" << YAML::Value << baseline;  // "" for none
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
 }
 
 using EpisodeProfits = std::map<std::pair<std::string, std::string>, double>;  // (date, seed)
@@ -99,32 +148,23 @@ std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
 
 std::string WriteAblationSpec(const AblationSetup& s) {
   if (!s.model.empty()) CheckTsrlModel(s.model);
-  std::string spec =
-      "# The ablation study (docs/running.md §11), written by tsrl ablate: cell 0 trains TSRL and\n"
-      "# evaluates it with w/o VS, cell 1 trains w/o SD, cell 2 w/o SR.\n";
-  spec += "data: " + Quoted(s.data) + "\nlow: " + Quoted(s.low) + "\n";
-  spec += "seeds: [" + s.seeds + "]\n";
-  if (!s.configs.empty()) {
-    spec += "config:\n";
-    for (const auto& c : s.configs) spec += "  - " + Quoted(c) + "\n";
-  }
-  if (!s.sets.empty()) {
-    spec += "set:\n";
-    for (const auto& v : s.sets) spec += "  - " + Quoted(v) + "\n";
-  }
-  spec +=
-      "stages:\n  train-high: {}\n  eval: {uavs: " + Quoted(s.uavs) + ", split: " + s.split + "}\n";
-  spec +=
-      "points:\n"
-      "  - {train-high.method: tsrl, eval.baseline: wo-vs}\n"
-      "  - {train-high.method: wo-sd, eval.baseline: \"\"}\n"
-      "  - {train-high.method: wo-sr, eval.baseline: \"\"}\n";
+  const std::string spec = AblationSpecYaml(s);
   EnsureDirectory(s.out_dir);
   const std::string path = JoinPath(s.out_dir, "ablation.yaml");
-  if (FileExists(path) && ReadFile(path) != spec)
-    throw UsageError(s.out_dir + " holds an ablation with other inputs (see " + path +
-                     "); choose another --out");
-  WriteFileAtomically(path, spec);
+  if (FileExists(path)) {
+    // Compared by content, so a study begun by an earlier tsrl (which wrote the same spec
+    // with other quoting) continues; the file is kept as it is, the sweep's spec.yaml copy too.
+    bool same = false;
+    try {
+      same = SameYaml(YAML::Load(ReadFile(path)), YAML::Load(spec));
+    } catch (const YAML::Exception&) {
+    }
+    if (!same)
+      throw UsageError(s.out_dir + " holds an ablation with other inputs (see " + path +
+                       "); choose another --out");
+  } else {
+    WriteFileAtomically(path, spec);
+  }
   if (!s.model.empty()) LinkModel(s);
   return path;
 }
@@ -142,9 +182,8 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
   AblationTables out;
   std::string csv = CsvHeader({"city", "variant", "uavs", "profit_mean", "profit_std",
                                "delta_vs_tsrl", "delta_ci_low", "delta_ci_high"});
-  char line[160];
   for (const Variant& v : kVariants) {
-    std::string row_text = std::string(v.label) + std::string(8 - std::string(v.label).size(), ' ');
+    std::string row_text = fmt::format("{:<8}", v.label);
     for (int uavs : fleets) {
       const EpisodeProfits& ref = results[{0, "TSRL", uavs}];
       const auto found = results.find({v.cell, v.method, uavs});
@@ -168,21 +207,16 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
       else
         row.AddFixed(d.relative(), 6).AddFixed(d.relative_low(), 6).AddFixed(d.relative_high(), 6);
       csv += row.Finish();
-      std::snprintf(line, sizeof line, " | %5.2f %-24s", Mean(b) / 1e4,
-                    std::string(v.cell == 0 && std::string(v.method) == "TSRL"
-                                    ? "(reference)"
-                                    : FormatRelative(d) + (d.significant() ? "*" : ""))
-                        .c_str());
-      row_text += line;
+      row_text += fmt::format(" | {:5.2f} {:<24}", Mean(b) / 1e4,
+                              v.cell == 0 && std::string(v.method) == "TSRL"
+                                  ? "(reference)"
+                                  : FormatRelative(d) + (d.significant() ? "*" : ""));
     }
     out.table += row_text + "\n";
   }
   std::string header = city + ": profit (x10^4 cents/day) and Δ vs TSRL, paired, 95 % interval\n";
   header += "variant ";
-  for (int uavs : fleets) {
-    std::snprintf(line, sizeof line, " | uavs=%-26d", uavs);
-    header += line;
-  }
+  for (int uavs : fleets) header += fmt::format(" | uavs={:<26}", uavs);
   out.table = header + "\n" + out.table;
   out.ablation_csv = JoinPath(sweep.out_dir, "ablation.csv");
   out.runtime_csv = JoinPath(sweep.out_dir, "runtime.csv");

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "core/sweep/sweep_run.h"
+#include "core/sweep/sweep_folder.h"
 
 namespace tsrl {
 
@@ -21,8 +21,8 @@ struct AblationSetup {
 };
 
 // Writes OUT/ablation.yaml, the sweep spec of the study (cell 0 TSRL and w/o VS, cell 1 w/o SD,
-// cell 2 w/o SR), and returns its path. With `model`, cell 0's train-high is that folder (a
-// link), checked to hold a TSRL dispatcher.
+// cell 2 w/o SR), and returns its path; an existing one must say the same (UsageError if not). With
+// `model`, cell 0's train-high is that folder (a link), checked to hold a TSRL dispatcher.
 std::string WriteAblationSpec(const AblationSetup& setup);
 
 struct AblationTables {

@@ -1,8 +1,8 @@
 #include "core/sweep/sweep_spec.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <set>
 
@@ -350,10 +350,12 @@ SweepPoint RelevantPart(StageKind kind, const SweepPoint& point) {
   return part;
 }
 
-std::string CellName(size_t index) {
-  char name[32];
-  std::snprintf(name, sizeof name, "cell-%04zu", index);
-  return name;
+std::string CellName(size_t index) { return fmt::format("cell-{:04}", index); }
+
+std::string PointText(const SweepPoint& point) {
+  std::vector<std::string> parts;
+  for (const auto& [key, value] : point) parts.push_back(key + "=" + value);
+  return parts.empty() ? "(no grid)" : Join(parts, " ");
 }
 
 }  // namespace tsrl

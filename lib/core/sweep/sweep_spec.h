@@ -82,5 +82,7 @@ bool IsShared(StageKind kind);
 
 // "cell-0007".
 std::string CellName(size_t index);
+// "key=value key=value", or "(no grid)", for log lines and tables.
+std::string PointText(const SweepPoint& point);
 
 }  // namespace tsrl

@@ -5,11 +5,14 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
+#include <thread>
 
 #include "core/util/atomic_file.h"
 #include "core/util/civil_time.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "core/util/log.h"
 
 namespace tsrl {
@@ -25,34 +28,65 @@ std::string ReadHolder(int fd) {
   return text;
 }
 
+// Whether this process now holds the lock; false when another one does.
+bool TryLock(int fd, const std::string& path) {
+  if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return true;
+  if (errno == EWOULDBLOCK || errno == EINTR) return false;
+  throw RuntimeError("cannot lock '" + path + "': " + std::strerror(errno));
+}
+
 }  // namespace
+
+int FolderLock::Open(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0)
+    throw RuntimeError("cannot open the lock file '" + path + "': " + std::strerror(errno));
+  return fd;
+}
 
 FolderLock::FolderLock(const std::string& dir, const std::string& command) {
   EnsureDirectory(dir);
   const std::string path = JoinPath(dir, ".lock");
-  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0)
-    throw RuntimeError("cannot open the lock file '" + path + "': " + std::strerror(errno));
-  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-    const int err = errno;
-    std::string holder = ReadHolder(fd_);
-    ::close(fd_);
-    fd_ = -1;
-    if (err == EWOULDBLOCK)
+  fd_ = Open(path);
+  try {
+    if (!TryLock(fd_, path)) {
+      const std::string holder = ReadHolder(fd_);
       throw UsageError("'" + dir + "' is in use by another tsrl process" +
                        (holder.empty() ? "" : " (" + holder + ")") +
                        "; wait for it to finish or choose another --out");
-    throw RuntimeError("cannot lock '" + path + "': " + std::strerror(err));
+    }
+  } catch (...) {
+    Release();
+    throw;
   }
-  std::string previous = ReadHolder(fd_);
+  RecordHolder(dir, command);
+}
+
+FolderLock FolderLock::Await(const std::string& path, const std::string& command) {
+  FolderLock lock;
+  lock.fd_ = Open(path);
+  bool told = false;
+  // flock(LOCK_EX) would block through a signal (the kernel restarts it), so poll instead.
+  while (!TryLock(lock.fd_, path)) {
+    if (!told) log::Info("waiting for {} (held by {})", path, ReadHolder(lock.fd_));
+    told = true;
+    CheckInterrupt();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  lock.RecordHolder(path, command);
+  return lock;
+}
+
+void FolderLock::RecordHolder(const std::string& what, const std::string& command) {
+  const std::string previous = ReadHolder(fd_);
   if (!previous.empty())
-    log::Debug("{}: taking over the lock of a finished run ({})", dir, previous);
+    log::Debug("{}: taking over the lock of a finished run ({})", what, previous);
   char host[256] = "unknown";
   gethostname(host, sizeof host - 1);
-  std::string me = "pid " + std::to_string(::getpid()) + " on " + host + ", tsrl " + command +
-                   ", since " + UtcNowIso() + "\n";
+  const std::string me = "pid " + std::to_string(::getpid()) + " on " + host + ", tsrl " + command +
+                         ", since " + UtcNowIso() + "\n";
   if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) < 0)
-    log::Debug("{}: could not record the holder in the lock file", dir);
+    log::Debug("{}: could not record the holder in the lock file", what);
 }
 
 FolderLock::~FolderLock() { Release(); }

@@ -1,0 +1,204 @@
+#include "core/sweep/sweep_cell.h"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/folder_lock.h"
+#include "core/util/log.h"
+#include "core/util/sha256.h"
+#include "core/util/strings.h"
+#include "core/util/subprocess.h"
+
+namespace tsrl {
+
+namespace {
+
+// Where a cell's stages read and write.
+struct CellPaths {
+  std::string data, low, tuned, model;
+};
+
+std::string StageDir(const SweepOptions& o, size_t index, const Stage& stage) {
+  if (!IsShared(stage.kind)) return JoinPath(CellDir(o, index), StageName(stage.kind));
+  const SweepPoint part = RelevantPart(stage.kind, o.spec.points[index]);
+  std::string name = StageName(stage.kind);
+  if (!part.empty()) name += "-" + Sha256Hex(PointText(part)).substr(0, 10);
+  return JoinPath(JoinPath(o.out_dir, "shared"), name);
+}
+
+bool StageComplete(const Stage& stage, const std::string& dir) {
+  if (RunStatus(dir) != "complete") return false;
+  return stage.kind != StageKind::kCity || RunStatus(dir, "weather_") == "complete";
+}
+
+std::vector<std::string> ConfigArgs(const SweepOptions& o, const SweepPoint& point) {
+  std::vector<std::string> args;
+  for (const auto& c : o.spec.configs) args.insert(args.end(), {"--config", c});
+  for (const auto& s : o.spec.sets) args.insert(args.end(), {"--set", s});
+  for (const auto& s : PointSets(point)) args.insert(args.end(), {"--set", s});
+  return args;
+}
+
+void AddFlags(const Stage& stage, const SweepPoint& point, std::vector<std::string>* argv) {
+  for (const auto& [flag, value] : StageFlags(stage, point)) {
+    argv->push_back("--" + flag);
+    if (value != "true") argv->push_back(value);
+  }
+}
+
+// The command lines of one stage (the city stage is two).
+std::vector<std::vector<std::string>> StageCommands(const SweepOptions& o, const Stage& stage,
+                                                    const SweepPoint& point, const std::string& dir,
+                                                    const CellPaths& paths) {
+  const std::vector<std::string> config = ConfigArgs(o, point);
+  const std::string threads = std::to_string(o.threads);
+  auto with_config = [&](std::vector<std::string> argv) {
+    argv.insert(argv.end(), config.begin(), config.end());
+    argv.insert(argv.end(), {"--threads", threads});
+    AddFlags(stage, point, &argv);
+    return argv;
+  };
+  switch (stage.kind) {
+    case StageKind::kCity: {
+      std::vector<std::string> preprocess = {o.tsrl, "preprocess", "--synthetic", "--out", dir};
+      if (!o.spec.city_preset.empty())
+        preprocess.insert(preprocess.end(), {"--config", o.spec.city_preset});
+      return {with_config(preprocess),
+              with_config({o.tsrl, "fetch-weather", "--synthetic", "--out", dir})};
+    }
+    case StageKind::kTuneSpeed:
+      return {with_config({o.tsrl, "tune-speed", "--data", paths.data, "--out", dir})};
+    case StageKind::kTrainLow:
+      return {with_config({o.tsrl, "train-low", "--data", paths.data, "--out", dir, "--resume"})};
+    case StageKind::kTrainHigh:
+      return {with_config({o.tsrl, "train-high", "--data", paths.data, "--low", paths.low, "--out",
+                           dir, "--resume"})};
+    case StageKind::kEval: {
+      std::vector<std::string> seeds;
+      for (int64_t s : o.spec.seeds) seeds.push_back(std::to_string(s));
+      std::vector<std::string> argv = {o.tsrl,  "eval", "--data",  paths.data,
+                                       "--out", dir,    "--seeds", Join(seeds, ",")};
+      if (!paths.model.empty()) argv.insert(argv.end(), {"--model", paths.model});
+      if (!paths.low.empty()) argv.insert(argv.end(), {"--low", paths.low});
+      if (!paths.tuned.empty()) argv.insert(argv.end(), {"--tuned", paths.tuned});
+      return {with_config(argv)};
+    }
+  }
+  return {};
+}
+
+void RunStageCommands(const std::vector<std::vector<std::string>>& commands,
+                      const std::string& label, const std::string& dir,
+                      const std::string& cell_log) {
+  for (const auto& argv : commands) {
+    log::Info("{}: {}", label, CommandLine(argv));
+    const auto start = std::chrono::steady_clock::now();
+    const int code = RunProcess(argv, cell_log);
+    if (code != 0)
+      throw RuntimeError(fmt::format("{} failed (exit {}); its output is in {}, its log in {}",
+                                     label, code, cell_log, JoinPath(dir, "log.txt")));
+    log::Info("{}: done in {}", label, TimeSince(start));
+  }
+}
+
+// What the next stage reads from the one in `dir`.
+void RecordOutput(StageKind kind, const std::string& dir, CellPaths* paths) {
+  switch (kind) {
+    case StageKind::kCity:
+      paths->data = dir;
+      break;
+    case StageKind::kTuneSpeed:
+      paths->tuned = dir;
+      break;
+    case StageKind::kTrainLow:
+      paths->low = dir;
+      break;
+    case StageKind::kTrainHigh:
+      paths->model = dir;
+      break;
+    case StageKind::kEval:
+      break;
+  }
+}
+
+void RunStage(const SweepOptions& o, size_t index, const Stage& stage, const std::string& dir,
+              CellPaths* paths) {
+  const std::string label = CellName(index) + " " + StageName(stage.kind);
+  const std::string cell_log = JoinPath(CellDir(o, index), "cell.log");
+  const SweepPoint point =
+      IsShared(stage.kind) ? RelevantPart(stage.kind, o.spec.points[index]) : o.spec.points[index];
+  FolderLock lock;
+  if (IsShared(stage.kind)) {
+    EnsureDirectory(JoinPath(o.out_dir, "shared"));
+    lock = FolderLock::Await(dir + ".lock", "sweep " + label);
+  }
+  if (StageComplete(stage, dir))
+    log::Info("{}: complete in {}, reused", label, dir);
+  else
+    RunStageCommands(StageCommands(o, stage, point, dir, *paths), label, dir, cell_log);
+  RecordOutput(stage.kind, dir, paths);
+}
+
+// The grid values of the cell, as the spec gives them (formats §12).
+std::string PointYaml(const SweepPoint& point) {
+  YAML::Emitter out;
+  out << YAML::Comment("the grid values of this cell (the resolved config is config.yaml)");
+  out << YAML::BeginMap;
+  for (const auto& [key, value] : point) out << YAML::Key << key << YAML::Value << value;
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+// The cell's run folder and its stages.
+void RunCellStages(const SweepOptions& o, size_t index) {
+  const std::string dir = CellDir(o, index);
+  const bool resumed = FileExists(JoinPath(dir, "manifest.yaml"));
+  RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run,
+                   RunFolderOptions::InPlace(resumed));
+  WriteFileAtomically(JoinPath(dir, "point.yaml"), PointYaml(o.spec.points[index]));
+  log::Info("{}: {}", CellName(index), PointText(o.spec.points[index]));
+  CellPaths paths{o.spec.data, o.spec.low, "", ""};
+  for (const Stage& stage : o.spec.stages)
+    RunStage(o, index, stage, StageDir(o, index, stage), &paths);
+  folder.Complete({{"cell", std::to_string(index)}});
+}
+
+}  // namespace
+
+std::vector<std::string> SweepArgv(const SweepOptions& o) {
+  std::vector<std::string> argv = {o.tsrl,  "sweep",   "--spec",    o.spec.path,
+                                   "--out", o.out_dir, "--threads", std::to_string(o.threads)};
+  if (!o.spec.data.empty()) argv.insert(argv.end(), {"--data", o.spec.data});
+  if (!o.spec.low.empty()) argv.insert(argv.end(), {"--low", o.spec.low});
+  for (const auto& c : o.spec.overrides.configs) argv.insert(argv.end(), {"--config", c});
+  for (const auto& s : o.spec.overrides.sets) argv.insert(argv.end(), {"--set", s});
+  return argv;
+}
+
+std::vector<std::string> CellArgv(const SweepOptions& o, const std::string& index) {
+  std::vector<std::string> argv = SweepArgv(o);
+  argv.insert(argv.end(), {"--cell", index});
+  return argv;
+}
+
+void RunCell(const SweepOptions& o, size_t index) {
+  if (index >= o.spec.points.size())
+    throw UsageError(fmt::format("--cell {}: the sweep has {} cells (0-{})", index,
+                                 o.spec.points.size(), o.spec.points.size() - 1));
+  PrepareSweepFolder(o);
+  RunCellStages(o, index);
+}
+
+std::string TimeSince(std::chrono::steady_clock::time_point start) {
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const int s = int(seconds + 0.5);
+  if (s >= 3600) return fmt::format("{}h{:02}m", s / 3600, s / 60 % 60);
+  return fmt::format("{}m{:02}s", s / 60, s % 60);
+}
+
+}  // namespace tsrl

@@ -1,0 +1,31 @@
+#pragma once
+// One sweep cell (docs/running.md §10.2, §10.3): OUT/cell-NNNN is its run folder (point.yaml,
+// config.yaml, manifest.yaml, log.txt, cell.log with its stages' output); its stages run as
+// child processes in order. A stage several cells share (the city, tune-speed, train-low, over
+// the keys it reads) lives in OUT/shared/<stage>[-<hash>] and is made once: the first cell to
+// need it makes it under a lock, the others wait for the lock and reuse it.
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "core/sweep/sweep_folder.h"
+
+namespace tsrl {
+
+// `tsrl sweep --spec S --out O` with every input the folder records (--threads, --data, --low,
+// --config, --set), absolute where they are paths: what a later command on the
+// folder must repeat.
+std::vector<std::string> SweepArgv(const SweepOptions& options);
+// SweepArgv plus `--cell INDEX`: what the local pool and a Slurm array task run. `index` is
+// text so the Slurm script can give "$SLURM_ARRAY_TASK_ID".
+std::vector<std::string> CellArgv(const SweepOptions& options, const std::string& index);
+
+// Runs cell `index` in this process: stages that completed are skipped, training stages
+// continue their checkpoint.
+void RunCell(const SweepOptions& options, size_t index);
+
+// The time since `start` as cells and the pool report it: "12m05s", "2h03m".
+std::string TimeSince(std::chrono::steady_clock::time_point start);
+
+}  // namespace tsrl

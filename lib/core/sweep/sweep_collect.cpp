@@ -1,0 +1,67 @@
+#include "core/sweep/sweep_collect.h"
+
+#include <fmt/format.h>
+
+#include "core/util/atomic_file.h"
+#include "core/util/csv.h"
+
+namespace tsrl {
+
+namespace {
+
+// The columns of eval's summary.csv a sweep row carries (docs/formats.md §6.2).
+const std::vector<std::string> kSummaryColumns = {
+    "city",         "method",        "uavs",
+    "profit_mean",  "profit_std",    "delta_vs_best_baseline",
+    "delta_ci_low", "delta_ci_high", "decision_ms",
+    "days",         "seeds"};
+
+std::string TableLine(std::string_view cell, std::string_view point, std::string_view method,
+                      std::string_view uavs, std::string_view profit, std::string_view delta) {
+  return fmt::format("{:<10} {:<40} {:<14} {:>4}  {:>10}  {:>9}\n", cell, point.substr(0, 40),
+                     method, uavs, profit, delta);
+}
+
+}  // namespace
+
+CollectResult CollectSweep(const SweepOptions& o) {
+  CollectResult result;
+  result.csv_path = JoinPath(o.out_dir, "sweep.csv");
+  std::vector<std::string> header = {"cell"};
+  header.insert(header.end(), o.spec.keys.begin(), o.spec.keys.end());
+  const bool has_eval = o.spec.Has(StageKind::kEval);
+  if (has_eval) header.insert(header.end(), kSummaryColumns.begin(), kSummaryColumns.end());
+  std::string csv = CsvHeader(header);
+  for (size_t i = 0; i < o.spec.points.size(); ++i) {
+    const std::string summary = JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv");
+    if (RunStatus(CellDir(o, i)) != "complete" || (has_eval && !FileExists(summary))) {
+      result.missing.push_back(i);
+      continue;
+    }
+    CsvLine prefix;
+    prefix.Add(CellName(i));
+    for (const auto& entry : o.spec.points[i]) prefix.Add(entry.second);
+    if (!has_eval) {
+      csv += prefix.Finish();
+      ++result.rows;
+      continue;
+    }
+    CsvReader reader(summary);
+    const std::vector<size_t> columns = RequireColumns(reader, kSummaryColumns);
+    while (reader.Next()) {
+      CsvLine row = prefix;
+      for (size_t c : columns) row.Add(reader.field(c));
+      csv += row.Finish();
+      ++result.rows;
+      result.table +=
+          TableLine(CellName(i), PointText(o.spec.points[i]), reader.field(columns[1]),
+                    reader.field(columns[2]), reader.field(columns[3]), reader.field(columns[5]));
+    }
+  }
+  if (!result.table.empty())
+    result.table = TableLine("cell", "point", "method", "uavs", "profit", "delta") + result.table;
+  WriteFileAtomically(result.csv_path, csv);
+  return result;
+}
+
+}  // namespace tsrl

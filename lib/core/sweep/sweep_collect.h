@@ -1,0 +1,22 @@
+#pragma once
+// sweep.csv from the finished cells (docs/formats.md §12.1).
+
+#include <string>
+#include <vector>
+
+#include "core/sweep/sweep_folder.h"
+
+namespace tsrl {
+
+struct CollectResult {
+  std::string csv_path;
+  size_t rows = 0;
+  std::vector<size_t> missing;  // cells without a complete evaluation
+  std::string table;            // short text table for stdout
+};
+
+// Writes OUT/sweep.csv (atomically) from every complete cell, in cell order; the result lists
+// the cells left out.
+CollectResult CollectSweep(const SweepOptions& options);
+
+}  // namespace tsrl

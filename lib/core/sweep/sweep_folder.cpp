@@ -1,0 +1,132 @@
+#include "core/sweep/sweep_folder.h"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include "core/util/atomic_file.h"
+#include "core/util/error.h"
+#include "core/util/strings.h"
+
+namespace tsrl {
+
+namespace {
+
+// What a cell needs besides the spec, as inputs.yaml records it.
+struct SweepInputs {
+  std::string data, low;
+  int threads = 1;
+  std::vector<std::string> configs, sets;
+};
+
+SweepInputs InputsOf(const SweepOptions& o) {
+  return {o.spec.data, o.spec.low, o.threads, o.spec.overrides.configs, o.spec.overrides.sets};
+}
+
+void EmitList(YAML::Emitter* out, const char* key, const std::vector<std::string>& items) {
+  *out << YAML::Key << key << YAML::Value;
+  if (items.empty()) *out << YAML::Flow;  // "config: []"
+  *out << YAML::BeginSeq;
+  for (const auto& item : items) *out << YAML::DoubleQuoted << item;
+  *out << YAML::EndSeq;
+}
+
+std::string InputsYaml(const SweepInputs& in) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "data" << YAML::Value << YAML::DoubleQuoted << in.data;
+  out << YAML::Key << "low" << YAML::Value << YAML::DoubleQuoted << in.low;
+  out << YAML::Key << "threads" << YAML::Value << in.threads;
+  EmitList(&out, "config", in.configs);
+  EmitList(&out, "set", in.sets);
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+// A list of inputs.yaml; null (an empty list as older versions wrote it) is empty.
+std::vector<std::string> ReadList(const YAML::Node& node) {
+  std::vector<std::string> items;
+  if (node && node.IsSequence())
+    for (const auto& item : node) items.push_back(item.as<std::string>());
+  return items;
+}
+
+SweepInputs ReadInputs(const std::string& path) {
+  try {
+    const YAML::Node root = YAML::Load(ReadFile(path));
+    SweepInputs in;
+    in.data = root["data"] ? root["data"].as<std::string>() : "";
+    in.low = root["low"] ? root["low"].as<std::string>() : "";
+    in.threads = root["threads"] ? root["threads"].as<int>() : 1;
+    in.configs = ReadList(root["config"]);
+    in.sets = ReadList(root["set"]);
+    return in;
+  } catch (const YAML::Exception& e) {
+    throw UsageError(path + " is not a sweep's inputs.yaml (" + e.msg + "); choose another --out");
+  }
+}
+
+std::string Describe(const std::vector<std::string>& items) {
+  return items.empty() ? "none" : Join(items, " ");
+}
+
+// Throws UsageError naming the first input the folder's sweep ran with otherwise.
+void CompareInputs(const SweepOptions& o, const SweepInputs& was, const SweepInputs& now,
+                   bool compare_threads) {
+  auto refuse = [&](const std::string& option, const std::string& then, const std::string& given) {
+    throw UsageError(fmt::format(
+        "{} was run with other {} ({} in its inputs.yaml, {} now); use the same ones or choose "
+        "another --out",
+        o.out_dir, option, then.empty() ? "none" : then, given.empty() ? "none" : given));
+  };
+  if (was.data != now.data) refuse("--data", was.data, now.data);
+  if (was.low != now.low) refuse("--low", was.low, now.low);
+  if (compare_threads && was.threads != now.threads)
+    refuse("--threads", std::to_string(was.threads), std::to_string(now.threads));
+  if (was.configs != now.configs) refuse("--config", Describe(was.configs), Describe(now.configs));
+  if (was.sets != now.sets) refuse("--set", Describe(was.sets), Describe(now.sets));
+}
+
+// Once the folder holds a sweep: the spec and the inputs must be the same.
+void CompareWithFolder(const SweepOptions& o, bool compare_threads) {
+  const std::string spec_copy = JoinPath(o.out_dir, "spec.yaml");
+  const std::string inputs = JoinPath(o.out_dir, "inputs.yaml");
+  if (ReadFile(spec_copy) != o.spec.text)
+    throw UsageError(o.out_dir + " holds a sweep of another spec (its spec.yaml differs from " +
+                     o.spec.path + "); choose another --out");
+  if (FileExists(inputs)) CompareInputs(o, ReadInputs(inputs), InputsOf(o), compare_threads);
+}
+
+}  // namespace
+
+std::string CellDir(const SweepOptions& o, size_t index) {
+  return JoinPath(o.out_dir, CellName(index));
+}
+
+void PrepareSweepFolder(const SweepOptions& o) {
+  EnsureDirectory(o.out_dir);
+  if (FileExists(JoinPath(o.out_dir, "spec.yaml"))) CompareWithFolder(o, true);
+  WriteFileAtomically(JoinPath(o.out_dir, "spec.yaml"), o.spec.text);
+  WriteFileAtomically(JoinPath(o.out_dir, "inputs.yaml"), InputsYaml(InputsOf(o)));
+}
+
+SweepStatus ReadSweepStatus(const SweepOptions& o) {
+  SweepStatus status;
+  status.cells = o.spec.points.size();
+  for (size_t i = 0; i < status.cells; ++i) {
+    if (RunStatus(CellDir(o, i)) == "complete")
+      ++status.complete;
+    else
+      status.pending.push_back(i);
+  }
+  return status;
+}
+
+std::string CellList(const std::vector<size_t>& cells, size_t most) {
+  std::vector<std::string> names;
+  for (size_t i = 0; i < cells.size() && i < most; ++i) names.push_back(CellName(cells[i]));
+  std::string text = Join(names, ", ");
+  if (cells.size() > most) text += fmt::format(" and {} more", cells.size() - most);
+  return text;
+}
+
+}  // namespace tsrl
