@@ -5,6 +5,7 @@
 
 #include <chrono>
 
+#include "core/sweep/stage_flags.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/folder_lock.h"
@@ -43,8 +44,10 @@ std::vector<std::string> ConfigArgs(const SweepOptions& o, const SweepPoint& poi
   return args;
 }
 
+// A switch is given bare for `true` and left out for `false`.
 void AddFlags(const Stage& stage, const SweepPoint& point, std::vector<std::string>* argv) {
   for (const auto& [flag, value] : StageFlags(stage, point)) {
+    if (value == "false" && IsSwitchFlag(stage.kind, flag)) continue;
     argv->push_back("--" + flag);
     if (value != "true") argv->push_back(value);
   }

@@ -3,9 +3,12 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <map>
 #include <set>
 
+#include "core/sweep/stage_flags.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/strings.h"
@@ -58,6 +61,33 @@ class SpecReader {
     Fail(node, "'" + key + "' needs a value, not a mapping");
   }
 
+  // A stage flag's value: a list is joined with commas, as the subcommands take it.
+  std::string FlagText(const YAML::Node& node, const std::string& key) const {
+    return node.IsSequence() ? Join(StringList(node, key), ",") : ValueText(node, key);
+  }
+
+  // yaml-cpp keeps both entries of a key given twice; the second would silently win or add a
+  // column, so it is refused.
+  void RequireUniqueKeys(const YAML::Node& map, const std::string& what) const {
+    std::map<std::string, int> first_line;
+    for (const auto& entry : map) {
+      const auto [seen, fresh] = first_line.emplace(entry.first.Scalar(), entry.first.Mark().line);
+      if (!fresh)
+        Fail(entry.first, what + " '" + entry.first.Scalar() + "' is given twice (first on line " +
+                              std::to_string(seen->second + 1) + ")");
+    }
+  }
+
+  // Runs `check`, which throws UsageError without a location, and adds the file and line.
+  template <class Check>
+  void At(const YAML::Node& node, Check&& check) const {
+    try {
+      check();
+    } catch (const UsageError& e) {
+      Fail(node, e.what());
+    }
+  }
+
   std::vector<std::string> StringList(const YAML::Node& node, const std::string& key) const {
     if (node.IsScalar()) return {node.Scalar()};
     if (!node.IsSequence()) Fail(node, "'" + key + "' must be a list");
@@ -94,6 +124,7 @@ Stage ParseStage(const SpecReader& reader, const YAML::Node& name_node, const YA
   Stage stage{ParseStageKind(reader, name_node, name), {}};
   if (body.IsNull()) return stage;
   if (!body.IsMap()) reader.Fail(body, "stage '" + name + "' takes a mapping of its flags");
+  reader.RequireUniqueKeys(body, "stage '" + name + "': flag");
   for (const auto& entry : body) {
     const std::string flag = entry.first.Scalar();
     if (kWiredFlags.count(flag))
@@ -105,8 +136,8 @@ Stage ParseStage(const SpecReader& reader, const YAML::Node& name_node, const YA
       *city_preset = reader.ValueText(entry.second, flag);
       continue;
     }
-    std::string value = entry.second.IsSequence() ? Join(reader.StringList(entry.second, flag), ",")
-                                                  : reader.ValueText(entry.second, flag);
+    const std::string value = reader.FlagText(entry.second, flag);
+    reader.At(entry.first, [&] { CheckStageFlag(stage.kind, flag, value); });
     stage.flags.emplace_back(flag, value);
   }
   return stage;
@@ -115,6 +146,7 @@ Stage ParseStage(const SpecReader& reader, const YAML::Node& name_node, const YA
 void ParseStages(const SpecReader& reader, const YAML::Node& node, SweepSpec* spec) {
   if (!node.IsMap() || node.size() == 0)
     reader.Fail(node, "'stages' must map stage names to their flags, e.g. {train-high: {}}");
+  reader.RequireUniqueKeys(node, "stage");
   std::vector<Stage> stages;
   for (const auto& entry : node)
     stages.push_back(ParseStage(reader, entry.first, entry.second, &spec->city_preset));
@@ -123,34 +155,48 @@ void ParseStages(const SpecReader& reader, const YAML::Node& node, SweepSpec* sp
       if (stage.kind == kind) spec->stages.push_back(stage);
 }
 
+// A `<stage>.<flag>` key of the grid or the points: its stage runs and may take the flag.
+void CheckStageFlagKey(const SpecReader& reader, const YAML::Node& where, const SweepSpec& spec,
+                       const std::string& key) {
+  StageKind kind;
+  std::string flag;
+  if (!SplitStageFlag(key, &kind, &flag)) return;
+  if (!spec.Has(kind))
+    reader.Fail(where, "'" + key + "' varies a flag of stage '" + StageName(kind) +
+                           "', which the spec does not run");
+  if (kWiredFlags.count(flag) || kind == StageKind::kCity)
+    reader.Fail(where, "'" + key + "': that flag is set by the sweep itself");
+  reader.At(where, [&] { CheckStageFlagName(kind, flag); });
+}
+
+// A value of a grid or point key: a stage flag's is checked as its stage checks it (an empty
+// one leaves the flag out), a config key's when the points are resolved.
+std::string PointValue(const SpecReader& reader, const YAML::Node& node, const std::string& key) {
+  StageKind kind;
+  std::string flag;
+  if (!SplitStageFlag(key, &kind, &flag)) return reader.ValueText(node, key);
+  const std::string value = reader.FlagText(node, key);
+  if (!value.empty()) reader.At(node, [&] { CheckStageFlag(kind, flag, value); });
+  return value;
+}
+
 void CheckPoint(const SpecReader& reader, const YAML::Node& where, const SweepSpec& spec,
                 const SweepPoint& point) {
-  for (const auto& [key, value] : point) {
-    StageKind kind;
-    std::string flag;
-    if (!SplitStageFlag(key, &kind, &flag)) continue;
-    if (!spec.Has(kind))
-      reader.Fail(where, "'" + key + "' varies a flag of stage '" + StageName(kind) +
-                             "', which the spec does not run");
-    if (kWiredFlags.count(flag) || kind == StageKind::kCity)
-      reader.Fail(where, "'" + key + "': that flag is set by the sweep itself");
-  }
-  try {
-    (void)CellConfig(spec, point);
-  } catch (const UsageError& e) {
-    reader.Fail(where, e.what());
-  }
+  reader.At(where, [&] { (void)CellConfig(spec, point); });
 }
 
 void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec) {
   if (!grid.IsMap()) reader.Fail(grid, "'grid' must map config keys to value lists");
+  reader.RequireUniqueKeys(grid, "grid key");
   std::vector<std::vector<std::string>> values;
   for (const auto& entry : grid) {
-    spec->keys.push_back(entry.first.Scalar());
+    const std::string key = entry.first.Scalar();
+    spec->keys.push_back(key);
     if (!entry.second.IsSequence() || entry.second.size() == 0)
-      reader.Fail(entry.second, "grid key '" + spec->keys.back() + "' needs a non-empty list");
+      reader.Fail(entry.second, "grid key '" + key + "' needs a non-empty list");
+    CheckStageFlagKey(reader, entry.first, *spec, key);
     std::vector<std::string> texts;
-    for (const auto& v : entry.second) texts.push_back(reader.ValueText(v, spec->keys.back()));
+    for (const auto& v : entry.second) texts.push_back(PointValue(reader, v, key));
     values.push_back(texts);
   }
   std::vector<size_t> index(values.size(), 0);
@@ -169,11 +215,12 @@ void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* sp
   if (!list.IsSequence()) reader.Fail(list, "'points' must be a list of {key: value} mappings");
   for (const auto& item : list) {
     if (!item.IsMap()) reader.Fail(item, "every point is a mapping of config keys to values");
+    reader.RequireUniqueKeys(item, "point key");
     for (const auto& entry : item) {
       const std::string key = entry.first.Scalar();
-      bool known = false;
-      for (const auto& k : spec->keys) known |= k == key;
-      if (!known) spec->keys.push_back(key);
+      if (std::find(spec->keys.begin(), spec->keys.end(), key) != spec->keys.end()) continue;
+      CheckStageFlagKey(reader, entry.first, *spec, key);
+      spec->keys.push_back(key);
     }
   }
   for (const auto& item : list) {
@@ -181,7 +228,7 @@ void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* sp
     for (const auto& key : spec->keys) {
       if (!item[key])
         reader.Fail(item, "point lacks '" + key + "' (every point names the same keys)");
-      point.emplace_back(key, reader.ValueText(item[key], key));
+      point.emplace_back(key, PointValue(reader, item[key], key));
     }
     spec->points.push_back(point);
   }
@@ -235,6 +282,7 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
     throw UsageError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
   if (!root.IsMap()) reader.Fail(root, "a sweep spec is a mapping (docs/running.md §10)");
+  reader.RequireUniqueKeys(root, "field");
   static const std::set<std::string> kFields = {"data",  "low",    "config", "set",
                                                 "seeds", "stages", "grid",   "points"};
   for (const auto& entry : root)
@@ -290,8 +338,8 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   }
   if (spec.points.empty()) spec.points.push_back({});  // no grid: one cell
   CheckLowKeys(reader, root, spec);
-  for (size_t i = 0; i < spec.points.size(); ++i)
-    CheckPoint(reader, root["grid"] ? root["grid"] : root["points"], spec, spec.points[i]);
+  for (const SweepPoint& point : spec.points)
+    CheckPoint(reader, root["grid"] ? root["grid"] : root["points"], spec, point);
   return spec;
 }
 

@@ -58,9 +58,10 @@ struct SweepSpec {
   const Stage* Find(StageKind kind) const;
 };
 
-// Reads and checks a spec: unknown fields, stages or stage flags, a grid key the config schema
-// lacks, a value it rejects, a flag the sweep sets itself (--out, --data, ...) all throw
-// UsageError naming the file and the key.
+// Reads and checks a spec: unknown or repeated fields, stages or stage flags, a stage flag's
+// value its subcommand would refuse (core/sweep/stage_flags.h), a grid key the config schema
+// lacks, a value it rejects, a flag the sweep sets itself (--out, --data, ...) all throw UsageError
+// naming the file, the line and the key.
 SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides = {});
 
 // The config cell `point` runs with (spec configs, spec sets, then the point's values), over

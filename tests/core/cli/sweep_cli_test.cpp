@@ -5,14 +5,24 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
 #include "core/util/atomic_file.h"
+#include "core/util/strings.h"
+#include "core/util/subprocess.h"
 #include "support/test_support.h"
 
 namespace tsrl {
 namespace {
 
+using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 using ::testing::Not;
+using ::testing::StartsWith;
 
 class CliSweep : public ::testing::Test {
  protected:
@@ -130,6 +140,27 @@ TEST_F(CliSweep, EmitsOneSlurmArrayTaskPerUnfinishedCell) {
   EXPECT_THAT(collect.out, HasSubstr("from 1 of 4 cells"));
   EXPECT_THAT(collect.err, HasSubstr("3 cell(s) not complete"));
   EXPECT_THAT(collect.err, Not(HasSubstr("cell-0002,")));
+}
+
+TEST_F(CliSweep, RefusesABadStageFlagBeforeAnyCellRuns) {
+  const std::string head = "data: " + city_.path() + "\nstages:\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"  eval: {baselin: SFG}\n",
+       ":3: stage 'eval' has no flag 'baselin'; did you mean "
+       "'baseline'?"},
+      {"  eval: {baseline: SFG, uavs: abc}\n", ":3: eval --uavs: 'abc'"},
+      {"  eval: {baseline: SFG}\ngrid:\n  eval.baseline: [SFG, SFGG]\n",
+       ":5: eval --baseline: unknown method 'SFGG'"},
+      {"  eval: {baseline: SFG}\ngrid:\n  sim.K: [3]\n  sim.K: [5]\n",
+       ":6: grid key 'sim.K' is given twice (first on line 5)"},
+  };
+  for (const auto& [stages, message] : cases) {
+    testing::WriteText(dir_.File("bad.yaml"), head + stages);
+    auto r = testing::RunTsrl({"sweep", "--spec", dir_.File("bad.yaml"), "--out", out_});
+    EXPECT_EQ(r.exit_code, 2) << stages;
+    EXPECT_THAT(r.err, HasSubstr(dir_.File("bad.yaml") + message));
+    EXPECT_FALSE(FileExists(out_ + "/cell-0000")) << stages;
+  }
 }
 
 }  // namespace

@@ -15,14 +15,16 @@ using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 using ::testing::Pair;
 
-SweepSpec Load(const testing::TempDir& dir, const std::string& text) {
+SweepSpec Load(const testing::TempDir& dir, const std::string& text,
+               const SweepOverrides& overrides = {}) {
   testing::WriteText(dir.File("spec.yaml"), text);
-  return LoadSweepSpec(dir.File("spec.yaml"));
+  return LoadSweepSpec(dir.File("spec.yaml"), overrides);
 }
 
-std::string LoadError(const testing::TempDir& dir, const std::string& text) {
+std::string LoadError(const testing::TempDir& dir, const std::string& text,
+                      const SweepOverrides& overrides = {}) {
   try {
-    Load(dir, text);
+    Load(dir, text, overrides);
   } catch (const UsageError& e) {
     return e.what();
   }
@@ -127,6 +129,61 @@ TEST(SweepSpec, CommandLineDataAndSetsComeAfterTheSpec) {
   EXPECT_EQ(spec.data, dir.path());
   EXPECT_FALSE(spec.Has(StageKind::kCity));  // a given city folder replaces the city stage
   EXPECT_EQ(CellConfig(spec, spec.points[0]).sim.K, 7);
+}
+
+TEST(SweepSpec, ChecksEveryStageFlagAsItsSubcommandWould) {
+  testing::TempDir dir;
+  const std::string file = dir.File("spec.yaml");
+  testing::WriteText(dir.File("low.yaml"), "hidden: 32\n");
+  const std::string head = "low: " + dir.path() + "\nstages:\n  city: {}\n";
+  std::string e = LoadError(dir, head + "  eval: {baselin: SFG}\n");
+  EXPECT_THAT(e, HasSubstr(file + ":4: stage 'eval' has no flag 'baselin'"));
+  EXPECT_THAT(e, HasSubstr("did you mean 'baseline'?"));
+  const std::vector<std::pair<std::string, std::string>> values = {
+      {"eval: {baseline: [SFG, SFGG]}", ":4: eval --baseline: unknown method 'SFGG'"},
+      {"eval: {baseline: SFG, uavs: abc}", ":4: eval --uavs: 'abc'"},
+      {"eval: {baseline: SFG, uavs: [20, 0]}", ":4: eval --uavs: '0'"},
+      {"eval: {speed: fastest}", ":4: eval --speed: 'fastest' is not a registered speed"},
+      {"eval: {split: tset}", ":4: eval --split: unknown split 'tset'"},
+      {"eval: {sample: maybe}", ":4: eval --sample is an on/off flag"},
+      {"eval: {days: true}", ":4: eval --days needs a value"},
+      {"tune-speed: {dispatcher: nope}\n  eval: {}",
+       ":4: tune-speed --dispatcher: 'nope' is not a registered"},
+  };
+  for (const auto& [stage, message] : values)
+    EXPECT_THAT(LoadError(dir, head + "  " + stage + "\n"), HasSubstr(file + message));
+  // A grid key that varies a flag: the flag and each of its values, at the key's line.
+  e = LoadError(dir, head + "  train-high: {}\ngrid:\n  train-high.method: [tsrl, decoo]\n");
+  EXPECT_THAT(e, HasSubstr(file + ":6: train-high --method must be one of"));
+  EXPECT_THAT(e, HasSubstr("not 'decoo'"));
+  e = LoadError(dir, head + "  train-high: {}\ngrid:\n  train-high.methd: [tsrl]\n");
+  EXPECT_THAT(e, HasSubstr(file + ":6: stage 'train-high' has no flag 'methd'"));
+  EXPECT_THAT(e, HasSubstr("did you mean 'method'?"));
+  e = LoadError(dir, head + "  eval: {}\npoints:\n  - {eval.uavs: 20}\n  - {eval.uavs: x}\n");
+  EXPECT_THAT(e, HasSubstr(file + ":7: eval --uavs: 'x'"));
+
+  // What passes: a list value becomes a comma-separated flag in the grid too, an empty one
+  // leaves the flag out, and `false` leaves a switch out.
+  const SweepSpec spec =
+      Load(dir, head + "  eval: {sample: false}\ngrid:\n  eval.baseline: [[SFG, DFG], \"\"]\n");
+  EXPECT_THAT(spec.points[0], ElementsAre(Pair("eval.baseline", "SFG,DFG")));
+  EXPECT_THAT(StageFlags(*spec.Find(StageKind::kEval), spec.points[1]),
+              ElementsAre(Pair("sample", "false")));
+}
+
+TEST(SweepSpec, RefusesAKeyGivenTwiceNamingItsLines) {
+  testing::TempDir dir;
+  const std::string file = dir.File("spec.yaml");
+  std::string e = LoadError(dir, std::string(kStages) + "grid:\n  sim.K: [3, 5]\n  sim.K: [7]\n");
+  EXPECT_THAT(e, HasSubstr(file + ":6: grid key 'sim.K' is given twice (first on line 5)"));
+  e = LoadError(dir, std::string(kStages) + "  eval: {}\n");
+  EXPECT_THAT(e, HasSubstr(file + ":4: stage 'eval' is given twice (first on line 3)"));
+  e = LoadError(dir, std::string(kStages) + "seeds: [0]\nseeds: [1]\n");
+  EXPECT_THAT(e, HasSubstr("field 'seeds' is given twice"));
+  e = LoadError(dir, std::string(kStages) + "points:\n  - {sim.K: 3, sim.K: 4}\n");
+  EXPECT_THAT(e, HasSubstr("point key 'sim.K' is given twice"));
+  e = LoadError(dir, "stages:\n  city: {}\n  eval: {baseline: SFG, baseline: DFG}\n");
+  EXPECT_THAT(e, HasSubstr("stage 'eval': flag 'baseline' is given twice"));
 }
 
 }  // namespace
