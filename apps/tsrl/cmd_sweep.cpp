@@ -12,6 +12,7 @@ void AddSweep(CLI::App& root, RunFn* run) {
   struct State {
     CommonOptions common;
     std::string spec, data, low;
+    size_t max_cells = kDefaultMaxCells;
     SweepDriveFlags flags;
   };
   auto s = std::make_shared<State>();
@@ -20,13 +21,17 @@ void AddSweep(CLI::App& root, RunFn* run) {
   app->add_option("--spec", s->spec, "sweep spec YAML (docs/running.md §10)")->required();
   app->add_option("--data", s->data, "city folder (replaces the spec's `data`)");
   app->add_option("--low", s->low, "trained velocity controller (replaces the spec's `low`)");
+  app->add_option("--max-cells", s->max_cells,
+                  "refuse a spec with more cells than this (default " +
+                      std::to_string(kDefaultMaxCells) + ")")
+      ->check(CLI::Range(size_t(1), size_t(100000000)));
   AddSweepDriveFlags(app, &s->flags);
   AddCommonOptions(app, &s->common, "sweep folder");
   app->get_option("--out")->required();
   app->callback([run, s] {
     *run = [s] {
       StartCommand("sweep", s->common);
-      SweepOverrides overrides{s->data, s->low, s->common.configs, s->common.sets};
+      SweepOverrides overrides{s->data, s->low, s->common.configs, s->common.sets, s->max_cells};
       DriveSweep(s->flags, MakeSweepOptions(LoadSweepSpec(s->spec, overrides), s->common, "sweep"));
     };
   });

@@ -179,6 +179,8 @@ std::vector<std::string> SweepArgv(const SweepOptions& o) {
   if (!o.spec.low.empty()) argv.insert(argv.end(), {"--low", o.spec.low});
   for (const auto& c : o.spec.overrides.configs) argv.insert(argv.end(), {"--config", c});
   for (const auto& s : o.spec.overrides.sets) argv.insert(argv.end(), {"--set", s});
+  if (o.spec.overrides.max_cells != kDefaultMaxCells)
+    argv.insert(argv.end(), {"--max-cells", std::to_string(o.spec.overrides.max_cells)});
   return argv;
 }
 

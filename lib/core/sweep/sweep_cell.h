@@ -14,7 +14,7 @@
 namespace tsrl {
 
 // `tsrl sweep --spec S --out O` with every input the folder records (--threads, --data, --low,
-// --config, --set), absolute where they are paths: what a later command on the
+// --config, --set, --max-cells), absolute where they are paths: what a later command on the
 // folder must repeat.
 std::vector<std::string> SweepArgv(const SweepOptions& options);
 // SweepArgv plus `--cell INDEX`: what the local pool and a Slurm array task run. `index` is

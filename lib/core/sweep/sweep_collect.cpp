@@ -4,6 +4,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
+#include "core/util/interrupt.h"
 
 namespace tsrl {
 
@@ -33,6 +34,7 @@ CollectResult CollectSweep(const SweepOptions& o) {
   if (has_eval) header.insert(header.end(), kSummaryColumns.begin(), kSummaryColumns.end());
   std::string csv = CsvHeader(header);
   for (size_t i = 0; i < o.spec.points.size(); ++i) {
+    if (i % 256 == 0) CheckInterrupt();
     const std::string summary = JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv");
     if (RunStatus(CellDir(o, i)) != "complete" || (has_eval && !FileExists(summary))) {
       result.missing.push_back(i);

@@ -5,6 +5,7 @@
 
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -113,6 +114,7 @@ SweepStatus ReadSweepStatus(const SweepOptions& o) {
   SweepStatus status;
   status.cells = o.spec.points.size();
   for (size_t i = 0; i < status.cells; ++i) {
+    if (i % 256 == 0) CheckInterrupt();
     if (RunStatus(CellDir(o, i)) == "complete")
       ++status.complete;
     else

@@ -7,6 +7,7 @@
 #include "core/sweep/sweep_cell.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "core/util/strings.h"
 #include "core/util/subprocess.h"
 
@@ -50,6 +51,7 @@ std::string EmitSlurm(const SweepOptions& o, const SlurmOptions& slurm) {
     throw UsageError("every cell of " + o.out_dir + " is complete; nothing to submit (--collect)");
   std::vector<std::string> indices;
   for (size_t i : status.pending) {
+    if (i % 256 == 0) CheckInterrupt();
     indices.push_back(std::to_string(i));
     EnsureDirectory(CellDir(o, i));  // Slurm opens the task's output file before it starts
   }

@@ -11,6 +11,7 @@
 #include "core/sweep/stage_flags.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -185,10 +186,22 @@ void CheckPoint(const SpecReader& reader, const YAML::Node& where, const SweepSp
   reader.At(where, [&] { (void)CellConfig(spec, point); });
 }
 
+// `cells` is the count, "1000000 cells (10 x 10 x 10 x 10 x 10 x 10)".
+[[noreturn]] void RefuseTooManyCells(const SpecReader& reader, const YAML::Node& where,
+                                     const std::string& cells, size_t max_cells) {
+  reader.Fail(where, fmt::format("the spec has {}, more than --max-cells {} allows (each cell is "
+                                 "a whole run of its stages); give a larger --max-cells if that "
+                                 "many are meant",
+                                 cells, max_cells));
+}
+
 void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec) {
   if (!grid.IsMap()) reader.Fail(grid, "'grid' must map config keys to value lists");
   reader.RequireUniqueKeys(grid, "grid key");
   std::vector<std::vector<std::string>> values;
+  std::vector<std::string> sizes;
+  size_t cells = 1;
+  bool overflow = false;
   for (const auto& entry : grid) {
     const std::string key = entry.first.Scalar();
     spec->keys.push_back(key);
@@ -198,9 +211,18 @@ void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec
     std::vector<std::string> texts;
     for (const auto& v : entry.second) texts.push_back(PointValue(reader, v, key));
     values.push_back(texts);
+    sizes.push_back(std::to_string(texts.size()));
+    overflow |= __builtin_mul_overflow(cells, texts.size(), &cells);
   }
+  // Counted before the product is made: a huge grid is refused at once, not after minutes.
+  if (overflow || cells > spec->overrides.max_cells)
+    RefuseTooManyCells(reader, grid,
+                       (overflow ? "more than 2^64" : std::to_string(cells)) + " cells (" +
+                           Join(sizes, " x ") + ")",
+                       spec->overrides.max_cells);
   std::vector<size_t> index(values.size(), 0);
   while (true) {  // the full product, last key fastest
+    if (spec->points.size() % 1024 == 0) CheckInterrupt();
     SweepPoint point;
     for (size_t k = 0; k < values.size(); ++k)
       point.emplace_back(spec->keys[k], values[k][index[k]]);
@@ -213,6 +235,9 @@ void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec
 
 void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* spec) {
   if (!list.IsSequence()) reader.Fail(list, "'points' must be a list of {key: value} mappings");
+  if (list.size() > spec->overrides.max_cells)
+    RefuseTooManyCells(reader, list, std::to_string(list.size()) + " points",
+                       spec->overrides.max_cells);
   for (const auto& item : list) {
     if (!item.IsMap()) reader.Fail(item, "every point is a mapping of config keys to values");
     reader.RequireUniqueKeys(item, "point key");
@@ -224,6 +249,7 @@ void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* sp
     }
   }
   for (const auto& item : list) {
+    CheckInterrupt();
     SweepPoint point;
     for (const auto& key : spec->keys) {
       if (!item[key])
@@ -338,8 +364,10 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   }
   if (spec.points.empty()) spec.points.push_back({});  // no grid: one cell
   CheckLowKeys(reader, root, spec);
-  for (const SweepPoint& point : spec.points)
+  for (const SweepPoint& point : spec.points) {
+    CheckInterrupt();
     CheckPoint(reader, root["grid"] ? root["grid"] : root["points"], spec, point);
+  }
   return spec;
 }
 

@@ -35,9 +35,14 @@ const char* StageName(StageKind kind);
 // empty value leaves the flag out).
 using SweepPoint = std::vector<std::pair<std::string, std::string>>;
 
+// The most cells a spec may have unless --max-cells allows more (docs/running.md §10.1): a
+// typo such as a long list under the wrong key should not start thousands of runs.
+constexpr size_t kDefaultMaxCells = 1000;
+
 struct SweepOverrides {
   std::string data, low;                   // --data, --low: replace the spec's
   std::vector<std::string> configs, sets;  // --config, --set: added after the spec's
+  size_t max_cells = kDefaultMaxCells;     // --max-cells
 };
 
 struct SweepSpec {
@@ -60,8 +65,9 @@ struct SweepSpec {
 
 // Reads and checks a spec: unknown or repeated fields, stages or stage flags, a stage flag's
 // value its subcommand would refuse (core/sweep/stage_flags.h), a grid key the config schema
-// lacks, a value it rejects, a flag the sweep sets itself (--out, --data, ...) all throw UsageError
-// naming the file, the line and the key.
+// lacks, a value it rejects, a flag the sweep sets itself (--out, --data, ...), more cells than
+// `overrides.max_cells` all throw UsageError naming the file, the line and the key. Checking
+// every point takes a while for a large grid; a SIGINT or SIGTERM stops it (Interrupted).
 SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides = {});
 
 // The config cell `point` runs with (spec configs, spec sets, then the point's values), over

@@ -142,6 +142,31 @@ TEST_F(CliSweep, EmitsOneSlurmArrayTaskPerUnfinishedCell) {
   EXPECT_THAT(collect.err, Not(HasSubstr("cell-0002,")));
 }
 
+// Whether process `pid` has ended (a zombie not yet waited for).
+bool Ended(int pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const size_t paren = text.rfind(')');
+  return paren == std::string::npos || text.substr(paren + 2, 1) == "Z";
+}
+
+// The sweep runs as `tsrl` with `args` and ends within `seconds`; killed if it does not.
+testing::CommandResult RunWithin(double seconds, const std::vector<std::string>& args,
+                                 int signal_after_ms = -1) {
+  testing::BackgroundTsrl sweep(args);
+  if (signal_after_ms >= 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(signal_after_ms));
+    sweep.Signal(SIGINT);
+  }
+  if (!testing::WaitFor(seconds, [&] { return Ended(sweep.pid()); })) {
+    sweep.Signal(SIGKILL);
+    auto r = sweep.Wait();
+    r.exit_code = -1;  // still running: the test fails on it
+    return r;
+  }
+  return sweep.Wait();
+}
+
 TEST_F(CliSweep, RefusesABadStageFlagBeforeAnyCellRuns) {
   const std::string head = "data: " + city_.path() + "\nstages:\n";
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -161,6 +186,29 @@ TEST_F(CliSweep, RefusesABadStageFlagBeforeAnyCellRuns) {
     EXPECT_THAT(r.err, HasSubstr(dir_.File("bad.yaml") + message));
     EXPECT_FALSE(FileExists(out_ + "/cell-0000")) << stages;
   }
+}
+
+TEST_F(CliSweep, RefusesAGridAboveTheCellCapAtOnceAndStaysInterruptible) {
+  std::string grid = "data: " + city_.path() + "\nstages:\n  eval: {baseline: SFG}\ngrid:\n";
+  for (const char* key :
+       {"sim.K", "uav.count", "sensing.count", "data.seed", "high.train.seed", "low.train.seed"})
+    grid += std::string("  ") + key + ": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]\n";
+  testing::WriteText(dir_.File("huge.yaml"), grid);
+  auto huge = RunWithin(10, {"sweep", "--spec", dir_.File("huge.yaml"), "--out", out_});
+  EXPECT_EQ(huge.exit_code, 2) << huge.err;
+  EXPECT_THAT(huge.err, HasSubstr("the spec has 1000000 cells"));
+  EXPECT_THAT(huge.err, HasSubstr("more than --max-cells 1000"));
+  EXPECT_FALSE(FileExists(out_));
+
+  // Allowed, 20000 cells take a minute to check (a SIGINT after 2 s finds tsrl checking them,
+  // not starting); the first SIGINT stops that.
+  grid = grid.substr(0, grid.find("  data.seed")) + "  data.seed: [";
+  for (int i = 1; i <= 20; ++i) grid += (i > 1 ? ", " : "") + std::to_string(i);
+  testing::WriteText(dir_.File("large.yaml"), grid + "]\n");
+  auto large = RunWithin(
+      5, {"sweep", "--spec", dir_.File("large.yaml"), "--out", out_, "--max-cells", "20000"}, 2000);
+  EXPECT_EQ(large.exit_code, 130) << large.err;
+  EXPECT_THAT(large.err, HasSubstr("interrupted by SIGINT"));
 }
 
 }  // namespace

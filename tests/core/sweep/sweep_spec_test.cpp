@@ -5,7 +5,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <csignal>
+
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "support/test_support.h"
 
 namespace tsrl {
@@ -29,6 +32,19 @@ std::string LoadError(const testing::TempDir& dir, const std::string& text,
     return e.what();
   }
   return "(no error)";
+}
+
+// A grid of `keys` config keys with `values` values each.
+std::string Grid(int keys, int values) {
+  const char* names[] = {"sim.K",     "uav.count",       "sensing.count",
+                         "data.seed", "high.train.seed", "low.train.seed"};
+  std::string text = "grid:\n";
+  for (int k = 0; k < keys; ++k) {
+    text += std::string("  ") + names[k] + ": [";
+    for (int v = 1; v <= values; ++v) text += (v > 1 ? ", " : "") + std::to_string(v);
+    text += "]\n";
+  }
+  return text;
 }
 
 constexpr const char* kStages = "stages:\n  city: {preset: shanghai}\n  eval: {baseline: SFG}\n";
@@ -184,6 +200,33 @@ TEST(SweepSpec, RefusesAKeyGivenTwiceNamingItsLines) {
   EXPECT_THAT(e, HasSubstr("point key 'sim.K' is given twice"));
   e = LoadError(dir, "stages:\n  city: {}\n  eval: {baseline: SFG, baseline: DFG}\n");
   EXPECT_THAT(e, HasSubstr("stage 'eval': flag 'baseline' is given twice"));
+}
+
+TEST(SweepSpec, RefusesMoreCellsThanTheCapBeforeMakingThem) {
+  testing::TempDir dir;
+  const std::string file = dir.File("spec.yaml");
+  std::string e = LoadError(dir, std::string(kStages) + Grid(6, 10));
+  EXPECT_THAT(e, HasSubstr(file + ":5: the spec has 1000000 cells (10 x 10 x 10 x 10 x 10 x 10), "
+                                  "more than --max-cells 1000 allows"));
+  SweepOverrides small;
+  small.max_cells = 8;
+  e = LoadError(dir, std::string(kStages) + Grid(2, 3), small);
+  EXPECT_THAT(e, HasSubstr("the spec has 9 cells (3 x 3), more than --max-cells 8"));
+  std::string points = "points:\n";
+  for (int i = 0; i < 9; ++i) points += "  - {sim.K: " + std::to_string(i + 1) + "}\n";
+  e = LoadError(dir, std::string(kStages) + points, small);
+  EXPECT_THAT(e, HasSubstr("the spec has 9 points, more than --max-cells 8"));
+  small.max_cells = 9;
+  EXPECT_EQ(Load(dir, std::string(kStages) + Grid(2, 3), small).points.size(), 9u);
+}
+
+TEST(SweepSpec, ReadingALargeGridStopsAtAnInterrupt) {
+  testing::TempDir dir;
+  SweepOverrides large;
+  large.max_cells = 100000;
+  SetInterruptForTesting(SIGINT);
+  EXPECT_THROW(Load(dir, std::string(kStages) + Grid(5, 10), large), Interrupted);
+  SetInterruptForTesting(0);
 }
 
 }  // namespace
