@@ -51,7 +51,7 @@ void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
   const std::string path = EmitSlurm(o, flags.slurm);
   std::printf("wrote %s\n", path.c_str());
   if (!flags.submit) {
-    std::printf("submit with: sbatch %s\n", path.c_str());
+    std::printf("submit with: sbatch %s\n", ShellQuote(path).c_str());
     return;
   }
   const std::string job = SubmitSlurm(path);
@@ -73,7 +73,8 @@ void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
   app->add_option("--mem", f->slurm.mem, "Slurm memory per cell, e.g. 4G");
   app->add_option("--max-parallel", f->slurm.max_parallel, "Slurm: array tasks at once (%M)")
       ->check(CLI::Range(1, 100000));
-  app->add_option("--sbatch-arg", f->slurm.extra, "a further #SBATCH line, e.g. --account=lab");
+  app->add_option("--sbatch-arg", f->slurm.extra,
+                  "a further sbatch option as --name=value, e.g. --account=lab; repeatable");
 }
 
 SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,

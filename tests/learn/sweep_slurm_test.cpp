@@ -67,7 +67,8 @@ TEST_F(SweepWithTraining, SlurmArrayGivesTheSameTableAsTheLocalRun) {
     GTEST_SKIP() << "Slurm is not installed (slurm-wlm; make setup installs it)";
   testing::SlurmCluster cluster(2);
   ASSERT_TRUE(cluster.ready()) << cluster.error();
-  const std::string slurm = dir_.File("slurm");
+  // A space, a quote and a % in the folder: sbatch reads the quoted #SBATCH lines as meant.
+  const std::string slurm = dir_.File("slurm run's 100%");
   auto emit = testing::RunTsrlWithEnv({cluster.ConfEnv()}, {"sweep", "--spec", spec_, "--out",
                                                             slurm, "--emit", "slurm", "--submit"});
   ASSERT_EQ(emit.exit_code, 0) << emit.err;

@@ -12,10 +12,12 @@ namespace tsrl {
 struct SlurmOptions {
   std::string partition, time, mem;
   int max_parallel = 0;            // the array's %M, 0 = no limit
-  std::vector<std::string> extra;  // further #SBATCH lines, e.g. "--account=lab"
+  std::vector<std::string> extra;  // further sbatch options, each --name or --name=value
 };
 
-// Writes OUT/sweep.sbatch and returns its path.
+// Writes OUT/sweep.sbatch and returns its path. Every value from the command line is quoted for
+// the reader of its line: sbatch for the #SBATCH lines, the shell for the command; a line break
+// in a value, which would end its line early, is refused with UsageError naming the option.
 std::string EmitSlurm(const SweepOptions& options, const SlurmOptions& slurm);
 // `sbatch --parsable` on it (no shell); returns the job id.
 std::string SubmitSlurm(const std::string& sbatch_path);

@@ -211,5 +211,63 @@ TEST_F(CliSweep, RefusesAGridAboveTheCellCapAtOnceAndStaysInterruptible) {
   EXPECT_THAT(large.err, HasSubstr("interrupted by SIGINT"));
 }
 
+// The non-comment lines of a shell script.
+std::vector<std::string> CommandLines(const std::string& script) {
+  std::vector<std::string> lines;
+  for (const auto& line : Split(script, '\n'))
+    if (!Trim(line).empty() && Trim(line)[0] != '#') lines.push_back(line);
+  return lines;
+}
+
+TEST_F(CliSweep, SlurmScriptQuotesEveryValueOrRefusesIt) {
+  const std::string out = dir_.File("a b'c $(touch pwned)");
+  const std::string pwned = dir_.File("pwned");
+  auto emit = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out, "--emit", "slurm",
+                                "--partition", "short'; touch " + pwned + "; '", "--time",
+                                "$(touch " + pwned + ")", "--sbatch-arg", "--comment=a b#c"});
+  ASSERT_EQ(emit.exit_code, 0) << emit.err;
+  const std::string path = out + "/sweep.sbatch";
+  const std::string script = testing::ReadText(path);
+  // sbatch's reading of #SBATCH lines: quotes group, a backslash escapes the next character.
+  EXPECT_THAT(script, HasSubstr("#SBATCH --output='" + dir_.path() +
+                                "/a b\\'c $(touch pwned)/cell-%4a/slurm-%A_%a.log'\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --partition='short\\'; touch " + pwned + "; \\''\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --time='$(touch " + pwned + ")'\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --comment='a b#c'\n"));
+  const ChildExit syntax = RunCapturing({"bash", "-n", path});
+  EXPECT_EQ(syntax.code, 0) << syntax.err;
+  const std::vector<std::string> commands = CommandLines(script);
+  ASSERT_EQ(commands.size(), 1u) << script;
+  EXPECT_THAT(commands[0], StartsWith("exec "));
+  // The script itself, as an array task runs it: the cell runs in the folder with the space.
+  const ChildExit task = RunCapturing({"bash", path}, {"SLURM_ARRAY_TASK_ID=2", "TSRL_QUIET=1"});
+  ASSERT_EQ(task.code, 0) << task.err;
+  EXPECT_THAT(testing::ReadText(out + "/cell-0002/manifest.yaml"), HasSubstr("status: complete"));
+  EXPECT_FALSE(FileExists(pwned));
+
+  // A line break cannot be quoted on an #SBATCH line: refused, naming the option.
+  const std::vector<std::pair<std::string, std::string>> breaks = {
+      {"--partition", "short\ntouch " + pwned},
+      {"--time", "01:00:00\rx"},
+      {"--sbatch-arg", "--account=lab\necho hi"},
+  };
+  for (const auto& [option, value] : breaks) {
+    auto bad = testing::RunTsrl(
+        {"sweep", "--spec", spec_, "--out", dir_.File("b"), "--emit", "slurm", option, value});
+    EXPECT_EQ(bad.exit_code, 2) << option;
+    EXPECT_THAT(bad.err, HasSubstr(option + ": a line break cannot be written"));
+    EXPECT_FALSE(FileExists(dir_.File("b/sweep.sbatch")));
+  }
+  auto out_break =
+      testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("c\nd"), "--emit", "slurm"});
+  EXPECT_EQ(out_break.exit_code, 2);
+  EXPECT_THAT(out_break.err, HasSubstr("--out: a line break cannot be written"));
+  auto shape = testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("b"), "--emit",
+                                 "slurm", "--sbatch-arg", "-A lab"});
+  EXPECT_EQ(shape.exit_code, 2);
+  EXPECT_THAT(shape.err, HasSubstr("give one sbatch option as --name or --name=value"));
+  EXPECT_FALSE(FileExists(pwned));
+}
+
 }  // namespace
 }  // namespace tsrl
