@@ -22,7 +22,8 @@ int DefaultJobs(int threads) {
   return std::max(1, cores / std::max(1, threads));
 }
 
-void Collect(const SweepOptions& o, const std::function<void()>& tables) {
+// Writes sweep.csv and prints its table; returns the cells left out.
+std::vector<size_t> Collect(const SweepOptions& o, const std::function<void()>& tables) {
   CollectResult r = CollectSweep(o);
   std::printf("%s", r.table.c_str());
   std::printf("%zu rows from %zu of %zu cells -> %s\n", r.rows,
@@ -31,6 +32,16 @@ void Collect(const SweepOptions& o, const std::function<void()>& tables) {
     log::Warn("{} cell(s) not complete, left out of sweep.csv: {}", r.missing.size(),
               CellList(r.missing));
   if (tables && r.missing.empty()) tables();
+  return r.missing;
+}
+
+void CollectOnly(const SweepOptions& o, const std::function<void()>& tables) {
+  const std::vector<size_t> missing = Collect(o, tables);
+  if (!missing.empty())
+    throw RuntimeError(std::to_string(missing.size()) + " of " +
+                       std::to_string(o.spec.points.size()) +
+                       " cell(s) are not complete, so sweep.csv lacks them: " + CellList(missing) +
+                       "; run them (the same command without --collect), then collect again");
 }
 
 void RunLocally(const SweepDriveFlags& flags, const SweepOptions& o,
@@ -55,7 +66,10 @@ void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
     return;
   }
   const std::string job = SubmitSlurm(path);
-  std::printf("submitted job %s; when it is done, collect with --collect\n", job.c_str());
+  std::vector<std::string> collect = SweepArgv(o);
+  collect.push_back("--collect");
+  std::printf("submitted job %s; when it is done, collect with: %s\n", job.c_str(),
+              CommandLine(collect).c_str());
 }
 
 }  // namespace
@@ -96,7 +110,7 @@ void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& o,
   if (flags.cell >= 0)
     RunCell(o, size_t(flags.cell));
   else if (flags.collect)
-    Collect(o, tables);
+    CollectOnly(o, tables);
   else if (!flags.emit.empty())
     Emit(flags, o);
   else

@@ -27,6 +27,8 @@ SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
 
 // Runs the sweep as the flags say. `tables` runs after every collection that found every cell
 // complete (a local run's end or --collect), to write the command's own tables from its cells.
+// --collect with cells missing writes sweep.csv from the others and throws RuntimeError
+// naming the missing ones (exit 1).
 void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& options,
                 const std::function<void()>& tables = {});
 

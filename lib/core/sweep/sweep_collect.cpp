@@ -26,6 +26,7 @@ std::string TableLine(std::string_view cell, std::string_view point, std::string
 }  // namespace
 
 CollectResult CollectSweep(const SweepOptions& o) {
+  CheckSweepFolder(o);
   CollectResult result;
   result.csv_path = JoinPath(o.out_dir, "sweep.csv");
   std::vector<std::string> header = {"cell"};

@@ -16,7 +16,8 @@ struct CollectResult {
 };
 
 // Writes OUT/sweep.csv (atomically) from every complete cell, in cell order; the result lists
-// the cells left out.
+// the cells left out. Throws UsageError when the folder holds no sweep, or one of another spec
+// or other inputs (its cells would be labelled with this spec's grid).
 CollectResult CollectSweep(const SweepOptions& options);
 
 }  // namespace tsrl

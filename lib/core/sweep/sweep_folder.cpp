@@ -87,7 +87,8 @@ void CompareInputs(const SweepOptions& o, const SweepInputs& was, const SweepInp
   if (was.sets != now.sets) refuse("--set", Describe(was.sets), Describe(now.sets));
 }
 
-// Once the folder holds a sweep: the spec and the inputs must be the same.
+// The comparison both PrepareSweepFolder and CheckSweepFolder make, once the folder holds a
+// sweep.
 void CompareWithFolder(const SweepOptions& o, bool compare_threads) {
   const std::string spec_copy = JoinPath(o.out_dir, "spec.yaml");
   const std::string inputs = JoinPath(o.out_dir, "inputs.yaml");
@@ -108,6 +109,14 @@ void PrepareSweepFolder(const SweepOptions& o) {
   if (FileExists(JoinPath(o.out_dir, "spec.yaml"))) CompareWithFolder(o, true);
   WriteFileAtomically(JoinPath(o.out_dir, "spec.yaml"), o.spec.text);
   WriteFileAtomically(JoinPath(o.out_dir, "inputs.yaml"), InputsYaml(InputsOf(o)));
+}
+
+void CheckSweepFolder(const SweepOptions& o) {
+  if (!FileExists(JoinPath(o.out_dir, "spec.yaml")))
+    throw UsageError(o.out_dir +
+                     " holds no sweep (it has no spec.yaml): run the sweep first; --collect "
+                     "builds sweep.csv from its cells");
+  CompareWithFolder(o, false);
 }
 
 SweepStatus ReadSweepStatus(const SweepOptions& o) {

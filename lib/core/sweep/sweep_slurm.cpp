@@ -77,12 +77,13 @@ std::string ScriptText(const SweepOptions& o, const SlurmOptions& slurm, const s
   RefuseLineBreak(o.out_dir, "--out");
   RefuseLineBreak(o.spec.path, "--spec");
   const std::string cwd = std::filesystem::current_path().string();
+  std::vector<std::string> collect = SweepArgv(o);
+  collect.push_back("--collect");
   std::string script = "#!/bin/bash\n";
   script +=
       "# Written by tsrl sweep --emit slurm (docs/running.md §10.4): one array task per cell\n"
       "# not yet complete. Submit with `sbatch " +
-      ShellQuote(path) + "`;\n# when the array is done: tsrl sweep --spec " +
-      ShellQuote(o.spec.path) + " --out " + ShellQuote(o.out_dir) + " --collect\n";
+      ShellQuote(path) + "`;\n# when the array is done: " + CommandLine(collect) + "\n";
   auto line = [&](const std::string& option, const std::string& value) {
     script += "#SBATCH --" + option + "=" + value + "\n";
   };

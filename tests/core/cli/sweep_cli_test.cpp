@@ -136,10 +136,11 @@ TEST_F(CliSweep, EmitsOneSlurmArrayTaskPerUnfinishedCell) {
       testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect", "--cell", "1"});
   EXPECT_EQ(both.exit_code, 2);
   auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
-  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_EQ(collect.exit_code, 1);  // a table with cells missing is not the sweep's table
   EXPECT_THAT(collect.out, HasSubstr("from 1 of 4 cells"));
-  EXPECT_THAT(collect.err, HasSubstr("3 cell(s) not complete"));
-  EXPECT_THAT(collect.err, Not(HasSubstr("cell-0002,")));
+  EXPECT_THAT(collect.err, HasSubstr("3 of 4 cell(s) are not complete, so sweep.csv lacks them: "
+                                     "cell-0000, cell-0001, cell-0003"));
+  EXPECT_EQ(testing::ReadCsvRows(out_ + "/sweep.csv").size(), 2u);  // cell 2's row
 }
 
 // Whether process `pid` has ended (a zombie not yet waited for).
@@ -209,6 +210,31 @@ TEST_F(CliSweep, RefusesAGridAboveTheCellCapAtOnceAndStaysInterruptible) {
       5, {"sweep", "--spec", dir_.File("large.yaml"), "--out", out_, "--max-cells", "20000"}, 2000);
   EXPECT_EQ(large.exit_code, 130) << large.err;
   EXPECT_THAT(large.err, HasSubstr("interrupted by SIGINT"));
+}
+
+TEST_F(CliSweep, CollectRefusesAnotherSpecOrOtherInputs) {
+  auto run = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--set", "uav.count=2"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string table = testing::ReadText(out_ + "/sweep.csv");
+  // The cells ran with uav.count=2; without the --set they would be labelled as the spec's.
+  auto other_set = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
+  EXPECT_EQ(other_set.exit_code, 2);
+  EXPECT_THAT(other_set.err, HasSubstr("was run with other --set (uav.count=2 in its inputs.yaml, "
+                                       "none now)"));
+  testing::WriteText(dir_.File("other.yaml"), testing::ReadText(spec_) + "# another sweep\n");
+  auto other_spec =
+      testing::RunTsrl({"sweep", "--spec", dir_.File("other.yaml"), "--out", out_, "--collect"});
+  EXPECT_EQ(other_spec.exit_code, 2);
+  EXPECT_THAT(other_spec.err, HasSubstr("holds a sweep of another spec"));
+  EXPECT_EQ(testing::ReadText(out_ + "/sweep.csv"), table);
+  auto same = testing::RunTsrl(
+      {"sweep", "--spec", spec_, "--out", out_, "--set", "uav.count=2", "--collect"});
+  EXPECT_EQ(same.exit_code, 0) << same.err;
+  EXPECT_EQ(testing::ReadText(out_ + "/sweep.csv"), table);
+
+  auto never = testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("x"), "--collect"});
+  EXPECT_EQ(never.exit_code, 2);
+  EXPECT_THAT(never.err, HasSubstr("holds no sweep"));
 }
 
 // The non-comment lines of a shell script.
