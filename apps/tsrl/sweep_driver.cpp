@@ -77,8 +77,8 @@ void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
 void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
   app->add_option("--jobs", f->jobs, "cells run at once (default: cores / --threads)")
       ->check(CLI::Range(1, 1024));
-  app->add_option("--cell", f->cell, "run only this cell (what an array task calls)")
-      ->check(CLI::NonNegativeNumber);
+  app->add_option("--cell", f->cell,
+                  "run only this cell, 0 to cells - 1 (what an array task calls)");
   app->add_flag("--collect", f->collect, "(re)build the tables from the finished cells");
   app->add_option("--emit", f->emit, "write a job script instead of running: slurm");
   app->add_flag("--submit", f->submit, "with --emit slurm: submit it with sbatch");
@@ -104,11 +104,11 @@ SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
 
 void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& o,
                 const std::function<void()>& tables) {
-  if (int(flags.cell >= 0) + int(flags.collect) + int(!flags.emit.empty()) > 1)
+  if (int(!flags.cell.empty()) + int(flags.collect) + int(!flags.emit.empty()) > 1)
     throw UsageError("give at most one of --cell, --collect and --emit");
   if (flags.submit && flags.emit.empty()) throw UsageError("--submit needs --emit slurm");
-  if (flags.cell >= 0)
-    RunCell(o, size_t(flags.cell));
+  if (!flags.cell.empty())
+    RunCell(o, ParseCellIndex(flags.cell, o.spec.points.size()));
   else if (flags.collect)
     CollectOnly(o, tables);
   else if (!flags.emit.empty())

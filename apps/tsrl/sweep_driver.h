@@ -13,7 +13,7 @@ namespace tsrl::cli {
 
 struct SweepDriveFlags {
   int jobs = 0;
-  int64_t cell = -1;
+  std::string cell;  // as given, checked against the sweep's cells (ParseCellIndex)
   bool collect = false, submit = false;
   std::string emit;
   SlurmOptions slurm;

@@ -9,6 +9,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/folder_lock.h"
+#include "core/util/interrupt.h"
 #include "core/util/log.h"
 #include "core/util/sha256.h"
 #include "core/util/strings.h"
@@ -156,8 +157,9 @@ std::string PointYaml(const SweepPoint& point) {
   return std::string(out.c_str()) + "\n";
 }
 
-// The cell's run folder and its stages.
-void RunCellStages(const SweepOptions& o, size_t index) {
+// The cell's run folder and its stages; `*stage_dir` is the folder of the stage running, for
+// the advice after an interrupt.
+void RunCellStages(const SweepOptions& o, size_t index, std::string* stage_dir) {
   const std::string dir = CellDir(o, index);
   const bool resumed = FileExists(JoinPath(dir, "manifest.yaml"));
   RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run,
@@ -165,8 +167,10 @@ void RunCellStages(const SweepOptions& o, size_t index) {
   WriteFileAtomically(JoinPath(dir, "point.yaml"), PointYaml(o.spec.points[index]));
   log::Info("{}: {}", CellName(index), PointText(o.spec.points[index]));
   CellPaths paths{o.spec.data, o.spec.low, "", ""};
-  for (const Stage& stage : o.spec.stages)
-    RunStage(o, index, stage, StageDir(o, index, stage), &paths);
+  for (const Stage& stage : o.spec.stages) {
+    *stage_dir = StageDir(o, index, stage);
+    RunStage(o, index, stage, *stage_dir, &paths);
+  }
   folder.Complete({{"cell", std::to_string(index)}});
 }
 
@@ -190,12 +194,30 @@ std::vector<std::string> CellArgv(const SweepOptions& o, const std::string& inde
   return argv;
 }
 
+size_t ParseCellIndex(const std::string& text, size_t cells) {
+  const std::optional<int64_t> index = ParseInt(text);
+  if (!index || *index < 0 || uint64_t(*index) >= cells)
+    throw UsageError(fmt::format("--cell {}: the sweep has {} cell(s), so --cell takes {}", text,
+                                 cells, cells == 1 ? "0" : fmt::format("0 to {}", cells - 1)));
+  return size_t(*index);
+}
+
 void RunCell(const SweepOptions& o, size_t index) {
-  if (index >= o.spec.points.size())
-    throw UsageError(fmt::format("--cell {}: the sweep has {} cells (0-{})", index,
-                                 o.spec.points.size(), o.spec.points.size() - 1));
+  (void)ParseCellIndex(std::to_string(index), o.spec.points.size());
   PrepareSweepFolder(o);
-  RunCellStages(o, index);
+  std::string stage_dir;
+  try {
+    RunCellStages(o, index, &stage_dir);
+  } catch (const Interrupted&) {
+    // The cell's own run folder has no checkpoint: its stages do, and rerunning the cell
+    // resumes them (`--resume` is the stages' flag, not the sweep's).
+    SetInterruptAdvice(fmt::format(
+        "{} is interrupted{}; its finished stages are kept and a training stage continues from "
+        "its last checkpoint; resume with: {}",
+        CellName(index), stage_dir.empty() ? "" : " in " + stage_dir,
+        CommandLine(CellArgv(o, std::to_string(index)))));
+    throw;
+  }
 }
 
 std::string TimeSince(std::chrono::steady_clock::time_point start) {

@@ -21,8 +21,12 @@ std::vector<std::string> SweepArgv(const SweepOptions& options);
 // text so the Slurm script can give "$SLURM_ARRAY_TASK_ID".
 std::vector<std::string> CellArgv(const SweepOptions& options, const std::string& index);
 
-// Runs cell `index` in this process: stages that completed are skipped, training stages
-// continue their checkpoint.
+// `--cell TEXT` of a sweep with `cells` cells; UsageError naming the valid range otherwise.
+size_t ParseCellIndex(const std::string& text, size_t cells);
+
+// Runs cell `index` (< the number of cells) in this process: stages that completed are skipped,
+// training stages continue their checkpoint. After an interrupt, the advice names the interrupted
+// stage's folder and the command that resumes the cell.
 void RunCell(const SweepOptions& options, size_t index);
 
 // The time since `start` as cells and the pool report it: "12m05s", "2h03m".

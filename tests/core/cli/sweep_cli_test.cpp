@@ -97,7 +97,7 @@ TEST_F(CliSweep, RunsEveryCellAndCollectsTheirSummaries) {
   EXPECT_THAT(other.err, HasSubstr("holds a sweep of another spec"));
   auto cell = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", "9"});
   EXPECT_EQ(cell.exit_code, 2);
-  EXPECT_THAT(cell.err, HasSubstr("the sweep has 4 cells (0-3)"));
+  EXPECT_THAT(cell.err, HasSubstr("--cell 9: the sweep has 4 cell(s), so --cell takes 0 to 3"));
 }
 
 TEST_F(CliSweep, AFailingCellDoesNotStopTheOthersAndARerunRetriesIt) {
@@ -235,6 +235,36 @@ TEST_F(CliSweep, CollectRefusesAnotherSpecOrOtherInputs) {
   auto never = testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("x"), "--collect"});
   EXPECT_EQ(never.exit_code, 2);
   EXPECT_THAT(never.err, HasSubstr("holds no sweep"));
+}
+
+TEST_F(CliSweep, CellOutOfRangeNamesTheValidRange) {
+  for (const std::string cell : {"4", "-1", "99999999999999999999", "two"}) {
+    auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", cell});
+    EXPECT_EQ(r.exit_code, 2) << cell;
+    EXPECT_THAT(r.err, HasSubstr("--cell " + cell +
+                                 ": the sweep has 4 cell(s), so --cell takes "
+                                 "0 to 3"));
+  }
+}
+
+TEST_F(CliSweep, AnInterruptedCellsAdviceIsACommandThatResumesIt) {
+  testing::BackgroundTsrl cell({"sweep", "--spec", spec_, "--out", out_, "--cell", "1"},
+                               {"TSRL_FAULT_INJECT=stall-episodes:1000"});
+  ASSERT_TRUE(testing::WaitFor(20, [&] { return FileExists(out_ + "/cell-0001/eval"); }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  cell.Signal(SIGINT);
+  const auto r = cell.Wait();
+  ASSERT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("cell-0001 is interrupted in " + out_ + "/cell-0001/eval"));
+  const std::string marker = "resume with: ";
+  const size_t at = r.err.find(marker);
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const std::string advice(Trim(r.err.substr(at + marker.size())));
+  EXPECT_THAT(advice, Not(HasSubstr("\n")));
+  // Followed literally, as a user pastes it into a shell.
+  const ChildExit resumed = RunCapturing({"/bin/sh", "-c", advice});
+  ASSERT_EQ(resumed.code, 0) << advice << "\n" << resumed.err;
+  EXPECT_THAT(testing::ReadText(out_ + "/cell-0001/manifest.yaml"), HasSubstr("status: complete"));
 }
 
 // The non-comment lines of a shell script.
