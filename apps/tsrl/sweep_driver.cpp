@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <thread>
 
+#include "core/sweep/sweep_cell.h"
+#include "core/sweep/sweep_collect.h"
+#include "core/sweep/sweep_local.h"
 #include "core/util/error.h"
 #include "core/util/log.h"
 #include "core/util/strings.h"
@@ -19,13 +22,8 @@ int DefaultJobs(int threads) {
   return std::max(1, cores / std::max(1, threads));
 }
 
-std::string CellList(const std::vector<size_t>& cells) {
-  std::vector<std::string> names;
-  for (size_t i : cells) names.push_back(CellName(i));
-  return Join(names, ", ");
-}
-
-void Collect(const SweepOptions& o, const std::function<void()>& tables) {
+// Writes sweep.csv and prints its table; returns the cells left out.
+std::vector<size_t> Collect(const SweepOptions& o, const std::function<void()>& tables) {
   CollectResult r = CollectSweep(o);
   std::printf("%s", r.table.c_str());
   std::printf("%zu rows from %zu of %zu cells -> %s\n", r.rows,
@@ -34,6 +32,16 @@ void Collect(const SweepOptions& o, const std::function<void()>& tables) {
     log::Warn("{} cell(s) not complete, left out of sweep.csv: {}", r.missing.size(),
               CellList(r.missing));
   if (tables && r.missing.empty()) tables();
+  return r.missing;
+}
+
+void CollectOnly(const SweepOptions& o, const std::function<void()>& tables) {
+  const std::vector<size_t> missing = Collect(o, tables);
+  if (!missing.empty())
+    throw RuntimeError(std::to_string(missing.size()) + " of " +
+                       std::to_string(o.spec.points.size()) +
+                       " cell(s) are not complete, so sweep.csv lacks them: " + CellList(missing) +
+                       "; run them (the same command without --collect), then collect again");
 }
 
 void RunLocally(const SweepDriveFlags& flags, const SweepOptions& o,
@@ -54,11 +62,14 @@ void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
   const std::string path = EmitSlurm(o, flags.slurm);
   std::printf("wrote %s\n", path.c_str());
   if (!flags.submit) {
-    std::printf("submit with: sbatch %s\n", path.c_str());
+    std::printf("submit with: sbatch %s\n", ShellQuote(path).c_str());
     return;
   }
   const std::string job = SubmitSlurm(path);
-  std::printf("submitted job %s; when it is done, collect with --collect\n", job.c_str());
+  std::vector<std::string> collect = SweepArgv(o);
+  collect.push_back("--collect");
+  std::printf("submitted job %s; when it is done, collect with: %s\n", job.c_str(),
+              CommandLine(collect).c_str());
 }
 
 }  // namespace
@@ -66,8 +77,8 @@ void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
 void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
   app->add_option("--jobs", f->jobs, "cells run at once (default: cores / --threads)")
       ->check(CLI::Range(1, 1024));
-  app->add_option("--cell", f->cell, "run only this cell (what an array task calls)")
-      ->check(CLI::NonNegativeNumber);
+  app->add_option("--cell", f->cell,
+                  "run only this cell, 0 to cells - 1 (what an array task calls)");
   app->add_flag("--collect", f->collect, "(re)build the tables from the finished cells");
   app->add_option("--emit", f->emit, "write a job script instead of running: slurm");
   app->add_flag("--submit", f->submit, "with --emit slurm: submit it with sbatch");
@@ -76,7 +87,8 @@ void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
   app->add_option("--mem", f->slurm.mem, "Slurm memory per cell, e.g. 4G");
   app->add_option("--max-parallel", f->slurm.max_parallel, "Slurm: array tasks at once (%M)")
       ->check(CLI::Range(1, 100000));
-  app->add_option("--sbatch-arg", f->slurm.extra, "a further #SBATCH line, e.g. --account=lab");
+  app->add_option("--sbatch-arg", f->slurm.extra,
+                  "a further sbatch option as --name=value, e.g. --account=lab; repeatable");
 }
 
 SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
@@ -92,13 +104,13 @@ SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
 
 void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& o,
                 const std::function<void()>& tables) {
-  if (int(flags.cell >= 0) + int(flags.collect) + int(!flags.emit.empty()) > 1)
+  if (int(!flags.cell.empty()) + int(flags.collect) + int(!flags.emit.empty()) > 1)
     throw UsageError("give at most one of --cell, --collect and --emit");
   if (flags.submit && flags.emit.empty()) throw UsageError("--submit needs --emit slurm");
-  if (flags.cell >= 0)
-    RunCell(o, size_t(flags.cell));
+  if (!flags.cell.empty())
+    RunCell(o, ParseCellIndex(flags.cell, o.spec.points.size()));
   else if (flags.collect)
-    Collect(o, tables);
+    CollectOnly(o, tables);
   else if (!flags.emit.empty())
     Emit(flags, o);
   else

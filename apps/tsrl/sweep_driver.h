@@ -7,13 +7,13 @@
 #include <string>
 
 #include "cli_common.h"
-#include "core/sweep/sweep_run.h"
+#include "core/sweep/sweep_slurm.h"
 
 namespace tsrl::cli {
 
 struct SweepDriveFlags {
   int jobs = 0;
-  int64_t cell = -1;
+  std::string cell;  // as given, checked against the sweep's cells (ParseCellIndex)
   bool collect = false, submit = false;
   std::string emit;
   SlurmOptions slurm;
@@ -25,8 +25,10 @@ void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* flags);
 SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
                               const std::string& command);
 
-// Runs the sweep as the flags say. `tables` runs after every collection (a local run's end or
-// --collect), to write the command's own tables from sweep's cells.
+// Runs the sweep as the flags say. `tables` runs after every collection that found every cell
+// complete (a local run's end or --collect), to write the command's own tables from its cells.
+// --collect with cells missing writes sweep.csv from the others and throws RuntimeError
+// naming the missing ones (exit 1).
 void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& options,
                 const std::function<void()>& tables = {});
 

@@ -5,14 +5,24 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
 #include "core/util/atomic_file.h"
+#include "core/util/strings.h"
+#include "core/util/subprocess.h"
 #include "support/test_support.h"
 
 namespace tsrl {
 namespace {
 
+using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 using ::testing::Not;
+using ::testing::StartsWith;
 
 class CliSweep : public ::testing::Test {
  protected:
@@ -87,7 +97,7 @@ TEST_F(CliSweep, RunsEveryCellAndCollectsTheirSummaries) {
   EXPECT_THAT(other.err, HasSubstr("holds a sweep of another spec"));
   auto cell = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", "9"});
   EXPECT_EQ(cell.exit_code, 2);
-  EXPECT_THAT(cell.err, HasSubstr("the sweep has 4 cells (0-3)"));
+  EXPECT_THAT(cell.err, HasSubstr("--cell 9: the sweep has 4 cell(s), so --cell takes 0 to 3"));
 }
 
 TEST_F(CliSweep, AFailingCellDoesNotStopTheOthersAndARerunRetriesIt) {
@@ -126,10 +136,193 @@ TEST_F(CliSweep, EmitsOneSlurmArrayTaskPerUnfinishedCell) {
       testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect", "--cell", "1"});
   EXPECT_EQ(both.exit_code, 2);
   auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
-  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_EQ(collect.exit_code, 1);  // a table with cells missing is not the sweep's table
   EXPECT_THAT(collect.out, HasSubstr("from 1 of 4 cells"));
-  EXPECT_THAT(collect.err, HasSubstr("3 cell(s) not complete"));
-  EXPECT_THAT(collect.err, Not(HasSubstr("cell-0002,")));
+  EXPECT_THAT(collect.err, HasSubstr("3 of 4 cell(s) are not complete, so sweep.csv lacks them: "
+                                     "cell-0000, cell-0001, cell-0003"));
+  EXPECT_EQ(testing::ReadCsvRows(out_ + "/sweep.csv").size(), 2u);  // cell 2's row
+}
+
+// Whether process `pid` has ended (a zombie not yet waited for).
+bool Ended(int pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const size_t paren = text.rfind(')');
+  return paren == std::string::npos || text.substr(paren + 2, 1) == "Z";
+}
+
+// The sweep runs as `tsrl` with `args` and ends within `seconds`; killed if it does not.
+testing::CommandResult RunWithin(double seconds, const std::vector<std::string>& args,
+                                 int signal_after_ms = -1) {
+  testing::BackgroundTsrl sweep(args);
+  if (signal_after_ms >= 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(signal_after_ms));
+    sweep.Signal(SIGINT);
+  }
+  if (!testing::WaitFor(seconds, [&] { return Ended(sweep.pid()); })) {
+    sweep.Signal(SIGKILL);
+    auto r = sweep.Wait();
+    r.exit_code = -1;  // still running: the test fails on it
+    return r;
+  }
+  return sweep.Wait();
+}
+
+TEST_F(CliSweep, RefusesABadStageFlagBeforeAnyCellRuns) {
+  const std::string head = "data: " + city_.path() + "\nstages:\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"  eval: {baselin: SFG}\n",
+       ":3: stage 'eval' has no flag 'baselin'; did you mean "
+       "'baseline'?"},
+      {"  eval: {baseline: SFG, uavs: abc}\n", ":3: eval --uavs: 'abc'"},
+      {"  eval: {baseline: SFG}\ngrid:\n  eval.baseline: [SFG, SFGG]\n",
+       ":5: eval --baseline: unknown method 'SFGG'"},
+      {"  eval: {baseline: SFG}\ngrid:\n  sim.K: [3]\n  sim.K: [5]\n",
+       ":6: grid key 'sim.K' is given twice (first on line 5)"},
+  };
+  for (const auto& [stages, message] : cases) {
+    testing::WriteText(dir_.File("bad.yaml"), head + stages);
+    auto r = testing::RunTsrl({"sweep", "--spec", dir_.File("bad.yaml"), "--out", out_});
+    EXPECT_EQ(r.exit_code, 2) << stages;
+    EXPECT_THAT(r.err, HasSubstr(dir_.File("bad.yaml") + message));
+    EXPECT_FALSE(FileExists(out_ + "/cell-0000")) << stages;
+  }
+}
+
+TEST_F(CliSweep, RefusesAGridAboveTheCellCapAtOnceAndStaysInterruptible) {
+  std::string grid = "data: " + city_.path() + "\nstages:\n  eval: {baseline: SFG}\ngrid:\n";
+  for (const char* key :
+       {"sim.K", "uav.count", "sensing.count", "data.seed", "high.train.seed", "low.train.seed"})
+    grid += std::string("  ") + key + ": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]\n";
+  testing::WriteText(dir_.File("huge.yaml"), grid);
+  auto huge = RunWithin(10, {"sweep", "--spec", dir_.File("huge.yaml"), "--out", out_});
+  EXPECT_EQ(huge.exit_code, 2) << huge.err;
+  EXPECT_THAT(huge.err, HasSubstr("the spec has 1000000 cells"));
+  EXPECT_THAT(huge.err, HasSubstr("more than --max-cells 1000"));
+  EXPECT_FALSE(FileExists(out_));
+
+  // Allowed, 20000 cells take a minute to check (a SIGINT after 2 s finds tsrl checking them,
+  // not starting); the first SIGINT stops that.
+  grid = grid.substr(0, grid.find("  data.seed")) + "  data.seed: [";
+  for (int i = 1; i <= 20; ++i) grid += (i > 1 ? ", " : "") + std::to_string(i);
+  testing::WriteText(dir_.File("large.yaml"), grid + "]\n");
+  auto large = RunWithin(
+      5, {"sweep", "--spec", dir_.File("large.yaml"), "--out", out_, "--max-cells", "20000"}, 2000);
+  EXPECT_EQ(large.exit_code, 130) << large.err;
+  EXPECT_THAT(large.err, HasSubstr("interrupted by SIGINT"));
+}
+
+TEST_F(CliSweep, CollectRefusesAnotherSpecOrOtherInputs) {
+  auto run = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--set", "uav.count=2"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string table = testing::ReadText(out_ + "/sweep.csv");
+  // The cells ran with uav.count=2; without the --set they would be labelled as the spec's.
+  auto other_set = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
+  EXPECT_EQ(other_set.exit_code, 2);
+  EXPECT_THAT(other_set.err, HasSubstr("was run with other --set (uav.count=2 in its inputs.yaml, "
+                                       "none now)"));
+  testing::WriteText(dir_.File("other.yaml"), testing::ReadText(spec_) + "# another sweep\n");
+  auto other_spec =
+      testing::RunTsrl({"sweep", "--spec", dir_.File("other.yaml"), "--out", out_, "--collect"});
+  EXPECT_EQ(other_spec.exit_code, 2);
+  EXPECT_THAT(other_spec.err, HasSubstr("holds a sweep of another spec"));
+  EXPECT_EQ(testing::ReadText(out_ + "/sweep.csv"), table);
+  auto same = testing::RunTsrl(
+      {"sweep", "--spec", spec_, "--out", out_, "--set", "uav.count=2", "--collect"});
+  EXPECT_EQ(same.exit_code, 0) << same.err;
+  EXPECT_EQ(testing::ReadText(out_ + "/sweep.csv"), table);
+
+  auto never = testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("x"), "--collect"});
+  EXPECT_EQ(never.exit_code, 2);
+  EXPECT_THAT(never.err, HasSubstr("holds no sweep"));
+}
+
+TEST_F(CliSweep, CellOutOfRangeNamesTheValidRange) {
+  for (const std::string cell : {"4", "-1", "99999999999999999999", "two"}) {
+    auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", cell});
+    EXPECT_EQ(r.exit_code, 2) << cell;
+    EXPECT_THAT(r.err, HasSubstr("--cell " + cell +
+                                 ": the sweep has 4 cell(s), so --cell takes "
+                                 "0 to 3"));
+  }
+}
+
+TEST_F(CliSweep, AnInterruptedCellsAdviceIsACommandThatResumesIt) {
+  testing::BackgroundTsrl cell({"sweep", "--spec", spec_, "--out", out_, "--cell", "1"},
+                               {"TSRL_FAULT_INJECT=stall-episodes:1000"});
+  ASSERT_TRUE(testing::WaitFor(20, [&] { return FileExists(out_ + "/cell-0001/eval"); }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  cell.Signal(SIGINT);
+  const auto r = cell.Wait();
+  ASSERT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("cell-0001 is interrupted in " + out_ + "/cell-0001/eval"));
+  const std::string marker = "resume with: ";
+  const size_t at = r.err.find(marker);
+  ASSERT_NE(at, std::string::npos) << r.err;
+  const std::string advice(Trim(r.err.substr(at + marker.size())));
+  EXPECT_THAT(advice, Not(HasSubstr("\n")));
+  // Followed literally, as a user pastes it into a shell.
+  const ChildExit resumed = RunCapturing({"/bin/sh", "-c", advice});
+  ASSERT_EQ(resumed.code, 0) << advice << "\n" << resumed.err;
+  EXPECT_THAT(testing::ReadText(out_ + "/cell-0001/manifest.yaml"), HasSubstr("status: complete"));
+}
+
+// The non-comment lines of a shell script.
+std::vector<std::string> CommandLines(const std::string& script) {
+  std::vector<std::string> lines;
+  for (const auto& line : Split(script, '\n'))
+    if (!Trim(line).empty() && Trim(line)[0] != '#') lines.push_back(line);
+  return lines;
+}
+
+TEST_F(CliSweep, SlurmScriptQuotesEveryValueOrRefusesIt) {
+  const std::string out = dir_.File("a b'c $(touch pwned)");
+  const std::string pwned = dir_.File("pwned");
+  auto emit = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out, "--emit", "slurm",
+                                "--partition", "short'; touch " + pwned + "; '", "--time",
+                                "$(touch " + pwned + ")", "--sbatch-arg", "--comment=a b#c"});
+  ASSERT_EQ(emit.exit_code, 0) << emit.err;
+  const std::string path = out + "/sweep.sbatch";
+  const std::string script = testing::ReadText(path);
+  // sbatch's reading of #SBATCH lines: quotes group, a backslash escapes the next character.
+  EXPECT_THAT(script, HasSubstr("#SBATCH --output='" + dir_.path() +
+                                "/a b\\'c $(touch pwned)/cell-%4a/slurm-%A_%a.log'\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --partition='short\\'; touch " + pwned + "; \\''\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --time='$(touch " + pwned + ")'\n"));
+  EXPECT_THAT(script, HasSubstr("#SBATCH --comment='a b#c'\n"));
+  const ChildExit syntax = RunCapturing({"bash", "-n", path});
+  EXPECT_EQ(syntax.code, 0) << syntax.err;
+  const std::vector<std::string> commands = CommandLines(script);
+  ASSERT_EQ(commands.size(), 1u) << script;
+  EXPECT_THAT(commands[0], StartsWith("exec "));
+  // The script itself, as an array task runs it: the cell runs in the folder with the space.
+  const ChildExit task = RunCapturing({"bash", path}, {"SLURM_ARRAY_TASK_ID=2", "TSRL_QUIET=1"});
+  ASSERT_EQ(task.code, 0) << task.err;
+  EXPECT_THAT(testing::ReadText(out + "/cell-0002/manifest.yaml"), HasSubstr("status: complete"));
+  EXPECT_FALSE(FileExists(pwned));
+
+  // A line break cannot be quoted on an #SBATCH line: refused, naming the option.
+  const std::vector<std::pair<std::string, std::string>> breaks = {
+      {"--partition", "short\ntouch " + pwned},
+      {"--time", "01:00:00\rx"},
+      {"--sbatch-arg", "--account=lab\necho hi"},
+  };
+  for (const auto& [option, value] : breaks) {
+    auto bad = testing::RunTsrl(
+        {"sweep", "--spec", spec_, "--out", dir_.File("b"), "--emit", "slurm", option, value});
+    EXPECT_EQ(bad.exit_code, 2) << option;
+    EXPECT_THAT(bad.err, HasSubstr(option + ": a line break cannot be written"));
+    EXPECT_FALSE(FileExists(dir_.File("b/sweep.sbatch")));
+  }
+  auto out_break =
+      testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("c\nd"), "--emit", "slurm"});
+  EXPECT_EQ(out_break.exit_code, 2);
+  EXPECT_THAT(out_break.err, HasSubstr("--out: a line break cannot be written"));
+  auto shape = testing::RunTsrl({"sweep", "--spec", spec_, "--out", dir_.File("b"), "--emit",
+                                 "slurm", "--sbatch-arg", "-A lab"});
+  EXPECT_EQ(shape.exit_code, 2);
+  EXPECT_THAT(shape.err, HasSubstr("give one sbatch option as --name or --name=value"));
+  EXPECT_FALSE(FileExists(pwned));
 }
 
 }  // namespace

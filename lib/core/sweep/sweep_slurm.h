@@ -1,0 +1,25 @@
+#pragma once
+// A sweep as a Slurm array (docs/running.md §10.4): OUT/sweep.sbatch runs one array task per
+// cell not yet complete, each `tsrl sweep --cell $SLURM_ARRAY_TASK_ID`.
+
+#include <string>
+#include <vector>
+
+#include "core/sweep/sweep_folder.h"
+
+namespace tsrl {
+
+struct SlurmOptions {
+  std::string partition, time, mem;
+  int max_parallel = 0;            // the array's %M, 0 = no limit
+  std::vector<std::string> extra;  // further sbatch options, each --name or --name=value
+};
+
+// Writes OUT/sweep.sbatch and returns its path. Every value from the command line is quoted for
+// the reader of its line: sbatch for the #SBATCH lines, the shell for the command; a line break
+// in a value, which would end its line early, is refused with UsageError naming the option.
+std::string EmitSlurm(const SweepOptions& options, const SlurmOptions& slurm);
+// `sbatch --parsable` on it (no shell); returns the job id.
+std::string SubmitSlurm(const std::string& sbatch_path);
+
+}  // namespace tsrl
