@@ -81,13 +81,15 @@ TORCH_MODULE(DypsNet);
 
 class DypsLearner : public DispatchLearner {
  public:
+  explicit DypsLearner(int period_steps) : period_steps_(period_steps) {}
   torch::nn::Module& module() override { return *net_; }
 
   PolicyEval Evaluate(const DispatchBatch& b, const torch::Tensor& uav,
                       const torch::Tensor& key) override {
     const int64_t B = b.uav.size(0), M = b.task.size(1);
     auto rows = torch::arange(B, torch::kInt64);
-    const bool has_context = b.context.defined() && b.context.size(1) == kContextWidth;
+    const bool has_context =
+        b.context.defined() && b.context.size(1) == ContextWidth(period_steps_);
     auto kind = has_context ? b.context.select(1, 0).gt(0.5) : torch::zeros({B}, torch::kBool);
     auto role =
         has_context ? b.context.select(1, 1).to(torch::kInt64) : torch::zeros({B}, torch::kInt64);
@@ -115,8 +117,8 @@ class DypsLearner : public DispatchLearner {
     auto role_rows = kind.nonzero().squeeze(1);
     if (role_rows.numel() > 0) {
       auto trajectory = b.context.index_select(0, role_rows)
-                            .narrow(1, 2, kPeriodSteps * kStepFeatures)
-                            .view({-1, kPeriodSteps, kStepFeatures});
+                            .narrow(1, 2, period_steps_ * kStepFeatures)
+                            .view({-1, period_steps_, kStepFeatures});
       auto hidden = net_->lstm->forward(trajectory);  // [R, T, H]
       MaskedCategorical roles(
           net_->RoleLogits(uav.index_select(0, role_rows), hidden.select(1, -1).detach()),
@@ -150,7 +152,10 @@ class DypsLearner : public DispatchLearner {
   }
 
   std::map<std::string, int> Architecture() const override {
-    return {{"embed", kEmbed}, {"lstm_hidden", kLstmHidden}, {"roles", kRoles}};
+    return {{"embed", kEmbed},
+            {"lstm_hidden", kLstmHidden},
+            {"roles", kRoles},
+            {"period_steps", period_steps_}};
   }
 
  private:
@@ -159,7 +164,7 @@ class DypsLearner : public DispatchLearner {
   // that are present.
   torch::Tensor RewardPredictionLoss(const torch::Tensor& trajectory, const torch::Tensor& hidden) {
     auto before = torch::cat(
-        {torch::zeros_like(hidden.narrow(1, 0, 1)), hidden.narrow(1, 0, kPeriodSteps - 1)}, 1);
+        {torch::zeros_like(hidden.narrow(1, 0, 1)), hidden.narrow(1, 0, period_steps_ - 1)}, 1);
     auto state_action = torch::relu(net_->reward_in(trajectory.narrow(2, 0, kStepGain)));
     auto predicted = net_->reward_out(torch::cat({before, state_action}, -1)).squeeze(-1);
     auto target = trajectory.select(2, kStepGain);
@@ -167,13 +172,14 @@ class DypsLearner : public DispatchLearner {
     return ((predicted - target).pow(2) * present).sum() / present.sum().clamp_min(1.0);
   }
 
+  int period_steps_;  // the trajectory's length (dyps::PeriodSteps)
   DypsNet net_;
 };
 
 }  // namespace
 
-std::unique_ptr<DispatchLearner> MakeDypsLearner(const Config&) {
-  return std::make_unique<DypsLearner>();
+std::unique_ptr<DispatchLearner> MakeDypsLearner(const Config& config) {
+  return std::make_unique<DypsLearner>(PeriodSteps(config.sim.K, config.sim.micro_step_min));
 }
 
 }  // namespace tsrl

@@ -10,6 +10,8 @@
 #include "core/infer/dyps_model.h"
 #include "core/infer/lstm.h"
 #include "core/infer/weights.h"
+#include "core/policy/learned_methods.h"
+#include "core/policy/model_card.h"
 #include "learn/dispatch_fixtures.h"
 #include "learn/dispatch_learner.h"
 #include "learn/dyps_net.h"
@@ -62,13 +64,15 @@ class Dyps : public ::testing::Test {
  protected:
   void SetUp() override {
     torch::manual_seed(11);
-    learner_ = MakeDypsLearner(LoadConfig({}, {}));
+    // Five-minute macro steps (K = 1): twelve of them make a role period.
+    learner_ = MakeDypsLearner(LoadConfig({}, {"sim.K=1"}));
+    ASSERT_EQ(learner_->Architecture().at("period_steps"), kSteps);
     torch::NoGradGuard g;
     for (auto& p : learner_->module().parameters()) p.add_(torch::randn_like(p) * 0.2);
     WeightFile w;
     learner_->ExportWeights(&w);
     ExportNormalizers(norms_.u, norms_.z, norms_.g, &w);
-    policy_ = std::make_unique<DypsModel>(DypsModel::FromWeights(w));
+    policy_ = std::make_unique<DypsModel>(DypsModel::FromWeights(w, kSteps));
     policy_->Reset(5);
   }
   // Plays every decision of a macro step at `time_min` (one per valid UAV; the observation is
@@ -83,10 +87,37 @@ class Dyps : public ::testing::Test {
     }
     return inner;
   }
+  static constexpr int kSteps = 12;
+  const int kContext = dyps::ContextWidth(kSteps);
   Norms norms_;
   std::unique_ptr<DispatchLearner> learner_;
   std::unique_ptr<DypsModel> policy_;
 };
+
+// A role period is an hour of macro steps, whatever K: the trajectory the LSTM reads holds
+// ceil(60 min / (K x micro step)) of them.
+TEST(DypsPeriod, TheTrajectoryCoversOneHourOfMacroSteps) {
+  EXPECT_EQ(dyps::PeriodSteps(1, 5), 12);
+  EXPECT_EQ(dyps::PeriodSteps(3, 5), 4);
+  EXPECT_EQ(dyps::PeriodSteps(5, 5), 3);  // the default: 25-minute macro steps
+  EXPECT_EQ(dyps::PeriodSteps(7, 5), 2);
+  EXPECT_EQ(dyps::PeriodSteps(15, 5), 1);
+  EXPECT_EQ(MakeDypsLearner(LoadConfig({}, {}))->Architecture().at("period_steps"), 3);
+}
+
+// model.yaml records the trajectory length; a folder trained before it did keeps its 12 steps.
+TEST_F(Dyps, TheLoaderReadsThePeriodFromTheCardAndTwelveWithoutIt) {
+  WeightFile w;
+  learner_->ExportWeights(&w);
+  ExportNormalizers(norms_.u, norms_.z, norms_.g, &w);
+  ModelCard card;
+  card.dispatcher = card.variant = "dyps";
+  card.architecture = learner_->Architecture();
+  card.architecture["period_steps"] = 3;
+  EXPECT_EQ(FindLearnedMethod("dyps").load(w, card)->ContextWidth(), dyps::ContextWidth(3));
+  card.architecture.erase("period_steps");
+  EXPECT_EQ(FindLearnedMethod("dyps").load(w, card)->ContextWidth(), dyps::ContextWidth(12));
+}
 
 TEST_F(Dyps, DrawsEachDecidingUavsRoleOncePerRolePeriod) {
   DispatchObservation obs = RandomObs(5, 4, 21, 0.8);
@@ -104,8 +135,7 @@ TEST_F(Dyps, DrawsEachDecidingUavsRoleOncePerRolePeriod) {
     EXPECT_LT(d.key, dyps::kRoles);
     EXPECT_EQ(policy_->RoleOf(d.uav), d.key);
     EXPECT_EQ(d.context[0], 1.f) << "marked as a role decision";
-    EXPECT_EQ(d.context[2 + (dyps::kPeriodSteps - 1) * dyps::kStepFeatures + dyps::kStepPresent],
-              0.f)
+    EXPECT_EQ(d.context[2 + (kSteps - 1) * dyps::kStepFeatures + dyps::kStepPresent], 0.f)
         << "no trajectory before the day's first period";
   }
   for (double t : {485.0, 490.0, 535.0}) EXPECT_TRUE(StepAt(obs, t, &rng).empty()) << t;
@@ -114,10 +144,10 @@ TEST_F(Dyps, DrawsEachDecidingUavsRoleOncePerRolePeriod) {
   // Its trajectories hold the four steps of 8:00-8:59, padded in front.
   const float* steps = &second[0].context[2];
   int present = 0;
-  for (int t = 0; t < dyps::kPeriodSteps; ++t)
+  for (int t = 0; t < kSteps; ++t)
     present += steps[t * dyps::kStepFeatures + dyps::kStepPresent] > 0.5f;
   EXPECT_EQ(present, 4);
-  EXPECT_EQ(steps[(dyps::kPeriodSteps - 5) * dyps::kStepFeatures + dyps::kStepPresent], 0.f);
+  EXPECT_EQ(steps[(kSteps - 5) * dyps::kStepFeatures + dyps::kStepPresent], 0.f);
   policy_->Reset(5);
   EXPECT_EQ(StepAt(obs, 540, &rng).size(), size_t(valid)) << "a new episode draws them again";
 }
@@ -132,7 +162,7 @@ TEST_F(Dyps, TheLearnerScoresRoleDecisionsAsThePolicyDoes) {
   for (const InnerDecision& d : roles) {
     for (int role = 0; role < dyps::kRoles; ++role) {
       DispatchBatch b = ToBatch(obs, norms_);
-      b.context = torch::tensor(d.context).view({1, dyps::kContextWidth});
+      b.context = torch::tensor(d.context).view({1, kContext});
       torch::NoGradGuard g;
       PolicyEval e =
           learner_->Evaluate(b, torch::tensor({int64_t(d.uav)}), torch::tensor({int64_t(role)}));
@@ -146,11 +176,11 @@ TEST_F(Dyps, TheRewardPredictionLossTrainsTheTrajectoryEncoder) {
   // Trajectories where the reward is the UAV's first feature: the loss must fall.
   Rng rng(3);
   const int rows = 32;
-  std::vector<float> context(size_t(rows) * dyps::kContextWidth, 0.f);
+  std::vector<float> context(size_t(rows) * kContext, 0.f);
   for (int r = 0; r < rows; ++r) {
-    float* c = &context[size_t(r) * dyps::kContextWidth];
+    float* c = &context[size_t(r) * kContext];
     c[0] = 1;
-    for (int t = 0; t < dyps::kPeriodSteps; ++t) {
+    for (int t = 0; t < kSteps; ++t) {
       float* step = c + 2 + t * dyps::kStepFeatures;
       step[0] = static_cast<float>(rng.Normal());
       step[dyps::kStepGain] = step[0] > 0 ? 1.f : 0.f;
@@ -161,7 +191,7 @@ TEST_F(Dyps, TheRewardPredictionLossTrainsTheTrajectoryEncoder) {
   DispatchBatch single = ToBatch(obs, norms_);
   auto index = torch::zeros({rows}, torch::kInt64);
   DispatchBatch b = SelectRows(single, index);
-  b.context = torch::from_blob(context.data(), {rows, dyps::kContextWidth}).clone();
+  b.context = torch::from_blob(context.data(), {rows, kContext}).clone();
   auto uav = torch::zeros({rows}, torch::kInt64), key = torch::zeros({rows}, torch::kInt64);
   FlatAdam adam(learner_->module().parameters(), 1e-2);
   double first = 0, last = 0;

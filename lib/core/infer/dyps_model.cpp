@@ -27,8 +27,17 @@ void EluInPlace(float* x, int n) {
 
 }  // namespace
 
-DypsModel DypsModel::FromWeights(const WeightFile& w) {
+int dyps::PeriodSteps(int micro_steps_per_macro, double micro_step_min) {
+  const double macro_min = micro_steps_per_macro * micro_step_min;
+  return std::max(1, static_cast<int>(std::ceil(kRolePeriodMin / macro_min - 1e-9)));
+}
+
+DypsModel DypsModel::FromWeights(const WeightFile& w, int period_steps) {
+  if (period_steps < 1)
+    throw UsageError("DyPS: architecture.period_steps must be at least 1, not " +
+                     std::to_string(period_steps));
   DypsModel d;
+  d.period_steps_ = period_steps;
   d.norm_ = ObservationNormalizers::Load(w);
   for (int r = 0; r < kRoles; ++r) {
     const std::string p = "role" + std::to_string(r);
@@ -57,9 +66,9 @@ DypsModel DypsModel::FromWeights(const WeightFile& w) {
       d.role_policy_.mid.in() != 2 * kRoleEmbed || d.role_policy_.out.out() != kRoles)
     throw UsageError("roles: the DyPS role actor's widths do not match the LSTM's");
   const std::vector<float> padding(kStepFeatures, 0.f);
-  d.pad_h_.assign(kPeriodSteps + 1, std::vector<float>(hidden, 0.f));
+  d.pad_h_.assign(d.period_steps_ + 1, std::vector<float>(hidden, 0.f));
   d.pad_c_ = d.pad_h_;
-  for (int k = 1; k <= kPeriodSteps; ++k)
+  for (int k = 1; k <= d.period_steps_; ++k)
     d.lstm_.RunFrom(d.pad_h_[k - 1].data(), d.pad_c_[k - 1].data(), padding.data(), 1,
                     d.pad_h_[k].data(), d.pad_c_[k].data());
   d.period_ = kNoPeriod;
@@ -81,7 +90,7 @@ int DypsModel::RoleOf(int uav) const {
 }
 
 void DypsModel::RowContext(MacroAction a, float* out) const {
-  std::fill_n(out, kContextWidth, 0.f);
+  std::fill_n(out, ContextWidth(), 0.f);
   out[1] = static_cast<float>(RoleOf(a.uav));
 }
 
@@ -121,12 +130,12 @@ void DypsModel::LoadState(ByteReader* in) {
 }
 
 void DypsModel::Trajectory(int uav, float* out) const {
-  std::fill_n(out, kPeriodSteps * kStepFeatures, 0.f);
+  std::fill_n(out, period_steps_ * kStepFeatures, 0.f);
   const std::vector<float>& s = previous_[uav];
   const int have = static_cast<int>(s.size() / kStepFeatures);
-  const int used = std::min(have, kPeriodSteps);
+  const int used = std::min(have, period_steps_);
   std::copy(s.end() - size_t(used) * kStepFeatures, s.end(),
-            out + size_t(kPeriodSteps - used) * kStepFeatures);
+            out + size_t(period_steps_ - used) * kStepFeatures);
 }
 
 void DypsModel::RoleLogits(int uav, const float* trajectory, float out[kRoles]) {
@@ -134,12 +143,12 @@ void DypsModel::RoleLogits(int uav, const float* trajectory, float out[kRoles]) 
   // The leading padding (all-zero steps) is skipped: the state after it is pad_h_/pad_c_.
   int pad = 0;
   auto zero = [](float v) { return v == 0.f; };
-  while (pad < kPeriodSteps && std::all_of(trajectory + size_t(pad) * kStepFeatures,
-                                           trajectory + size_t(pad + 1) * kStepFeatures, zero))
+  while (pad < period_steps_ && std::all_of(trajectory + size_t(pad) * kStepFeatures,
+                                            trajectory + size_t(pad + 1) * kStepFeatures, zero))
     ++pad;
   h_.resize(hidden);
   lstm_.RunFrom(pad_h_[pad].data(), pad_c_[pad].data(), trajectory + size_t(pad) * kStepFeatures,
-                kPeriodSteps - pad, h_.data());
+                period_steps_ - pad, h_.data());
   // [ELU(Id[i]) ; ELU(H(h_i))] -> ELU(Mid) -> Out
   float x[2 * kRoleEmbed], mid[kRoleHidden];
   std::copy_n(&role_policy_.id[size_t(uav % kMaxAgents) * kRoleEmbed], kRoleEmbed, x);
@@ -161,7 +170,7 @@ double DypsModel::RoleLogProb(int uav, const float* context, int role) {
 void DypsModel::DrawRole(int i, bool greedy, Rng* rng, bool imitating) {
   InnerDecision d;
   d.uav = i;
-  d.context.assign(kContextWidth, 0.f);
+  d.context.assign(ContextWidth(), 0.f);
   d.context[0] = 1;
   Trajectory(i, &d.context[2]);
   if (imitating) {

@@ -9,7 +9,7 @@
 //       logit_j = <s_i, k_j> / sqrt(E)  over the tasks UAV i may take, and the no-sensing key 0;
 //   - in every kRolePeriodMin minutes of the day (a role period) the role policy draws each
 //     UAV's role again, when the UAV first decides in the period:
-//       h_i = LSTM(UAV i's last kPeriodSteps macro steps of the previous period:
+//       h_i = LSTM(UAV i's last PeriodSteps() macro steps of the previous period:
 //                  [u_i ; g ; assigned ; gain ; present])
 //       role logits = Out(ELU(Mid([ELU(Id[i]) ; ELU(H(h_i))])))
 //     (the original re-assigns once per episode from the previous episode's trajectory; our
@@ -42,20 +42,26 @@ inline constexpr int kRoleEmbed = 16;  // agent-id and behaviour embeddings of t
 inline constexpr int kRoleHidden = 8;
 inline constexpr int kMaxAgents = 64;  // agent-id embedding rows; UAV i uses row i % 64
 inline constexpr double kRolePeriodMin = 60;
-inline constexpr int kPeriodSteps = 12;  // trajectory steps seen by the LSTM (60 min / 5 min)
+// Folders trained before the trajectory followed the macro step kept 12 steps (model.yaml has
+// no architecture.period_steps).
+inline constexpr int kLegacyPeriodSteps = 12;
 // One trajectory step: the UAV's and the global normalised rows, then these three.
 inline constexpr int kStepFeatures =
     DispatchObservation::kUavFeatures + DispatchObservation::kGlobalFeatures + 3;
 inline constexpr int kStepAssigned = kStepFeatures - 3;  // 1 if the UAV took a task this step
 inline constexpr int kStepGain = kStepFeatures - 2;      // that task's coverage gain (its reward)
 inline constexpr int kStepPresent = kStepFeatures - 1;   // 0 for the padding before the first step
-// Row context: [kind (0 task decision, 1 role decision), role, trajectory kPeriodSteps x step].
-inline constexpr int kContextWidth = 2 + kPeriodSteps * kStepFeatures;
+// The macro steps of one role period, the trajectory the LSTM reads: kRolePeriodMin over a
+// macro step of K micro steps (3 at the default K = 5 and 5-minute micro steps, 12 at K = 1).
+int PeriodSteps(int micro_steps_per_macro, double micro_step_min);
+// Row context: [kind (0 task decision, 1 role decision), role, trajectory period_steps x step].
+inline int ContextWidth(int period_steps) { return 2 + period_steps * kStepFeatures; }
 }  // namespace dyps
 
 class DypsModel : public DispatchPolicy {
  public:
-  static DypsModel FromWeights(const WeightFile& weights);
+  // `period_steps`: the trajectory length the network was trained with (dyps::PeriodSteps).
+  static DypsModel FromWeights(const WeightFile& weights, int period_steps);
 
   std::unique_ptr<DispatchPolicy> Clone() const override {
     return std::make_unique<DypsModel>(*this);
@@ -68,7 +74,8 @@ class DypsModel : public DispatchPolicy {
   MacroAction Imitate(const DispatchObservation& obs, MacroAction teacher) override;
 
   void Reset(uint64_t episode_seed) override;
-  int ContextWidth() const override { return dyps::kContextWidth; }
+  int ContextWidth() const override { return dyps::ContextWidth(period_steps_); }
+  int period_steps() const { return period_steps_; }
   void RowContext(MacroAction a, float* out) const override;
   std::vector<InnerDecision> TakeInnerDecisions() override;
   void TakeEpisodeStateFrom(DispatchPolicy& previous) override;
@@ -97,10 +104,10 @@ class DypsModel : public DispatchPolicy {
   // drawn when it first decides in the period: its inputs are fixed when the period begins, so
   // drawing it later changes nothing but spares the UAVs that never decide.
   void DrawRole(int uav, bool greedy, Rng* rng, bool imitating);
-  // UAV i's last kPeriodSteps steps of the previous period, zero-padded in front, into out
-  // (kPeriodSteps x step).
+  // UAV i's last period_steps_ steps of the previous period, zero-padded in front, into out
+  // (period_steps_ x step).
   void Trajectory(int uav, float* out) const;
-  // The role logits of UAV i from its trajectory (kPeriodSteps x step).
+  // The role logits of UAV i from its trajectory (period_steps_ x step).
   void RoleLogits(int uav, const float* trajectory, float out[dyps::kRoles]);
   // Keys 0..M of UAV i under role r into logits_: the no-sensing key and the tasks it may take.
   void PointerLogits(const DispatchObservation& obs, int uav, int role);
@@ -109,10 +116,11 @@ class DypsModel : public DispatchPolicy {
   ObservationNormalizers norm_;
   NormalizedRows rows_;  // the last observation, normalised
   int embed_ = 0;
+  int period_steps_ = dyps::kLegacyPeriodSteps;
   std::vector<Role> roles_net_;
   RolePolicy role_policy_;
   Lstm lstm_;
-  // The LSTM's state after k steps of padding (k = 0..kPeriodSteps), the same for every UAV:
+  // The LSTM's state after k steps of padding (k = 0..period_steps_), the same for every UAV:
   // a trajectory runs only over its present steps (in a sparse day most role decisions see
   // one or two).
   std::vector<std::vector<float>> pad_h_, pad_c_;

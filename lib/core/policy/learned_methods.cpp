@@ -32,6 +32,13 @@ std::unique_ptr<DispatchPolicy> LoadPolicy(const WeightFile& w, const ModelCard&
   return std::make_unique<Policy>(Policy::FromWeights(w));
 }
 
+// DyPS reads its widths from the weights and its trajectory length from model.yaml.
+std::unique_ptr<DispatchPolicy> LoadDyps(const WeightFile& w, const ModelCard& card) {
+  const bool recorded = card.architecture.count("period_steps") > 0;
+  return std::make_unique<DypsModel>(DypsModel::FromWeights(
+      w, recorded ? card.Architecture("period_steps") : dyps::kLegacyPeriodSteps));
+}
+
 // For policies sized by model.yaml's embed, heads and layers.
 template <class Policy, class Info>
 std::unique_ptr<DispatchPolicy> LoadSized(const WeightFile& w, const ModelCard& card) {
@@ -75,7 +82,7 @@ std::vector<LearnedMethod> Descriptors() {
       "dyps", "DyPS",
       "UAV agents with 3 role-specific pointers, roles re-drawn hourly from an LSTM behaviour "
       "embedding",
-      "IPPO per role + PPO on the roles", LoadPolicy<DypsModel>);
+      "IPPO per role + PPO on the roles", LoadDyps);
   dyps.uav_equivariant = false;  // its agent-id embedding reads a UAV's index
   dyps.stateful = true;          // roles and trajectories
   return {

@@ -1,18 +1,40 @@
 #include "core/util/interrupt.h"
 
+#include <time.h>
+
 #include <atomic>
 #include <csignal>
+#include <cstdint>
 
 namespace tsrl {
 
 namespace {
 
 std::atomic<int> g_signal{0};
+std::atomic<int64_t> g_first_ns{0};  // when the first signal came (CLOCK_MONOTONIC)
 std::string g_advice = "nothing was left half-written";
 
+// One interrupt can arrive twice at once: Slurm's scancel signals every process of a job step,
+// and a sweep cell forwards the signal to its stage too. A second signal within this window is
+// the same interrupt; a later one ends the process.
+constexpr int64_t kSameInterruptNs = 1'000'000'000;
+
+int64_t MonotonicNs() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);  // async-signal-safe
+  return int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 extern "C" void OnSignal(int signal) {
-  g_signal.store(signal, std::memory_order_relaxed);
-  std::signal(signal, SIG_DFL);  // a second one ends the process
+  const int64_t now = MonotonicNs();
+  if (g_signal.load(std::memory_order_relaxed) == 0) {
+    g_first_ns.store(now, std::memory_order_relaxed);
+    g_signal.store(signal, std::memory_order_relaxed);
+    return;
+  }
+  if (now - g_first_ns.load(std::memory_order_relaxed) < kSameInterruptNs) return;
+  std::signal(signal, SIG_DFL);  // a second interrupt ends the process at once
+  std::raise(signal);
 }
 
 }  // namespace

@@ -123,6 +123,24 @@ TEST_F(CliRobustness, SigtermStopsEvalCleanlyAndSaysSo) {
               HasSubstr("status: interrupted"));
 }
 
+// Slurm signals every process of a job step and a sweep cell forwards the signal too: the same
+// interrupt arriving twice at once still stops the run cleanly.
+TEST_F(CliRobustness, TheSameSigtermDeliveredTwiceStillStopsCleanly) {
+  testing::TempDir out;
+  testing::BackgroundTsrl run(Eval(out.path(), {"--seeds",
+                                                "0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,"
+                                                "15,16,17,18,19,20,21,22,23,24,25"}),
+                              {"TSRL_FAULT_INJECT=stall-episodes:50"});
+  ASSERT_TRUE(testing::WaitFor(20, [&] { return FileExists(out.File(".staging/log.txt")); }));
+  run.Signal(SIGTERM);
+  run.Signal(SIGTERM);
+  auto r = run.Wait();
+  EXPECT_EQ(r.exit_code, 143) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("interrupted by SIGTERM"));
+  EXPECT_THAT(testing::ReadText(out.File("last-failed-run/manifest.yaml")),
+              HasSubstr("status: interrupted"));
+}
+
 TEST_F(CliRobustness, AnInterruptInjectedAfterSomeEpisodesExits130) {
   testing::TempDir out;
   auto r = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-episodes:1"},

@@ -170,8 +170,8 @@ TEST(SweepSpec, ChecksEveryStageFlagAsItsSubcommandWould) {
     EXPECT_THAT(LoadError(dir, head + "  " + stage + "\n"), HasSubstr(file + message));
   // A grid key that varies a flag: the flag and each of its values, at the key's line.
   e = LoadError(dir, head + "  train-high: {}\ngrid:\n  train-high.method: [tsrl, decoo]\n");
-  EXPECT_THAT(e, HasSubstr(file + ":6: train-high --method must be one of"));
-  EXPECT_THAT(e, HasSubstr("not 'decoo'"));
+  EXPECT_THAT(e, HasSubstr(file + ":6: train-high --method: unknown learned method 'decoo' (one "
+                                  "of tsrl, wo-sd, wo-sr, deco"));
   e = LoadError(dir, head + "  train-high: {}\ngrid:\n  train-high.methd: [tsrl]\n");
   EXPECT_THAT(e, HasSubstr(file + ":6: stage 'train-high' has no flag 'methd'"));
   EXPECT_THAT(e, HasSubstr("did you mean 'method'?"));
