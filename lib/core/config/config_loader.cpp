@@ -146,6 +146,14 @@ void Check(bool ok, const std::string& message) {
 
 // Rules that involve more than one key.
 void Validate(const Config& c) {
+  // The name is a label in every CSV row, table and page: one line of text (a CSV field may
+  // not span lines, docs/formats.md §1).
+  for (size_t k = 0; k < c.city.name.size(); ++k) {
+    const auto ch = static_cast<unsigned char>(c.city.name[k]);
+    Check(ch >= 0x20 && ch != 0x7f, "city.name: character " + std::to_string(k + 1) +
+                                        " is a control character (code " + std::to_string(int(ch)) +
+                                        ": a line break, a tab, ...); give a name on one line");
+  }
   Check(c.city.end_date >= c.city.start_date, "city.end_date is before city.start_date");
   Check(c.episode.end_min > c.episode.start_min, "episode.end must be after episode.start");
   Check(c.orders.min_window_min <= c.orders.max_window_min,

@@ -109,20 +109,9 @@ std::string FormatLadeTime(Date ds, double minutes) {
   return fmt::format("{:02d}-{:02d} {:02d}:{:02d}:00", mo, d, rest / 60, rest % 60);
 }
 
-// The city column as a CSV field: quoted when the name holds a comma or a quote. A line break (or
-// any control character) cannot be written: a CSV field may not span lines (docs/formats.md §1),
-// so every row would be rejected as malformed.
-std::string CityField(const std::string& name) {
-  for (size_t k = 0; k < name.size(); ++k) {
-    const auto c = static_cast<unsigned char>(name[k]);
-    if (c < 0x20 || c == 0x7f)
-      throw UsageError(fmt::format(
-          "city.name: character {} is a control character (code {}: a line break, a tab, ...), "
-          "which the synthetic city's CSV cannot hold; give a name on one line",
-          k + 1, int(c)));
-  }
-  return CsvLine().Add(name).text();
-}
+// The city column as a CSV field: quoted when the name holds a comma or a quote (the config
+// refuses control characters, which no CSV field can hold).
+std::string CityField(const std::string& name) { return CsvLine().Add(name).text(); }
 
 }  // namespace
 

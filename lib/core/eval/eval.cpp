@@ -212,6 +212,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   std::vector<std::string> seed_text;
   for (auto s : seeds) seed_text.push_back(std::to_string(s));
   run.seeds["episode_seeds"] = "[" + Join(seed_text, ", ") + "]";
+  if (!opt.trace_dir.empty()) RequireTraceFolder(opt.trace_dir);
   RunFolder folder(opt.out_dir, base, run, RunFolderOptions::Staged());
 
   std::vector<Job> jobs;

@@ -3,7 +3,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <filesystem>
 
+#include "core/util/atomic_file.h"
 #include "core/util/build_info.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
@@ -200,6 +202,20 @@ void TraceWriter::Commit() {
   steps_.reset();
   events_.reset();
   open_.clear();
+}
+
+void RequireTraceFolder(const std::string& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.starts_with(".")) continue;  // the lock
+    if (!entry.is_directory() || !FileExists(JoinPath(entry.path().string(), "steps.csv")))
+      throw UsageError("--trace '" + dir + "' holds '" + name +
+                       "', which is not a trace: traces go into a new or empty folder or one "
+                       "of earlier traces; choose another --trace");
+  }
+  if (ec) throw UsageError("cannot read --trace '" + dir + "': " + ec.message());
 }
 
 }  // namespace tsrl

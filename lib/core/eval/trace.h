@@ -70,6 +70,11 @@ std::optional<TraceManifest> ReadTraceManifest(const std::string& dir);
 // they arrive from eval's workers: only episodes that finished ahead of an earlier one wait in
 // memory, not the whole evaluation. A folder is committed (its two files renamed into place,
 // then its trace.yaml) when the first episode of the next one arrives, or at Finish().
+// Refuses (UsageError) a --trace folder that holds anything but traces: it must be new, empty,
+// or hold only trace folders (<method>_u<n>/ with steps.csv), so a trace never replaces a
+// user's files. Reads only.
+void RequireTraceFolder(const std::string& dir);
+
 class TraceWriter {
  public:
   // `folder_of_job[k]` is the subfolder of `dir` that job k's episode goes to.

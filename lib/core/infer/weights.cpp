@@ -121,8 +121,12 @@ void WeightFile::Save(const std::string& path) const {
   WriteFileAtomically(path, out);
 }
 
+// Far above any network tsrl trains (SMORE's ~1.5 MB): a FIFO or a runaway file is refused
+// rather than read.
+constexpr size_t kMaxWeightFileBytes = size_t(1) << 30;
+
 WeightFile WeightFile::Load(const std::string& path) {
-  const std::string data = ReadFile(path);
+  const std::string data = ReadSmallFile(path, kMaxWeightFileBytes, "weight file");
   const std::string_view all(data);
   WeightFile file;
   file.path_ = path;

@@ -4,6 +4,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -233,6 +234,16 @@ TEST_F(DamagedModels, AFlippedByteFailsTheChecksum) {
   auto r = EvalModel();
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("policy.bin: damaged weight file (checksum mismatch)"));
+}
+
+// A weight file that is not a file (a FIFO would block forever) is refused at once.
+TEST_F(DamagedModels, AWeightFileThatIsAFifoIsRefusedAtOnce) {
+  std::filesystem::remove(model_.File("policy.bin"));
+  ASSERT_EQ(::mkfifo(model_.File("policy.bin").c_str(), 0644), 0);
+  auto r = EvalModel();
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("policy.bin"));
+  EXPECT_THAT(r.err, HasSubstr("not a regular file"));
 }
 
 TEST_F(DamagedModels, NonFiniteWeightsAreRejected) {

@@ -96,6 +96,18 @@ TEST(RunFolderCli, OutOntoAnotherCommandsOrAUsersFolderIsRefusedAndChangesNothin
   EXPECT_EQ(testing::ReadText(mine.File("assets/keep.txt")), "mine");
   EXPECT_FALSE(FileExists(mine.File("manifest.yaml")));
   EXPECT_FALSE(FileExists(mine.File(".lock")));
+  // A --trace folder of a user's files is refused too; one of earlier traces is not.
+  testing::TempDir eval2;
+  auto trace_mine =
+      RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG", "--uavs", "3", "--split", "val",
+               "--days", "1", "--trace", mine.path(), "--out", eval2.path()});
+  EXPECT_EQ(trace_mine.exit_code, 2);
+  EXPECT_THAT(trace_mine.err, HasSubstr("which is not a trace"));
+  EXPECT_EQ(testing::ReadText(mine.File("index.html")), "my page");
+  auto trace_again =
+      RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG", "--uavs", "3", "--split", "val",
+               "--days", "1", "--trace", trace.path(), "--out", eval2.path()});
+  EXPECT_EQ(trace_again.exit_code, 0) << trace_again.err;
 }
 
 }  // namespace
