@@ -62,16 +62,24 @@ struct StageSpec {
   std::vector<ValColumn> val_columns;
 };
 
-// The budget, validation and seed, which every stage's *.train config names alike.
+// A stage's spec with what every *.train config names alike (budget, validation, seed) and the
+// stage's `ppo` section; the stage adds its agents and columns.
 template <class TrainConfig>
-void SetSchedule(const TrainConfig& t, StageSpec* s) {
-  s->seed = t.seed;
-  s->total_steps = t.total_steps;
-  s->eval_every = t.eval_every;
-  s->checkpoint_every = t.checkpoint_every;
-  s->select = t.select;
-  s->val_days = t.val_days;
-  s->val_seeds = t.val_seeds;
+StageSpec SpecOf(const TrainConfig& t, const PpoConfig& ppo, std::string command, std::string unit,
+                 std::string seed_key) {
+  StageSpec s;
+  s.command = std::move(command);
+  s.unit = std::move(unit);
+  s.seed_key = std::move(seed_key);
+  s.seed = t.seed;
+  s.total_steps = t.total_steps;
+  s.eval_every = t.eval_every;
+  s.checkpoint_every = t.checkpoint_every;
+  s.select = t.select;
+  s.val_days = t.val_days;
+  s.val_seeds = t.val_seeds;
+  s.ppo = ppo;
+  return s;
 }
 
 // Where the run lives.

@@ -151,15 +151,9 @@ void RunMacroStep(HighEnv& h, int k) {
 }
 
 StageSpec HighSpec(const Config& c) {
-  const HighTrainConfig& t = c.high.train;
-  StageSpec s;
-  s.command = "train-high";
-  s.unit = "decisions";
-  s.seed_key = "high.train.seed";
-  SetSchedule(t, &s);
-  s.ppo = c.high.ppo;
-  s.agents = t.num_envs;  // one decision stream per environment
-  s.discounted = true;    // a decision's transition spans the macro steps until the next one
+  StageSpec s = SpecOf(c.high.train, c.high.ppo, "train-high", "decisions", "high.train.seed");
+  s.agents = c.high.train.num_envs;  // one decision stream per environment
+  s.discounted = true;  // a decision's transition spans the macro steps until the next one
   s.curve_columns = {"macro_reward", "profit"};
   s.val_columns = {
       {"orders_done", 2, [](const EpisodeMetrics& m) { return double(m.orders_done); }},

@@ -105,14 +105,8 @@ struct LowEnv {
 enum LowValColumn { kEnergyKwh, kOrdersOnTime, kOrdersDone, kForcedReturns };
 
 StageSpec LowSpec(const Config& c) {
-  const LowTrainConfig& t = c.low.train;
-  StageSpec s;
-  s.command = "train-low";
-  s.unit = "transitions";
-  s.seed_key = "low.train.seed";
-  SetSchedule(t, &s);
-  s.ppo = c.low.ppo;
-  s.agents = t.num_envs * c.uav.count;  // every UAV of every environment is an agent
+  StageSpec s = SpecOf(c.low.train, c.low.ppo, "train-low", "transitions", "low.train.seed");
+  s.agents = c.low.train.num_envs * c.uav.count;  // every UAV of every environment is an agent
   s.val_columns = {
       {"energy_kwh", 3, [](const EpisodeMetrics& m) { return m.energy_j / 3.6e6; }},
       {"orders_on_time", 2,
