@@ -37,5 +37,5 @@ add_library(tsrl_core STATIC ${TSRL_CORE_SOURCES} ${TSRL_BUILD_INFO_CPP} ${TSRL_
 add_dependencies(tsrl_core tsrl_build_info)
 target_include_directories(tsrl_core PUBLIC ${CMAKE_SOURCE_DIR}/lib)
 target_link_libraries(tsrl_core
-  PUBLIC yaml-cpp Threads::Threads spdlog::spdlog
-  PRIVATE nlohmann_json::nlohmann_json CURL::libcurl OpenSSL::Crypto fmt::fmt ${CMAKE_DL_LIBS})
+  PUBLIC yaml-cpp Threads::Threads spdlog::spdlog fmt::fmt
+  PRIVATE nlohmann_json::nlohmann_json CURL::libcurl OpenSSL::Crypto ${CMAKE_DL_LIBS})

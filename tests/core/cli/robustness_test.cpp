@@ -2,6 +2,7 @@
 // writer per folder, failed runs that change nothing, signals, checked numeric options, damaged
 // model and data files, physically impossible wind, and the messages that say what happened.
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -318,12 +319,8 @@ TEST(CliWeather, ImpossibleWindIsRejectedWithFileAndLine) {
             0);
   auto csv = [&](const std::string& unit, const std::string& speed) {
     std::string text = "time,wind_speed_100m (" + unit + "),wind_direction_100m (°)\n";
-    for (int h = 0; h < 24; ++h) {
-      char row[64];
-      std::snprintf(row, sizeof row, "2022-05-01T%02d:00,%s,90\n", h,
-                    h == 5 ? speed.c_str() : "3.0");
-      text += row;
-    }
+    for (int h = 0; h < 24; ++h)
+      text += fmt::format("2022-05-01T{:02d}:00,{},90\n", h, h == 5 ? speed : "3.0");
     std::string path = files.File(unit == "m/s" ? "w" + speed + ".csv" : "unit.csv");
     testing::WriteText(path, text);
     return path;

@@ -1,5 +1,6 @@
 #include "core/weather/fetch.h"
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -22,9 +23,7 @@ std::string ArchiveBody(int hours, int skip_from = -1, int skip_len = 0) {
   std::string t, s, d;
   for (int h = 0; h < hours; ++h) {
     bool skip = h >= skip_from && h < skip_from + skip_len;
-    char label[32];
-    std::snprintf(label, sizeof label, "\"2022-05-%02dT%02d:00\"", 1 + h / 24, h % 24);
-    t += (h ? "," : "") + std::string(label);
+    t += (h ? "," : "") + fmt::format("\"2022-05-{:02d}T{:02d}:00\"", 1 + h / 24, h % 24);
     s += (h ? "," : "") + std::string(skip ? "null" : std::to_string(2 + h % 5));
     d += (h ? "," : "") + std::string(skip ? "null" : "180");
   }
