@@ -6,8 +6,9 @@
 // all of them, across low.train.num_envs environments on random train days, act in one batched
 // torch-free forward per micro step. A flight ends (terminal) when the UAV lands or runs out of
 // battery; the day's end truncates and bootstraps. Model selection on validation days keeps the
-// best policy. Outputs in --out: policy.bin + low.yaml (what `eval --low` and `train-high` read),
-// curve.csv, val.csv, checkpoint.pt, and the provenance files.
+// best policy. The run's life cycle is the PPO run of learn/ppo_run.h. Outputs in --out
+// (docs/formats.md §8): policy.bin + low.yaml (what `eval --low` and `train-high` read), the
+// curves, the checkpoint and the provenance files.
 
 #include <string>
 

@@ -59,7 +59,8 @@ struct Norms {
   }
 };
 
-// The observation as a batch of one, normalised like ObsStore does for training.
+// The observation as a batch of one, normalised as ObservationStore (learn/dispatch_learner.h)
+// stores it for training.
 inline DispatchBatch ToBatch(const DispatchObservation& obs, const Norms& nm) {
   const int n = obs.num_uavs, m = obs.num_tasks;
   std::vector<float> u = obs.uav, z = obs.task, g = obs.global, cost;

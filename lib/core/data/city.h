@@ -1,5 +1,5 @@
 #pragma once
-// The processed city folder (docs/formats.md §2): what `preprocess` writes and every later command
+// The processed city folder (docs/formats.md §3): what `preprocess` writes and every later command
 // reads.
 
 #include <array>
@@ -44,7 +44,7 @@ struct CityMeta {
   std::string tsrl_version;
   std::vector<std::string> empty_days;
   // What WriteCity wrote, so every reader can tell a damaged or truncated folder (empty when
-  // the folder was written by a tsrl without these records).
+  // meta.yaml lacks these keys: such a folder is read with a warning, docs/formats.md §3.3).
   std::string orders_csv_sha256, days_csv_sha256;
   int64_t days_total = -1;
 };

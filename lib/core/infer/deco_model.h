@@ -1,5 +1,5 @@
 #pragma once
-// DECO (Lu et al. 2024; docs/methods.md §6) as a dispatcher, torch-free. DECO is a hierarchical
+// DECO (Lu et al. 2024; docs/methods.md §5a) as a dispatcher, torch-free. DECO is a hierarchical
 // actor-critic for delivery couriers: at each encounter event a selector decides whether to
 // transfer orders at all, and a scheduler gives each candidate order to one of the couriers
 // involved, under a time-constrained order mask. In our world an event is a UAV that may take a

@@ -31,7 +31,8 @@ TSRL_INLINE V16 Load(const float* p) {
 TSRL_INLINE void Store(float* p, V16 v) { std::memcpy(p, &v, sizeof v); }
 TSRL_INLINE V16 Splat(float x) { return V16{} + x; }
 
-// tanh as Eigen computes it for float: a clamped 13/6 rational approximation (~3e-7 absolute).
+// tanh for float by the clamped 13/6 rational approximation of Eigen's generic_fast_tanh_float
+// (~3e-7 absolute).
 TSRL_INLINE V16 Tanh(V16 x) {
   const V16 lim = Splat(7.90531110763549805f);
   x = x > lim ? lim : x;

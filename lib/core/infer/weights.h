@@ -1,6 +1,6 @@
 #pragma once
 // A small binary file of named float32 tensors: how trained networks travel from libtorch
-// (training) to the torch-free inference code (evaluation, rollouts). docs/formats.md §7.
+// (training) to the torch-free inference code (evaluation, rollouts). docs/formats.md §9.
 //
 // Layout, little-endian: "TSRLW2\n", u64 payload length, the payload (u32 count, then per
 // tensor: u32 name length, name, u32 rank, u32 dims[rank], float32 data, row-major), and the

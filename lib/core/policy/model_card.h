@@ -1,5 +1,5 @@
 #pragma once
-// model.yaml, the card of a trained dispatcher folder (docs/formats.md §6): which learned method
+// model.yaml, the card of a trained dispatcher folder (docs/formats.md §8.2): which learned method
 // it is, how the tables name it, its default speed controller, the Stage I folder it was
 // trained over, its architecture and how model selection picked it. One reader and one writer.
 

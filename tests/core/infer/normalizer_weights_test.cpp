@@ -98,7 +98,7 @@ TEST(WeightFile, SaveAndLoadRoundTripEveryTensor) {
   EXPECT_EQ(back.Get("a.weight").cols(), 3);
 }
 
-// The layout of docs/formats.md §7, written out byte by byte: magic, payload length, payload,
+// The layout of docs/formats.md §9.1, written out byte by byte: magic, payload length, payload,
 // the payload's SHA-256 in hex.
 TEST(WeightFile, TheFileIsTheDocumentedLayout) {
   testing::TempDir tmp;
