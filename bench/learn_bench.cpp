@@ -1,8 +1,8 @@
-// Stage I benchmarks (make bench):
-//   low_forward_us          learned controller (normalise + actor + mapping) for 30 UAVs, one
-//   thread low_forward_torch_us    the same actor forward in libtorch (InferenceMode), for
-//   comparison ppo_low_samples_per_s   end-to-end train-low UAV transitions per second (rollout +
-//   update)
+// Stage I benchmarks (make bench), recorded in build/bench/results.csv as
+// - low_forward_us: the learned controller (normalise + actor + mapping) for 30 UAVs, torch-free,
+//   one thread;
+// - low_forward_torch_us: the same actor forward in libtorch (InferenceMode), for comparison;
+// - ppo_low_samples_per_s: end-to-end train-low UAV transitions per second (rollout + update).
 
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -61,7 +61,7 @@ SpeedObservation Observation(int rows) {
   return obs;
 }
 
-void BM_LowForwardEigen30(benchmark::State& state) {
+void BM_LowForwardTorchFree30(benchmark::State& state) {
   WeightFile w;
   RunningMeanStd norm(kF);
   ExportLowPolicy(Policy(), norm, &w);
@@ -74,7 +74,7 @@ void BM_LowForwardEigen30(benchmark::State& state) {
   }
   state.SetLabel(DenseKernelIsa());
 }
-BENCHMARK(BM_LowForwardEigen30)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+BENCHMARK(BM_LowForwardTorchFree30)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
 
 void BM_LowForwardTorch30(benchmark::State& state) {
   auto x = torch::randn({30, kF});
@@ -91,7 +91,7 @@ class Recorder : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const auto& r : runs) {
-      if (r.benchmark_name().find("BM_LowForwardEigen30") == 0)
+      if (r.benchmark_name().find("BM_LowForwardTorchFree30") == 0)
         bench::RecordResult("low_forward_us", r.GetAdjustedRealTime(), "us");
       if (r.benchmark_name().find("BM_LowForwardTorch30") == 0)
         bench::RecordResult("low_forward_torch_us", r.GetAdjustedRealTime(), "us");

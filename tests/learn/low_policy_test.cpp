@@ -21,7 +21,7 @@
 namespace tsrl {
 namespace {
 
-TEST(LowPolicyExport, TheEigenForwardMatchesLibtorch) {
+TEST(LowPolicyExport, TheTorchFreeForwardMatchesLibtorch) {
   torch::manual_seed(3);
   const int F = SpeedObservation::kFeatures;
   LowPolicy policy(F, 256, -1.0);
@@ -42,10 +42,10 @@ TEST(LowPolicyExport, TheEigenForwardMatchesLibtorch) {
   for (int rows : {1, 3, 4, 30, 33}) {
     auto obs = torch::randn({rows, F});
     std::vector<float> x(obs.data_ptr<float>(), obs.data_ptr<float>() + obs.numel());
-    const float* eigen = model.MeansOfNormalized(x.data(), rows);
+    const float* torch_free = model.MeansOfNormalized(x.data(), rows);
     auto ref = policy->Mean(obs);
     for (int r = 0; r < rows; ++r)
-      EXPECT_NEAR(eigen[r], ref[r][0].item<float>(), 1e-5) << rows << " rows";
+      EXPECT_NEAR(torch_free[r], ref[r][0].item<float>(), 1e-5) << rows << " rows";
   }
   // The normaliser travels with the weights.
   EXPECT_NEAR(model.normalizer().mean()[2], norm.mean()[2], 1e-5);

@@ -60,27 +60,27 @@ TEST(TsrlNet, TheTorchFreePathMatchesLibtorch) {
         auto pu = MaskedCategorical(net->uav_head1(torch::relu(net->uav_head0(in))).squeeze(-1),
                                     b.uav_mask)
                       .Probs();
-        auto eigen_u = model.UavProbabilities(obs);
-        for (int i = 0; i < n; ++i) EXPECT_NEAR(eigen_u[i], pu[0][i].item<double>(), 1e-5);
+        auto torch_free_u = model.UavProbabilities(obs);
+        for (int i = 0; i < n; ++i) EXPECT_NEAR(torch_free_u[i], pu[0][i].item<double>(), 1e-5);
         for (int i = 0; i < n; ++i) {
           if (!obs.uav_mask[i]) continue;
           auto pz =
               torch::softmax(net->TaskLogits(b, f_u, keys, p_z, torch::tensor({int64_t(i)})), -1);
-          auto eigen_z = model.TaskProbabilities(obs, i);
+          auto torch_free_z = model.TaskProbabilities(obs, i);
           for (int k = 0; k <= m; ++k)
-            EXPECT_NEAR(eigen_z[k], pz[0][k].item<double>(), 1e-5) << i << "," << k;
+            EXPECT_NEAR(torch_free_z[k], pz[0][k].item<double>(), 1e-5) << i << "," << k;
         }
       } else {
-        auto eigen = model.PairProbabilities(obs);
+        auto torch_free = model.PairProbabilities(obs);
         // Reconstruct the torch joint distribution through Evaluate on every valid pair.
         for (int i = 0; i < n; ++i)
           for (int k = 0; k <= m; ++k) {
             if (!obs.pair_mask[size_t(i) * (m + 1) + k]) {
-              EXPECT_NEAR(eigen[size_t(i) * (m + 1) + k], 0.0, 1e-12);
+              EXPECT_NEAR(torch_free[size_t(i) * (m + 1) + k], 0.0, 1e-12);
               continue;
             }
             auto e = net->Evaluate(b, torch::tensor({int64_t(i)}), torch::tensor({int64_t(k)}));
-            EXPECT_NEAR(std::log(eigen[size_t(i) * (m + 1) + k]), e.logp.item<double>(), 1e-4);
+            EXPECT_NEAR(std::log(torch_free[size_t(i) * (m + 1) + k]), e.logp.item<double>(), 1e-4);
           }
       }
     }
