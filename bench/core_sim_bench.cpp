@@ -31,7 +31,7 @@ const ScenarioSource& Source() {
   return *source;
 }
 
-// Never assigns sensing: used to reach mid-day states with every task still open.
+// Never assigns sensing, so that mid-day states still have every task open.
 class NullDispatcher : public Dispatcher {
  public:
   MacroAction Decide(const DispatchObservation& obs) override { return NullActionFor(obs); }

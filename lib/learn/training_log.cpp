@@ -105,7 +105,7 @@ std::string FilesFingerprint(const std::string& dir, const std::vector<std::stri
 
 namespace {
 
-// Checkpoints written before the identity was recorded pass unchecked.
+// A checkpoint without an identity record passes unchecked (docs/formats.md §8.5).
 void CheckResumedIdentity(const std::string& path, const RunIdentity& identity) {
   CheckpointReader ck(path);
   if (!ck.Has("identity")) return;

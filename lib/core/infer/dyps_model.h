@@ -42,8 +42,8 @@ inline constexpr int kRoleEmbed = 16;  // agent-id and behaviour embeddings of t
 inline constexpr int kRoleHidden = 8;
 inline constexpr int kMaxAgents = 64;  // agent-id embedding rows; UAV i uses row i % 64
 inline constexpr double kRolePeriodMin = 60;
-// Folders trained before the trajectory followed the macro step kept 12 steps (model.yaml has
-// no architecture.period_steps).
+// The trajectory length of a folder whose model.yaml has no architecture.period_steps
+// (docs/formats.md §8.2, deviations §6.14).
 inline constexpr int kLegacyPeriodSteps = 12;
 // One trajectory step: the UAV's and the global normalised rows, then these three.
 inline constexpr int kStepFeatures =

@@ -10,7 +10,8 @@ namespace tsrl {
 
 namespace {
 
-// Folders written before the card had an architecture block kept TSRL's widths at the top.
+// A model.yaml without an `architecture` block holds TSRL's widths at the top level
+// (docs/formats.md §8.2).
 constexpr const char* kLegacyArchitectureKeys[] = {"embed", "hidden", "head_hidden", "heads"};
 
 template <typename T>

@@ -76,7 +76,7 @@ struct ReplayTrace {
 std::vector<std::string> FindTraceFolders(const std::string& dir);
 
 // Reads DIR/steps.csv and DIR/events.csv, first checking them against DIR/trace.yaml
-// (docs/formats.md §7.3; a folder without one, from an older tsrl, is read with a warning).
+// (docs/formats.md §7.3; a folder without one is read with a warning).
 // Throws UsageError naming the file, line and column of anything it cannot read, and naming the
 // file that was cut short or edited.
 ReplayTrace ReadTrace(const std::string& dir, const std::string& name);

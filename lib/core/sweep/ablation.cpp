@@ -151,8 +151,8 @@ std::string WriteAblationSpec(const AblationSetup& s) {
   const std::string spec = AblationSpecYaml(s);
   const std::string path = JoinPath(s.out_dir, "ablation.yaml");
   if (FileExists(path)) {
-    // Compared by content, so a study begun by an earlier tsrl (which wrote the same spec
-    // with other quoting) continues; the file is kept as it is, the sweep's spec.yaml copy too.
+    // Compared as YAML, not as text, so that the same study written with other quoting
+    // continues; the file is kept as it is, the sweep's spec.yaml copy too.
     bool same = false;
     try {
       same = SameYaml(YAML::Load(ReadFile(path)), YAML::Load(spec));

@@ -44,7 +44,7 @@ std::string InputsYaml(const SweepInputs& in) {
   return std::string(out.c_str()) + "\n";
 }
 
-// A list of inputs.yaml; null (an empty list as older versions wrote it) is empty.
+// A list of inputs.yaml; null, like a missing key, is an empty list (docs/formats.md §12).
 std::vector<std::string> ReadList(const YAML::Node& node) {
   std::vector<std::string> items;
   if (node && node.IsSequence())

@@ -247,7 +247,8 @@ TEST_F(DamagedModels, NonFiniteWeightsAreRejected) {
 }
 
 TEST_F(DamagedModels, AHugeLengthFieldIsAnErrorNotAnAllocation) {
-  // An old-layout file (no checksum) whose tensor claims 4 x 10^9 values.
+  // A TSRLW1 file (the layout without a checksum, still read; docs/formats.md §9.1) whose tensor
+  // claims 4 x 10^9 values.
   std::string bytes = "TSRLW1\n";
   auto u32 = [&](uint32_t v) { bytes.append(reinterpret_cast<const char*>(&v), 4); };
   u32(1);

@@ -292,7 +292,8 @@ TEST_F(ReplayCli, WritesASelfContainedSiteWithProvenance) {
   EXPECT_THAT(data, HasSubstr("\"box\":[120.1948,30.3,120.2103,30.3099]"));
 }
 
-// The CLI end to end: a trace coordinate of 1e308 used to write an overflowed offset and exit 0.
+// The CLI end to end: a trace coordinate of 1e308 would overflow the page's integer offsets
+// (docs/replay.md §3), so it is refused before anything is written.
 TEST_F(ReplayCli, AnOverflowingCoordinateExitsTwoNamingFileAndLineAndWritesNothing) {
   WriteTrace(trace_.File("X_u2"),
              std::string(kStepsHeader) + Replaced(kSteps, "30.308094", "1e308"),
@@ -361,7 +362,7 @@ TEST_F(ReplayCli, BadInputExitsTwoNamingThePathAndChangesNothing) {
 
 // eval --trace writes a folder's trace.yaml after its two files (docs/formats.md §7.3): replay
 // refuses a file cut short, even at a line boundary where every row left reads fine, or edited
-// since; a folder without trace.yaml (from an older tsrl) is read with a warning.
+// since; a folder without trace.yaml is read with a warning.
 TEST_F(ReplayCli, ATraceCutShortOrEditedIsRefusedAndOneWithoutTraceYamlIsReadWithAWarning) {
   testing::TempDir city, eval, trace, site;
   testing::MakeSyntheticCity(city.path(), 3);
