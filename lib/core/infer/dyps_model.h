@@ -44,7 +44,7 @@ inline constexpr int kMaxAgents = 64;  // agent-id embedding rows; UAV i uses ro
 inline constexpr double kRolePeriodMin = 60;
 // The trajectory length of a folder whose model.yaml has no architecture.period_steps
 // (docs/formats.md §8.2, deviations §6.14).
-inline constexpr int kLegacyPeriodSteps = 12;
+inline constexpr int kUnrecordedPeriodSteps = 12;
 // One trajectory step: the UAV's and the global normalised rows, then these three.
 inline constexpr int kStepFeatures =
     DispatchObservation::kUavFeatures + DispatchObservation::kGlobalFeatures + 3;
@@ -116,7 +116,7 @@ class DypsModel : public DispatchPolicy {
   ObservationNormalizers norm_;
   NormalizedRows rows_;  // the last observation, normalised
   int embed_ = 0;
-  int period_steps_ = dyps::kLegacyPeriodSteps;
+  int period_steps_ = dyps::kUnrecordedPeriodSteps;
   std::vector<Role> roles_net_;
   RolePolicy role_policy_;
   Lstm lstm_;

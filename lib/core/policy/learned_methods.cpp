@@ -36,7 +36,7 @@ std::unique_ptr<DispatchPolicy> LoadPolicy(const WeightFile& w, const ModelCard&
 std::unique_ptr<DispatchPolicy> LoadDyps(const WeightFile& w, const ModelCard& card) {
   const bool recorded = card.architecture.count("period_steps") > 0;
   return std::make_unique<DypsModel>(DypsModel::FromWeights(
-      w, recorded ? card.Architecture("period_steps") : dyps::kLegacyPeriodSteps));
+      w, recorded ? card.Architecture("period_steps") : dyps::kUnrecordedPeriodSteps));
 }
 
 // For policies sized by model.yaml's embed, heads and layers.
