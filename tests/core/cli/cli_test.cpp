@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
 
 #include "core/data/city.h"
 #include "core/util/atomic_file.h"
@@ -199,6 +200,33 @@ TEST(CliEval, AModelFromAnotherCityIsFlownWithAWarning) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("was trained in hangzhou, not shanghai"));
   EXPECT_THAT(r.err, HasSubstr("the velocity controller " + low.path()));
+}
+
+// A fleet size or a seed listed twice is one: its episodes are played once, so the summary's
+// standard deviation and the paired intervals are not computed over duplicated episodes.
+TEST(CliEval, AFleetSizeOrSeedListedTwiceIsEvaluatedOnce) {
+  testing::TempDir city, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"data.orders_per_day=60"});
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG", "--split", "val",
+                             "--uavs", "3,3", "--seeds", "0,00,1", "--out", out.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = testing::ReadCsvRows(out.File("results.csv"));
+  EXPECT_EQ(rows.size(), 3u);  // the header, then 1 val day x 1 fleet size x seeds 0 and 1
+}
+
+// eval --trace DIR writes into DIR as --out does into its folder: a folder that belongs to
+// another command (a city) or holds a user's files is refused, exit 2, and left as it was.
+TEST(CliEval, ATraceFolderOfAnotherCommandOrAUserIsRefused) {
+  testing::TempDir city, user, out1, out2;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"data.orders_per_day=60"});
+  testing::WriteText(user.File("notes.txt"), "mine\n");
+  for (const std::string& trace : {city.path(), user.path()}) {
+    const std::string out = trace == city.path() ? out1.path() : out2.path();
+    auto r = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG", "--split", "val",
+                               "--uavs", "3", "--trace", trace, "--out", out});
+    EXPECT_EQ(r.exit_code, 2) << trace << "\n" << r.err;
+    EXPECT_FALSE(std::filesystem::exists(trace + "/SFG_u3")) << trace;
+  }
 }
 
 }  // namespace

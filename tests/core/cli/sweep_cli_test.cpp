@@ -325,5 +325,46 @@ TEST_F(CliSweep, SlurmScriptQuotesEveryValueOrRefusesIt) {
   EXPECT_FALSE(FileExists(pwned));
 }
 
+// Every value the script repeats goes onto a line of its own kind: the header comment names the
+// --collect command and the exec line the cell command, both with every input. A line break in
+// any of them (a --set value, a --data path) would end the comment and make the rest a command
+// bash runs, and stop sbatch reading the #SBATCH lines that follow; so it is refused, exit 2,
+// however the value reaches the script.
+TEST_F(CliSweep, SlurmScriptRefusesALineBreakInEveryInputItRepeats) {
+  const std::string pwned = dir_.File("pwned");
+  const std::string city_copy = dir_.File("ci\nty");
+  std::filesystem::copy(city_.path(), city_copy, std::filesystem::copy_options::recursive);
+  const std::vector<std::vector<std::string>> inputs = {
+      {"--set", "city.name=a\ntouch " + pwned + " #"},
+      {"--data", city_copy},
+  };
+  for (const auto& input : inputs) {
+    std::vector<std::string> argv = {"sweep",        "--spec", spec_,  "--out",
+                                     dir_.File("e"), "--emit", "slurm"};
+    argv.insert(argv.end(), input.begin(), input.end());
+    auto r = testing::RunTsrl(argv);
+    EXPECT_EQ(r.exit_code, 2) << input[0] << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr(input[0] + ": a line break cannot be written"));
+    const std::string path = dir_.File("e/sweep.sbatch");
+    if (FileExists(path)) {
+      const std::string script = testing::ReadText(path);
+      EXPECT_EQ(CommandLines(script).size(), 1u) << script;
+      RunCapturing({"bash", path}, {"SLURM_ARRAY_TASK_ID=0", "TSRL_QUIET=1"});
+      EXPECT_FALSE(FileExists(pwned)) << "the script ran a line of the --set value:\n" << script;
+    }
+    std::filesystem::remove_all(dir_.File("e"));
+    std::filesystem::remove(pwned);
+  }
+}
+
+// An array task whose SLURM_ARRAY_TASK_ID is empty (sbatch did not read --array) runs
+// `--cell ""`: that is no cell index, not "every cell".
+TEST_F(CliSweep, AnEmptyCellIndexIsRefused) {
+  auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", ""});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--cell"));
+  EXPECT_FALSE(FileExists(out_ + "/cell-0000/manifest.yaml"));
+}
+
 }  // namespace
 }  // namespace tsrl
