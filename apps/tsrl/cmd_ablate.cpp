@@ -14,14 +14,6 @@
 
 namespace tsrl::cli {
 
-namespace {
-
-std::string Absolute(const std::string& path) {
-  return path.empty() ? path : std::filesystem::absolute(path).lexically_normal().string();
-}
-
-}  // namespace
-
 void AddAblate(CLI::App& root, RunFn* run) {
   struct State {
     CommonOptions common;
@@ -49,16 +41,16 @@ void AddAblate(CLI::App& root, RunFn* run) {
       IntListAs(setup.uavs, "--uavs", "uav.count");
       IntListAs(setup.seeds, "--seeds", "data.seed");
       ParseSplit(setup.split);
-      setup.data = Absolute(setup.data);
-      setup.low = Absolute(setup.low);
-      setup.model = Absolute(setup.model);
-      setup.out_dir = Absolute(s->common.out);
+      setup.data = AbsolutePath(setup.data);
+      setup.low = AbsolutePath(setup.low);
+      setup.model = AbsolutePath(setup.model);
+      setup.out_dir = AbsolutePath(s->common.out);
       if (!FileExists(JoinPath(setup.data, "meta.yaml")))
         throw UsageError("--data " + setup.data + ": not a city folder (no meta.yaml)");
       if (!FileExists(JoinPath(setup.low, "low.yaml")))
         throw UsageError("--low " + setup.low + ": not a train-low folder (no low.yaml)");
       for (const auto& c : s->common.configs)
-        setup.configs.push_back(FileExists(c) ? Absolute(c) : c);
+        setup.configs.push_back(FileExists(c) ? AbsolutePath(c) : c);
       setup.sets = s->common.sets;
       const std::string spec = WriteAblationSpec(setup);
       CommonOptions common = s->common;

@@ -1,5 +1,6 @@
 #include "core/policy/learned_methods.h"
 
+#include "core/config/run_folder.h"
 #include "core/infer/d2sn_model.h"
 #include "core/infer/deco_model.h"
 #include "core/infer/dyps_model.h"
@@ -8,6 +9,7 @@
 #include "core/infer/weights.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/log.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -103,14 +105,6 @@ std::vector<LearnedMethod> Descriptors() {
   };
 }
 
-// Spellings that name one method: case, spaces and '/' do not count ("w/o SR" = "wo-sr").
-std::string Spelling(const std::string& name) {
-  std::string out;
-  for (char c : ToLower(Trim(name)))
-    if (c != '/' && c != ' ' && c != '-' && c != '_') out += c;
-  return out;
-}
-
 }  // namespace
 
 const std::vector<LearnedMethod>& LearnedMethods() {
@@ -119,9 +113,9 @@ const std::vector<LearnedMethod>& LearnedMethods() {
 }
 
 const LearnedMethod& FindLearnedMethod(const std::string& name) {
-  const std::string key = Spelling(name);
+  const std::string key = NameKey(name);
   for (const auto& m : LearnedMethods())
-    if (Spelling(m.name) == key || Spelling(m.label) == key) return m;
+    if (NameKey(m.name) == key || NameKey(m.label) == key) return m;
   throw UsageError("unknown learned method '" + name + "' (one of " +
                    Join(LearnedMethodNames(), ", ") + ")");
 }
@@ -171,6 +165,20 @@ ModelCard ReadCheckedModelCard(const std::string& dir) {
                      card.dispatcher + "', variant '" + card.variant + "', but a " + method->name +
                      " folder has method '" + method->label + "' and dispatcher '" +
                      method->network + "' (was model.yaml edited?)");
+  // The run that wrote the folder records its method in the manifest too: a card relabelled
+  // to a method with the same weight layout (TSRL as w/o SD) is caught there.
+  const std::string trained = ManifestValue(dir, "", "method");
+  if (!trained.empty() && NameKey(trained) != NameKey(method->name))
+    throw UsageError(card.path + " says " + method->label + ", but " +
+                     JoinPath(dir, "manifest.yaml") + " says the folder was made as '" + trained +
+                     "' (was model.yaml edited?)");
+  // How a method is tabulated and flown is the descriptor's, not the card's to change.
+  if (card.baseline != method->baseline || card.speed != method->speed) {
+    log::Warn("{}: baseline/speed differ from {}'s ({}, {}); the method's are used", card.path,
+              method->label, method->baseline ? "a baseline" : "not a baseline", method->speed);
+    card.baseline = method->baseline;
+    card.speed = method->speed;
+  }
   return card;
 }
 

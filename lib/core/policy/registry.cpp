@@ -85,11 +85,11 @@ std::unique_ptr<SpeedController> MakeSpeedController(const std::string& name,
 const MethodSpec& FindMethod(const std::string& name) {
   Registry& r = Get();
   std::lock_guard<std::mutex> lock(r.mutex);
-  std::string key = ToLower(Trim(name));
+  const std::string key = NameKey(name);
   for (const auto& m : r.methods) {
-    if (ToLower(m.name) == key) return m;
+    if (NameKey(m.name) == key) return m;
     for (const auto& a : m.aliases)
-      if (ToLower(a) == key) return m;
+      if (NameKey(a) == key) return m;
   }
   std::vector<std::string> names;
   for (const auto& m : r.methods) names.push_back(m.name);

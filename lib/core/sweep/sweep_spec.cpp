@@ -106,11 +106,6 @@ class SpecReader {
   std::string path_;
 };
 
-std::string Absolute(const std::string& path) {
-  if (path.empty()) return path;
-  return std::filesystem::absolute(path).lexically_normal().string();
-}
-
 StageKind ParseStageKind(const SpecReader& reader, const YAML::Node& node,
                          const std::string& name) {
   for (StageKind kind : kStageOrder)
@@ -298,7 +293,7 @@ const Stage* SweepSpec::Find(StageKind kind) const {
 SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides) {
   RejectDirectory(path);
   SweepSpec spec;
-  spec.path = path;
+  spec.path = AbsolutePath(path);  // the script and the advice run from anywhere
   spec.text = ReadSmallFile(path, kMaxConfigFileBytes, "sweep spec");
   SpecReader reader(path);
   YAML::Node root;
@@ -318,12 +313,12 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
                                    "points)");
   if (!root["stages"]) reader.Fail(root, "missing 'stages'");
   ParseStages(reader, root["stages"], &spec);
-  spec.data = Absolute(!overrides.data.empty() ? overrides.data
-                       : root["data"]          ? root["data"].Scalar()
-                                               : "");
-  spec.low = Absolute(!overrides.low.empty() ? overrides.low
-                      : root["low"]          ? root["low"].Scalar()
-                                             : "");
+  spec.data = AbsolutePath(!overrides.data.empty() ? overrides.data
+                           : root["data"]          ? root["data"].Scalar()
+                                                   : "");
+  spec.low = AbsolutePath(!overrides.low.empty() ? overrides.low
+                          : root["low"]          ? root["low"].Scalar()
+                                                 : "");
   // Inputs are checked now, not by every cell after it started.
   if (!spec.data.empty() && !FileExists(JoinPath(spec.data, "meta.yaml")))
     reader.Fail(root, "city folder " + spec.data +
@@ -342,12 +337,12 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
                 "or give 'low' / --low");
   if (root["config"])
     for (const auto& c : reader.StringList(root["config"], "config"))
-      spec.configs.push_back(FileExists(c) ? Absolute(c) : c);  // a preset name stays a name
+      spec.configs.push_back(FileExists(c) ? AbsolutePath(c) : c);  // a preset name stays a name
   if (root["set"]) spec.sets = reader.StringList(root["set"], "set");
   spec.overrides = overrides;
   spec.overrides.data = spec.data;
   spec.overrides.low = spec.low;
-  for (auto& c : spec.overrides.configs) c = FileExists(c) ? Absolute(c) : c;
+  for (auto& c : spec.overrides.configs) c = FileExists(c) ? AbsolutePath(c) : c;
   spec.configs.insert(spec.configs.end(), spec.overrides.configs.begin(),
                       spec.overrides.configs.end());
   spec.sets.insert(spec.sets.end(), overrides.sets.begin(), overrides.sets.end());

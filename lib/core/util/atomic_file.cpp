@@ -156,6 +156,13 @@ std::string ReadSmallFile(const std::string& path, size_t max_bytes, const std::
   }
 }
 
+std::string AbsolutePath(const std::string& path) {
+  if (path.empty()) return path;
+  std::string normal = std::filesystem::absolute(path).lexically_normal().string();
+  while (normal.size() > 1 && normal.back() == '/') normal.pop_back();
+  return normal;
+}
+
 std::string JoinPath(const std::string& dir, const std::string& name) {
   if (dir.empty()) return name;
   return (std::filesystem::path(dir) / name).string();

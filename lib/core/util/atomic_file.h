@@ -48,5 +48,8 @@ std::string ReadSmallFile(const std::string& path, size_t max_bytes, const std::
 // reading succeeds on Linux and reads nothing, which would pass for an empty file).
 void RejectDirectory(const std::string& path);
 std::string JoinPath(const std::string& dir, const std::string& name);
+// `path` made absolute and normal, without a trailing slash ("" stays ""), so two spellings of
+// one folder compare equal.
+std::string AbsolutePath(const std::string& path);
 
 }  // namespace tsrl

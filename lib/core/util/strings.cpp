@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 
@@ -106,6 +107,14 @@ std::string ShellQuote(std::string_view arg) {
       out += c;
   }
   return out + "'";
+}
+
+std::string NameKey(std::string_view name) {
+  std::string key;
+  for (char c : name)
+    if (c != '/' && c != ' ' && c != '-' && c != '_' && c != '\t')
+      key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return key;
 }
 
 }  // namespace tsrl

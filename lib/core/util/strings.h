@@ -13,6 +13,9 @@ std::string_view Trim(std::string_view s);
 std::vector<std::string> Split(std::string_view s, char sep);
 std::string Join(const std::vector<std::string>& parts, std::string_view sep);
 std::string ToLower(std::string_view s);
+// How a method's name is matched: case, spaces, '/', '-' and '_' do not count, so "w/o SD",
+// "wo-sd" and "WO_SD" are one name.
+std::string NameKey(std::string_view name);
 
 // Strict parsers: the whole (trimmed) field must be a number. Empty, "nan" and garbage give
 // nullopt, so callers can count the row as rejected.

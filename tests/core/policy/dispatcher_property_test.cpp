@@ -206,6 +206,10 @@ TEST(Registry, UnknownNamesListTheRegisteredOnes) {
     EXPECT_NE(std::string(e.what()).find("Random, SFG, DFG"), std::string::npos) << e.what();
   }
   EXPECT_EQ(FindMethod("sfg").name, "SFG");
+  // One spelling rule for every method name (the learned methods' too).
+  for (const char* spelling : {"w/o SR", "wo-sr", "WO_SR", "w/o  sr"})
+    EXPECT_EQ(FindMethod(spelling).name, "w/o SR") << spelling;
+  EXPECT_EQ(FindMethod("d2sn").name, FindLearnedMethod("D2SN").label);
   EXPECT_THROW(MakeDispatcher("nope", {}), std::exception);
 }
 

@@ -98,5 +98,13 @@ TEST(ReadSmallFile, MissingFilesAndFoldersGiveReadFilesErrors) {
   EXPECT_EQ(SmallReadError(tmp.path(), 10), "'" + tmp.path() + "' is a directory, not a file");
 }
 
+TEST(AbsolutePath, TwoSpellingsOfOneFolderAreOne) {
+  EXPECT_EQ(AbsolutePath("/tmp/a/b/"), "/tmp/a/b");
+  EXPECT_EQ(AbsolutePath("/tmp/a/./c/../b"), "/tmp/a/b");
+  EXPECT_EQ(AbsolutePath("/"), "/");
+  EXPECT_EQ(AbsolutePath(""), "");
+  EXPECT_EQ(AbsolutePath("x").front(), '/');
+}
+
 }  // namespace
 }  // namespace tsrl
