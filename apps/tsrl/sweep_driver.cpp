@@ -8,6 +8,7 @@
 #include "core/sweep/sweep_cell.h"
 #include "core/sweep/sweep_collect.h"
 #include "core/sweep/sweep_local.h"
+#include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/log.h"
 #include "core/util/strings.h"
@@ -77,8 +78,8 @@ void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
 void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
   app->add_option("--jobs", f->jobs, "cells run at once (default: cores / --threads)")
       ->check(CLI::Range(1, 1024));
-  app->add_option("--cell", f->cell,
-                  "run only this cell, 0 to cells - 1 (what an array task calls)");
+  f->cell_option = app->add_option("--cell", f->cell,
+                                   "run only this cell, 0 to cells - 1 (what an array task calls)");
   app->add_flag("--collect", f->collect, "(re)build the tables from the finished cells");
   app->add_option("--emit", f->emit, "write a job script instead of running: slurm");
   app->add_flag("--submit", f->submit, "with --emit slurm: submit it with sbatch");
@@ -95,7 +96,7 @@ SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
                               const std::string& command) {
   SweepOptions o;
   o.spec = std::move(spec);
-  o.out_dir = std::filesystem::absolute(common.out).lexically_normal().string();
+  o.out_dir = AbsolutePath(common.out);
   o.tsrl = SelfExecutable();
   o.threads = common.threads;
   o.run = MakeRunInfo(command, common);
@@ -104,10 +105,10 @@ SweepOptions MakeSweepOptions(SweepSpec spec, const CommonOptions& common,
 
 void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& o,
                 const std::function<void()>& tables) {
-  if (int(!flags.cell.empty()) + int(flags.collect) + int(!flags.emit.empty()) > 1)
+  if (int(flags.cell_given()) + int(flags.collect) + int(!flags.emit.empty()) > 1)
     throw UsageError("give at most one of --cell, --collect and --emit");
   if (flags.submit && flags.emit.empty()) throw UsageError("--submit needs --emit slurm");
-  if (!flags.cell.empty())
+  if (flags.cell_given())
     RunCell(o, ParseCellIndex(flags.cell, o.spec.points.size()));
   else if (flags.collect)
     CollectOnly(o, tables);

@@ -14,6 +14,10 @@ namespace tsrl::cli {
 struct SweepDriveFlags {
   int jobs = 0;
   std::string cell;  // as given, checked against the sweep's cells (ParseCellIndex)
+  // Whether --cell was given at all: `--cell ""` (an array task whose SLURM_ARRAY_TASK_ID is
+  // empty) is a bad index, not "no --cell".
+  const CLI::Option* cell_option = nullptr;
+  bool cell_given() const { return cell_option && cell_option->count() > 0; }
   bool collect = false, submit = false;
   std::string emit;
   SlurmOptions slurm;

@@ -10,7 +10,9 @@
 
 #include "core/config/run_folder.h"
 #include "core/eval/paired.h"
+#include "core/policy/learned_methods.h"
 #include "core/policy/model_card.h"
+#include "core/policy/registry.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
@@ -20,19 +22,37 @@ namespace tsrl {
 
 namespace {
 
+// One row of the ablation: a method (its label in the tables and in its cell's results.csv),
+// the sweep cell that evaluates it, and what that cell trains ("" when the cell's TSRL model
+// is flown another way: w/o VS, an eval-time ablation).
 struct Variant {
-  const char* label;   // as the tables print it
-  size_t cell;         // the sweep cell that evaluates it
-  const char* method;  // its method label in that cell's results.csv
+  std::string label;
+  size_t cell;
+  std::string trains;
 };
-constexpr Variant kVariants[] = {
-    {"TSRL", 0, "TSRL"}, {"w/o SD", 1, "w/o SD"}, {"w/o SR", 2, "w/o SR"}, {"w/o VS", 0, "w/o VS"}};
+
+// TSRL and its ablations, named by their descriptors (core/policy/learned_methods.h) and the
+// registry's eval-time w/o VS.
+const std::vector<Variant>& Variants() {
+  static const std::vector<Variant> variants = {
+      {FindLearnedMethod("tsrl").label, 0, FindLearnedMethod("tsrl").name},
+      {FindLearnedMethod("wo-sd").label, 1, FindLearnedMethod("wo-sd").name},
+      {FindLearnedMethod("wo-sr").label, 2, FindLearnedMethod("wo-sr").name},
+      {FindMethod("wo-vs").name, 0, ""},
+  };
+  return variants;
+}
+const Variant& Reference() { return Variants()[0]; }
+bool IsReference(const Variant& v) { return &v == &Reference(); }
 
 void CheckTsrlModel(const std::string& model) {
-  const ModelCard card = ReadModelCard(model);
-  if (card.method != "TSRL")
+  const ModelCard card = ReadCheckedModelCard(model);
+  if (card.method != Reference().label)
     throw UsageError("--model " + model + ": " + card.path + " is a " + card.method +
-                     " model, not TSRL (train it with tsrl train-high --method tsrl)");
+                     " model, not " + Reference().label +
+                     " (train it with tsrl train-high "
+                     "--method " +
+                     Reference().trains + ")");
   RequireCompleteRun(model, "--model", false);
 }
 
@@ -90,11 +110,16 @@ std::string AblationSpecYaml(const AblationSetup& s) {
   out << YAML::Key << "split" << YAML::Value << s.split << YAML::EndMap;
   out << YAML::EndMap;
   out << YAML::Key << "points" << YAML::Value << YAML::BeginSeq;
-  for (const auto& [method, baseline] :
-       {std::pair{"tsrl", "wo-vs"}, std::pair{"wo-sd", ""}, std::pair{"wo-sr", ""}}) {
+  for (const Variant& trained : Variants()) {
+    if (trained.trains.empty()) continue;
+    // The cell's eval also flies the variants that reuse its model (w/o VS in cell 0).
+    std::vector<std::string> also;
+    for (const Variant& v : Variants())
+      if (v.trains.empty() && v.cell == trained.cell)
+        also.push_back(FindMethod(v.label).aliases[0]);
     out << YAML::Flow << YAML::BeginMap;
-    out << YAML::Key << "train-high.method" << YAML::Value << method;
-    out << YAML::Key << "eval.baseline" << YAML::Value << baseline;  // "" for none
+    out << YAML::Key << "train-high.method" << YAML::Value << trained.trains;
+    out << YAML::Key << "eval.baseline" << YAML::Value << Join(also, ",");  // "" for none
     out << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;
@@ -131,7 +156,7 @@ std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
         JoinPath(JoinPath(JoinPath(sweep.out_dir, CellName(cell)), "eval"), "summary.csv");
     CsvReader reader(path);
     const auto c = RequireColumns(reader, {"method", "uavs", "decision_ms"});
-    const std::string wanted = kVariants[cell].method;
+    const std::string wanted = Variants()[cell].label;
     while (reader.Next())
       if (reader.field(c[0]) == wanted)
         csv += CsvLine()
@@ -178,44 +203,45 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
                 cell, &results, &city);
   std::vector<int> fleets;
   for (const auto& [key, profits] : results)
-    if (std::get<0>(key) == 0 && std::get<1>(key) == "TSRL") fleets.push_back(std::get<2>(key));
+    if (std::get<0>(key) == Reference().cell && std::get<1>(key) == Reference().label)
+      fleets.push_back(std::get<2>(key));
 
   AblationTables out;
   std::string csv = CsvHeader({"city", "variant", "uavs", "profit_mean", "profit_std",
                                "delta_vs_tsrl", "delta_ci_low", "delta_ci_high"});
-  for (const Variant& v : kVariants) {
+  for (const Variant& v : Variants()) {
     std::string row_text = fmt::format("{:<8}", v.label);
     for (int uavs : fleets) {
-      const EpisodeProfits& ref = results[{0, "TSRL", uavs}];
-      const auto found = results.find({v.cell, v.method, uavs});
+      const EpisodeProfits& ref = results[{Reference().cell, Reference().label, uavs}];
+      const auto found = results.find({v.cell, v.label, uavs});
       if (found == results.end())
-        throw RuntimeError(CellName(v.cell) + " has no " + v.method + " rows for " +
+        throw RuntimeError(CellName(v.cell) + " has no " + v.label + " rows for " +
                            std::to_string(uavs) + " UAVs in its results.csv");
       std::vector<double> a, b;
       for (const auto& [episode, profit] : ref) {
         const auto match = found->second.find(episode);
         if (match == found->second.end())
-          throw RuntimeError(std::string(v.label) + " lacks the episode " + episode.first +
-                             " seed " + episode.second + " that TSRL played");
+          throw RuntimeError(v.label + " lacks the episode " + episode.first + " seed " +
+                             episode.second + " that " + Reference().label + " played");
         a.push_back(profit);
         b.push_back(match->second);
       }
       const PairedDelta d = ComparePaired(a, b);
       CsvLine row;
       row.Add(city).Add(v.label).Add(uavs).AddFixed(Mean(b), 4).AddFixed(PopulationStd(b), 4);
-      if (v.cell == 0 && std::string(v.method) == "TSRL")
+      if (IsReference(v))
         row.Add("").Add("").Add("");
       else
         row.AddFixed(d.relative(), 6).AddFixed(d.relative_low(), 6).AddFixed(d.relative_high(), 6);
       csv += row.Finish();
-      row_text += fmt::format(" | {:5.2f} {:<24}", Mean(b) / 1e4,
-                              v.cell == 0 && std::string(v.method) == "TSRL"
-                                  ? "(reference)"
-                                  : FormatRelative(d) + (d.significant() ? "*" : ""));
+      row_text += fmt::format(
+          " | {:5.2f} {:<24}", Mean(b) / 1e4,
+          IsReference(v) ? "(reference)" : FormatRelative(d) + (d.significant() ? "*" : ""));
     }
     out.table += row_text + "\n";
   }
-  std::string header = city + ": profit (x10^4 cents/day) and Δ vs TSRL, paired, 95 % interval\n";
+  std::string header = city + ": profit (x10^4 cents/day) and Δ vs " + Reference().label +
+                       ", paired, 95 % interval\n";
   header += "variant ";
   for (int uavs : fleets) header += fmt::format(" | uavs={:<26}", uavs);
   out.table = header + "\n" + out.table;

@@ -78,6 +78,12 @@ std::string ScriptText(const SweepOptions& o, const SlurmOptions& slurm, const s
   RefuseLineBreak(o.spec.path, "--spec");
   const std::string cwd = std::filesystem::current_path().string();
   std::vector<std::string> collect = SweepArgv(o);
+  // Every input the script repeats (--set, --config, --data, --low, the binary): a line break
+  // would end the comment it stands in and become a command.
+  for (const std::vector<std::string>& argv : {collect, CellArgv(o, "CELL")})
+    for (size_t k = 0; k < argv.size(); ++k)
+      RefuseLineBreak(argv[k],
+                      k > 0 && argv[k - 1].starts_with("--") ? argv[k - 1] : "the command line");
   collect.push_back("--collect");
   std::string script = "#!/bin/bash\n";
   script +=
