@@ -53,13 +53,21 @@ std::string RunInitModel(const InitModelOptions& o) {
   if (o.out_dir.empty()) throw UsageError("init-model needs --out DIR");
   const bool low = ToLower(Trim(o.method)) == "low";
   const LearnedMethod* method = low ? nullptr : &FindLearnedMethod(o.method);
+  if (!low && !o.low_dir.empty()) ReadLowModelCard(o.low_dir);  // a controller, or exit 2
+  // The staged commit adds files: a folder of the other kind would keep its card beside the
+  // new weights.
+  const char* other = low ? "model.yaml" : "low.yaml";
+  if (FileExists(JoinPath(o.out_dir, other)))
+    throw UsageError("'" + o.out_dir + "' holds an untrained " +
+                     (low ? "dispatcher" : "velocity controller") + " (" + other + "); write the " +
+                     (low ? "controller" : "dispatcher") + " into another --out");
   const Config config = low ? o.config : MethodConfig(*method, o.config, o.run.overrides);
   RunFolder folder(o.out_dir, config, o.run, RunFolderOptions::Staged());
   if (low)
     WriteUntrainedLow(config, folder.work_dir());
   else
     WriteUntrainedDispatcher(*method, config, o.low_dir, folder.work_dir());
-  folder.Complete({{"untrained", "true"}});
+  folder.Complete({{"untrained", "true"}, {"method", low ? "low" : method->name}});
   return fmt::format("init-model: an untrained {} -> {}\n",
                      low ? std::string("velocity controller") : method->label, o.out_dir);
 }

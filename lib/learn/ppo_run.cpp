@@ -146,6 +146,12 @@ TrainingResult PpoRun::Run() {
   FolderLock lock(place_.out_dir, spec_.command);
   const RunIdentity identity = FullIdentity();
   const bool resumed = ContinuesCheckpoint(place_.out_dir, config_, identity, place_.resume);
+  const std::string threads_before = ManifestValue(place_.out_dir, "", "threads");
+  if (resumed && !threads_before.empty() && threads_before != std::to_string(threads()))
+    log::Warn(
+        "--resume with --threads {} where the run began with {}: the result may differ in "
+        "the last digits from an uninterrupted run (docs/running.md §9)",
+        threads(), threads_before);
   ppo_.emplace(spec_.ppo, network().parameters(), spec_.seed);
   // A resumed run restores everything before it touches the folder, so a checkpoint it cannot
   // continue leaves the folder (and its intact model) as it was.

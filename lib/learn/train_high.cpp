@@ -203,6 +203,9 @@ class HighTrainer : public PpoRun {
   void ExportPolicy(const std::string& path) override;
   CurveWindow TakeCurveWindow() override;
   std::string Summary(const TrainingResult& result, bool resumed) override;
+  std::map<std::string, std::string> ManifestFacts() const override {
+    return {{"method", method_.name}};
+  }
   RunIdentity Identity() const override {
     return {{"method", method_.name},
             {"low", FilesFingerprint(low_dir_, {"policy.bin", "low.yaml"})}};

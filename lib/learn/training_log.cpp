@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
 
+#include "core/policy/learned_methods.h"
+#include "core/policy/model_card.h"
 #include "core/util/atomic_file.h"
 #include "core/util/byte_stream.h"
 #include "core/util/csv.h"
@@ -105,15 +108,43 @@ std::string FilesFingerprint(const std::string& dir, const std::vector<std::stri
 
 namespace {
 
-// A checkpoint without an identity record passes unchecked (docs/formats.md §8.5).
-void CheckResumedIdentity(const std::string& path, const RunIdentity& identity) {
+// What a checkpoint without an identity record can still tell (docs/formats.md §8.5): a
+// train-high folder's model.yaml names its method and the Stage I folder it flew, whose digest
+// is taken now if that folder is still there. The city's data cannot be checked.
+RunIdentity IdentityFromModelCard(const std::string& out_dir) {
+  RunIdentity identity;
+  if (!FileExists(JoinPath(out_dir, "model.yaml"))) return identity;
+  const ModelCard card = ReadModelCard(out_dir);
+  try {
+    identity["method"] = FindLearnedMethod(card.variant).name;
+  } catch (const UsageError&) {
+    identity["method"] = card.variant;
+  }
+  const std::string low = FilesFingerprint(card.low_dir, {"policy.bin", "low.yaml"});
+  if (!low.empty()) identity["low"] = low;
+  return identity;
+}
+
+RunIdentity SavedIdentity(const std::string& path) {
   CheckpointReader ck(path);
-  if (!ck.Has("identity")) return;
+  const std::string out_dir = std::filesystem::path(path).parent_path().string();
+  if (!ck.Has("identity")) {
+    log::Warn(
+        "{} records no identity: the resume is checked against the folder's model.yaml "
+        "where there is one; --data cannot be checked",
+        path);
+    return IdentityFromModelCard(out_dir);
+  }
   RunIdentity saved;
   for (const std::string& line : Split(ck.Bytes("identity"), '\n')) {
     const size_t eq = line.find('=');
     if (eq != std::string::npos) saved[line.substr(0, eq)] = line.substr(eq + 1);
   }
+  return saved;
+}
+
+void CheckResumedIdentity(const std::string& path, const RunIdentity& identity) {
+  const RunIdentity saved = SavedIdentity(path);
   std::vector<std::string> changed;
   for (const auto& [key, value] : identity) {
     auto it = saved.find(key);
@@ -138,8 +169,10 @@ bool ContinuesCheckpoint(const std::string& out_dir, const Config& config,
                      "another --out");
   if (resume && !exists) log::Info("--resume: no checkpoint in {}, starting fresh", out_dir);
   if (!exists) return false;
-  CheckResumedConfig(out_dir, config);
+  // The identity first: another method also changes config keys (w/o SR's lambda_shape), and
+  // the method is what the user should hear about.
   CheckResumedIdentity(path, identity);
+  CheckResumedConfig(out_dir, config);
   return true;
 }
 

@@ -224,6 +224,10 @@ TEST_F(CliResume, AResumeWithAnotherMethodOrControllerIsRefusedAndTheModelStaysI
   EXPECT_EQ(method.exit_code, 2) << method.err;
   EXPECT_THAT(method.err, HasSubstr("was trained with another method (deco -> tsrl)"));
   EXPECT_THAT(method.err, Not(HasSubstr("Exception raised from")));  // no libtorch backtrace
+  // w/o SR also changes a config key; the method is what the message names.
+  auto sr = RunTsrl(high("wo-sr", low.path()));
+  EXPECT_EQ(sr.exit_code, 2) << sr.err;
+  EXPECT_THAT(sr.err, HasSubstr("was trained with another method (deco -> wo-sr)"));
   auto controller = RunTsrl(high("deco", other_low.path()));
   EXPECT_EQ(controller.exit_code, 2) << controller.err;
   EXPECT_THAT(controller.err, HasSubstr("was trained with another low ("));

@@ -88,6 +88,14 @@ TEST(CliTrain, InitModelWritesAnUntrainedFolderThatEvalFlies) {
   auto bad = testing::RunTsrl({"init-model", "--method", "decoo", "--out", eval.path() + "/x"});
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_THAT(bad.err, HasSubstr("unknown learned method 'decoo'"));
+  // --low must be a velocity controller; a folder of the other kind is not overwritten.
+  auto not_low = testing::RunTsrl(
+      {"init-model", "--method", "tsrl", "--low", city.path(), "--out", eval.path() + "/y"});
+  EXPECT_EQ(not_low.exit_code, 2);
+  EXPECT_THAT(not_low.err, HasSubstr("low.yaml"));
+  auto other_kind = testing::RunTsrl({"init-model", "--method", "low", "--out", deco.path()});
+  EXPECT_EQ(other_kind.exit_code, 2);
+  EXPECT_THAT(other_kind.err, HasSubstr("holds an untrained dispatcher (model.yaml)"));
 }
 
 TEST(CliTrain, MethodAndVariantThatDisagreeAreRefused) {
