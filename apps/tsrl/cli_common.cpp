@@ -1,5 +1,7 @@
 #include "cli_common.h"
 
+#include <algorithm>
+
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
 #include "core/util/log.h"
@@ -44,12 +46,27 @@ void StartCommand(const std::string& command, const CommonOptions& o) {
                      std::to_string(o.threads));
 }
 
-Config ResolveConfig(const CommonOptions& o, const std::string& city_dir) {
+Config ResolveConfig(const CommonOptions& o, const std::string& city_dir, CityFolder city) {
   if (!city_dir.empty()) {
     std::string base = JoinPath(city_dir, "config.yaml");
     if (FileExists(base)) return LoadConfigOver(base, o.configs, o.sets);
+    if (city == CityFolder::kRequired)
+      throw UsageError("--data '" + city_dir + "' is not a city folder (no config.yaml); make " +
+                       "one with tsrl preprocess");
   }
   return LoadConfig(o.configs, o.sets);
+}
+
+std::vector<int64_t> Deduplicated(std::vector<int64_t> values, const std::string& option) {
+  std::vector<int64_t> once;
+  for (int64_t v : values)
+    if (std::find(once.begin(), once.end(), v) == once.end()) once.push_back(v);
+  if (once.size() < values.size())
+    log::Warn(
+        "{} lists a value twice: each is used once (a repeated fleet size or seed would "
+        "count its episodes twice)",
+        option);
+  return once;
 }
 
 RunInfo MakeRunInfo(const std::string& command, const CommonOptions& o) {
@@ -73,7 +90,7 @@ std::vector<int64_t> IntListAs(const std::string& text, const std::string& optio
                                const std::string& key) {
   std::vector<int64_t> out;
   for (const auto& part : SplitList(text)) out.push_back(ParseIntegerAs(key, part, option));
-  return out;
+  return Deduplicated(std::move(out), option);
 }
 
 }  // namespace tsrl::cli

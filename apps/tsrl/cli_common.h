@@ -31,9 +31,14 @@ void AddCommonOptions(CLI::App* app, CommonOptions* options, const std::string& 
 // Applies the logging flags and names the subcommand on stderr lines. Call first in a run.
 void StartCommand(const std::string& command, const CommonOptions& options);
 
+// Whether a folder given as a city must be one (--data), or may be new (fetch-weather --out).
+enum class CityFolder { kRequired, kOptional };
+
 // Resolves the config. When `city_dir` holds a config.yaml (written by preprocess), it is the
-// base, so later commands inherit the city's preset; --config and --set apply on top.
-Config ResolveConfig(const CommonOptions& options, const std::string& city_dir = "");
+// base, so later commands inherit the city's preset; --config and --set apply on top. A
+// `city_dir` without one is refused (UsageError) unless `city` is kOptional.
+Config ResolveConfig(const CommonOptions& options, const std::string& city_dir = "",
+                     CityFolder city = CityFolder::kRequired);
 
 RunInfo MakeRunInfo(const std::string& command, const CommonOptions& options);
 

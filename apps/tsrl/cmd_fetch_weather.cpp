@@ -28,7 +28,7 @@ void AddFetchWeather(CLI::App& root, RunFn* run) {
       StartCommand("fetch-weather", s->common);
       CommonOptions resolved = s->common;
       if (!s->base_url.empty()) resolved.sets.push_back("weather.base_url=" + s->base_url);
-      s->options.config = ResolveConfig(resolved, s->common.out);
+      s->options.config = ResolveConfig(resolved, s->common.out, CityFolder::kOptional);
       s->options.out_dir = s->common.out;
       s->options.run = MakeRunInfo("fetch-weather", resolved);
       FetchWeatherResult r = RunFetchWeather(s->options);

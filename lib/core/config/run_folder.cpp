@@ -83,10 +83,17 @@ void RemoveAll(const std::string& path) {
   if (ec) throw RuntimeError("cannot remove '" + path + "': " + ec.message());
 }
 
-// What tsrl itself leaves in a folder besides a run's outputs: the lock, the staging area and a
-// failed run's leftovers.
-bool IsHousekeeping(const std::string& name) {
-  return name.starts_with(".") || name == kLastFailed;
+// What tsrl itself leaves in a folder besides a run's outputs: the lock, and a staging area or
+// a failed run's leftovers that are tsrl's (empty, or holding the run's manifest). Anything
+// else of those names is the user's, which tsrl neither counts as its own nor removes.
+bool IsHousekeeping(const std::string& dir, const std::string& name, const std::string& prefix) {
+  if (name == ".lock") return true;
+  if (name != kStaging && name != kLastFailed) return false;
+  const std::string path = JoinPath(dir, name);
+  std::error_code ec;
+  return std::filesystem::is_directory(path, ec) &&
+         (std::filesystem::is_empty(path, ec) ||
+          FileExists(JoinPath(path, prefix + "manifest.yaml")));
 }
 
 }  // namespace
@@ -118,7 +125,7 @@ void RequireOwnFolder(const std::string& dir, const std::string& command,
   };
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec))
     if (const std::string name = entry.path().filename().string();
-        !IsHousekeeping(name) && !expected(name))
+        !IsHousekeeping(dir, name, options.prefix) && !expected(name))
       throw UsageError("'" + dir + "' is not empty and holds no tsrl " + command + " run (no " +
                        options.prefix + "manifest.yaml): tsrl writes only into a new or empty " +
                        "folder or one of its own runs; choose another --out");
@@ -143,8 +150,9 @@ RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, RunFol
     RemoveAll(work_dir_);  // left by a run that was killed outright
     EnsureDirectory(work_dir_);
   }
-  // The manifest first: a run that fails at any later point has claimed the folder as its
-  // command's, so the next run of the command may write there (RequireOwnFolder).
+  // The manifest first: an in-place run that fails at any later point has claimed the folder
+  // as its command's, and a staged one's staging area is recognisably tsrl's, so the next run
+  // of the command may write there (RequireOwnFolder).
   WriteManifest("running", {});
   log_ = std::make_unique<log::FileLog>(Path("log.txt"), options_.resumed);
   log::Debug("{} {}: run folder {}{}", info_.command, options_.resumed ? "resumes" : "starts", dir_,

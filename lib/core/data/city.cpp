@@ -94,40 +94,39 @@ std::string FormatTable1(const CityMeta& m) {
 namespace {
 
 std::string MetaYaml(const CityMeta& m) {
-  // Double-quoted YAML with its escapes, so a city name holding quotes or backslashes reads back.
-  auto q = [](const std::string& s) {
-    YAML::Emitter e;
-    e << YAML::DoubleQuoted << s;
-    return std::string(e.c_str());
-  };
-  std::string out;
-  out += "city: " + q(m.city) + "\n";
-  out += std::string("synthetic: ") + (m.synthetic ? "true" : "false") + "\n";
-  out += "bbox: [" + FormatDouble(m.bbox.lat_min) + ", " + FormatDouble(m.bbox.lat_max) + ", " +
-         FormatDouble(m.bbox.lng_min) + ", " + FormatDouble(m.bbox.lng_max) +
-         "]  # lat_min, lat_max, lng_min, lng_max\n";
-  out +=
-      "depot: [" + FormatDouble(m.depot.lng) + ", " + FormatDouble(m.depot.lat) + "]  # lng, lat\n";
-  out += "depot_source: " + m.depot_source + "\n";
-  out += "start_date: " + FormatIsoDate(m.start_date) + "\n";
-  out += "end_date: " + FormatIsoDate(m.end_date) + "\n";
-  out += "rows_read: " + std::to_string(m.rows_read) + "\n";
-  out += "rows_kept: " + std::to_string(m.rows_kept) + "\n";
-  out += "rows_rejected: " + std::to_string(m.rows_rejected) + "\n";
-  out += "rows_filtered: " + std::to_string(m.rows_filtered) + "\n";
-  out += "orders_total: " + std::to_string(m.orders_total) + "\n";
-  out += "avg_od_km: " + FormatDouble(m.avg_od_km) + "\n";
-  out += "source_file: " + q(m.source_file) + "\n";
-  out += "source_sha256: " + m.source_sha256 + "\n";
-  out += "tsrl_version: " + q(m.tsrl_version) + "\n";
-  std::vector<std::string> empty;
-  for (const auto& d : m.empty_days) empty.push_back(d);
-  out += "empty_days: [" + Join(empty, ", ") + "]\n";
-  out += "# what the folder's files hold, checked by every command that reads them\n";
-  out += "days_total: " + std::to_string(m.days_total) + "\n";
-  out += "orders_csv_sha256: " + m.orders_csv_sha256 + "\n";
-  out += "days_csv_sha256: " + m.days_csv_sha256 + "\n";
-  return out;
+  // Numbers as their shortest round-trip text; strings double-quoted with YAML's escapes, so a
+  // city name holding quotes or backslashes reads back.
+  auto number = [](double v) { return FormatDouble(v); };
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "city" << YAML::Value << YAML::DoubleQuoted << m.city;
+  y << YAML::Key << "synthetic" << YAML::Value << m.synthetic;
+  y << YAML::Key << "bbox" << YAML::Value << YAML::Flow << YAML::BeginSeq << number(m.bbox.lat_min)
+    << number(m.bbox.lat_max) << number(m.bbox.lng_min) << number(m.bbox.lng_max) << YAML::EndSeq
+    << YAML::Comment("lat_min, lat_max, lng_min, lng_max");
+  y << YAML::Key << "depot" << YAML::Value << YAML::Flow << YAML::BeginSeq << number(m.depot.lng)
+    << number(m.depot.lat) << YAML::EndSeq << YAML::Comment("lng, lat");
+  y << YAML::Key << "depot_source" << YAML::Value << m.depot_source;
+  y << YAML::Key << "start_date" << YAML::Value << FormatIsoDate(m.start_date);
+  y << YAML::Key << "end_date" << YAML::Value << FormatIsoDate(m.end_date);
+  y << YAML::Key << "rows_read" << YAML::Value << m.rows_read;
+  y << YAML::Key << "rows_kept" << YAML::Value << m.rows_kept;
+  y << YAML::Key << "rows_rejected" << YAML::Value << m.rows_rejected;
+  y << YAML::Key << "rows_filtered" << YAML::Value << m.rows_filtered;
+  y << YAML::Key << "orders_total" << YAML::Value << m.orders_total;
+  y << YAML::Key << "avg_od_km" << YAML::Value << number(m.avg_od_km);
+  y << YAML::Key << "source_file" << YAML::Value << YAML::DoubleQuoted << m.source_file;
+  y << YAML::Key << "source_sha256" << YAML::Value << m.source_sha256;
+  y << YAML::Key << "tsrl_version" << YAML::Value << YAML::DoubleQuoted << m.tsrl_version;
+  y << YAML::Key << "empty_days" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& d : m.empty_days) y << d;
+  y << YAML::EndSeq;
+  // What the folder's files hold, checked by every command that reads them.
+  y << YAML::Key << "days_total" << YAML::Value << m.days_total;
+  y << YAML::Key << "orders_csv_sha256" << YAML::Value << m.orders_csv_sha256;
+  y << YAML::Key << "days_csv_sha256" << YAML::Value << m.days_csv_sha256;
+  y << YAML::EndMap;
+  return std::string(y.c_str()) + "\n";
 }
 
 [[noreturn]] void BadFile(const std::string& path, int64_t line, const std::string& what) {

@@ -58,10 +58,16 @@ double TunedFractionFor(const TunedSpeeds& t, int uavs, const std::string& dir) 
   std::map<int, double> all = t.fraction;
   all[uavs] = 0;
   for (const auto& [n, f] : all) fleets.push_back(std::to_string(n));
+  // The episodes and dispatcher it was tuned with, so the advice retunes the same way.
+  std::string same;
+  if (!t.dispatcher.empty()) same += " --dispatcher " + t.dispatcher;
+  if (!t.split.empty()) same += " --split " + t.split;
+  if (t.days > 0) same += " --days " + std::to_string(t.days);
+  if (t.seeds > 0) same += " --seeds " + std::to_string(t.seeds);
   throw UsageError(JoinPath(dir, "tuned.yaml") + " has no speed for " + std::to_string(uavs) +
                    " UAVs; tune every fleet size again (tune-speed rewrites the file) with tsrl "
                    "tune-speed --data CITY --uavs " +
-                   Join(fleets, ",") + " --out " + dir);
+                   Join(fleets, ",") + same + " --out " + dir);
 }
 
 }  // namespace tsrl

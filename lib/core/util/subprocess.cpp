@@ -99,7 +99,7 @@ void OpenChildFds(const ChildOutput& output, ChildFds* fds) {
   fds->out = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fds->out < 0)
     throw RuntimeError(SystemError("cannot open '" + path + "' for a child's output"));
-  fds->err = ::dup(fds->out);
+  fds->err = ::fcntl(fds->out, F_DUPFD_CLOEXEC, 0);  // not inherited by other children
 }
 
 // Reads what is there on `fd` into `text`; closes it (and sets -1) at its end.

@@ -16,6 +16,15 @@ namespace {
 using ::testing::HasSubstr;
 using testing::RunTsrl;
 
+// A three-day Shanghai city (3 UAVs, 4 sensing tasks) with an untrained TSRL model and velocity
+// controller beside it; false when tsrl is built without libtorch.
+bool MakeCityWithUntrainedTsrl(const testing::TempDir& city, const testing::TempDir& model,
+                               const testing::TempDir& low) {
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  return testing::CopyUntrainedModel("tsrl", model.path()) &&
+         testing::CopyUntrainedModel("low", low.path());
+}
+
 TEST(Cli, PreprocessSyntheticThenWeatherWritesACityFolder) {
   testing::TempDir tmp;
   auto r = RunTsrl({"preprocess", "--synthetic", "--config", "shanghai", "--set",
@@ -136,10 +145,7 @@ TEST(CliEval, EvaluatesTwoDaysAndPrintsTheTable) {
 
 TEST(CliEval, AblationWithoutVelocitySelectionFliesTheModelsDispatcherAtMaxSpeed) {
   testing::TempDir city, low, model, out;
-  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
-  if (!testing::CopyUntrainedModel("tsrl", model.path()) ||
-      !testing::CopyUntrainedModel("low", low.path()))
-    GTEST_SKIP() << "tsrl built without libtorch";
+  if (!MakeCityWithUntrainedTsrl(city, model, low)) GTEST_SKIP() << "tsrl built without libtorch";
   // Without a model the method cannot be built: said before any episode runs.
   auto missing = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,wo-vs",
                                    "--uavs", "3", "--out", out.path()});
@@ -175,10 +181,7 @@ TEST(CliEval, AMethodNamedTwiceIsEvaluatedOnce) {
 // refused rather than printed under the wrong name.
 TEST(CliEval, AModelCardLabelledAsAnotherMethodIsRefused) {
   testing::TempDir city, low, model, out;
-  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
-  if (!testing::CopyUntrainedModel("tsrl", model.path()) ||
-      !testing::CopyUntrainedModel("low", low.path()))
-    GTEST_SKIP() << "tsrl built without libtorch";
+  if (!MakeCityWithUntrainedTsrl(city, model, low)) GTEST_SKIP() << "tsrl built without libtorch";
   std::string card = testing::ReadText(model.File("model.yaml"));
   card.replace(card.find("method: \"TSRL\""), 14, "method: \"DECO\"");
   testing::WriteText(model.File("model.yaml"), card);
@@ -191,10 +194,7 @@ TEST(CliEval, AModelCardLabelledAsAnotherMethodIsRefused) {
 // A model trained in another city runs, with a warning naming both cities.
 TEST(CliEval, AModelFromAnotherCityIsFlownWithAWarning) {
   testing::TempDir city, low, model, out;
-  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
-  if (!testing::CopyUntrainedModel("tsrl", model.path()) ||
-      !testing::CopyUntrainedModel("low", low.path()))
-    GTEST_SKIP() << "tsrl built without libtorch";
+  if (!MakeCityWithUntrainedTsrl(city, model, low)) GTEST_SKIP() << "tsrl built without libtorch";
   auto r = testing::RunTsrl({"eval", "--data", city.path(), "--model", model.path(), "--low",
                              low.path(), "--uavs", "3", "--split", "val", "--out", out.path()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -227,6 +227,34 @@ TEST(CliEval, ATraceFolderOfAnotherCommandOrAUserIsRefused) {
     EXPECT_EQ(r.exit_code, 2) << trace << "\n" << r.err;
     EXPECT_FALSE(std::filesystem::exists(trace + "/SFG_u3")) << trace;
   }
+}
+
+// A card relabelled consistently to a method with the same weight layout (TSRL as w/o SD) is
+// caught by the manifest, which records what the folder was made as.
+TEST(CliEval, AModelCardRelabelledToASiblingMethodIsRefused) {
+  testing::TempDir city, low, model, out;
+  if (!MakeCityWithUntrainedTsrl(city, model, low)) GTEST_SKIP() << "tsrl built without libtorch";
+  std::string card = testing::ReadText(model.File("model.yaml"));
+  for (const auto& [from, to] :
+       {std::pair<std::string, std::string>{"method: \"TSRL\"", "method: \"w/o SD\""},
+        {"dispatcher: tsrl", "dispatcher: wo-sd"},
+        {"variant: tsrl", "variant: wo-sd"}})
+    card.replace(card.find(from), from.size(), to);
+  testing::WriteText(model.File("model.yaml"), card);
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--model", model.path(), "--low",
+                             low.path(), "--uavs", "3", "--out", out.path()});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("says the folder was made as 'tsrl'"));
+}
+
+// --data must be a city folder: a missing or plain folder is named, not replaced by defaults.
+TEST(Cli, DataThatIsNotACityFolderIsRefused) {
+  testing::TempDir plain;
+  auto missing = testing::RunTsrl({"config", "--data", plain.File("nope")});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, HasSubstr("is not a city folder (no config.yaml)"));
+  auto empty = testing::RunTsrl({"config", "--data", plain.path()});
+  EXPECT_EQ(empty.exit_code, 2);
 }
 
 }  // namespace

@@ -56,6 +56,21 @@ TEST(RequireOwnFolder, AnotherCommandsFolderOrAUsersFolderIsRefused) {
   }
 }
 
+// A user's own .staging/ or last-failed-run/ (without a tsrl manifest) is not tsrl's
+// housekeeping: the folder is refused rather than cleaned.
+TEST(RequireOwnFolder, AUsersFolderNamedLikeTsrlsHousekeepingIsTheUsers) {
+  testing::TempDir root;
+  EnsureDirectory(root.File("mine/.staging"));
+  testing::WriteText(root.File("mine/.staging/notes.txt"), "mine");
+  EXPECT_THROW(RequireOwnFolder(root.File("mine"), "eval"), UsageError);
+  EnsureDirectory(root.File("theirs/last-failed-run"));
+  testing::WriteText(root.File("theirs/last-failed-run/manifest.yaml"), "command: eval\n");
+  EXPECT_NO_THROW(RequireOwnFolder(root.File("theirs"), "eval"));
+  EnsureDirectory(root.File("hidden"));
+  testing::WriteText(root.File("hidden/.keep"), "");
+  EXPECT_THROW(RequireOwnFolder(root.File("hidden"), "eval"), UsageError);
+}
+
 TEST(RequireOwnFolder, APrefixedRunJoinsOnlyTheCommandsItNames) {
   testing::TempDir root;
   RunFolderOptions weather = RunFolderOptions::Staged("weather_", {"preprocess"});

@@ -88,6 +88,18 @@ TEST(TunedSpeeds, AMissingFleetSizeIsAdvisedWithEveryFleetSize) {
   } catch (const UsageError& e) {
     EXPECT_THAT(e.what(), HasSubstr("--uavs 20,25,30 --out runs/tuned"));
   }
+  // ... and tunes them the way the file says they were: dispatcher and episodes.
+  t.dispatcher = "dfg";
+  t.split = "val";
+  t.days = 1;
+  t.seeds = 2;
+  try {
+    TunedFractionFor(t, 30, "runs/tuned");
+    FAIL();
+  } catch (const UsageError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("--uavs 20,25,30 --dispatcher dfg --split val --days 1 "
+                                    "--seeds 2 --out runs/tuned"));
+  }
 }
 
 }  // namespace
