@@ -1,5 +1,7 @@
-// The multi-versioned dense kernel. GCC's generic vectors of 16 floats become one AVX-512
-// register, two AVX2 registers or four SSE registers, depending on the clone.
+// The multi-versioned dense kernel. GCC's generic vectors of 8 floats become one AVX2 register
+// (also in the AVX-512 clone, which has 32 of them) or two SSE registers, depending on the clone.
+// The vectors are 8 wide, not 16, because GCC lowers a 16-float vector in the AVX2 clone through
+// the stack (every splat as 16 scalar stores): that clone ran 70x slower than its arithmetic.
 #pragma GCC optimize("O3", "fp-contract=fast")
 #pragma GCC diagnostic ignored "-Wpsabi"  // vector arguments of always-inline helpers only
 
@@ -16,29 +18,33 @@ namespace tsrl {
 
 namespace {
 
-typedef float V16 __attribute__((vector_size(64), aligned(4)));
-constexpr int kLanes = 16;
+typedef float V8 __attribute__((vector_size(32), aligned(4)));
+constexpr int kLanes = 8;
+// Output columns per tile (two vectors); DenseForward takes this kernel when `out` is a multiple
+// of kBlockColumns.
+constexpr int kTileColumns = 2 * kLanes;
+constexpr int kBlockColumns = 32;
 
 #define TSRL_INLINE inline __attribute__((always_inline))
 #define TSRL_MULTIVERSION \
   __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 
-TSRL_INLINE V16 Load(const float* p) {
-  V16 v;
+TSRL_INLINE V8 Load(const float* p) {
+  V8 v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-TSRL_INLINE void Store(float* p, V16 v) { std::memcpy(p, &v, sizeof v); }
-TSRL_INLINE V16 Splat(float x) { return V16{} + x; }
+TSRL_INLINE void Store(float* p, V8 v) { std::memcpy(p, &v, sizeof v); }
+TSRL_INLINE V8 Splat(float x) { return V8{} + x; }
 
 // tanh for float by the clamped 13/6 rational approximation of Eigen's generic_fast_tanh_float
 // (~3e-7 absolute).
-TSRL_INLINE V16 Tanh(V16 x) {
-  const V16 lim = Splat(7.90531110763549805f);
+TSRL_INLINE V8 Tanh(V8 x) {
+  const V8 lim = Splat(7.90531110763549805f);
   x = x > lim ? lim : x;
   x = x < -lim ? -lim : x;
-  const V16 x2 = x * x;
-  V16 p = Splat(-2.76076847742355e-16f);
+  const V8 x2 = x * x;
+  V8 p = Splat(-2.76076847742355e-16f);
   p = p * x2 + Splat(2.00018790482477e-13f);
   p = p * x2 + Splat(-8.60467152213735e-11f);
   p = p * x2 + Splat(5.12229709037114e-08f);
@@ -46,31 +52,33 @@ TSRL_INLINE V16 Tanh(V16 x) {
   p = p * x2 + Splat(6.37261928875436e-04f);
   p = p * x2 + Splat(4.89352455891786e-03f);
   p = x * p;
-  V16 q = Splat(1.19825839466702e-06f);
+  V8 q = Splat(1.19825839466702e-06f);
   q = q * x2 + Splat(1.18534705686654e-04f);
   q = q * x2 + Splat(2.26843463243900e-03f);
   q = q * x2 + Splat(4.89352518554385e-03f);
   return p / q;
 }
 
-TSRL_INLINE V16 Activate(V16 v, int act) {
+TSRL_INLINE V8 Activate(V8 v, int act) {
   if (act == 1) return Tanh(v);
-  if (act == 2) return v > 0 ? v : V16{};
+  if (act == 2) return v > 0 ? v : V8{};
   return v;
 }
 
-// Columns in blocks of 32 (two vectors), rows in blocks of 4: 8 accumulators per tile.
+// Columns in tiles of 16 (two vectors), rows in blocks of 4: 8 accumulators per tile, which
+// with the two weight vectors and the splat fit AVX2's 16 registers. Each output is its bias
+// plus the products in order of k, whatever the tile, so the tiling does not change the bits.
 TSRL_MULTIVERSION void DenseBlocked(const float* x, int rows, int in, const float* w,
                                     const float* bias, int out, int act, float* y) {
   int r = 0;
   for (; r + 4 <= rows; r += 4) {
-    for (int j = 0; j < out; j += 2 * kLanes) {
-      const V16 b0 = Load(bias + j), b1 = Load(bias + j + kLanes);
-      V16 acc[4][2] = {{b0, b1}, {b0, b1}, {b0, b1}, {b0, b1}};
+    for (int j = 0; j < out; j += kTileColumns) {
+      const V8 b0 = Load(bias + j), b1 = Load(bias + j + kLanes);
+      V8 acc[4][2] = {{b0, b1}, {b0, b1}, {b0, b1}, {b0, b1}};
       for (int k = 0; k < in; ++k) {
-        const V16 w0 = Load(w + size_t(k) * out + j), w1 = Load(w + size_t(k) * out + j + kLanes);
+        const V8 w0 = Load(w + size_t(k) * out + j), w1 = Load(w + size_t(k) * out + j + kLanes);
         for (int i = 0; i < 4; ++i) {
-          const V16 a = Splat(x[size_t(r + i) * in + k]);
+          const V8 a = Splat(x[size_t(r + i) * in + k]);
           acc[i][0] += a * w0;
           acc[i][1] += a * w1;
         }
@@ -82,10 +90,10 @@ TSRL_MULTIVERSION void DenseBlocked(const float* x, int rows, int in, const floa
     }
   }
   for (; r < rows; ++r) {
-    for (int j = 0; j < out; j += 2 * kLanes) {
-      V16 a0 = Load(bias + j), a1 = Load(bias + j + kLanes);
+    for (int j = 0; j < out; j += kTileColumns) {
+      V8 a0 = Load(bias + j), a1 = Load(bias + j + kLanes);
       for (int k = 0; k < in; ++k) {
-        const V16 a = Splat(x[size_t(r) * in + k]);
+        const V8 a = Splat(x[size_t(r) * in + k]);
         a0 += a * Load(w + size_t(k) * out + j);
         a1 += a * Load(w + size_t(k) * out + j + kLanes);
       }
@@ -120,7 +128,7 @@ int IsaLevel() {
 
 void DenseForward(const DenseLayer& l, const float* x, int rows, float* y) {
   const int act = static_cast<int>(l.act);
-  if (l.out % (2 * kLanes) == 0)
+  if (l.out % kBlockColumns == 0)
     DenseBlocked(x, rows, l.in, l.weight.data(), l.bias.data(), l.out, act, y);
   else
     DenseScalar(x, rows, l.in, l.weight.data(), l.bias.data(), l.out, act, y);
