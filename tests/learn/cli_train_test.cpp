@@ -68,6 +68,24 @@ TEST(CliTrain, TimingAccountsForTheWholeRun) {
   EXPECT_NEAR(sum, seconds, 0.05 * seconds + 0.1);
 }
 
+// One thread count per process: libtorch and the OpenBLAS under it get the --threads given, and
+// the manifest says so (before, OpenBLAS reported the machine's cores under --threads 1).
+TEST(CliTrain, TorchAndBlasGetTheThreadsGiven) {
+  testing::TempDir city;
+  testing::MakeSyntheticCity(city.path(), 6, "shanghai",
+                             {"uav.count=3", "sensing.count=4", "episode.end=10:00"});
+  for (const std::string threads : {"1", "2"}) {
+    testing::TempDir low;
+    auto l = testing::RunTsrl({"train-low", "--data", city.path(), "--steps", "600", "--set",
+                               "low.hidden=32", "--threads", threads, "--out", low.path()});
+    ASSERT_EQ(l.exit_code, 0) << l.err;
+    EXPECT_EQ(ManifestValue(low.path(), "", "torch_threads"), threads);
+    const std::string blas = ManifestValue(low.path(), "", "blas");
+    if (blas.find("OpenBLAS") == std::string::npos) continue;  // no thread count to check
+    EXPECT_THAT(blas, HasSubstr("(threads " + threads + ")"));
+  }
+}
+
 // An untrained model folder of any learned method is what eval reads.
 TEST(CliTrain, InitModelWritesAnUntrainedFolderThatEvalFlies) {
   testing::TempDir city, low, deco, eval;

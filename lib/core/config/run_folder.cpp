@@ -46,6 +46,12 @@ void SetManifestFact(const std::string& key, const std::string& value) {
   Facts()[key] = value;
 }
 
+void SetBlasThreads(int threads) {
+  using SetThreadsFn = void (*)(int);
+  if (auto fn = reinterpret_cast<SetThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
+    fn(threads);
+}
+
 std::string DescribeBlas() {
   using ConfigFn = char* (*)();
   if (auto fn = reinterpret_cast<ConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_config"))) {

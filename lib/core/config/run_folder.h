@@ -124,6 +124,10 @@ void RequireCompleteRun(const std::string& dir, const std::string& option, bool 
 void SetManifestFact(const std::string& key, const std::string& value);
 // The BLAS library in use, as OpenBLAS reports itself, or what libblas.so.3 points to.
 std::string DescribeBlas();
+// Gives OpenBLAS `threads` threads when it is linked in (a no-op otherwise). OpenBLAS built with
+// OpenMP follows the calling thread's OpenMP setting but reports the core count it started with
+// until a call needs more than one thread; setting it here makes the manifest say what it runs.
+void SetBlasThreads(int threads);
 std::string CommandLine(const std::vector<std::string>& argv);
 
 }  // namespace tsrl
