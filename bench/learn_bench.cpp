@@ -2,7 +2,10 @@
 // - low_forward_us: the learned controller (normalise + actor + mapping) for 30 UAVs, torch-free,
 //   one thread;
 // - low_forward_torch_us: the same actor forward in libtorch (InferenceMode), for comparison;
-// - ppo_low_samples_per_s: end-to-end train-low UAV transitions per second (rollout + update).
+// - train_low_transitions_per_s: end-to-end train-low UAV transitions per second (rollout +
+//   update);
+// - train_high_<method>_decisions_per_s: Stage II training decisions per second (rollouts + PPO
+//   updates) of every learned method, and train_high_<method>_update_share, the updates' part.
 
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -35,6 +38,7 @@
 #include "learn/learners.h"
 #include "learn/low_policy.h"
 #include "learn/torch_runtime.h"
+#include "learn/train_high.h"
 #include "learn/train_low.h"
 #include "learn/tsrl_net.h"
 
@@ -99,11 +103,24 @@ class Recorder : public benchmark::ConsoleReporter {
   }
 };
 
-void MeasureTrainLow() {
+std::string BenchRunDir(const std::string& name) {
+  return (std::filesystem::path(bench::ResultsPath()).parent_path() / name).string();
+}
+
+// The rows of a small CSV tsrl wrote (no quoted fields), header included.
+std::vector<std::vector<std::string>> CsvRows(const std::string& path) {
+  std::vector<std::vector<std::string>> rows;
+  for (const std::string& line : Split(ReadFile(path), '\n'))
+    if (!line.empty()) rows.push_back(Split(line, ','));
+  return rows;
+}
+
+// Returns the train-low folder, which the Stage II benchmarks fly under.
+std::string MeasureTrainLow() {
   Progress::SetQuiet(true);
   TrainLowOptions o;
   o.data_dir = bench::SyntheticCityDir();
-  o.out_dir = (std::filesystem::path(bench::ResultsPath()).parent_path() / "train_low").string();
+  o.out_dir = BenchRunDir("train_low");
   std::filesystem::remove_all(o.out_dir);
   o.config = LoadConfigOver(JoinPath(o.data_dir, "config.yaml"), {},
                             {"low.train.total_steps=150000", "low.train.eval_every=1000000"});
@@ -119,7 +136,41 @@ void MeasureTrainLow() {
     sum += std::stod(f[10]);
     ++n;
   }
-  bench::RecordResult("ppo_low_samples_per_s", n ? sum / n : 0, "transitions/s");
+  bench::RecordResult("train_low_transitions_per_s", n ? sum / n : 0, "transitions/s");
+  return o.out_dir;
+}
+
+// Stage II training throughput of every learned method on synthetic Hangzhou, one thread: the
+// decisions trained per second of rollouts and PPO updates (timing.csv's collect and update), in
+// a fixed run of 1024 decisions from a random start (SFG's cloning is a phase of its own) with one
+// validation, before training, which is not counted.
+void MeasureTrainHigh(const std::string& low_dir) {
+  for (const LearnedMethod& method : LearnedMethods()) {
+    TrainHighOptions o;
+    o.data_dir = bench::SyntheticCityDir();
+    o.low_dir = low_dir;
+    o.method = method.name;
+    std::string name = method.name;
+    std::replace(name.begin(), name.end(), '-', '_');
+    o.out_dir = BenchRunDir("train_high_" + name);
+    std::filesystem::remove_all(o.out_dir);
+    o.config = LoadConfigOver(
+        JoinPath(o.data_dir, "config.yaml"), {},
+        {"high.train.total_steps=1024", "high.train.init=random", "high.train.eval_every=1000000",
+         "high.train.val_days=1", "high.train.val_seeds=1"});
+    o.run.command = "train-high";
+    RunTrainHigh(o);
+    double collect = 0, update = 0;
+    for (const auto& row : CsvRows(JoinPath(o.out_dir, "timing.csv"))) {
+      if (row[0] == "collect") collect = std::stod(row[1]);
+      if (row[0] == "update") update = std::stod(row[1]);
+    }
+    const auto curve = CsvRows(JoinPath(o.out_dir, "curve.csv"));
+    const double decisions = std::stod(curve.back()[0]);  // the step column: decisions so far
+    bench::RecordResult("train_high_" + name + "_decisions_per_s", decisions / (collect + update),
+                        "decisions/s");
+    bench::RecordResult("train_high_" + name + "_update_share", update / (collect + update), "");
+  }
 }
 
 // Decision latency of every learned method (randomly initialised at its default size): the
@@ -195,6 +246,6 @@ int main(int argc, char** argv) {
   tsrl::Recorder recorder;
   benchmark::RunSpecifiedBenchmarks(&recorder);
   tsrl::MeasureDecisions();
-  tsrl::MeasureTrainLow();
+  tsrl::MeasureTrainHigh(tsrl::MeasureTrainLow());
   return 0;
 }
