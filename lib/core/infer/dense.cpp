@@ -1,7 +1,8 @@
-// The multi-versioned dense kernel. GCC's generic vectors of 8 floats become one AVX2 register
-// (also in the AVX-512 clone, which has 32 of them) or two SSE registers, depending on the clone.
-// The vectors are 8 wide, not 16, because GCC lowers a 16-float vector in the AVX2 clone through
-// the stack (every splat as 16 scalar stores): that clone ran 70x slower than its arithmetic.
+// The dense kernel, in one version per instruction set. GCC's generic vectors are as wide as the
+// target's registers: 16 floats for AVX-512, 8 for AVX2, 4 for SSE. (One 16-float type for every
+// target, as before, made GCC lower the AVX2 version through the stack, every splat as 16 scalar
+// stores: 30 times slower than its arithmetic.) Each output is its bias plus the products in
+// order of k in every version and tile, so the width does not change the bits on one machine.
 #pragma GCC optimize("O3", "fp-contract=fast")
 #pragma GCC diagnostic ignored "-Wpsabi"  // vector arguments of always-inline helpers only
 
@@ -18,67 +19,75 @@ namespace tsrl {
 
 namespace {
 
+typedef float V16 __attribute__((vector_size(64), aligned(4)));
 typedef float V8 __attribute__((vector_size(32), aligned(4)));
-constexpr int kLanes = 8;
-// Output columns per tile (two vectors); DenseForward takes this kernel when `out` is a multiple
-// of kBlockColumns.
-constexpr int kTileColumns = 2 * kLanes;
+typedef float V4 __attribute__((vector_size(16), aligned(4)));
+// DenseForward takes the tiled kernel when `out` is a multiple of this (every version's tile).
 constexpr int kBlockColumns = 32;
 
 #define TSRL_INLINE inline __attribute__((always_inline))
-#define TSRL_MULTIVERSION \
-  __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 
-TSRL_INLINE V8 Load(const float* p) {
-  V8 v;
+template <typename V>
+TSRL_INLINE V Load(const float* p) {
+  V v;
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-TSRL_INLINE void Store(float* p, V8 v) { std::memcpy(p, &v, sizeof v); }
-TSRL_INLINE V8 Splat(float x) { return V8{} + x; }
+template <typename V>
+TSRL_INLINE void Store(float* p, V v) {
+  std::memcpy(p, &v, sizeof v);
+}
+template <typename V>
+TSRL_INLINE V Splat(float x) {
+  return V{} + x;
+}
 
 // tanh for float by the clamped 13/6 rational approximation of Eigen's generic_fast_tanh_float
 // (~3e-7 absolute).
-TSRL_INLINE V8 Tanh(V8 x) {
-  const V8 lim = Splat(7.90531110763549805f);
+template <typename V>
+TSRL_INLINE V Tanh(V x) {
+  const V lim = Splat<V>(7.90531110763549805f);
   x = x > lim ? lim : x;
   x = x < -lim ? -lim : x;
-  const V8 x2 = x * x;
-  V8 p = Splat(-2.76076847742355e-16f);
-  p = p * x2 + Splat(2.00018790482477e-13f);
-  p = p * x2 + Splat(-8.60467152213735e-11f);
-  p = p * x2 + Splat(5.12229709037114e-08f);
-  p = p * x2 + Splat(1.48572235717979e-05f);
-  p = p * x2 + Splat(6.37261928875436e-04f);
-  p = p * x2 + Splat(4.89352455891786e-03f);
+  const V x2 = x * x;
+  V p = Splat<V>(-2.76076847742355e-16f);
+  p = p * x2 + Splat<V>(2.00018790482477e-13f);
+  p = p * x2 + Splat<V>(-8.60467152213735e-11f);
+  p = p * x2 + Splat<V>(5.12229709037114e-08f);
+  p = p * x2 + Splat<V>(1.48572235717979e-05f);
+  p = p * x2 + Splat<V>(6.37261928875436e-04f);
+  p = p * x2 + Splat<V>(4.89352455891786e-03f);
   p = x * p;
-  V8 q = Splat(1.19825839466702e-06f);
-  q = q * x2 + Splat(1.18534705686654e-04f);
-  q = q * x2 + Splat(2.26843463243900e-03f);
-  q = q * x2 + Splat(4.89352518554385e-03f);
+  V q = Splat<V>(1.19825839466702e-06f);
+  q = q * x2 + Splat<V>(1.18534705686654e-04f);
+  q = q * x2 + Splat<V>(2.26843463243900e-03f);
+  q = q * x2 + Splat<V>(4.89352518554385e-03f);
   return p / q;
 }
 
-TSRL_INLINE V8 Activate(V8 v, int act) {
+template <typename V>
+TSRL_INLINE V Activate(V v, int act) {
   if (act == 1) return Tanh(v);
-  if (act == 2) return v > 0 ? v : V8{};
+  if (act == 2) return v > 0 ? v : V{};
   return v;
 }
 
-// Columns in tiles of 16 (two vectors), rows in blocks of 4: 8 accumulators per tile, which
-// with the two weight vectors and the splat fit AVX2's 16 registers. Each output is its bias
-// plus the products in order of k, whatever the tile, so the tiling does not change the bits.
-TSRL_MULTIVERSION void DenseBlocked(const float* x, int rows, int in, const float* w,
-                                    const float* bias, int out, int act, float* y) {
+// Columns in tiles of two vectors, rows in blocks of 4: 8 accumulators per tile, which with the
+// two weight vectors and the splat fit the 16 registers of AVX2 and SSE.
+template <typename V>
+TSRL_INLINE void DenseTiled(const float* x, int rows, int in, const float* w, const float* bias,
+                            int out, int act, float* y) {
+  constexpr int kLanes = sizeof(V) / sizeof(float);
   int r = 0;
   for (; r + 4 <= rows; r += 4) {
-    for (int j = 0; j < out; j += kTileColumns) {
-      const V8 b0 = Load(bias + j), b1 = Load(bias + j + kLanes);
-      V8 acc[4][2] = {{b0, b1}, {b0, b1}, {b0, b1}, {b0, b1}};
+    for (int j = 0; j < out; j += 2 * kLanes) {
+      const V b0 = Load<V>(bias + j), b1 = Load<V>(bias + j + kLanes);
+      V acc[4][2] = {{b0, b1}, {b0, b1}, {b0, b1}, {b0, b1}};
       for (int k = 0; k < in; ++k) {
-        const V8 w0 = Load(w + size_t(k) * out + j), w1 = Load(w + size_t(k) * out + j + kLanes);
+        const V w0 = Load<V>(w + size_t(k) * out + j);
+        const V w1 = Load<V>(w + size_t(k) * out + j + kLanes);
         for (int i = 0; i < 4; ++i) {
-          const V8 a = Splat(x[size_t(r + i) * in + k]);
+          const V a = Splat<V>(x[size_t(r + i) * in + k]);
           acc[i][0] += a * w0;
           acc[i][1] += a * w1;
         }
@@ -90,17 +99,34 @@ TSRL_MULTIVERSION void DenseBlocked(const float* x, int rows, int in, const floa
     }
   }
   for (; r < rows; ++r) {
-    for (int j = 0; j < out; j += kTileColumns) {
-      V8 a0 = Load(bias + j), a1 = Load(bias + j + kLanes);
+    for (int j = 0; j < out; j += 2 * kLanes) {
+      V a0 = Load<V>(bias + j), a1 = Load<V>(bias + j + kLanes);
       for (int k = 0; k < in; ++k) {
-        const V8 a = Splat(x[size_t(r) * in + k]);
-        a0 += a * Load(w + size_t(k) * out + j);
-        a1 += a * Load(w + size_t(k) * out + j + kLanes);
+        const V a = Splat<V>(x[size_t(r) * in + k]);
+        a0 += a * Load<V>(w + size_t(k) * out + j);
+        a1 += a * Load<V>(w + size_t(k) * out + j + kLanes);
       }
       Store(y + size_t(r) * out + j, Activate(a0, act));
       Store(y + size_t(r) * out + j + kLanes, Activate(a1, act));
     }
   }
+}
+
+__attribute__((target("arch=x86-64-v4"))) void DenseAvx512(const float* x, int rows, int in,
+                                                           const float* w, const float* bias,
+                                                           int out, int act, float* y) {
+  DenseTiled<V16>(x, rows, in, w, bias, out, act, y);
+}
+
+__attribute__((target("arch=x86-64-v3"))) void DenseAvx2(const float* x, int rows, int in,
+                                                         const float* w, const float* bias, int out,
+                                                         int act, float* y) {
+  DenseTiled<V8>(x, rows, in, w, bias, out, act, y);
+}
+
+void DenseBaseline(const float* x, int rows, int in, const float* w, const float* bias, int out,
+                   int act, float* y) {
+  DenseTiled<V4>(x, rows, in, w, bias, out, act, y);
 }
 
 // Any width (heads with one or a few outputs): plain loops.
@@ -110,13 +136,13 @@ void DenseScalar(const float* x, int rows, int in, const float* w, const float* 
     for (int j = 0; j < out; ++j) {
       float s = bias[j];
       for (int k = 0; k < in; ++k) s += x[size_t(r) * in + k] * w[size_t(k) * out + j];
-      if (act == 1) s = Tanh(Splat(s))[0];
+      if (act == 1) s = Tanh(Splat<V4>(s))[0];
       if (act == 2) s = s > 0 ? s : 0;
       y[size_t(r) * out + j] = s;
     }
 }
 
-// The clone the resolver picks (the same feature tests).
+// The version DenseForward runs on this machine.
 int IsaLevel() {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("x86-64-v4")) return 4;
@@ -128,10 +154,17 @@ int IsaLevel() {
 
 void DenseForward(const DenseLayer& l, const float* x, int rows, float* y) {
   const int act = static_cast<int>(l.act);
-  if (l.out % kBlockColumns == 0)
-    DenseBlocked(x, rows, l.in, l.weight.data(), l.bias.data(), l.out, act, y);
+  static const int isa = IsaLevel();
+  const float* w = l.weight.data();
+  const float* b = l.bias.data();
+  if (l.out % kBlockColumns != 0)
+    DenseScalar(x, rows, l.in, w, b, l.out, act, y);
+  else if (isa == 4)
+    DenseAvx512(x, rows, l.in, w, b, l.out, act, y);
+  else if (isa == 3)
+    DenseAvx2(x, rows, l.in, w, b, l.out, act, y);
   else
-    DenseScalar(x, rows, l.in, l.weight.data(), l.bias.data(), l.out, act, y);
+    DenseBaseline(x, rows, l.in, w, b, l.out, act, y);
 }
 
 std::string DenseKernelIsa() {
