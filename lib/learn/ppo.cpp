@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "core/util/error.h"
+#include "learn/training_log.h"
 
 namespace tsrl {
 
@@ -34,6 +35,10 @@ std::vector<std::vector<int64_t>> Ppo::Minibatches(int n) {
   return out;
 }
 
+void Ppo::Mark(std::string_view part) {
+  if (clock_) clock_->Mark(part);
+}
+
 PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages_fn,
                      double progress) {
   PpoStats stats;
@@ -59,8 +64,10 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
       }
     }
   }
+  Mark("update: old values");
   std::vector<float> adv, ret;
   advantages_fn(old_values, &adv, &ret);
+  Mark("update: advantages");
   auto adv_all = torch::tensor(adv), ret_all = torch::tensor(ret);
   auto old_logp_all = torch::tensor(old_logp), old_v_all = torch::tensor(old_values);
 
@@ -96,9 +103,12 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
         throw RuntimeError("PPO loss is not finite (epoch " + std::to_string(epoch) +
                            ", minibatch " + std::to_string(b) +
                            "): rewards or observations went non-finite");
+      Mark("update: forward");
       optimizer_.ZeroGrad();
       loss.backward();
+      Mark("update: backward");
       optimizer_.Step(config_.max_grad_norm);
+      Mark("update: optimiser");
       {
         torch::NoGradGuard no_grad;
         // One small tensor and one sync per step for the statistics.

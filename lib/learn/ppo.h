@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include <functional>
+#include <string_view>
 #include <vector>
 
 #include "core/config/config.h"
@@ -16,6 +17,8 @@
 #include "learn/flat_adam.h"
 
 namespace tsrl {
+
+class PhaseClock;
 
 struct PolicyEval {
   torch::Tensor logp, entropy, value;  // [rows]
@@ -45,14 +48,19 @@ class Ppo {
   PpoStats Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages,
                   double progress);
 
+  // Where Update's time goes, as "update: <part>" phases of `clock` (none when null).
+  void set_phase_clock(PhaseClock* clock) { clock_ = clock; }
+
   FlatAdam& optimizer() { return optimizer_; }
   Rng& shuffle_rng() { return rng_; }
   const PpoConfig& config() const { return config_; }
 
  private:
   std::vector<std::vector<int64_t>> Minibatches(int n);
+  void Mark(std::string_view part);
 
   PpoConfig config_;
+  PhaseClock* clock_ = nullptr;
   std::vector<torch::Tensor> parameters_;
   FlatAdam optimizer_;
   Rng rng_;

@@ -153,6 +153,7 @@ TrainingResult PpoRun::Run() {
         "the last digits from an uninterrupted run (docs/running.md §9)",
         threads(), threads_before);
   ppo_.emplace(spec_.ppo, network().parameters(), spec_.seed);
+  ppo_->set_phase_clock(&clock_);
   // A resumed run restores everything before it touches the folder, so a checkpoint it cannot
   // continue leaves the folder (and its intact model) as it was.
   if (resumed) {

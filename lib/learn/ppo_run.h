@@ -148,6 +148,8 @@ class PpoRun {
   Ppo& ppo() { return *ppo_; }
   TransitionStore& transitions() { return transitions_; }
   Rng& rng() { return rng_; }
+  // Where the stage's own steps spend their time: Mark("collect: <part>") and the like.
+  PhaseClock& clock() { return clock_; }
   const TrainingProgress& progress() const { return progress_; }
   // The reward PPO learns from: scaled by the agent's return statistics when
   // ppo.normalize_rewards.

@@ -317,11 +317,13 @@ void HighTrainer::PlayMacroStep(int e) {
         RecordDecision(e, obs, uav, key, context);
       });
   PlayDispatchStep(env, rollout, &h.obs);
+  clock().Mark("collect: dispatch");  // observations and the policy's decisions
   MacroRewardMeter meter(config_, config_.reward.lambda_shape);
   meter.Begin(env);
   const double energy_before = env.metrics().energy_j;
   const double km_before = h.km;
   RunMacroStep(h, config_.sim.K);
+  clock().Mark("collect: flight");  // K micro steps under the velocity controller
   day_km_ += h.km - km_before;
   const double r = meter.End(env).total();
   h.episode_return += r;
@@ -527,10 +529,12 @@ double HighTrainer::Agreement(const Demonstrations& demos) {
 }
 
 void HighTrainer::CloneSfg() {
+  clock().Mark("start");
   const auto t0 = std::chrono::steady_clock::now();
   Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
   Sync();  // the policy that says how this method would make each demonstrated decision
   const Demonstrations demos = Demonstrate(&rng);
+  clock().Mark("start: SFG demonstrations");
   // The observation statistics start from SFG's states, as PPO's rollouts would have them.
   for (const auto& o : demos.observations) {
     norm_uav_.Update(o.uav.data(), o.num_uavs);
@@ -540,11 +544,13 @@ void HighTrainer::CloneSfg() {
   Sync();
   const double loss = FitDemonstrations(demos, &rng);
   Sync();
+  clock().Mark("start: cloning");
   log::Info(
       "cloned SFG from {} decisions in {:.0f} s: cross-entropy {:.3f}, the greedy policy "
       "takes the demonstrated decision {:.1f} % of the time",
       demos.size(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
       loss, 100.0 * Agreement(demos));
+  clock().Mark("start: cloning agreement");  // replaying the demonstrations greedily
 }
 
 std::vector<EpisodeMetrics> HighTrainer::PlayValidation() {

@@ -343,7 +343,9 @@ int LowTrainer::Collect() {
   while (store.rows() < spec_.ppo.rollout) {
     CheckInterrupt();
     Act(&who);
+    clock().Mark("collect: speed policy");  // observations and the actor's airspeeds
     StepAndScore(who);
+    clock().Mark("collect: flight");
     // Days that ended: bootstrap the flights still in the air, start a new day.
     for (size_t e = 0; e < envs_.size(); ++e) {
       if (!envs_[e].env->done()) continue;

@@ -298,7 +298,7 @@ SelectionStep SelectCandidate(const std::vector<double>& profits, double profit,
 
 PhaseClock::PhaseClock() : last_(std::chrono::steady_clock::now()) {}
 
-void PhaseClock::Mark(const std::string& phase) {
+void PhaseClock::Mark(std::string_view phase) {
   const auto now = std::chrono::steady_clock::now();
   const double seconds = std::chrono::duration<double>(now - last_).count();
   last_ = now;

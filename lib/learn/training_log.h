@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/config/run_folder.h"
@@ -123,8 +124,9 @@ TrainingResult FinishedRun(const TrainingProgress& p, int64_t first_step,
 class PhaseClock {
  public:
   PhaseClock();
-  // Counts the time since the previous mark (or the start) toward `phase`.
-  void Mark(const std::string& phase);
+  // Counts the time since the previous mark (or the start) toward `phase`. A stage's sub-phases
+  // are named "<phase>: <part>" ("update: backward"); what no part claims stays with the phase.
+  void Mark(std::string_view phase);
   double total_seconds() const;
   // phase, seconds, share (of the total), in the order the phases first appeared.
   std::string Csv() const;

@@ -30,6 +30,10 @@ TEST(CliTrain, TrainLowThenTrainHighThenEvalTheModel) {
   EXPECT_THAT(h.out, HasSubstr("train-high (w/o SD)"));
   EXPECT_THAT(testing::ReadText(high.File("config.yaml")),
               HasSubstr("max_speed_kmh: 36"));  // the city's preset
+  const std::string timing = testing::ReadText(high.File("timing.csv"));
+  for (const char* phase : {"start: SFG demonstrations,", "start: cloning,", "collect: dispatch,",
+                            "collect: flight,", "update: backward,"})
+    EXPECT_THAT(timing, HasSubstr(phase));
   auto e = testing::RunTsrl({"eval", "--data", city.path(), "--model", high.path(), "--baseline",
                              "sfg", "--uavs", "3", "--split", "val", "--out", eval.path()});
   ASSERT_EQ(e.exit_code, 0) << e.err;
@@ -62,7 +66,9 @@ TEST(CliTrain, TimingAccountsForTheWholeRun) {
     phases.insert(rows[k][0]);
     sum += std::stod(rows[k][1]);
   }
-  for (const char* phase : {"start", "validation", "collect", "update", "checkpoint"})
+  for (const char* phase : {"start", "validation", "collect", "collect: speed policy",
+                            "collect: flight", "update: old values", "update: forward",
+                            "update: backward", "update: optimiser", "checkpoint"})
     EXPECT_TRUE(phases.count(phase)) << phase;
   const double seconds = std::stod(ManifestValue(low.path(), "", "seconds"));
   EXPECT_NEAR(sum, seconds, 0.05 * seconds + 0.1);
