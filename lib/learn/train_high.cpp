@@ -207,8 +207,7 @@ class HighTrainer : public PpoRun {
     return {{"method", method_.name}};
   }
   RunIdentity Identity() const override {
-    return {{"method", method_.name},
-            {"low", FilesFingerprint(low_dir_, {"policy.bin", "low.yaml"})}};
+    return {{"method", method_.name}, {"low", LowFingerprint(low_dir_)}};
   }
 
   void ResetEnv(int e);

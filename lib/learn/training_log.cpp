@@ -106,6 +106,10 @@ std::string FilesFingerprint(const std::string& dir, const std::vector<std::stri
   return Sha256Hex(digests);
 }
 
+std::string LowFingerprint(const std::string& low_dir) {
+  return FilesFingerprint(low_dir, {"policy.bin", "low.yaml"});
+}
+
 namespace {
 
 // What a checkpoint without an identity record can still tell (docs/formats.md §8.5): a
@@ -120,7 +124,7 @@ RunIdentity IdentityFromModelCard(const std::string& out_dir) {
   } catch (const UsageError&) {
     identity["method"] = card.variant;
   }
-  const std::string low = FilesFingerprint(card.low_dir, {"policy.bin", "low.yaml"});
+  const std::string low = LowFingerprint(card.low_dir);
   if (!low.empty()) identity["low"] = low;
   return identity;
 }

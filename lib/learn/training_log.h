@@ -59,6 +59,8 @@ using RunIdentity = std::map<std::string, std::string>;
 void SaveIdentity(CheckpointWriter* ck, const RunIdentity& identity);
 // A digest of the named files of `dir` (their SHA-256 digests, hashed), "" when one is missing.
 std::string FilesFingerprint(const std::string& dir, const std::vector<std::string>& names);
+// The fingerprint of a velocity-controller folder a train-high run flies (its identity's "low").
+std::string LowFingerprint(const std::string& low_dir);
 
 // Whether the training run in `out_dir` (which the caller has locked) continues its checkpoint.
 // Without `resume` a folder holding a checkpoint is refused (a finished or interrupted run is

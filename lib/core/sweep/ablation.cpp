@@ -50,9 +50,7 @@ void CheckTsrlModel(const std::string& model) {
   if (card.method != Reference().label)
     throw UsageError("--model " + model + ": " + card.path + " is a " + card.method +
                      " model, not " + Reference().label +
-                     " (train it with tsrl train-high "
-                     "--method " +
-                     Reference().trains + ")");
+                     " (train it with tsrl train-high --method " + Reference().trains + ")");
   RequireCompleteRun(model, "--model", false);
 }
 

@@ -74,16 +74,15 @@ std::string SbatchExtra(const std::string& arg) {
 
 std::string ScriptText(const SweepOptions& o, const SlurmOptions& slurm, const std::string& array,
                        const std::string& path) {
-  RefuseLineBreak(o.out_dir, "--out");
-  RefuseLineBreak(o.spec.path, "--spec");
+  // Every input the script repeats (--spec, --out, --set, --config, --data, --low, the binary;
+  // a cell's command holds them all): a line break would end the comment it stands in and
+  // become a command.
+  const std::vector<std::string> cell = CellArgv(o, "CELL");
+  for (size_t k = 0; k < cell.size(); ++k)
+    RefuseLineBreak(cell[k],
+                    k > 0 && cell[k - 1].starts_with("--") ? cell[k - 1] : "the command line");
   const std::string cwd = std::filesystem::current_path().string();
   std::vector<std::string> collect = SweepArgv(o);
-  // Every input the script repeats (--set, --config, --data, --low, the binary): a line break
-  // would end the comment it stands in and become a command.
-  for (const std::vector<std::string>& argv : {collect, CellArgv(o, "CELL")})
-    for (size_t k = 0; k < argv.size(); ++k)
-      RefuseLineBreak(argv[k],
-                      k > 0 && argv[k - 1].starts_with("--") ? argv[k - 1] : "the command line");
   collect.push_back("--collect");
   std::string script = "#!/bin/bash\n";
   script +=
@@ -106,7 +105,7 @@ std::string ScriptText(const SweepOptions& o, const SlurmOptions& slurm, const s
   if (!slurm.mem.empty()) line("mem", SbatchValue(slurm.mem, "--mem"));
   for (const auto& extra : slurm.extra) script += "#SBATCH " + SbatchExtra(extra) + "\n";
   std::vector<std::string> quoted;
-  for (const auto& a : CellArgv(o, "CELL"))
+  for (const auto& a : cell)
     quoted.push_back(a == "CELL" ? "\"$SLURM_ARRAY_TASK_ID\"" : ShellQuote(a));
   return script + "exec " + Join(quoted, " ") + "\n";
 }
