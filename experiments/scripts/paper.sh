@@ -1,0 +1,411 @@
+#!/usr/bin/env bash
+# Every table and figure of the paper's study, both cities, from scratch, in one command:
+#   experiments/scripts/paper.sh [--out DIR] [--jobs N] [--build DIR] [--cities "hangzhou shanghai"]
+#                                [--slurm [--dry-run] [--partition P] [--time T] [--mem M]
+#                                 [--sbatch-arg --name=value]...]
+# For each city: the synthetic city (orders + wind), tune-speed, Stage I, TSRL and the four
+# learned baselines (Stage II), Table 2 (every method with the learned controller and at v_max),
+# the speed table, the ablation with Table 3, the λ_shape and K studies, the regime map; then
+# every figure (figures.sh) and DIR/paper.md, which gathers every table (paper_md.py).
+#
+# The work is a graph of tasks (one tsrl command or a few each); DIR/tasks/<id>.sh is each
+# task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds. Locally the tasks run
+# side by side (--jobs, default all cores; each task gets one thread), a task as soon as the ones
+# it needs are done. With --slurm each study's tasks of one depth are one job array, submitted
+# with --dependency=afterok on the arrays it needs (--dry-run writes the scripts and prints the
+# sbatch commands instead). Rerunning skips every task that completed (DIR/done/<id>); training
+# tasks continue their checkpoints.
+#
+# Budgets (TSRL_PAPER_BUDGET): `default` (the presets' budgets; DIR defaults to out/paper) or
+# `smoke` (tiny cities and budgets, a few minutes on two cores, for checking the chain; DIR
+# defaults to out/paper-smoke). A DIR holds one budget: another one is refused.
+# Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage.
+set -euo pipefail
+
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+ROOT=$(cd "$HERE/../.." && pwd)
+SELF="$HERE/paper.sh"
+
+die_usage() {
+  echo "paper.sh: error: $*" >&2
+  exit 2
+}
+
+# ---------------------------------------------------------------------------------------------
+# Running one task (locally, or as a Slurm array task): its log, its time, its done mark.
+
+# run_task OUT ID: runs OUT/tasks/ID.sh, logging to OUT/logs/ID.log; exit status is the task's.
+run_task() {
+  local out=$1 id=$2 start status
+  mkdir -p "$out/logs" "$out/done"
+  start=$EPOCHREALTIME
+  set +e
+  (cd "$ROOT" && bash "$out/tasks/$id.sh") >"$out/logs/$id.log" 2>&1
+  status=$?
+  set -e
+  # id, start (Unix seconds), seconds, exit status
+  awk -v id="$id" -v a="$start" -v b="$EPOCHREALTIME" -v s="$status" \
+    'BEGIN { printf "%s\t%.1f\t%.1f\t%d\n", id, a, b - a, s }' >>"$out/timing.tsv"
+  [ $status -eq 0 ] && touch "$out/done/$id"
+  return $status
+}
+
+# A sweep task's check that the spec has the cells paper.sh schedules (it lists them by number).
+if [ "${1:-}" = "--expect-cells" ]; then
+  [ $# -eq 3 ] || die_usage "--expect-cells takes a sweep folder and a count"
+  found=$(find "$2" -maxdepth 1 -name 'cell-*' -type d | wc -l)
+  [ "$found" -eq "$3" ] || die_usage "$2 has $found cells but paper.sh schedules $3:" \
+    "its spec changed; update the count in experiments/scripts/paper.sh"
+  exit 0
+fi
+
+if [ "${1:-}" = "--run-task" ]; then
+  [ $# -eq 3 ] || die_usage "--run-task takes OUT and a task id"
+  run_task "$2" "$3"
+  exit $?
+fi
+
+# ---------------------------------------------------------------------------------------------
+# Options.
+
+OUT=
+JOBS=$(nproc)
+BUILD=build
+CITIES="hangzhou shanghai"
+SLURM=0
+DRY_RUN=0
+SBATCH_ARGS=()
+while [ $# -gt 0 ]; do
+  case $1 in
+    --out) OUT=${2:?--out needs a folder}; shift 2 ;;
+    --jobs) JOBS=${2:?--jobs needs a number}; shift 2 ;;
+    --build) BUILD=${2:?--build needs a folder}; shift 2 ;;
+    --cities) CITIES=${2:?--cities needs names}; shift 2 ;;
+    --slurm) SLURM=1; shift ;;
+    --dry-run) DRY_RUN=1; shift ;;
+    --partition | --time | --mem) SBATCH_ARGS+=("$1=${2:?$1 needs a value}"); shift 2 ;;
+    --sbatch-arg) SBATCH_ARGS+=("${2:?--sbatch-arg needs --name=value}"); shift 2 ;;
+    -h | --help) sed -n '2,22p' "$SELF" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) die_usage "unknown argument '$1' (see --help)" ;;
+  esac
+done
+[[ $JOBS =~ ^[1-9][0-9]*$ ]] || die_usage "--jobs must be a positive integer, not '$JOBS'"
+[ $DRY_RUN -eq 0 ] || [ $SLURM -eq 1 ] || die_usage "--dry-run goes with --slurm"
+for city in $CITIES; do
+  [ -f "$ROOT/experiments/configs/$city.yaml" ] ||
+    die_usage "--cities: no preset '$city' (experiments/configs has hangzhou, shanghai)"
+done
+BUDGET=${TSRL_PAPER_BUDGET:-default}
+case $BUDGET in
+  default) OUT=${OUT:-out/paper} ;;
+  smoke) OUT=${OUT:-out/paper-smoke} ;;
+  *) die_usage "TSRL_PAPER_BUDGET must be default or smoke, not '$BUDGET'" ;;
+esac
+TSRL=$(cd "$BUILD" 2>/dev/null && pwd)/tsrl
+[ -x "$TSRL" ] || die_usage "no tsrl binary in --build '$BUILD' (run make build)"
+mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)
+exec 9>"$OUT/.lock"
+flock -n 9 || die_usage "$OUT is in use by another paper.sh"
+if [ $SLURM -eq 1 ]; then
+  # Slurm reads % in --output as a pattern and a job script line cannot hold a line break.
+  for path in "$OUT" "$ROOT" "$TSRL"; do
+    [[ $path =~ ^[A-Za-z0-9._/+=@,-]+$ ]] ||
+      die_usage "--slurm needs plain paths (letters, digits, . _ / + = @ , -): '$path'"
+  done
+fi
+
+# One folder, one study: the budget and cities it was started with.
+STUDY="budget: $BUDGET
+cities: $CITIES"
+if [ -f "$OUT/paper.yaml" ]; then
+  [ "$(cat "$OUT/paper.yaml")" = "$STUDY" ] ||
+    die_usage "$OUT holds a paper run with other settings ($OUT/paper.yaml:" \
+      "$(tr '\n' ' ' <"$OUT/paper.yaml")); choose another --out"
+else
+  echo "$STUDY" >"$OUT/paper.yaml"
+fi
+
+# ---------------------------------------------------------------------------------------------
+# Budgets. Every tsrl command gets SET; evaluation sizes are separate flags.
+
+SET=()
+FLEETS=20,25,30
+SEEDS=0,1,2
+TUNE=()
+if [ "$BUDGET" = smoke ]; then
+  # A week per city (4 train, 1 val, 2 test days) with few orders and tasks; a few updates each.
+  SET=(--set data.split=[4,1,2] --set data.orders_per_day=40 --set sensing.count=8
+    --set low.train.total_steps=2000 --set low.train.val_seeds=1 --set low.train.eval_every=4
+    --set high.train.total_steps=300 --set high.train.bc_decisions=200
+    --set high.train.bc_epochs=1 --set high.train.val_seeds=1 --set high.train.eval_every=1)
+  FLEETS=20,25
+  SEEDS=0
+  TUNE=(--seeds 1)
+fi
+# city_set CITY: the smoke city's dates (a week inside the preset's range).
+city_set() {
+  [ "$BUDGET" = smoke ] || return 0
+  case $1 in
+    hangzhou) echo "--set city.start_date=2022-05-01 --set city.end_date=2022-05-07" ;;
+    shanghai) echo "--set city.start_date=2022-08-01 --set city.end_date=2022-08-07" ;;
+  esac
+}
+
+# ---------------------------------------------------------------------------------------------
+# The task graph. task ID GROUP "DEPS" -- COMMAND... (further commands of the same task with
+# `also ID -- COMMAND...`). Commands are written to DIR/tasks/ID.sh quoted for bash.
+
+IDS=()
+declare -A GROUP DEPS
+task() {
+  local id=$1 group=$2 deps=$3
+  shift 4
+  IDS+=("$id")
+  GROUP[$id]=$group
+  DEPS[$id]=$deps
+  mkdir -p "$OUT/tasks"
+  {
+    echo "#!/usr/bin/env bash"
+    echo "# paper.sh task $id (group $group; after: ${deps:-nothing})"
+    echo "set -euo pipefail"
+    printf '%q ' "$@"
+    echo
+  } >"$OUT/tasks/$id.sh.tmp"
+  mv "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"
+}
+also() {
+  local id=$1
+  shift 2
+  {
+    printf '%q ' "$@"
+    echo
+  } >>"$OUT/tasks/$id.sh"
+}
+
+
+# sweep_tasks ID_PREFIX CELLS "DEPS" SWEEP_ARGS...: a sweep as tasks: its folder (prepared with
+# --emit slurm, which writes nothing but the folder and a script), one task per cell, --collect.
+sweep_tasks() {
+  local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=()
+  shift 3
+  local folder=${*: -1}
+  task "$prefix-prepare" "$group" "$deps" -- "$TSRL" sweep "$@" --emit slurm
+  also "$prefix-prepare" -- bash "$SELF" --expect-cells "$folder" "$cells"
+  for ((cell = 0; cell < cells; cell++)); do
+    task "$prefix-$cell" "$group" "$prefix-prepare" -- "$TSRL" sweep "$@" --cell "$cell" -q
+    cell_ids+=("$prefix-$cell")
+  done
+  task "$prefix-collect" "$group" "${cell_ids[*]}" -- "$TSRL" sweep "$@" --collect
+}
+
+T=(--threads 1)
+REPORT_DEPS=()
+for city in $CITIES; do
+  base="$OUT/table2/$city"
+  data="$base/data"
+  runs="$base/runs"
+  read -r -a CITY_SET <<<"$(city_set "$city")"
+  C=("${SET[@]}" "${CITY_SET[@]}")
+  INPUTS=(--data "$data" --low "$runs/low" "${C[@]}" "${T[@]}")
+  EPISODES=(--uavs "$FLEETS" --seeds "$SEEDS")
+
+  # The city, the best constant speeds, Stage I.
+  task "$city-data" data "" -- "$TSRL" preprocess --synthetic --config "$city" "${C[@]}" \
+    "${T[@]}" --out "$data"
+  also "$city-data" -- "$TSRL" fetch-weather --synthetic "${C[@]}" "${T[@]}" --out "$data"
+  task "$city-tuned" stage1 "$city-data" -- "$TSRL" tune-speed --data "$data" --uavs "$FLEETS" \
+    "${TUNE[@]}" "${C[@]}" "${T[@]}" --out "$runs/tuned"
+  task "$city-low" stage1 "$city-data" -- "$TSRL" train-low --data "$data" --resume "${C[@]}" \
+    "${T[@]}" --out "$runs/low"
+
+  # Stage II: TSRL and the learned baselines, each over the same Stage I.
+  for method in tsrl smore d2sn deco dyps; do
+    task "$city-train-$method" train "$city-low" -- "$TSRL" train-high --method "$method" \
+      "${INPUTS[@]}" --resume --out "$runs/$method"
+  done
+
+  # The ablation (w/o SD, w/o SR trained; TSRL and w/o VS from Table 2's TSRL, linked) and Table 3.
+  ablate=("$TSRL" ablate "${INPUTS[@]}" --model "$runs/tsrl" "${EPISODES[@]}" --out
+    "$OUT/ablate/$city")
+  task "$city-ablate-prepare" ablate "$city-train-tsrl" -- "${ablate[@]}" --emit slurm
+  for cell in 1 2 0; do
+    task "$city-ablate-$cell" ablate "$city-ablate-prepare" -- "${ablate[@]}" --cell "$cell" -q
+  done
+  task "$city-ablate-collect" ablate "$city-ablate-0 $city-ablate-1 $city-ablate-2" -- \
+    "${ablate[@]}" --collect
+
+  # The tables: SFG flown by each speed controller; the heuristics and TSRL with each; every
+  # method with the learned controller and at v_max (Table 2); a traced day for the figures.
+  eval=("$TSRL" eval --data "$data" --low "$runs/low" "${C[@]}" "${T[@]}")
+  task "$city-eval-speed" eval "$city-low $city-tuned" -- "${eval[@]}" --baseline SFG \
+    --speed max,tuned,learned --tuned "$runs/tuned" "${EPISODES[@]}" --out "$base/eval/speed"
+  task "$city-eval-table2" eval "$city-train-tsrl $city-tuned" -- "${eval[@]}" \
+    --model "$runs/tsrl" --baseline Random,SFG,DFG --speed max,tuned,learned \
+    --tuned "$runs/tuned" "${EPISODES[@]}" --out "$base/eval/table2"
+  task "$city-eval-full" eval "$(printf "$city-train-%s " tsrl smore d2sn deco dyps)" -- \
+    "${eval[@]}" --models "$runs" --baseline Random,SFG,DFG,SMORE,D2SN,DECO,DyPS,TSRL \
+    --speed learned,max "${EPISODES[@]}" --out "$base/eval/full"
+  task "$city-eval-traced" eval "$city-train-tsrl" -- "${eval[@]}" --model "$runs/tsrl" \
+    --baseline SFG,DFG --uavs 20 --days 2 --seeds 0 --trace "$base/eval/trace" \
+    --out "$base/eval/traced"
+  REPORT_DEPS+=("$city-ablate-collect" "$city-lambda_shape-collect" "$city-k-collect"
+    "$city-regime-collect" "$city-eval-speed" "$city-eval-table2" "$city-eval-full"
+    "$city-eval-traced")
+done
+# The studies after Table 2 in the list, so a partial run has Table 2 first.
+for city in $CITIES; do
+  data="$OUT/table2/$city/data"
+  read -r -a CITY_SET <<<"$(city_set "$city")"
+  C=("${SET[@]}" "${CITY_SET[@]}")
+  INPUTS=(--data "$data" --low "$OUT/table2/$city/runs/low" "${C[@]}" "${T[@]}")
+  # Over Stage II keys (one task per cell), and the regime map (its own cities, both stages).
+  for study in lambda_shape:4 k:5; do
+    name=${study%%:*}
+    sweep_tasks "$city-$name" "${study##*:}" "$city-low" \
+      --spec "$ROOT/experiments/sweeps/$name.yaml" "${INPUTS[@]}" --out "$OUT/sweeps/$name-$city"
+  done
+  sweep_tasks "$city-regime" 4 "" --spec "$ROOT/experiments/sweeps/regime.yaml" --config "$city" \
+    "${C[@]}" "${T[@]}" --out "$OUT/sweeps/regime-$city"
+done
+# Every figure, then paper.md (which lists the figures and the time each part took).
+task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figures.sh" "$OUT"
+task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT"
+
+# ---------------------------------------------------------------------------------------------
+# Running the graph locally: each task once the tasks it needs are done, JOBS at a time, in the
+# order above (the long trainings are listed early).
+
+run_local() {
+  local id dep ready status finished pending=() next=() running=0 failed=() blocked=0 ran=0
+  local start=$SECONDS
+  declare -A state task_of
+  for id in "${IDS[@]}"; do
+    if [ -f "$OUT/done/$id" ]; then state[$id]=done; else pending+=("$id"); fi
+  done
+  echo "paper.sh: ${#IDS[@]} tasks, ${#pending[@]} to run ($((${#IDS[@]} - ${#pending[@]})) done" \
+    "before), $JOBS at a time; logs in $OUT/logs" >&2
+  trap 'trap - TERM; echo "paper.sh: terminated; rerun the same command to continue" >&2;
+        kill -TERM 0; wait; exit 143' TERM
+  trap 'echo "paper.sh: interrupted; rerun the same command to continue" >&2; wait; exit 130' INT
+  while :; do
+    next=()
+    for id in ${pending[@]+"${pending[@]}"}; do
+      ready=1
+      for dep in ${DEPS[$id]}; do
+        case ${state[$dep]:-} in
+          done) ;;
+          failed | blocked) ready=-1 && break ;;
+          *) ready=0 ;;
+        esac
+      done
+      if [ $ready -eq -1 ]; then
+        state[$id]=blocked
+        blocked=$((blocked + 1))
+      elif [ $ready -eq 1 ] && [ $running -lt "$JOBS" ]; then
+        run_task "$OUT" "$id" &
+        task_of[$!]=$id
+        state[$id]=running
+        running=$((running + 1))
+      else
+        next+=("$id")
+      fi
+    done
+    pending=(${next[@]+"${next[@]}"})
+    [ $running -gt 0 ] || break
+    if wait -n -p finished; then status=0; else status=$?; fi
+    id=${task_of[$finished]}
+    running=$((running - 1))
+    ran=$((ran + 1))
+    if [ $status -eq 0 ]; then
+      state[$id]=done
+      echo "paper.sh: [$ran] done $id ($(task_seconds "$id") s, $((SECONDS - start)) s in)" >&2
+    else
+      state[$id]=failed
+      failed+=("$id")
+      echo "paper.sh: [$ran] FAILED $id (exit $status): $OUT/logs/$id.log" >&2
+      tail -n 5 "$OUT/logs/$id.log" | sed 's/^/    /' >&2
+    fi
+  done
+  trap - INT TERM
+  echo "paper.sh: $ran tasks ran in $((SECONDS - start)) s wall" >&2
+  if [ ${#failed[@]} -gt 0 ]; then
+    echo "paper.sh: ${#failed[@]} failed (${failed[*]}), $blocked not run because of them;" \
+      "fix and rerun the same command (done tasks are skipped)" >&2
+    return 1
+  fi
+  echo "paper.sh: every table and figure: $OUT/paper.md" >&2
+}
+
+# task_seconds ID: the last recorded time of a task.
+task_seconds() {
+  awk -F'\t' -v id="$1" '$1 == id { s = $3 } END { print s }' "$OUT/timing.tsv"
+}
+
+# ---------------------------------------------------------------------------------------------
+# On Slurm: one array per group and depth (a task's depth is one more than its deepest need),
+# afterok on the arrays holding what it needs; tasks already done are left out.
+
+run_slurm() {
+  local id dep depth key keys=() job deps
+  declare -A level array_of ids_of job_of
+  for id in "${IDS[@]}"; do
+    depth=0
+    for dep in ${DEPS[$id]}; do
+      [ $((level[$dep] + 1)) -le $depth ] || depth=$((level[$dep] + 1))
+    done
+    level[$id]=$depth
+    [ -f "$OUT/done/$id" ] && continue
+    key="$(printf '%02d' "$depth")-${GROUP[$id]}"
+    [ -n "${ids_of[$key]:-}" ] || keys+=("$key")
+    ids_of[$key]+="$id "
+    array_of[$id]=$key
+  done
+  mkdir -p "$OUT/slurm" "$OUT/logs"
+  mapfile -t keys < <(printf '%s\n' ${keys[@]+"${keys[@]}"} | sort)
+  for key in ${keys[@]+"${keys[@]}"}; do
+    local -a members=(${ids_of[$key]})
+    local script="$OUT/slurm/$key.sbatch"
+    {
+      echo "#!/bin/bash"
+      echo "# Written by experiments/scripts/paper.sh: tasks ${members[*]}"
+      echo "#SBATCH --job-name=tsrl-paper-$key"
+      echo "#SBATCH --array=0-$((${#members[@]} - 1))"
+      echo "#SBATCH --ntasks=1"
+      echo "#SBATCH --cpus-per-task=1"
+      echo "#SBATCH --output=$OUT/logs/slurm-$key-%a.log"
+      echo "#SBATCH --chdir=$ROOT"
+      echo "ids=(${members[*]})"
+      echo "exec bash $SELF --run-task $OUT \"\${ids[\$SLURM_ARRAY_TASK_ID]}\""
+    } >"$script"
+    deps=()
+    for id in "${members[@]}"; do
+      for dep in ${DEPS[$id]}; do
+        [ -n "${array_of[$dep]:-}" ] && deps+=("${job_of[${array_of[$dep]}]}")
+      done
+    done
+    local -a command=(sbatch --parsable ${SBATCH_ARGS[@]+"${SBATCH_ARGS[@]}"})
+    if [ ${#deps[@]} -gt 0 ]; then
+      command+=("--dependency=afterok:$(printf '%s\n' "${deps[@]}" | sort -u | paste -sd:)")
+    fi
+    command+=("$script")
+    if [ $DRY_RUN -eq 1 ]; then
+      job="<$key>"
+      echo "${command[*]}"
+    else
+      job=$("${command[@]}") || {
+        echo "paper.sh: sbatch refused $script" >&2
+        return 1
+      }
+      job=${job%%;*}
+      echo "paper.sh: submitted $key (${#members[@]} tasks) as job $job" >&2
+    fi
+    job_of[$key]=$job
+  done
+  [ ${#keys[@]} -gt 0 ] || echo "paper.sh: every task is done: $OUT/paper.md" >&2
+  [ $DRY_RUN -eq 1 ] || [ ${#keys[@]} -eq 0 ] ||
+    echo "paper.sh: when the last job ends, $OUT/paper.md has every table; rerun to resubmit" \
+      "what failed" >&2
+}
+
+if [ $SLURM -eq 1 ]; then run_slurm; else run_local; fi
