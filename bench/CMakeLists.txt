@@ -16,7 +16,7 @@ target_link_libraries(tsrl_bench_kernels PRIVATE tsrl_bench_results benchmark::b
 
 set(TSRL_BENCH_TARGETS tsrl_bench_preprocess tsrl_bench_core tsrl_bench_kernels)
 if(TSRL_WITH_TORCH)
-  add_executable(tsrl_bench_learn learn_bench.cpp)
+  add_executable(tsrl_bench_learn learn_bench.cpp flop_floor.cpp)
   target_link_libraries(tsrl_bench_learn PRIVATE tsrl_bench_results tsrl_learn benchmark::benchmark)
   list(APPEND TSRL_BENCH_TARGETS tsrl_bench_learn)
 endif()

@@ -5,7 +5,10 @@
 // - train_low_transitions_per_s: end-to-end train-low UAV transitions per second (rollout +
 //   update);
 // - train_high_<method>_decisions_per_s: Stage II training decisions per second (rollouts + PPO
-//   updates) of every learned method, and train_high_<method>_update_share, the updates' part.
+//   updates) of every learned method, and train_high_<method>_update_share, the updates' part;
+// - fp32_peak_gflops (one core, measured: flop_floor.h) and, for Stage I and every method,
+//   *_update_floor_ratio: the PPO update's seconds over its FLOP floor (its GEMM multiply-adds,
+//   counted in a second run of the same training, x 2 / the peak), and *_update_gflops.
 
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
@@ -34,6 +37,7 @@
 #include "core/util/progress.h"
 #include "core/util/strings.h"
 #include "core/weather/fetch.h"
+#include "flop_floor.h"
 #include "learn/dispatch_learner.h"
 #include "learn/learners.h"
 #include "learn/low_policy.h"
@@ -115,17 +119,56 @@ std::vector<std::vector<std::string>> CsvRows(const std::string& path) {
   return rows;
 }
 
+// The seconds of timing.csv's `phase` and its parts ("update" and "update: forward", ...).
+double PhaseSeconds(const std::string& run_dir, const std::string& phase) {
+  double seconds = 0;
+  for (const auto& row : CsvRows(JoinPath(run_dir, "timing.csv")))
+    if (row[0] == phase || row[0].rfind(phase + ": ", 0) == 0) seconds += std::stod(row[1]);
+  return seconds;
+}
+
+double PeakFlops() {
+  static const double peak = [] {
+    const double flops = bench::MeasureFp32PeakFlops();
+    bench::RecordResult("fp32_peak_gflops", flops / 1e9, "GFLOP/s");
+    return flops;
+  }();
+  return peak;
+}
+
+// Runs `train` twice into `out_dir`: timed, then again with the GEMMs counted (which slows it),
+// and records NAME_update_floor_ratio and NAME_update_gflops of the timed run's update.
+template <typename Train>
+void RecordUpdateFloor(const std::string& name, const std::string& out_dir, Train train) {
+  std::filesystem::remove_all(out_dir);
+  train(out_dir);
+  const double update_seconds = PhaseSeconds(out_dir, "update");
+  double update_macs = 0;
+  {
+    const std::string counted_dir = out_dir + "_counted";
+    std::filesystem::remove_all(counted_dir);
+    bench::GemmPhaseCounter counter;
+    train(counted_dir);
+    update_macs = counter.Total("update");
+  }
+  const double floor_seconds = 2 * update_macs / PeakFlops();
+  bench::RecordResult(name + "_update_floor_ratio", update_seconds / floor_seconds, "x");
+  bench::RecordResult(name + "_update_gflops", 2 * update_macs / update_seconds / 1e9, "GFLOP/s");
+}
+
 // Returns the train-low folder, which the Stage II benchmarks fly under.
 std::string MeasureTrainLow() {
   Progress::SetQuiet(true);
   TrainLowOptions o;
   o.data_dir = bench::SyntheticCityDir();
-  o.out_dir = BenchRunDir("train_low");
-  std::filesystem::remove_all(o.out_dir);
   o.config = LoadConfigOver(JoinPath(o.data_dir, "config.yaml"), {},
                             {"low.train.total_steps=150000", "low.train.eval_every=1000000"});
   o.run.command = "train-low";
-  RunTrainLow(o);
+  RecordUpdateFloor("train_low", BenchRunDir("train_low"), [&](const std::string& dir) {
+    o.out_dir = dir;
+    RunTrainLow(o);
+  });
+  o.out_dir = BenchRunDir("train_low");
   // The curve's sps column: transitions per second of rollout + update, per update.
   auto lines = Split(ReadFile(JoinPath(o.out_dir, "curve.csv")), '\n');
   double sum = 0;
@@ -141,9 +184,9 @@ std::string MeasureTrainLow() {
 }
 
 // Stage II training throughput of every learned method on synthetic Hangzhou, one thread: the
-// decisions trained per second of rollouts and PPO updates (timing.csv's collect and update), in
-// a fixed run of 1024 decisions from a random start (SFG's cloning is a phase of its own) with one
-// validation, before training, which is not counted.
+// decisions trained per second of rollouts and PPO updates (timing.csv's collect and update, with
+// their parts), in a fixed run of 1024 decisions from a random start (SFG's cloning is a phase of
+// its own) with one validation, before training, which is not counted.
 void MeasureTrainHigh(const std::string& low_dir) {
   for (const LearnedMethod& method : LearnedMethods()) {
     TrainHighOptions o;
@@ -152,20 +195,19 @@ void MeasureTrainHigh(const std::string& low_dir) {
     o.method = method.name;
     std::string name = method.name;
     std::replace(name.begin(), name.end(), '-', '_');
-    o.out_dir = BenchRunDir("train_high_" + name);
-    std::filesystem::remove_all(o.out_dir);
     o.config = LoadConfigOver(
         JoinPath(o.data_dir, "config.yaml"), {},
         {"high.train.total_steps=1024", "high.train.init=random", "high.train.eval_every=1000000",
          "high.train.val_days=1", "high.train.val_seeds=1"});
     o.run.command = "train-high";
-    RunTrainHigh(o);
-    double collect = 0, update = 0;
-    for (const auto& row : CsvRows(JoinPath(o.out_dir, "timing.csv"))) {
-      if (row[0] == "collect") collect = std::stod(row[1]);
-      if (row[0] == "update") update = std::stod(row[1]);
-    }
-    const auto curve = CsvRows(JoinPath(o.out_dir, "curve.csv"));
+    const std::string out_dir = BenchRunDir("train_high_" + name);
+    RecordUpdateFloor("train_high_" + name, out_dir, [&](const std::string& dir) {
+      o.out_dir = dir;
+      RunTrainHigh(o);
+    });
+    const double collect = PhaseSeconds(out_dir, "collect");
+    const double update = PhaseSeconds(out_dir, "update");
+    const auto curve = CsvRows(JoinPath(out_dir, "curve.csv"));
     const double decisions = std::stod(curve.back()[0]);  // the step column: decisions so far
     bench::RecordResult("train_high_" + name + "_decisions_per_s", decisions / (collect + update),
                         "decisions/s");

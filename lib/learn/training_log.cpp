@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <filesystem>
 
 #include "core/policy/learned_methods.h"
@@ -300,9 +301,16 @@ SelectionStep SelectCandidate(const std::vector<double>& profits, double profit,
   return step;
 }
 
+namespace {
+std::atomic<PhaseClock::MarkObserver> mark_observer{nullptr};
+}  // namespace
+
 PhaseClock::PhaseClock() : last_(std::chrono::steady_clock::now()) {}
 
+void PhaseClock::SetMarkObserver(MarkObserver observer) { mark_observer = observer; }
+
 void PhaseClock::Mark(std::string_view phase) {
+  if (MarkObserver observer = mark_observer.load()) observer(phase);
   const auto now = std::chrono::steady_clock::now();
   const double seconds = std::chrono::duration<double>(now - last_).count();
   last_ = now;

@@ -130,6 +130,11 @@ class PhaseClock {
   // are named "<phase>: <part>" ("update: backward"); what no part claims stays with the phase.
   void Mark(std::string_view phase);
   double total_seconds() const;
+  // Called with the phase of every Mark of every clock, after the phase's work: lets a tool
+  // attribute its own counts to the phases (make bench counts the GEMM multiply-adds of each).
+  // Null, the default, calls nothing.
+  using MarkObserver = void (*)(std::string_view phase);
+  static void SetMarkObserver(MarkObserver observer);
   // phase, seconds, share (of the total), in the order the phases first appeared.
   std::string Csv() const;
   // "collect 61 %, update 30 %, ..." for the log.
