@@ -59,21 +59,32 @@ using Record = std::function<void(const DispatchObservation&, int uav, int64_t k
 // (DyPS's roles) first.
 class RecordingDispatcher : public Dispatcher {
  public:
-  RecordingDispatcher(DispatchPolicy* policy, Rng* rng, Record record)
-      : policy_(policy), rng_(rng), record_(std::move(record)) {}
+  // With a clock, the time up to each decision (building the observation, applying the last
+  // decision) counts as "collect: observation", the policy's as "collect: policy" and storing
+  // the decision as "collect: recording".
+  RecordingDispatcher(DispatchPolicy* policy, Rng* rng, Record record, PhaseClock* clock = nullptr)
+      : policy_(policy), rng_(rng), record_(std::move(record)), clock_(clock) {}
   MacroAction Decide(const DispatchObservation& obs) override {
+    Mark("collect: observation");
     MacroAction a = policy_->Decide(obs, /*greedy=*/false, rng_);
+    Mark("collect: policy");
     for (const InnerDecision& d : policy_->TakeInnerDecisions())
       record_(obs, d.uav, d.key, d.context);
     if (!a.is_stop()) record_(obs, a.uav, KeyOf(a), ContextOf(*policy_, a));
+    Mark("collect: recording");
     return a;
   }
   bool WantsAnother() const override { return policy_->WantsAnother(); }
 
  private:
+  void Mark(std::string_view phase) {
+    if (clock_) clock_->Mark(phase);
+  }
+
   DispatchPolicy* policy_;
   Rng* rng_;
   Record record_;
+  PhaseClock* clock_;
 };
 
 // Behaviour cloning's dispatcher: SFG decides on each observation, the policy says which
@@ -314,9 +325,10 @@ void HighTrainer::PlayMacroStep(int e) {
       h.policy.get(), &rng(),
       [&](const DispatchObservation& obs, int uav, int64_t key, const std::vector<float>& context) {
         RecordDecision(e, obs, uav, key, context);
-      });
+      },
+      &clock());
   PlayDispatchStep(env, rollout, &h.obs);
-  clock().Mark("collect: dispatch");  // observations and the policy's decisions
+  clock().Mark("collect: observation");  // applying the last decision
   MacroRewardMeter meter(config_, config_.reward.lambda_shape);
   meter.Begin(env);
   const double energy_before = env.metrics().energy_j;

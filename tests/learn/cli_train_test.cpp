@@ -31,8 +31,9 @@ TEST(CliTrain, TrainLowThenTrainHighThenEvalTheModel) {
   EXPECT_THAT(testing::ReadText(high.File("config.yaml")),
               HasSubstr("max_speed_kmh: 36"));  // the city's preset
   const std::string timing = testing::ReadText(high.File("timing.csv"));
-  for (const char* phase : {"start: SFG demonstrations,", "start: cloning,", "collect: dispatch,",
-                            "collect: flight,", "update: backward,"})
+  for (const char* phase :
+       {"start: SFG demonstrations,", "start: cloning,", "collect: observation,",
+        "collect: policy,", "collect: recording,", "collect: flight,", "update: backward,"})
     EXPECT_THAT(timing, HasSubstr(phase));
   auto e = testing::RunTsrl({"eval", "--data", city.path(), "--model", high.path(), "--baseline",
                              "sfg", "--uavs", "3", "--split", "val", "--out", eval.path()});
