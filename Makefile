@@ -3,7 +3,7 @@ BUILD ?= build
 JOBS ?= 2
 CMAKE_FLAGS ?=
 
-.PHONY: all setup build test demo bench figures format clean
+.PHONY: all setup build test demo bench paper figures format clean
 
 all: build
 
@@ -24,6 +24,12 @@ demo: build
 
 bench: build
 	experiments/scripts/bench.sh $(BUILD)
+
+# Every table and figure of the paper's study, both cities, into out/paper (paper.md gathers the
+# tables). PAPER_ARGS, e.g. --jobs 4 or --slurm --partition short; TSRL_PAPER_BUDGET=smoke checks
+# the chain in a few minutes (out/paper-smoke).
+paper: build
+	experiments/scripts/paper.sh --build $(BUILD) $(PAPER_ARGS)
 
 # Every figure drawable from what the experiment scripts wrote under out/ (PDF + PNG in out/figures).
 figures: setup

@@ -58,3 +58,17 @@ if(TSRL_SYSTEM_PYTHON)
                          SKIP_REGULAR_EXPRESSION "OK \\(skipped=")
   endforeach()
 endif()
+
+# experiments/scripts/paper.sh at its smoke budget end to end (both cities, two cells at a time,
+# so it holds two of ctest's slots), its Slurm chain against a stand-in sbatch, and bad usage.
+if(TSRL_SYSTEM_PYTHON)
+  foreach(test_class PaperSmokeTest PaperSlurmTest PaperUsageTest)
+    add_test(NAME scripts.${test_class}
+             COMMAND ${TSRL_SYSTEM_PYTHON} -m unittest -v test_paper.${test_class}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scripts)
+    set_tests_properties(scripts.${test_class} PROPERTIES TIMEOUT 600
+                         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;TSRL_BUILD=${CMAKE_BINARY_DIR}"
+                         SKIP_REGULAR_EXPRESSION "OK \\(skipped=")
+  endforeach()
+  set_tests_properties(scripts.PaperSmokeTest PROPERTIES PROCESSORS 2 COST 1000)  # start it first
+endif()

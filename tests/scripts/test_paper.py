@@ -1,0 +1,250 @@
+"""Tests of experiments/scripts/paper.sh and paper_md.py: the smoke budget end to end (every
+table and figure file of both cities, paper.md, a rerun that skips everything), the Slurm
+submission chain against a recording stand-in for sbatch, and bad usage. Needs the tsrl build
+(TSRL_BUILD, default <source>/build) and Debian's python3 with matplotlib (else it skips).
+Run: TSRL_BUILD=build /usr/bin/python3 -m unittest -v tests/scripts/test_paper.py"""
+
+import importlib.util
+import os
+import re
+import shutil
+import stat
+import subprocess
+import tempfile
+import time
+import unittest
+
+SOURCE = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PAPER_SH = os.path.join(SOURCE, "experiments", "scripts", "paper.sh")
+PAPER_MD = os.path.join(SOURCE, "experiments", "scripts", "paper_md.py")
+BUILD = os.environ.get("TSRL_BUILD", os.path.join(SOURCE, "build"))
+HAVE_MATPLOTLIB = importlib.util.find_spec("matplotlib") is not None
+HAVE_TSRL = os.access(os.path.join(BUILD, "tsrl"), os.X_OK)
+CITIES = ("hangzhou", "shanghai")
+SMOKE = dict(os.environ, TSRL_PAPER_BUDGET="smoke", PYTHONDONTWRITEBYTECODE="1")
+# What a complete run writes, per city and once: the table CSVs and the figures (stems).
+CITY_TABLES = ["table2/{c}/eval/full/summary.csv", "table2/{c}/eval/speed/summary.csv",
+               "table2/{c}/eval/table2/summary.csv", "table2/{c}/eval/traced/summary.csv",
+               "ablate/{c}/ablation.csv", "ablate/{c}/runtime.csv",
+               "sweeps/lambda_shape-{c}/sweep.csv", "sweeps/k-{c}/sweep.csv",
+               "sweeps/regime-{c}/sweep.csv"]
+FIGURES = ["table2_profit", "table2_latency", "speed_profit", "ablation", "table3_runtime",
+           "low_curve_overlay", "tsrl_curve_overlay", "{c}_table2_breakdown",
+           "{c}_speed_breakdown", "sweep_lambda_shape-{c}_reward-lambda_shape_profit",
+           "sweep_k-{c}_sim-K_delta", "sweep_regime-{c}_sensing-count_profit",
+           "case_study_table2_{c}_eval_trace"]
+
+
+def paper(*args, env=SMOKE, timeout=600):
+    return subprocess.run(["bash", PAPER_SH, "--build", BUILD, *args], capture_output=True,
+                          text=True, env=env, timeout=timeout, cwd=SOURCE)
+
+
+def rows(path):
+    with open(path) as f:
+        return [line for line in f.read().splitlines() if line]
+
+
+@unittest.skipUnless(HAVE_TSRL, f"no tsrl binary in {BUILD}")
+@unittest.skipUnless(HAVE_MATPLOTLIB, "Debian's python3-matplotlib is not installed")
+class PaperSmokeTest(unittest.TestCase):
+    """One smoke run of the whole chain (both cities, two cells at a time), shared by the tests."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.temporary = tempfile.TemporaryDirectory()
+        cls.out = os.path.join(cls.temporary.name, "paper smoke")  # a space in the path
+        started = time.monotonic()
+        cls.run_result = paper("--out", cls.out, "--jobs", "2")
+        cls.seconds = time.monotonic() - started
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.temporary.cleanup()
+
+    def path(self, relative):
+        return os.path.join(self.out, relative)
+
+    def test_every_table_and_figure_is_written(self):
+        self.assertEqual(self.run_result.returncode, 0, self.run_result.stderr[-3000:])
+        for city in CITIES:
+            for table in CITY_TABLES:
+                path = self.path(table.format(c=city))
+                self.assertTrue(os.path.isfile(path), path)
+                self.assertGreater(len(rows(path)), 1, f"{path} has no rows")
+            for stem in FIGURES:
+                for extension in (".pdf", ".png"):
+                    figure = self.path(os.path.join("figures", stem.format(c=city) + extension))
+                    self.assertTrue(os.path.isfile(figure), figure)
+                    self.assertGreater(os.path.getsize(figure), 1000, figure)
+
+    def test_table2_has_every_method_at_both_speeds(self):
+        for city in CITIES:
+            labels = {line.split(",")[2] for line in
+                      rows(self.path(f"table2/{city}/eval/full/summary.csv"))[1:]}
+            for method in ("Random", "SFG", "DFG"):
+                self.assertLessEqual({method, method + "+learned"}, labels)
+            for method in ("SMORE", "D2SN", "DECO", "DyPS", "TSRL"):
+                self.assertLessEqual({method, method + "+max"}, labels)
+            variants = {line.split(",")[1] for line in
+                        rows(self.path(f"ablate/{city}/ablation.csv"))[1:]}
+            self.assertEqual(variants, {"TSRL", "w/o SD", "w/o SR", "w/o VS"})
+
+    def test_paper_md_gathers_every_table(self):
+        with open(self.path("paper.md")) as f:
+            text = f.read()
+        self.assertNotIn("missing", text.lower())
+        self.assertIn("These are smoke budgets", text)
+        for city in CITIES:
+            for heading in ("Table 2", "The velocity controllers under SFG", "Ablation",
+                            "λ_shape study", "K study", "Regime map"):
+                self.assertIn(f"### {heading}", text)
+                self.assertRegex(text, rf"### {re.escape(heading)}[^\n]*{city}")
+        # Table 2's TSRL line at 20 UAVs is its summary.csv's mean, in 10^4 cents.
+        summary = rows(self.path("table2/hangzhou/eval/full/summary.csv"))
+        header = summary[0].split(",")
+        tsrl = next(line.split(",") for line in summary[1:]
+                    if line.split(",")[2] == "TSRL" and line.split(",")[3] == "20")
+        mean = float(tsrl[header.index("profit_mean")]) / 1e4
+        self.assertIn(f"| TSRL | {mean:.2f} ", text)
+        self.assertIn("](figures/ablation.png)", text)
+
+    def test_timing_covers_every_task(self):
+        tasks = sorted(name[:-3] for name in os.listdir(self.path("tasks")))
+        timed = {}
+        for line in rows(self.path("timing.tsv")):
+            task, start, seconds, status = line.split("\t")
+            timed[task] = int(status)
+            self.assertGreaterEqual(float(seconds), 0)
+        self.assertEqual(sorted(timed), tasks)
+        self.assertEqual(set(timed.values()), {0})
+        self.assertEqual(sorted(os.listdir(self.path("done"))), tasks)
+
+    def test_rerun_skips_what_is_complete_and_keeps_the_tables(self):
+        before = os.path.getmtime(self.path("table2/hangzhou/eval/full/summary.csv"))
+        again = paper("--out", self.out, timeout=120)
+        self.assertEqual(again.returncode, 0, again.stderr)
+        self.assertRegex(again.stderr, r"\d+ tasks, 0 to run")
+        self.assertEqual(before, os.path.getmtime(self.path("table2/hangzhou/eval/full/summary.csv")))
+
+    def test_another_budget_on_the_same_folder_is_refused(self):
+        other = paper("--out", self.out, env=dict(SMOKE, TSRL_PAPER_BUDGET="default"), timeout=60)
+        self.assertEqual(other.returncode, 2)
+        self.assertIn("holds a paper run with other settings", other.stderr)
+
+
+@unittest.skipUnless(HAVE_TSRL, f"no tsrl binary in {BUILD}")
+class PaperSlurmTest(unittest.TestCase):
+    """--slurm against a stand-in sbatch that records its arguments and prints job ids."""
+
+    def setUp(self):
+        self.temporary = tempfile.TemporaryDirectory()
+        self.addCleanup(self.temporary.cleanup)
+        bin_dir = os.path.join(self.temporary.name, "bin")
+        os.makedirs(bin_dir)
+        self.calls = os.path.join(self.temporary.name, "calls.txt")
+        fake = os.path.join(bin_dir, "sbatch")
+        with open(fake, "w") as f:
+            f.write("#!/bin/bash\n"
+                    f"echo \"$*\" >> {self.calls}\n"
+                    f"n=$(wc -l < {self.calls})\n"
+                    "echo \"$((1000 + n));cluster\"\n")
+        os.chmod(fake, os.stat(fake).st_mode | stat.S_IEXEC)
+        self.env = dict(SMOKE, PATH=bin_dir + os.pathsep + os.environ["PATH"])
+        self.out = os.path.join(self.temporary.name, "paper")
+
+    def submissions(self):
+        calls = []
+        for line in rows(self.calls):
+            words = line.split()
+            dependency = next((w for w in words if w.startswith("--dependency=")), "")
+            calls.append((words[-1], dependency.replace("--dependency=afterok:", "")))
+        return calls
+
+    def test_one_array_per_study_and_depth_chained_by_afterok(self):
+        result = paper("--out", self.out, "--slurm", "--partition", "short", env=self.env)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        calls = self.submissions()
+        job_of = {script: str(1001 + i) for i, (script, _) in enumerate(calls)}
+        seen_tasks = []
+        for i, (script, dependency) in enumerate(calls):
+            with open(script) as f:
+                text = f.read()
+            ids = re.search(r"^ids=\((.*)\)$", text, re.M).group(1).split()
+            self.assertIn(f"#SBATCH --array=0-{len(ids) - 1}\n", text)
+            seen_tasks += ids
+            # an array depends only on arrays submitted before it
+            for job in filter(None, dependency.split(":")):
+                self.assertLess(int(job), 1001 + i, script)
+            if os.path.basename(script).startswith("00-"):
+                self.assertEqual(dependency, "", script)
+            else:
+                self.assertNotEqual(dependency, "", script)
+        with open(self.calls) as f:
+            self.assertIn("--partition=short", f.read())
+        self.assertEqual(sorted(seen_tasks), sorted(n[:-3] for n in os.listdir(
+            os.path.join(self.out, "tasks"))))
+        # The report's array waits for the arrays of what it needs: each city's last steps.
+        array_of_task = {}
+        for script, _ in calls:
+            with open(script) as f:
+                for task in re.search(r"^ids=\((.*)\)$", f.read(), re.M).group(1).split():
+                    array_of_task[task] = job_of[script]
+        report = dict(calls)[next(s for s, _ in calls if s.endswith("-report.sbatch"))]
+        for city in CITIES:
+            for task in (f"{city}-ablate-collect", f"{city}-regime-collect", f"{city}-eval-full"):
+                self.assertIn(array_of_task[task], report.split(":"), task)
+
+    def test_done_tasks_are_not_submitted_again(self):
+        first = paper("--out", self.out, "--slurm", "--dry-run", env=self.env)
+        self.assertEqual(first.returncode, 0, first.stderr)
+        self.assertFalse(os.path.exists(self.calls), "--dry-run must not call sbatch")
+        all_arrays = len(first.stdout.splitlines())
+        os.makedirs(os.path.join(self.out, "done"), exist_ok=True)
+        for city in CITIES:
+            open(os.path.join(self.out, "done", f"{city}-data"), "w").close()
+        second = paper("--out", self.out, "--slurm", "--dry-run", env=self.env)
+        self.assertEqual(second.returncode, 0, second.stderr)
+        self.assertEqual(len(second.stdout.splitlines()), all_arrays - 1)  # the data array
+        self.assertNotIn("-data.sbatch", second.stdout)
+
+    def test_a_path_slurm_cannot_hold_is_refused(self):
+        result = paper("--out", os.path.join(self.temporary.name, "50% done"), "--slurm",
+                       env=self.env)
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("--slurm needs plain paths", result.stderr)
+
+
+@unittest.skipUnless(HAVE_TSRL, f"no tsrl binary in {BUILD}")
+class PaperUsageTest(unittest.TestCase):
+    def test_bad_arguments_exit_2_naming_them(self):
+        with tempfile.TemporaryDirectory() as out:
+            for args, env, message in (
+                    (["--jobs", "0"], SMOKE, "--jobs must be a positive integer"),
+                    (["--cities", "paris"], SMOKE, "no preset 'paris'"),
+                    (["--frobnicate"], SMOKE, "unknown argument '--frobnicate'"),
+                    ([], dict(SMOKE, TSRL_PAPER_BUDGET="huge"), "must be default or smoke"),
+                    (["--dry-run"], SMOKE, "--dry-run goes with --slurm")):
+                result = paper("--out", out, *args, env=env, timeout=60)
+                self.assertEqual(result.returncode, 2, args)
+                self.assertIn(message, result.stderr)
+
+    def test_a_spec_with_other_cells_is_named(self):
+        with tempfile.TemporaryDirectory() as sweep:
+            for cell in range(3):
+                os.makedirs(os.path.join(sweep, f"cell-{cell:04d}"))
+            result = subprocess.run(["bash", PAPER_SH, "--expect-cells", sweep, "4"],
+                                    capture_output=True, text=True)
+            self.assertEqual(result.returncode, 2)
+            self.assertIn("has 3 cells but paper.sh schedules 4", result.stderr)
+
+    def test_paper_md_refuses_a_folder_that_is_not_a_run(self):
+        with tempfile.TemporaryDirectory() as empty:
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, empty], capture_output=True,
+                                    text=True)
+            self.assertEqual(result.returncode, 2)
+            self.assertIn("is not a paper.sh folder", result.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main()
