@@ -221,7 +221,7 @@ def build(out):
     paper = Paper(out)
     paper.add("# The paper's study, regenerated\n")
     paper.add(f"Written by `experiments/scripts/paper.sh` (budget `{run.get('budget')}`, cities "
-              f"{', '.join(cities)}, one training seed) from the CSVs under `{out}`; every "
+              f"{', '.join(cities)}, one training seed) from the CSVs under `{os.path.relpath(out)}`; every "
               "profit is J in 10⁴ cents per day (mean over test days × episode seeds), every Δ "
               "is paired over the same episodes with its 95 % interval, and * marks a Δ whose "
               "interval excludes 0. Built by: " + "; ".join(f"`{p}`" for p in provenance(out)) + "\n")
@@ -267,17 +267,25 @@ README_SECTIONS = ("Table 2", "The velocity controllers", "Ablation")
 
 
 def readme_sections(text):
-    """paper.md's introduction, the city headings and the README's tables (Table 2, the
-    velocity controllers, the ablation); the studies stay in paper.md."""
-    chunks = re.split(r"(?m)^(?=#{1,3} )", text)
-    kept = []
-    for chunk in chunks:
-        heading = chunk.split("\n", 1)[0]
-        if heading.startswith("# ") or heading.startswith("## ") and "Figures" not in heading \
-                and "time" not in heading and "Missing" not in heading:
+    """paper.md's introduction (without its title), the city headings and the README's tables
+    (Table 2, the velocity controllers, the ablation), leaving out any that are missing; the
+    studies stay in paper.md."""
+    kept, left_out = [], []
+    for chunk in re.split(r"(?m)^(?=#{1,3} )", text):
+        heading, _, body = chunk.partition("\n")
+        if heading.startswith("# "):
+            kept.append(body.strip() + "\n")
+        elif heading.startswith("## ") and heading[3:] not in ("Figures", "Where the time went",
+                                                               "Missing"):
             kept.append(chunk.rstrip() + "\n")
         elif heading.startswith("### ") and heading[4:].startswith(README_SECTIONS):
-            kept.append(chunk.rstrip() + "\n")
+            if "*missing: `" in chunk:
+                left_out.append(heading[4:])
+            else:
+                kept.append(chunk.rstrip() + "\n")
+    if left_out:
+        kept.append("Not generated yet (the run that wrote this paper.md is incomplete): " +
+                    "; ".join(left_out) + ".\n")
     kept.append("The studies (λ_shape, K, the regime map), the figures and the time each part "
                 "took are in the generated `paper.md` (`make paper`).\n")
     return kept
