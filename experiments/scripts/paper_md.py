@@ -39,10 +39,11 @@ def percent(value):
 
 
 def delta_text(row, key):
-    """'+1.2 % [−0.3, +2.7]*' from a row's Δ and interval columns; '' when it has none."""
+    """'+1.2 % [−0.3, +2.7]*' from a row's Δ and interval columns; '(reference)' for the row
+    they are measured against (its Δ columns are empty)."""
     delta, low, high = (number(row[k]) for k in (key, "delta_ci_low", "delta_ci_high"))
     if delta is None:
-        return ""
+        return "(reference)"  # the row the others are compared with
     significant = low is not None and high is not None and (low > 0 or high < 0)
     interval = f" [{percent(low)}, {percent(high)}]" if low is not None else ""
     return f"{percent(delta)} %{interval}{'*' if significant else ''}"
@@ -114,7 +115,7 @@ class Paper:
                 for r in chosen:
                     timing.setdefault(speed_of(r["method"], labels)[0], []).append(r["decision_ms"])
                 body = [line + [" / ".join(f"{float(t):.2f}" for t in timing[line[0]])] for line in body]
-                header = ["method"] + [f"{u} UAVs: profit, Δ vs best heuristic" for u in fleets]
+                header = ["method"] + [f"{u} UAVs: profit, Δ vs the best" for u in fleets]
                 header.append("T ms " + " / ".join(str(u) for u in fleets))
                 text.append(f"**{title}**\n\n" + markdown_table(header, body))
             return "\n\n".join(text)
@@ -156,7 +157,7 @@ class Paper:
             body = [[r[k] for k in keys] + [r["method"], r["uavs"], profit_text(r),
                                             delta_text(r, "delta_vs_best_baseline")]
                     for r in rows]
-            return markdown_table(keys + ["method", "UAVs", "profit", "Δ vs best heuristic"], body)
+            return markdown_table(keys + ["method", "UAVs", "profit", "Δ vs the best baseline"], body)
 
         self.table_or_missing(path, render)
 
@@ -223,8 +224,9 @@ def build(out):
     paper.add(f"Written by `experiments/scripts/paper.sh` (budget `{run.get('budget')}`, cities "
               f"{', '.join(cities)}, one training seed) from the CSVs under `{os.path.relpath(out)}`; every "
               "profit is J in 10⁴ cents per day (mean over test days × episode seeds), every Δ "
-              "is paired over the same episodes with its 95 % interval, and * marks a Δ whose "
-              "interval excludes 0. Built by: " + "; ".join(f"`{p}`" for p in provenance(out)) + "\n")
+              "is paired over the same episodes with its 95 % interval against the row marked "
+              "(reference) — the best of the methods compared in that table and fleet size, or "
+              "TSRL in the ablation — and * marks a Δ whose interval excludes 0. Built by: " + "; ".join(f"`{p}`" for p in provenance(out)) + "\n")
     if run.get("budget") != "default":
         paper.add("**These are smoke budgets: the numbers check the chain, they are not results.**\n")
     for city in cities:
