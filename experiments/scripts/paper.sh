@@ -19,9 +19,11 @@
 # Budgets (TSRL_PAPER_BUDGET): `default` (the presets' budgets; DIR defaults to out/paper) or
 # `smoke` (tiny cities and budgets, a few minutes on two cores, for checking the chain; DIR
 # defaults to out/paper-smoke). A DIR holds one budget: another one is refused.
-# Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage.
+# Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage,
+# 130 / 143 / 129 stopped by SIGINT / SIGTERM / SIGHUP (passed on to the running tasks).
 set -euo pipefail
 
+set -f  # no pathname expansion anywhere: every list here is split on spaces only
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 ROOT=$(cd "$HERE/../.." && pwd)
 SELF="$HERE/paper.sh"
@@ -31,29 +33,51 @@ die_usage() {
   exit 2
 }
 
+# EPOCHREALTIME (5.0) and wait -n -p (5.1).
+if [ "${BASH_VERSINFO[0]}" -lt 5 ] || { [ "${BASH_VERSINFO[0]}" -eq 5 ] && [ "${BASH_VERSINFO[1]}" -lt 1 ]; }; then
+  die_usage "needs bash 5.1 or newer (this is $BASH_VERSION)"
+fi
+
 # ---------------------------------------------------------------------------------------------
 # Running one task (locally, or as a Slurm array task): its log, its time, its done mark.
 
-# run_task OUT ID: runs OUT/tasks/ID.sh, logging to OUT/logs/ID.log; exit status is the task's.
+# run_task OUT ID: runs OUT/tasks/ID.sh once (a task already done, or running under another
+# paper.sh, is skipped), logging to OUT/logs/ID.log; the exit status is the task's.
 run_task() {
   local out=$1 id=$2 start status
-  mkdir -p "$out/logs" "$out/done"
+  # A signal to the task's process group is for its tsrl: this shell waits for it and records
+  # how it ended (a trap, unlike an ignored signal, does not pass on to the commands).
+  trap : INT TERM HUP
+  mkdir -p "$out/logs" "$out/done" "$out/locks"
+  exec {lock}>"$out/locks/$id"
+  if ! flock -n "$lock"; then
+    echo "paper.sh: task $id is running elsewhere (another paper.sh or Slurm job)" >&2
+    return 75
+  fi
+  [ -f "$out/done/$id" ] && return 0
   start=$EPOCHREALTIME
   set +e
-  (cd "$ROOT" && bash "$out/tasks/$id.sh") >"$out/logs/$id.log" 2>&1
+  (cd "$ROOT" && exec bash "$out/tasks/$id.sh") >"$out/logs/$id.log" 2>&1
   status=$?
   set -e
   # id, start (Unix seconds), seconds, exit status
-  awk -v id="$id" -v a="$start" -v b="$EPOCHREALTIME" -v s="$status" \
-    'BEGIN { printf "%s\t%.1f\t%.1f\t%d\n", id, a, b - a, s }' >>"$out/timing.tsv"
-  [ $status -eq 0 ] && touch "$out/done/$id"
+  printf '%s\t%s\t%s\t%d\n' "$id" "$start" "$(elapsed_since "$start")" "$status" \
+    >>"$out/timing.tsv"
+  if [ $status -eq 0 ]; then touch "$out/done/$id"; fi
   return $status
+}
+
+# elapsed_since EPOCHREALTIME: seconds since then, one decimal.
+elapsed_since() {
+  local now=$EPOCHREALTIME
+  local tenths=$(((${now/./} - ${1/./}) / 100000))
+  echo "$((tenths / 10)).$((tenths % 10))"
 }
 
 # A sweep task's check that the spec has the cells paper.sh schedules (it lists them by number).
 if [ "${1:-}" = "--expect-cells" ]; then
   [ $# -eq 3 ] || die_usage "--expect-cells takes a sweep folder and a count"
-  found=$(find "$2" -maxdepth 1 -name 'cell-*' -type d | wc -l)
+  found=$(find "$2" -mindepth 1 -maxdepth 1 -name 'cell-*' -type d -printf . | wc -c)
   [ "$found" -eq "$3" ] || die_usage "$2 has $found cells but paper.sh schedules $3:" \
     "its spec changed; update the count in experiments/scripts/paper.sh"
   exit 0
@@ -75,45 +99,77 @@ CITIES="hangzhou shanghai"
 SLURM=0
 DRY_RUN=0
 SBATCH_ARGS=()
+# The options the job scripts set themselves (docs/running.md §13).
+SBATCH_OWN="array output error chdir ntasks cpus-per-task dependency parsable wrap job-name"
 while [ $# -gt 0 ]; do
   case $1 in
-    --out) OUT=${2:?--out needs a folder}; shift 2 ;;
-    --jobs) JOBS=${2:?--jobs needs a number}; shift 2 ;;
-    --build) BUILD=${2:?--build needs a folder}; shift 2 ;;
-    --cities) CITIES=${2:?--cities needs names}; shift 2 ;;
+    --out | --jobs | --build | --cities | --partition | --time | --mem | --sbatch-arg)
+      [ $# -ge 2 ] || die_usage "$1 needs a value"
+      [[ $2 != -* ]] || [ "$1" = --sbatch-arg ] || die_usage "$1 needs a value, not '$2'"
+      ;;&
+    --out) OUT=$2; shift 2 ;;
+    --jobs) JOBS=$2; shift 2 ;;
+    --build) BUILD=$2; shift 2 ;;
+    --cities) CITIES=$2; shift 2 ;;
     --slurm) SLURM=1; shift ;;
     --dry-run) DRY_RUN=1; shift ;;
-    --partition | --time | --mem) SBATCH_ARGS+=("$1=${2:?$1 needs a value}"); shift 2 ;;
-    --sbatch-arg) SBATCH_ARGS+=("${2:?--sbatch-arg needs --name=value}"); shift 2 ;;
-    -h | --help) sed -n '2,22p' "$SELF" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --partition | --time | --mem) SBATCH_ARGS+=("$1=$2"); shift 2 ;;
+    --sbatch-arg)
+      [[ $2 =~ ^--([a-z][a-z-]*)(=.*)?$ ]] ||
+        die_usage "--sbatch-arg takes one sbatch option as --name=value, not '$2'"
+      [[ " $SBATCH_OWN " != *" ${BASH_REMATCH[1]} "* ]] ||
+        die_usage "--sbatch-arg $2: paper.sh's job scripts set --${BASH_REMATCH[1]} themselves"
+      SBATCH_ARGS+=("$2")
+      shift 2
+      ;;
+    -h | --help) awk 'NR > 1 && !/^#/ { exit } NR > 1 { sub(/^# ?/, ""); print }' "$SELF"; exit 0 ;;
     *) die_usage "unknown argument '$1' (see --help)" ;;
   esac
 done
 [[ $JOBS =~ ^[1-9][0-9]*$ ]] || die_usage "--jobs must be a positive integer, not '$JOBS'"
 [ $DRY_RUN -eq 0 ] || [ $SLURM -eq 1 ] || die_usage "--dry-run goes with --slurm"
-for city in $CITIES; do
-  [ -f "$ROOT/experiments/configs/$city.yaml" ] ||
-    die_usage "--cities: no preset '$city' (experiments/configs has hangzhou, shanghai)"
+for value in "${SBATCH_ARGS[@]+"${SBATCH_ARGS[@]}"}"; do
+  [[ $value != *[$'\n\r']* ]] || die_usage "a Slurm option holds a line break: '$value'"
 done
+# Cities: preset names (they become task ids, folder names and words of the job scripts).
+read -r -a CITY_LIST <<<"$CITIES"
+[ ${#CITY_LIST[@]} -gt 0 ] || die_usage "--cities names no city"
+for city in "${CITY_LIST[@]}"; do
+  [[ $city =~ ^[a-z][a-z0-9_]*$ ]] && [ -f "$ROOT/experiments/configs/$city.yaml" ] ||
+    die_usage "--cities: no city preset '$city' (experiments/configs has hangzhou, shanghai)"
+done
+[ "$(printf '%s\n' "${CITY_LIST[@]}" | sort -u | wc -l)" -eq ${#CITY_LIST[@]} ] ||
+  die_usage "--cities names a city twice: '$CITIES'"
+CITIES="${CITY_LIST[*]}"
 BUDGET=${TSRL_PAPER_BUDGET:-default}
 case $BUDGET in
   default) OUT=${OUT:-out/paper} ;;
   smoke) OUT=${OUT:-out/paper-smoke} ;;
   *) die_usage "TSRL_PAPER_BUDGET must be default or smoke, not '$BUDGET'" ;;
 esac
-TSRL=$(cd "$BUILD" 2>/dev/null && pwd)/tsrl
+BUILD_DIR=$(cd -- "$BUILD" 2>/dev/null && pwd) || die_usage "--build '$BUILD' is not a folder"
+TSRL="$BUILD_DIR/tsrl"
 [ -x "$TSRL" ] || die_usage "no tsrl binary in --build '$BUILD' (run make build)"
-mkdir -p "$OUT"
-OUT=$(cd "$OUT" && pwd)
-exec 9>"$OUT/.lock"
-flock -n 9 || die_usage "$OUT is in use by another paper.sh"
+# tsrl refuses these in an --out (a Slurm script cannot hold them), so the sweeps would fail.
+case $OUT in *\\* | *$'\n'* | *$'\r'*) die_usage "--out holds a backslash or a line break: '$OUT'" ;; esac
 if [ $SLURM -eq 1 ]; then
-  # Slurm reads % in --output as a pattern and a job script line cannot hold a line break.
+  # Slurm reads % in --output as a pattern; the job scripts hold these paths unquoted.
   for path in "$OUT" "$ROOT" "$TSRL"; do
     [[ $path =~ ^[A-Za-z0-9._/+=@,-]+$ ]] ||
       die_usage "--slurm needs plain paths (letters, digits, . _ / + = @ , -): '$path'"
   done
 fi
+mkdir -p -- "$OUT"
+OUT=$(cd -- "$OUT" && pwd)
+exec 9>"$OUT/.lock"
+flock -n 9 || die_usage "$OUT is in use by another paper.sh"
+# Jobs of an earlier --slurm still queued or running own their tasks: refuse to start others.
+if [ -s "$OUT/slurm/jobs" ] && command -v squeue >/dev/null; then
+  alive=$(squeue -h -o %A -j "$(paste -sd, "$OUT/slurm/jobs")" 2>/dev/null || true)
+  [ -z "$alive" ] || die_usage "$OUT has Slurm jobs still queued or running ($(echo $alive));" \
+    "wait for them or scancel them, then rerun"
+fi
+[ $DRY_RUN -eq 1 ] || rm -f "$OUT/slurm/jobs"
 
 # One folder, one study: the budget and cities it was started with.
 STUDY="budget: $BUDGET
@@ -169,10 +225,10 @@ task() {
     echo "#!/usr/bin/env bash"
     echo "# paper.sh task $id (group $group; after: ${deps:-nothing})"
     echo "set -euo pipefail"
+    echo "trap : INT TERM HUP  # wait for the running command, which gets the signal too"
     printf '%q ' "$@"
     echo
   } >"$OUT/tasks/$id.sh.tmp"
-  mv "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"
 }
 also() {
   local id=$1
@@ -180,7 +236,7 @@ also() {
   {
     printf '%q ' "$@"
     echo
-  } >>"$OUT/tasks/$id.sh"
+  } >>"$OUT/tasks/$id.sh.tmp"
 }
 
 
@@ -271,23 +327,41 @@ done
 # Every figure, then paper.md (which lists the figures and the time each part took).
 task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figures.sh" "$OUT"
 task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT"
+# Each script complete before it replaces the last one (a running Slurm task may read it).
+for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; done
 
 # ---------------------------------------------------------------------------------------------
 # Running the graph locally: each task once the tasks it needs are done, JOBS at a time, in the
 # order above (the long trainings are listed early).
 
+# The running tasks (pid -> id); each runs in a process group of its own (set -m), so a signal
+# reaches its tsrl once: forwarded by paper.sh, not also from the terminal.
+declare -A TASK_OF
+
+# on_signal SIGNAL STATUS: passes the signal to every running task, waits for them to mark
+# their folders interrupted, and exits.
+on_signal() {
+  trap '' INT TERM HUP
+  echo "paper.sh: $1: stopping the running tasks; rerun the same command to continue" >&2
+  local pid
+  for pid in "${!TASK_OF[@]}"; do kill -s "$1" -- "-$pid" 2>/dev/null || true; done
+  wait || true
+  exit "$2"
+}
+
 run_local() {
   local id dep ready status finished pending=() next=() running=0 failed=() blocked=0 ran=0
   local start=$SECONDS
-  declare -A state task_of
+  declare -A state
   for id in "${IDS[@]}"; do
     if [ -f "$OUT/done/$id" ]; then state[$id]=done; else pending+=("$id"); fi
   done
   echo "paper.sh: ${#IDS[@]} tasks, ${#pending[@]} to run ($((${#IDS[@]} - ${#pending[@]})) done" \
     "before), $JOBS at a time; logs in $OUT/logs" >&2
-  trap 'trap - TERM; echo "paper.sh: terminated; rerun the same command to continue" >&2;
-        kill -TERM 0; wait; exit 143' TERM
-  trap 'echo "paper.sh: interrupted; rerun the same command to continue" >&2; wait; exit 130' INT
+  set -m
+  trap 'on_signal INT 130' INT
+  trap 'on_signal TERM 143' TERM
+  trap 'on_signal HUP 129' HUP
   while :; do
     next=()
     for id in ${pending[@]+"${pending[@]}"}; do
@@ -304,7 +378,7 @@ run_local() {
         blocked=$((blocked + 1))
       elif [ $ready -eq 1 ] && [ $running -lt "$JOBS" ]; then
         run_task "$OUT" "$id" &
-        task_of[$!]=$id
+        TASK_OF[$!]=$id
         state[$id]=running
         running=$((running + 1))
       else
@@ -314,7 +388,8 @@ run_local() {
     pending=(${next[@]+"${next[@]}"})
     [ $running -gt 0 ] || break
     if wait -n -p finished; then status=0; else status=$?; fi
-    id=${task_of[$finished]}
+    id=${TASK_OF[$finished]}
+    unset "TASK_OF[$finished]"
     running=$((running - 1))
     ran=$((ran + 1))
     if [ $status -eq 0 ]; then
@@ -327,8 +402,14 @@ run_local() {
       tail -n 5 "$OUT/logs/$id.log" | sed 's/^/    /' >&2
     fi
   done
-  trap - INT TERM
+  trap - INT TERM HUP
+  set +m
   echo "paper.sh: $ran tasks ran in $((SECONDS - start)) s wall" >&2
+  if [ ${#pending[@]} -gt 0 ]; then
+    echo "paper.sh: ${#pending[@]} tasks could not start (${pending[*]}): a dependency names" \
+      "no task" >&2
+    return 1
+  fi
   if [ ${#failed[@]} -gt 0 ]; then
     echo "paper.sh: ${#failed[@]} failed (${failed[*]}), $blocked not run because of them;" \
       "fix and rerun the same command (done tasks are skipped)" >&2
@@ -362,7 +443,7 @@ run_slurm() {
     array_of[$id]=$key
   done
   mkdir -p "$OUT/slurm" "$OUT/logs"
-  mapfile -t keys < <(printf '%s\n' ${keys[@]+"${keys[@]}"} | sort)
+  [ ${#keys[@]} -eq 0 ] || mapfile -t keys < <(printf '%s\n' "${keys[@]}" | sort)
   for key in ${keys[@]+"${keys[@]}"}; do
     local -a members=(${ids_of[$key]})
     local script="$OUT/slurm/$key.sbatch"
@@ -384,20 +465,25 @@ run_slurm() {
         [ -n "${array_of[$dep]:-}" ] && deps+=("${job_of[${array_of[$dep]}]}")
       done
     done
-    local -a command=(sbatch --parsable ${SBATCH_ARGS[@]+"${SBATCH_ARGS[@]}"})
+    local -a command=(sbatch --parsable --kill-on-invalid-dep=yes
+      ${SBATCH_ARGS[@]+"${SBATCH_ARGS[@]}"})
     if [ ${#deps[@]} -gt 0 ]; then
       command+=("--dependency=afterok:$(printf '%s\n' "${deps[@]}" | sort -u | paste -sd:)")
     fi
     command+=("$script")
     if [ $DRY_RUN -eq 1 ]; then
       job="<$key>"
-      echo "${command[*]}"
+      printf '%q ' "${command[@]}"
+      echo
     else
-      job=$("${command[@]}") || {
-        echo "paper.sh: sbatch refused $script" >&2
+      if ! job=$("${command[@]}") || [[ ! ${job%%;*} =~ ^[0-9]+$ ]]; then
+        echo "paper.sh: sbatch refused $script${job:+ ($job)}" >&2
+        [ ! -s "$OUT/slurm/jobs" ] || echo "paper.sh: submitted before it:" \
+          "$(paste -sd' ' "$OUT/slurm/jobs"); scancel them or let them run, then rerun" >&2
         return 1
-      }
+      fi
       job=${job%%;*}
+      echo "$job" >>"$OUT/slurm/jobs"
       echo "paper.sh: submitted $key (${#members[@]} tasks) as job $job" >&2
     fi
     job_of[$key]=$job

@@ -53,7 +53,8 @@ class PaperSmokeTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.temporary = tempfile.TemporaryDirectory()
-        cls.out = os.path.join(cls.temporary.name, "paper smoke")  # a space in the path
+        # a space, a quote, a dollar and glob brackets in the path
+        cls.out = os.path.join(cls.temporary.name, "paper smoke it's $HOME [x]")
         started = time.monotonic()
         cls.run_result = paper("--out", cls.out, "--jobs", "2")
         cls.seconds = time.monotonic() - started
@@ -153,22 +154,23 @@ class PaperSmokeTest(unittest.TestCase):
         self.assertRegex(again.stderr, r"\d+ tasks, 0 to run")
         self.assertEqual(before, os.path.getmtime(self.path("table2/hangzhou/eval/full/summary.csv")))
 
-    def test_another_budget_on_the_same_folder_is_refused(self):
-        other = paper("--out", self.out, env=dict(SMOKE, TSRL_PAPER_BUDGET="default"), timeout=60)
-        self.assertEqual(other.returncode, 2)
-        self.assertIn("holds a paper run with other settings", other.stderr)
 
 
-@unittest.skipUnless(HAVE_TSRL, f"no tsrl binary in {BUILD}")
-class PaperSlurmTest(unittest.TestCase):
-    """--slurm against a stand-in sbatch that records its arguments and prints job ids."""
+class StubTestCase(unittest.TestCase):
+    """paper.sh over tests/scripts/stub_tsrl.sh instead of tsrl: the graph, the Slurm chain and
+    the usage checks, in seconds and without a build."""
 
     def setUp(self):
         self.temporary = tempfile.TemporaryDirectory()
         self.addCleanup(self.temporary.cleanup)
-        bin_dir = os.path.join(self.temporary.name, "bin")
+        root = self.temporary.name
+        self.build = os.path.join(root, "build")
+        os.makedirs(self.build)
+        shutil.copy(os.path.join(os.path.dirname(__file__), "stub_tsrl.sh"),
+                    os.path.join(self.build, "tsrl"))
+        bin_dir = os.path.join(root, "bin")
         os.makedirs(bin_dir)
-        self.calls = os.path.join(self.temporary.name, "calls.txt")
+        self.calls = os.path.join(root, "sbatch-calls.txt")
         fake = os.path.join(bin_dir, "sbatch")
         with open(fake, "w") as f:
             f.write("#!/bin/bash\n"
@@ -176,9 +178,31 @@ class PaperSlurmTest(unittest.TestCase):
                     f"n=$(wc -l < {self.calls})\n"
                     "echo \"$((1000 + n));cluster\"\n")
         os.chmod(fake, os.stat(fake).st_mode | stat.S_IEXEC)
-        self.env = dict(SMOKE, PATH=bin_dir + os.pathsep + os.environ["PATH"])
-        self.out = os.path.join(self.temporary.name, "paper")
+        self.stub_log = os.path.join(root, "stub.log")
+        self.env = dict(SMOKE, PATH=bin_dir + os.pathsep + os.environ["PATH"],
+                        STUB_LOG=self.stub_log)
+        self.out = os.path.join(root, "paper")
 
+    def paper(self, *args, env=None, timeout=120):
+        return subprocess.run(["bash", PAPER_SH, "--build", self.build, *args],
+                              capture_output=True, text=True, env=env or self.env,
+                              timeout=timeout, cwd=SOURCE)
+
+    def tasks(self):
+        return sorted(n[:-3] for n in os.listdir(os.path.join(self.out, "tasks"))
+                      if n.endswith(".sh"))
+
+    def done(self):
+        folder = os.path.join(self.out, "done")
+        return set(os.listdir(folder)) if os.path.isdir(folder) else set()
+
+    def deps(self, task):
+        with open(os.path.join(self.out, "tasks", task + ".sh")) as f:
+            after = re.search(r"after: ([^)]*)\)", f.read()).group(1)
+        return [] if after == "nothing" else after.split()
+
+
+class PaperSlurmTest(StubTestCase):
     def submissions(self):
         calls = []
         for line in rows(self.calls):
@@ -188,72 +212,138 @@ class PaperSlurmTest(unittest.TestCase):
         return calls
 
     def test_one_array_per_study_and_depth_chained_by_afterok(self):
-        result = paper("--out", self.out, "--slurm", "--partition", "short", env=self.env)
+        result = self.paper("--out", self.out, "--slurm", "--partition", "short",
+                            "--sbatch-arg", "--account=lab")
         self.assertEqual(result.returncode, 0, result.stderr)
         calls = self.submissions()
         job_of = {script: str(1001 + i) for i, (script, _) in enumerate(calls)}
-        seen_tasks = []
-        for i, (script, dependency) in enumerate(calls):
+        array_of_task = {}
+        for script, dependency in calls:
             with open(script) as f:
                 text = f.read()
             ids = re.search(r"^ids=\((.*)\)$", text, re.M).group(1).split()
             self.assertIn(f"#SBATCH --array=0-{len(ids) - 1}\n", text)
-            seen_tasks += ids
-            # an array depends only on arrays submitted before it
-            for job in filter(None, dependency.split(":")):
-                self.assertLess(int(job), 1001 + i, script)
-            if os.path.basename(script).startswith("00-"):
-                self.assertEqual(dependency, "", script)
-            else:
-                self.assertNotEqual(dependency, "", script)
-        with open(self.calls) as f:
-            self.assertIn("--partition=short", f.read())
-        self.assertEqual(sorted(seen_tasks), sorted(n[:-3] for n in os.listdir(
-            os.path.join(self.out, "tasks"))))
-        # The report's array waits for the arrays of what it needs: each city's last steps.
-        array_of_task = {}
-        for script, _ in calls:
+            for task in ids:
+                self.assertNotIn(task, array_of_task, "a task in two arrays")
+                array_of_task[task] = job_of[script]
+        self.assertEqual(sorted(array_of_task), self.tasks())
+        # Every task's array waits for the arrays of every task it needs, and only for those.
+        for script, dependency in calls:
             with open(script) as f:
-                for task in re.search(r"^ids=\((.*)\)$", f.read(), re.M).group(1).split():
-                    array_of_task[task] = job_of[script]
-        report = dict(calls)[next(s for s, _ in calls if s.endswith("-report.sbatch"))]
-        for city in CITIES:
-            for task in (f"{city}-ablate-collect", f"{city}-regime-collect", f"{city}-eval-full"):
-                self.assertIn(array_of_task[task], report.split(":"), task)
+                ids = re.search(r"^ids=\((.*)\)$", f.read(), re.M).group(1).split()
+            needed = {array_of_task[d] for task in ids for d in self.deps(task)}
+            self.assertEqual(set(filter(None, dependency.split(":"))), needed, script)
+        with open(self.calls) as f:
+            text = f.read()
+        self.assertIn("--partition=short", text)
+        self.assertIn("--account=lab", text)
+        self.assertIn("--kill-on-invalid-dep=yes", text)
+        with open(os.path.join(self.out, "slurm", "jobs")) as f:
+            self.assertEqual(f.read().split(), [str(1001 + i) for i in range(len(calls))])
 
     def test_done_tasks_are_not_submitted_again(self):
-        first = paper("--out", self.out, "--slurm", "--dry-run", env=self.env)
+        first = self.paper("--out", self.out, "--slurm", "--dry-run")
         self.assertEqual(first.returncode, 0, first.stderr)
         self.assertFalse(os.path.exists(self.calls), "--dry-run must not call sbatch")
         all_arrays = len(first.stdout.splitlines())
         os.makedirs(os.path.join(self.out, "done"), exist_ok=True)
         for city in CITIES:
             open(os.path.join(self.out, "done", f"{city}-data"), "w").close()
-        second = paper("--out", self.out, "--slurm", "--dry-run", env=self.env)
+        second = self.paper("--out", self.out, "--slurm", "--dry-run")
         self.assertEqual(second.returncode, 0, second.stderr)
         self.assertEqual(len(second.stdout.splitlines()), all_arrays - 1)  # the data array
         self.assertNotIn("-data.sbatch", second.stdout)
+        for task in self.tasks():
+            open(os.path.join(self.out, "done", task), "w").close()
+        third = self.paper("--out", self.out, "--slurm")
+        self.assertEqual(third.returncode, 0, third.stderr)
+        self.assertIn("every task is done", third.stderr)
+        self.assertFalse(os.path.exists(self.calls))
 
     def test_a_path_slurm_cannot_hold_is_refused(self):
-        result = paper("--out", os.path.join(self.temporary.name, "50% done"), "--slurm",
-                       env=self.env)
+        result = self.paper("--out", os.path.join(self.temporary.name, "50% done"), "--slurm")
         self.assertEqual(result.returncode, 2)
         self.assertIn("--slurm needs plain paths", result.stderr)
 
 
-@unittest.skipUnless(HAVE_TSRL, f"no tsrl binary in {BUILD}")
-class PaperUsageTest(unittest.TestCase):
+class PaperGraphTest(StubTestCase):
+    def test_a_failed_task_stops_only_what_needs_it(self):
+        env = dict(self.env, STUB_FAIL="train-high --method smore .*/hangzhou/")
+        result = self.paper("--out", self.out, "--jobs", "2", env=env)
+        self.assertEqual(result.returncode, 1, result.stderr)
+        self.assertIn("FAILED hangzhou-train-smore (exit 1)", result.stderr)
+        self.assertIn(os.path.join(self.out, "logs", "hangzhou-train-smore.log"), result.stderr)
+        done = self.done()
+        for blocked in ("hangzhou-train-smore", "hangzhou-eval-full", "figures", "paper-md"):
+            self.assertNotIn(blocked, done)
+        for independent in ("hangzhou-eval-table2", "hangzhou-ablate-collect",
+                            "shanghai-eval-full", "hangzhou-k-collect"):
+            self.assertIn(independent, done)
+        # No task started before the tasks it needs were done: the stub's log is in start order.
+        with open(self.stub_log) as f:
+            started = f.read()
+        self.assertLess(started.index("train-low"), started.index("train-high"))
+        # The rerun runs only what is left (the failed task and what needs it); paper.md then
+        # fails, as it should, on the tables the stand-in never wrote.
+        again = self.paper("--out", self.out, "--jobs", "2")
+        left = len(self.tasks()) - len(done)
+        self.assertIn(f"{left} to run", again.stderr)
+        self.assertIn("FAILED paper-md", again.stderr)
+        self.assertEqual(self.done(), set(self.tasks()) - {"paper-md"})
+
+    def test_sigterm_stops_the_running_tasks_and_says_so(self):
+        env = dict(self.env, STUB_SLOW="train-low", STUB_SLEEP="60")
+        process = subprocess.Popen(["bash", PAPER_SH, "--build", self.build, "--out", self.out,
+                                    "--jobs", "2"], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, env=env, cwd=SOURCE,
+                                   start_new_session=True)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if os.path.exists(self.stub_log) and rows(self.stub_log).__str__().count("train-low") == 2:
+                break
+            time.sleep(0.1)
+        time.sleep(0.5)
+        started = time.monotonic()
+        process.send_signal(15)
+        _, stderr = process.communicate(timeout=30)
+        self.assertLess(time.monotonic() - started, 10)
+        self.assertEqual(process.returncode, 143, stderr)
+        self.assertIn("TERM: stopping the running tasks", stderr)
+        with open(self.stub_log) as f:
+            self.assertEqual(f.read().count("got TERM"), 2)  # each tsrl once
+        statuses = {line.split("\t")[0]: line.split("\t")[3]
+                    for line in rows(os.path.join(self.out, "timing.tsv"))}
+        self.assertEqual(statuses["hangzhou-low"], "143")
+        self.assertNotIn("hangzhou-low", self.done())
+
+
+class PaperUsageTest(StubTestCase):
     def test_bad_arguments_exit_2_naming_them(self):
-        with tempfile.TemporaryDirectory() as out:
-            for args, env, message in (
-                    (["--jobs", "0"], SMOKE, "--jobs must be a positive integer"),
-                    (["--cities", "paris"], SMOKE, "no preset 'paris'"),
-                    (["--frobnicate"], SMOKE, "unknown argument '--frobnicate'"),
-                    ([], dict(SMOKE, TSRL_PAPER_BUDGET="huge"), "must be default or smoke"),
-                    (["--dry-run"], SMOKE, "--dry-run goes with --slurm")):
-                result = paper("--out", out, *args, env=env, timeout=60)
-                self.assertEqual(result.returncode, 2, args)
-                self.assertIn(message, result.stderr)
+        for args, env, message in (
+                (["--jobs", "0"], None, "--jobs must be a positive integer"),
+                (["--cities", "paris"], None, "no city preset 'paris'"),
+                (["--cities", "../../x"], None, "no city preset '../../x'"),
+                (["--cities", "hangzhou hangzhou"], None, "names a city twice"),
+                (["--cities", " "], None, "names no city"),
+                (["--frobnicate"], None, "unknown argument '--frobnicate'"),
+                (["--out"], None, "--out needs a value"),
+                (["--sbatch-arg", "foo"], None, "one sbatch option as --name=value"),
+                (["--sbatch-arg", "--array=0-1"], None, "set --array themselves"),
+                (["--build", "/nonexistent"], None, "is not a folder"),
+                ([], dict(self.env, TSRL_PAPER_BUDGET="huge"), "must be default or smoke"),
+                (["--dry-run"], None, "--dry-run goes with --slurm")):
+            result = self.paper("--out", self.out, *args, env=env, timeout=60)
+            self.assertEqual(result.returncode, 2, args)
+            self.assertIn(message, result.stderr)
+        result = self.paper("--out", os.path.join(self.temporary.name, "a\\b"))
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("holds a backslash or a line break", result.stderr)
+
+    def test_another_study_on_the_same_folder_is_refused(self):
+        self.assertEqual(self.paper("--out", self.out, "--slurm", "--dry-run").returncode, 0)
+        other = self.paper("--out", self.out, "--cities", "hangzhou")
+        self.assertEqual(other.returncode, 2)
+        self.assertIn("holds a paper run with other settings", other.stderr)
 
     def test_a_spec_with_other_cells_is_named(self):
         with tempfile.TemporaryDirectory() as sweep:
@@ -264,12 +354,27 @@ class PaperUsageTest(unittest.TestCase):
             self.assertEqual(result.returncode, 2)
             self.assertIn("has 3 cells but paper.sh schedules 4", result.stderr)
 
-    def test_paper_md_refuses_a_folder_that_is_not_a_run(self):
+    def test_paper_md_refuses_what_it_cannot_read(self):
         with tempfile.TemporaryDirectory() as empty:
             result = subprocess.run(["/usr/bin/python3", PAPER_MD, empty], capture_output=True,
                                     text=True)
             self.assertEqual(result.returncode, 2)
             self.assertIn("is not a paper.sh folder", result.stderr)
+            with open(os.path.join(empty, "paper.yaml"), "w") as f:
+                f.write("budget: smoke\ncities: hangzhou\n")
+            summary = os.path.join(empty, "table2", "hangzhou", "eval", "full", "summary.csv")
+            os.makedirs(os.path.dirname(summary))
+            with open(summary, "w") as f:
+                f.write("city,method,uavs\nhangzhou,SFG,20\n")  # no profit columns
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, empty], capture_output=True,
+                                    text=True)
+            self.assertEqual(result.returncode, 2)
+            self.assertIn(f"{summary}: it has no column", result.stderr)
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, empty, "--readme",
+                                     os.path.join(empty, "paper.yaml")], capture_output=True,
+                                    text=True)
+            self.assertEqual(result.returncode, 2)
+            self.assertIn("has no generated block", result.stderr)
 
 
 if __name__ == "__main__":
