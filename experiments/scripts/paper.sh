@@ -83,6 +83,22 @@ if [ "${1:-}" = "--expect-cells" ]; then
   exit 0
 fi
 
+# A sweep cell whose config is exactly that of Table 2's TSRL (the default λ_shape, the default
+# K) would train the same model again (same config, seed, threads, Stage I): link that model as
+# the cell's train-high instead, as `tsrl ablate --model` does. Compared as tsrl resolves both.
+if [ "${1:-}" = "--reuse-if-same" ]; then
+  [ $# -ge 6 ] || die_usage "--reuse-if-same takes CELL MODEL TSRL DATA KEY=VALUE [--set ...]"
+  cell=$2 model=$3 tsrl=$4 data=$5 point=$6
+  shift 6
+  wanted=$("$tsrl" config --config "$data/config.yaml" "$@" --set "$point")
+  trained=$(grep -v '^#' "$model/config.yaml")
+  if [ "$wanted" = "$trained" ] && [ ! -e "$cell/train-high" ]; then
+    ln -s "$model" "$cell/train-high"
+    echo "paper.sh: $cell ($point) is the config of $model: its train-high links to it"
+  fi
+  exit 0
+fi
+
 if [ "${1:-}" = "--run-task" ]; then
   [ $# -eq 3 ] || die_usage "--run-task takes OUT and a task id"
   run_task "$2" "$3"
@@ -242,17 +258,37 @@ also() {
 
 # sweep_tasks ID_PREFIX CELLS "DEPS" SWEEP_ARGS...: a sweep as tasks: its folder (prepared with
 # --emit slurm, which writes nothing but the folder and a script), one task per cell, --collect.
+#
+# REUSE="KEY SPEC" (set by the caller) makes each cell first link Table 2's TSRL when its grid
+# value of KEY leaves the config as Table 2's (--reuse-if-same); its cells then wait for it.
 sweep_tasks() {
-  local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=()
+  local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=() values=()
   shift 3
   local folder=${*: -1}
   task "$prefix-prepare" "$group" "$deps" -- "$TSRL" sweep "$@" --emit slurm
   also "$prefix-prepare" -- bash "$SELF" --expect-cells "$folder" "$cells"
+  if [ -n "${REUSE:-}" ]; then
+    mapfile -t values < <(grid_values "${REUSE#* }" "${REUSE%% *}")
+    [ ${#values[@]} -eq "$cells" ] || values=()  # not a one-key list: every cell trains
+  fi
   for ((cell = 0; cell < cells; cell++)); do
-    task "$prefix-$cell" "$group" "$prefix-prepare" -- "$TSRL" sweep "$@" --cell "$cell" -q
+    if [ ${#values[@]} -gt 0 ]; then
+      task "$prefix-$cell" "$group" "$prefix-prepare $city-train-tsrl" -- bash "$SELF" \
+        --reuse-if-same "$folder/$(printf 'cell-%04d' "$cell")" "$runs/tsrl" "$TSRL" "$data" \
+        "${REUSE%% *}=${values[$cell]}" "${C[@]}"
+      also "$prefix-$cell" -- "$TSRL" sweep "$@" --cell "$cell" -q
+    else
+      task "$prefix-$cell" "$group" "$prefix-prepare" -- "$TSRL" sweep "$@" --cell "$cell" -q
+    fi
     cell_ids+=("$prefix-$cell")
   done
   task "$prefix-collect" "$group" "${cell_ids[*]}" -- "$TSRL" sweep "$@" --collect
+}
+
+# grid_values SPEC KEY: the values of a spec's one-line grid list `  KEY: [a, b, c]`, one per line.
+grid_values() {
+  local key=${2//./\\.}
+  sed -n "s/^  $key: \[\(.*\)\] *\$/\1/p" "$1" | tr ',' '\n' | sed 's/^ *//; s/ *$//'
 }
 
 T=(--threads 1)
@@ -316,10 +352,12 @@ for city in $CITIES; do
   C=("${SET[@]}" "${CITY_SET[@]}")
   INPUTS=(--data "$data" --low "$OUT/table2/$city/runs/low" "${C[@]}" "${T[@]}")
   # Over Stage II keys (one task per cell), and the regime map (its own cities, both stages).
-  for study in lambda_shape:4 k:5; do
-    name=${study%%:*}
-    sweep_tasks "$city-$name" "${study##*:}" "$city-low" \
-      --spec "$ROOT/experiments/sweeps/$name.yaml" "${INPUTS[@]}" --out "$OUT/sweeps/$name-$city"
+  runs="$OUT/table2/$city/runs"
+  for study in lambda_shape:4:reward.lambda_shape k:5:sim.K; do
+    IFS=: read -r name cells key <<<"$study"
+    spec="$ROOT/experiments/sweeps/$name.yaml"
+    REUSE="$key $spec" sweep_tasks "$city-$name" "$cells" "$city-low" \
+      --spec "$spec" "${INPUTS[@]}" --out "$OUT/sweeps/$name-$city"
   done
   sweep_tasks "$city-regime" 4 "" --spec "$ROOT/experiments/sweeps/regime.yaml" --config "$city" \
     "${C[@]}" "${T[@]}" --out "$OUT/sweeps/regime-$city"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A stand-in for build/tsrl in the paper.sh tests: it records each command line in $STUB_LOG,
 # makes the cell folders a sweep or ablation's --emit slurm would (so paper.sh's cell count
-# check passes), fails a command that matches $STUB_FAIL (an extended regex), and runs a
+# check passes), prints a config unlike any other and writes one for a train-high, fails a command that matches $STUB_FAIL (an extended regex), and runs a
 # command matching $STUB_SLOW for $STUB_SLEEP seconds, recording a SIGTERM or SIGINT it gets.
 args="$*"
 echo "$$ $args" >>"$STUB_LOG"
@@ -14,6 +14,10 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
+case ${args%% *} in
+  config) echo "config of: $args" ;;  # no two command lines resolve alike
+  train-high) mkdir -p "$out" && echo "trained: $args" >"$out/config.yaml" ;;
+esac
 if [[ $args == *"--emit slurm"* ]]; then
   case $spec in lambda_shape | regime) cells=4 ;; k) cells=5 ;; *) cells=3 ;; esac
   for ((i = 0; i < cells; i++)); do mkdir -p "$out/cell-$(printf %04d $i)"; done

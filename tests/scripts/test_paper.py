@@ -79,6 +79,18 @@ class PaperSmokeTest(unittest.TestCase):
                     self.assertTrue(os.path.isfile(figure), figure)
                     self.assertGreater(os.path.getsize(figure), 1000, figure)
 
+    def test_study_cells_with_table2s_config_reuse_its_tsrl(self):
+        for city in CITIES:
+            model = self.path(f"table2/{city}/runs/tsrl")
+            for sweep, default_cell in (("lambda_shape", 1), ("k", 2)):  # 2.0e-4, K = 5
+                for cell in range(4):
+                    train_high = self.path(f"sweeps/{sweep}-{city}/cell-{cell:04d}/train-high")
+                    if cell == default_cell:
+                        self.assertEqual(os.readlink(train_high), model)
+                    else:
+                        self.assertFalse(os.path.islink(train_high), train_high)
+                        self.assertTrue(os.path.isfile(os.path.join(train_high, "policy.bin")))
+
     def test_table2_has_every_method_at_both_speeds(self):
         for city in CITIES:
             labels = {line.split(",")[2] for line in
