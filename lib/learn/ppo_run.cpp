@@ -177,7 +177,7 @@ TrainingResult PpoRun::Run() {
   }
 
   Progress bar(spec_.command, spec_.total_steps, spec_.unit);
-  bar.Set(progress_.steps);
+  bar.Resume(progress_.steps);
   const int64_t first_step = progress_.steps;
   const int interrupt_after = InjectedUpdateInterrupt();
   while (progress_.steps < spec_.total_steps) {

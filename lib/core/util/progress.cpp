@@ -50,6 +50,19 @@ void Progress::Set(int64_t done) {
   MaybeDraw(false);
 }
 
+void Progress::Resume(int64_t done) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    resumed_at_ = done;
+  }
+  Set(done);
+}
+
+double SecondsLeft(double elapsed, int64_t done, int64_t total, int64_t resumed_at) {
+  if (done <= resumed_at || done >= total) return -1;
+  return elapsed * double(total - done) / double(done - resumed_at);
+}
+
 void Progress::SetNote(std::string note) {
   std::lock_guard<std::mutex> lock(mutex_);
   note_ = std::move(note);
@@ -82,7 +95,8 @@ void Progress::MaybeDraw(bool force) {
   std::string line;
   if (total_ > 0) {
     double frac = std::min(1.0, double(done) / double(total_));
-    std::string eta = done > 0 && frac < 1 ? " eta " + FormatSeconds(elapsed / frac - elapsed) : "";
+    const double left = SecondsLeft(elapsed, done, total_, resumed_at_);
+    std::string eta = left >= 0 ? " eta " + FormatSeconds(left) : "";
     if (tty_) {
       int width = 24, filled = int(frac * width);
       std::string bar = std::string(filled, '#') + std::string(width - filled, '.');
