@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <map>
 #include <mutex>
 
 #include "learn/training_log.h"
@@ -47,12 +48,7 @@ __attribute__((target("avx512f"))) float FmaChainsAvx512(int64_t iterations) {
 // per phase.
 std::mutex counter_mutex;
 double pending_macs = 0;
-std::map<std::string, double>* phase_macs = nullptr;
-
-int64_t Dim(const c10::IValue& value, int from_end) {
-  const auto sizes = value.toTensor().sizes();
-  return sizes[sizes.size() - from_end];
-}
+std::map<std::string, double> counted;
 
 // The multiply-adds of one GEMM call, 0 for anything else.
 double GemmMacs(const at::RecordFunction& fn) {
@@ -69,13 +65,14 @@ double GemmMacs(const at::RecordFunction& fn) {
     return 0;
   if (!tensor(first) || !tensor(first + 1)) return 0;
   const at::Tensor& a = inputs[first].toTensor();
-  double batch = a.dim() == 3 ? static_cast<double>(a.size(0)) : 1.0;
-  return batch * Dim(inputs[first], 2) * Dim(inputs[first], 1) * Dim(inputs[first + 1], 1);
+  const at::Tensor& b = inputs[first + 1].toTensor();
+  const double batch = a.dim() == 3 ? static_cast<double>(a.size(0)) : 1.0;
+  return batch * a.size(-2) * a.size(-1) * b.size(-1);
 }
 
 void OnMark(std::string_view phase) {
   std::lock_guard<std::mutex> lock(counter_mutex);
-  if (phase_macs) (*phase_macs)[std::string(phase)] += pending_macs;
+  counted[std::string(phase)] += pending_macs;
   pending_macs = 0;
 }
 
@@ -87,8 +84,6 @@ std::unique_ptr<at::ObserverContext> OnOperator(const at::RecordFunction& fn) {
   }
   return nullptr;
 }
-
-std::map<std::string, double> counted;
 
 }  // namespace
 
@@ -111,7 +106,6 @@ double MeasureFp32PeakFlops() {
 GemmPhaseCounter::GemmPhaseCounter() {
   counted.clear();
   pending_macs = 0;
-  phase_macs = &counted;
   PhaseClock::SetMarkObserver(&OnMark);
   handle_ = at::addGlobalCallback(
       at::RecordFunctionCallback(&OnOperator)
@@ -122,11 +116,7 @@ GemmPhaseCounter::GemmPhaseCounter() {
 GemmPhaseCounter::~GemmPhaseCounter() {
   at::removeCallback(handle_);
   PhaseClock::SetMarkObserver(nullptr);
-  std::lock_guard<std::mutex> lock(counter_mutex);
-  phase_macs = nullptr;
 }
-
-const std::map<std::string, double>& GemmPhaseCounter::by_phase() const { return counted; }
 
 double GemmPhaseCounter::Total(const std::string& phase) const {
   double total = 0;

@@ -4,7 +4,7 @@
 // cost anything; achieved / floor says how far from that the phase is.
 #pragma once
 
-#include <map>
+#include <cstdint>
 #include <string>
 
 namespace tsrl::bench {
@@ -23,9 +23,7 @@ class GemmPhaseCounter {
   GemmPhaseCounter(const GemmPhaseCounter&) = delete;
   GemmPhaseCounter& operator=(const GemmPhaseCounter&) = delete;
 
-  // Multiply-adds per phase name ("update: forward", ...).
-  const std::map<std::string, double>& by_phase() const;
-  // The sum over the phases named `phase` or "<phase>: <part>".
+  // The multiply-adds counted in the phases named `phase` or "<phase>: <part>".
   double Total(const std::string& phase) const;
 
  private:

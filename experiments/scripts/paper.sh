@@ -259,7 +259,7 @@ also() {
 # sweep_tasks ID_PREFIX CELLS "DEPS" SWEEP_ARGS...: a sweep as tasks: its folder (prepared with
 # --emit slurm, which writes nothing but the folder and a script), one task per cell, --collect.
 #
-# REUSE="KEY SPEC" (set by the caller) makes each cell first link Table 2's TSRL when its grid
+# REUSE="KEY SPEC_FILE" (set by the caller) makes each cell first link Table 2's TSRL when its grid
 # value of KEY leaves the config as Table 2's (--reuse-if-same); its cells then wait for it.
 sweep_tasks() {
   local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=() values=()
@@ -285,7 +285,7 @@ sweep_tasks() {
   task "$prefix-collect" "$group" "${cell_ids[*]}" -- "$TSRL" sweep "$@" --collect
 }
 
-# grid_values SPEC KEY: the values of a spec's one-line grid list `  KEY: [a, b, c]`, one per line.
+# grid_values SPEC_FILE KEY: the values of a spec's one-line grid list `  KEY: [a, b, c]`, one per line.
 grid_values() {
   local key=${2//./\\.}
   sed -n "s/^  $key: \[\(.*\)\] *\$/\1/p" "$1" | tr ',' '\n' | sed 's/^ *//; s/ *$//'
