@@ -10,6 +10,7 @@
 #include "core/sweep/ablation.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/strings.h"
 #include "sweep_driver.h"
 
 namespace tsrl::cli {
@@ -30,6 +31,9 @@ void AddAblate(CLI::App& root, RunFn* run) {
   app->add_option("--model", a.model, "reuse this trained TSRL dispatcher instead of training one");
   app->add_option("--uavs", a.uavs, "fleet sizes (default 20,25,30)");
   app->add_option("--seeds", a.seeds, "episode seeds (default 0,1,2)");
+  app->add_option("--train-seeds", a.train_seeds,
+                  "train every variant once per training seed (e.g. 0,1,2); --model then holds "
+                  "seed-<s> runs");
   app->add_option("--split", a.split, "days to evaluate: test (default), val or train");
   AddSweepDriveFlags(app, &s->flags);
   AddCommonOptions(app, &s->common, "study folder");
@@ -40,6 +44,12 @@ void AddAblate(CLI::App& root, RunFn* run) {
       AblationSetup setup = s->setup;
       IntListAs(setup.uavs, "--uavs", "uav.count");
       IntListAs(setup.seeds, "--seeds", "data.seed");
+      if (!setup.train_seeds.empty()) {  // as the cells' folders are named: seed-1, not 01
+        std::vector<std::string> seeds;
+        for (int64_t seed : IntListAs(setup.train_seeds, "--train-seeds", "high.train.seed"))
+          seeds.push_back(std::to_string(seed));  // each once (IntListAs warns of a repeat)
+        setup.train_seeds = Join(seeds, ",");
+      }
       ParseSplit(setup.split);
       setup.data = AbsolutePath(setup.data);
       setup.low = AbsolutePath(setup.low);

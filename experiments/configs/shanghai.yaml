@@ -175,3 +175,6 @@ high:                        # Stage II: the TSRL sensing dispatcher
     max_grad_norm: 0.5
     clip_value: false
     normalize_rewards: true
+stats:                       # the tables' intervals over training runs (docs/methods.md §16)
+  bootstrap_reps: 2000       # two-level bootstrap repetitions (runs, then the shared episodes)
+  bootstrap_seed: 0

@@ -160,5 +160,120 @@ TEST_F(SweepWithTraining, AblateTrainsTheVariantsAndPairsEachWithTsrl) {
   EXPECT_THAT(bad.err, HasSubstr("no model.yaml"));
 }
 
+// The mean profit of each training run of `method` at `uavs` in a results.csv, by train_seed.
+std::map<std::string, double> RunMeans(const std::string& path, const std::string& method,
+                                       const std::string& uavs) {
+  auto rows = testing::ReadCsvRows(path);
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < rows[0].size(); ++i) col[rows[0][i]] = i;
+  std::map<std::string, std::pair<double, int>> sums;
+  for (size_t r = 1; r < rows.size(); ++r)
+    if (rows[r][col["method"]] == method && rows[r][col["uavs"]] == uavs) {
+      auto& [sum, n] = sums[rows[r][col["train_seed"]]];
+      sum += std::stod(rows[r][col["profit"]]);
+      ++n;
+    }
+  std::map<std::string, double> means;
+  for (const auto& [seed, sum_n] : sums) means[seed] = sum_n.first / sum_n.second;
+  return means;
+}
+
+// train_seeds: a sweep cell trains its dispatcher once per seed and evaluates the runs together;
+// ablate --train-seeds reuses those runs as TSRL's and trains each variant per seed.
+TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
+  testing::WriteText(
+      spec_, "data: " + city_.path() +
+                 "\nstages:\n  train-low: {}\n  train-high: {}\n"
+                 "  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                 "seeds: [0, 1]\ntrain_seeds: [1, 2]\n"
+                 "set: [low.train.total_steps=1500, low.hidden=32, high.train.total_steps=300,"
+                 " high.train.bc_decisions=200, high.train.bc_epochs=1]\n");
+  const std::string sweep = dir_.File("sweep");
+  auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", sweep, "--jobs", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string runs = sweep + "/cell-0000/train-high";
+  for (const char* seed : {"1", "2"}) {
+    EXPECT_THAT(testing::ReadText(runs + "/seed-" + seed + "/manifest.yaml"),
+                HasSubstr("status: complete"));
+    EXPECT_THAT(testing::ReadText(runs + "/seed-" + seed + "/config.yaml"),
+                HasSubstr(std::string("    seed: ") + seed));
+  }
+  const auto means = RunMeans(sweep + "/cell-0000/eval/results.csv", "TSRL", "3");
+  ASSERT_EQ(means.size(), 2u);
+  EXPECT_TRUE(means.count("1") && means.count("2"));
+  auto table = testing::ReadCsvRows(sweep + "/sweep.csv");
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < table[0].size(); ++i) col[table[0][i]] = i;
+  ASSERT_EQ(table.size(), 3u);  // SFG and TSRL of the one cell
+  const auto& tsrl = table[1][col["method"]] == "TSRL" ? table[1] : table[2];
+  EXPECT_EQ(tsrl[col["runs"]], "2");
+  EXPECT_EQ(tsrl[col["delta_interval"]], "two-level-bootstrap");
+  EXPECT_NEAR(std::stod(tsrl[col["profit_mean"]]), (means.at("1") + means.at("2")) / 2, 1e-3);
+  // A rerun trains nothing again.
+  auto again = testing::RunTsrl({"sweep", "--spec", spec_, "--out", sweep});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_THAT(again.err, HasSubstr("1 cells: 1 complete, 0 to run"));
+
+  // The ablation over the same two seeds, TSRL's runs reused from the sweep's cell.
+  std::string low;
+  for (const auto& entry : std::filesystem::directory_iterator(sweep + "/shared"))
+    if (entry.is_directory() && entry.path().filename().string().rfind("train-low", 0) == 0)
+      low = entry.path().string();
+  const std::string out = dir_.File("ablate");
+  auto a = testing::RunTsrl({"ablate",
+                             "--data",
+                             city_.path(),
+                             "--low",
+                             low,
+                             "--out",
+                             out,
+                             "--uavs",
+                             "3",
+                             "--seeds",
+                             "0,1",
+                             "--split",
+                             "val",
+                             "--train-seeds",
+                             "1,2",
+                             "--model",
+                             runs,
+                             "--jobs",
+                             "2",
+                             "--set",
+                             "high.train.total_steps=300",
+                             "--set",
+                             "high.train.bc_decisions=200",
+                             "--set",
+                             "high.train.bc_epochs=1",
+                             "--set",
+                             "low.train.total_steps=1500",
+                             "--set",
+                             "low.hidden=32"});
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  EXPECT_THAT(a.out, HasSubstr("two-level paired bootstrap over the training runs"));
+  auto rows = testing::ReadCsvRows(out + "/ablation.csv");
+  std::map<std::string, size_t> c;
+  for (size_t i = 0; i < rows[0].size(); ++i) c[rows[0][i]] = i;
+  ASSERT_EQ(rows.size(), 5u);  // 4 variants x 1 fleet size
+  EXPECT_EQ(rows[2][c["variant"]], "w/o SD");
+  EXPECT_EQ(rows[2][c["runs"]], "2");
+  EXPECT_EQ(rows[2][c["delta_interval"]], "two-level-bootstrap");
+  // Δ of w/o SD by hand: the mean of its runs' means against TSRL's, over TSRL's.
+  const auto ref = RunMeans(out + "/cell-0000/eval/results.csv", "TSRL", "3");
+  const auto wo_sd = RunMeans(out + "/cell-0001/eval/results.csv", "w/o SD", "3");
+  ASSERT_EQ(wo_sd.size(), 2u);
+  EXPECT_EQ(ref, means);  // the linked runs, flown again on the same episodes
+  // Their training was complete, so cell 0 trained nothing (each seed's run is skipped).
+  EXPECT_THAT(testing::ReadText(out + "/cell-0000/cell.log"), Not(HasSubstr("train-high --data")));
+  const double a_mean = (ref.at("1") + ref.at("2")) / 2;
+  const double b_mean = (wo_sd.at("1") + wo_sd.at("2")) / 2;
+  EXPECT_NEAR(std::stod(rows[2][c["delta_vs_tsrl"]]), (b_mean - a_mean) / a_mean, 1e-6);
+  // Without a seed-<s> run of TSRL for a training seed, the study is refused.
+  auto missing = testing::RunTsrl({"ablate", "--data", city_.path(), "--low", low, "--out",
+                                   dir_.File("missing"), "--train-seeds", "1,3", "--model", runs});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_THAT(missing.err, HasSubstr("seed-3 has no model.yaml"));
+}
+
 }  // namespace
 }  // namespace tsrl

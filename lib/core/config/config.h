@@ -236,6 +236,12 @@ struct HighConfig {
   PpoConfig ppo;
 };
 
+// The tables' statistics over training runs (docs/methods.md §16).
+struct StatsConfig {
+  int bootstrap_reps = 2000;
+  uint64_t bootstrap_seed = 0;
+};
+
 struct Config {
   CityConfig city;
   DataConfig data;
@@ -251,6 +257,7 @@ struct Config {
   WeatherConfig weather;
   LowConfig low;
   HighConfig high;
+  StatsConfig stats;
 };
 
 // Where the values of one load came from, for provenance.

@@ -268,7 +268,13 @@ const std::vector<Field>& Schema() {
                           "at the last observation (bootstrap, a time limit)"),
        },
        PpoFieldList(
-           "high.ppo", [](auto& c) -> auto& { return c.high.ppo; })});
+           "high.ppo", [](auto& c) -> auto& { return c.high.ppo; }),
+       {
+           // the tables' statistics over training runs (docs/methods.md §16)
+           Int(TSRL_KEY(stats.bootstrap_reps), 1, 1e7,
+               "repetitions of the two-level bootstrap over training runs and episodes"),
+           Seed(TSRL_KEY(stats.bootstrap_seed), "seed of the bootstrap's draws"),
+       }});
   return fields;
 }
 

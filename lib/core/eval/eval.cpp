@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -39,6 +40,8 @@ struct MethodRun {
   std::string dispatcher, speed;
   bool baseline = true;
   ComponentContext context;
+  std::optional<uint64_t> train_seed;  // the training run flown (learned methods)
+  int runs = 1;                        // training runs of this method in the eval
 };
 
 struct Job {
@@ -55,10 +58,34 @@ std::string FolderName(const std::string& method) {
   return out;
 }
 
-// The trained folder of a learned method named in --baseline that no --model gave:
-// <models_dir>/<train-high --method>, whose model.yaml must name the method.
-std::string FindTrainedModel(const MethodSpec& spec, const std::string& models_dir,
-                             const std::string& data_dir, std::string* low_dir) {
+// The training runs in <models_dir>/<train-high --method>: the folder itself when it holds a
+// model.yaml, else its seed-<s> folders (docs/running.md §14), in seed order.
+std::vector<std::string> TrainedRunsIn(const std::string& dir) {
+  const bool single = FileExists(JoinPath(dir, "model.yaml"));
+  std::vector<std::pair<uint64_t, std::string>> seeded;
+  std::error_code ec;
+  if (std::filesystem::is_directory(dir, ec))
+    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+      const std::string name = entry.path().filename().string();
+      if (!entry.is_directory() || name.rfind("seed-", 0) != 0) continue;
+      const auto seed = ParseInt(name.substr(5));
+      if (!seed || *seed < 0 || std::to_string(*seed) != name.substr(5))
+        throw UsageError(entry.path().string() + ": a training run folder is seed-<integer>");
+      seeded.emplace_back(uint64_t(*seed), entry.path().string());
+    }
+  if (single && !seeded.empty())
+    throw UsageError(dir + " holds both a model.yaml and seed-* training runs: keep one layout");
+  if (single) return {dir};
+  std::sort(seeded.begin(), seeded.end());
+  std::vector<std::string> dirs;
+  for (const auto& [seed, path] : seeded) dirs.push_back(path);
+  return dirs;
+}
+
+// The trained folders of a learned method named in --baseline that no --model gave:
+// <models_dir>/<train-high --method> or its seed-* runs, whose model.yaml must name the method.
+std::vector<std::string> FindTrainedModels(const MethodSpec& spec, const std::string& models_dir,
+                                           const std::string& data_dir) {
   const std::string how = "train it with `tsrl train-high --method " + spec.train_method +
                           " --data " + data_dir + " --low LOW --out " +
                           (models_dir.empty() ? std::string("runs") : models_dir) + "/" +
@@ -67,20 +94,75 @@ std::string FindTrainedModel(const MethodSpec& spec, const std::string& models_d
     throw UsageError("method " + spec.name + " needs a trained dispatcher: give --model DIR or " +
                      "--models DIR, or " + how);
   const std::string dir = JoinPath(models_dir, spec.train_method);
-  if (!FileExists(JoinPath(dir, "model.yaml")))
+  const std::vector<std::string> dirs = TrainedRunsIn(dir);
+  if (dirs.empty())
     throw UsageError("method " + spec.name + " needs a trained dispatcher: looked in " + dir +
-                     " (no model.yaml); " + how);
-  ModelCard card = ReadCheckedModelCard(dir);
-  if (ToLower(card.method) != ToLower(spec.model))
-    throw UsageError("method " + spec.name + ": " + dir + "/model.yaml is a " + card.method +
-                     " model, not " + spec.model + "; " + how);
-  *low_dir = card.low_dir;
-  return dir;
+                     " (no model.yaml, no seed-*/model.yaml); " + how);
+  for (const auto& run : dirs) {
+    ModelCard card = ReadCheckedModelCard(run);
+    if (ToLower(card.method) != ToLower(spec.model))
+      throw UsageError("method " + spec.name + ": " + run + "/model.yaml is a " + card.method +
+                       " model, not " + spec.model + "; " + how);
+  }
+  return dirs;
+}
+
+// high.train.seed of a trained folder, from the config it was trained with.
+uint64_t TrainSeedOf(const std::string& dir) {
+  const std::string path = JoinPath(dir, "config.yaml");
+  if (!FileExists(path))
+    throw UsageError(dir +
+                     " has no config.yaml: its training seed is unknown (train-high writes "
+                     "it)");
+  return LoadConfigOver(path, {}, {}).high.train.seed;
+}
+
+// A dispatcher trained without cloning SFG first (high.train.init = random, the paper's own
+// protocol) is tabulated apart from the cloned default: "TSRL (scratch)".
+bool TrainedFromScratch(const std::string& dir) {
+  const std::string path = JoinPath(dir, "config.yaml");
+  return FileExists(path) && LoadConfigOver(path, {}, {}).high.train.init == HighInit::kRandom;
+}
+
+std::string ScratchLabel(const std::string& method, bool scratch) {
+  return scratch ? method + std::string(kScratchSuffix) : method;
+}
+
+// Keys that do not change what a run learns: how tables are computed, how weather is fetched.
+bool TrainingIrrelevant(const std::string& key) {
+  return key == "high.train.seed" || key.rfind("stats.", 0) == 0 || key == "weather.base_url" ||
+         key == "weather.timeout_s" || key == "weather.retries" || key == "weather.backoff_s";
+}
+
+// Several folders of one method are its training runs: the same config but for the training
+// seed, each seed once. Anything else is two methods under one name, and would be averaged.
+void CheckTrainingRuns(const std::string& method, const std::vector<std::string>& dirs) {
+  if (dirs.size() < 2) return;
+  for (const auto& dir : dirs) (void)TrainSeedOf(dir);  // each has a config.yaml
+  const Config first = LoadConfigOver(JoinPath(dirs[0], "config.yaml"), {}, {});
+  std::set<uint64_t> seeds = {first.high.train.seed};
+  for (size_t k = 1; k < dirs.size(); ++k) {
+    const Config other = LoadConfigOver(JoinPath(dirs[k], "config.yaml"), {}, {});
+    std::vector<std::string> differ;
+    for (const auto& key : ConfigKeys())
+      if (!TrainingIrrelevant(key) && ConfigValueText(first, key) != ConfigValueText(other, key))
+        differ.push_back(key);
+    if (!differ.empty())
+      throw UsageError(method + ": " + dirs[k] + " and " + dirs[0] +
+                       " are not training runs of one config (they differ in " +
+                       Join(differ, ", ") +
+                       "); evaluate them as separate methods, each in an eval of its own");
+    if (!seeds.insert(other.high.train.seed).second)
+      throw UsageError(method + ": " + dirs[k] + " has the training seed " +
+                       std::to_string(other.high.train.seed) +
+                       " of another of its folders: the same run twice");
+  }
 }
 
 // The methods of an eval, in command-line order, then the --model folders no --baseline name
-// took. A learned method named in --baseline flies the --model folder whose model.yaml names it,
-// else <--models>/<its train-high --method>.
+// took. A learned method named in --baseline flies every --model folder whose model.yaml names
+// it, else <--models>/<its train-high --method> (one run or its seed-* runs); each training run
+// is a MethodRun of its own with the method's name.
 std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   struct TrainedFolder {
     std::string dir;
@@ -99,42 +181,82 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   auto make_run = [&](const std::string& name, const std::string& dispatcher,
                       const std::string& speed, bool baseline, const std::string& model_dir,
                       const std::string& trained_low_dir) {
-    MethodRun m{name, dispatcher, speed, baseline, {}};
+    MethodRun m;
+    m.name = name;
+    m.dispatcher = dispatcher;
+    m.speed = speed;
+    m.baseline = baseline;
     m.context.model_dir = model_dir;
     m.context.low_dir = opt.low_dir.empty() ? trained_low_dir : opt.low_dir;
     m.context.tuned_dir = opt.tuned_dir;
     m.context.sample = opt.sample;
+    if (!model_dir.empty()) m.train_seed = TrainSeedOf(model_dir);
     return m;
   };
+  // One MethodRun per training run; the runs of a method are checked to be one config's. Runs
+  // trained from scratch are a method of their own, "TSRL (scratch)".
   std::vector<MethodRun> methods;
-  std::set<std::string> named;  // one run per method, however it is spelled
+  auto add_runs = [&](const std::string& name, const std::string& dispatcher,
+                      const std::string& speed, bool baseline,
+                      const std::vector<std::string>& dirs) {
+    for (bool scratch : {false, true}) {
+      std::vector<std::string> group;
+      for (const auto& dir : dirs)
+        if (TrainedFromScratch(dir) == scratch) group.push_back(dir);
+      const std::string label = ScratchLabel(name, scratch);
+      CheckTrainingRuns(label, group);
+      for (const auto& dir : group) {
+        const ModelCard card = ReadCheckedModelCard(dir);
+        methods.push_back(make_run(label, dispatcher, speed, baseline, dir, card.low_dir));
+        methods.back().runs = static_cast<int>(group.size());
+      }
+    }
+  };
+  std::set<std::string> named;  // one entry per method, however it is spelled
   for (const auto& name : opt.baselines) {
     const MethodSpec& spec = FindMethod(name);
     if (!named.insert(spec.name).second) {
       log::Warn("--baseline names {} twice ({}): evaluated once", spec.name, name);
       continue;
     }
-    std::string dir, low_dir;
+    if (!spec.learned()) {
+      methods.push_back(make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, "", ""));
+      continue;
+    }
+    std::vector<std::string> dirs;
     for (auto& f : folders) {
-      if (!spec.learned() || !dir.empty() || ToLower(f.card.method) != ToLower(spec.model))
-        continue;
-      dir = f.dir;
-      low_dir = f.card.low_dir;
+      if (ToLower(f.card.method) != ToLower(spec.model)) continue;
+      dirs.push_back(f.dir);
       f.taken = f.taken || spec.name == f.card.method;
     }
-    if (spec.learned() && dir.empty())
-      dir = FindTrainedModel(spec, opt.models_dir, opt.data_dir, &low_dir);
-    methods.push_back(
-        make_run(spec.name, spec.dispatcher, spec.speed, spec.baseline, dir, low_dir));
+    // --models supplies the runs no --model gave (a --model trained from scratch is another
+    // method's run: "DECO (scratch)" beside DECO).
+    const bool cloned_given =
+        std::any_of(dirs.begin(), dirs.end(), [](const auto& d) { return !TrainedFromScratch(d); });
+    if (dirs.empty() || (!cloned_given && !opt.models_dir.empty())) {
+      for (const auto& dir : FindTrainedModels(spec, opt.models_dir, opt.data_dir))
+        if (!seen_dirs.count(std::filesystem::weakly_canonical(dir).string()))
+          dirs.push_back(dir);  // not also given by --model
+    }
+    add_runs(spec.name, spec.dispatcher, spec.speed, spec.baseline, dirs);
   }
+  std::vector<std::string> order;  // untaken folders' methods, first appearance first
+  std::map<std::string, std::vector<const TrainedFolder*>> untaken;
   for (const auto& f : folders)
     if (!f.taken) {
-      if (!named.insert(f.card.method).second)
-        throw UsageError("--model " + f.dir + " is a second " + f.card.method +
-                         " folder: one run per method (evaluate each folder on its own)");
-      methods.push_back(make_run(f.card.method, f.card.dispatcher, f.card.speed, f.card.baseline,
-                                 f.dir, f.card.low_dir));
+      const std::string label = ScratchLabel(f.card.method, TrainedFromScratch(f.dir));
+      if (!untaken.count(label)) order.push_back(label);
+      untaken[label].push_back(&f);
     }
+  for (const auto& method : order) {
+    if (!named.insert(method).second)
+      throw UsageError("--model " + untaken[method][0]->dir + " is a " + method + " folder, and " +
+                       method + " is already evaluated from other folders");
+    const ModelCard& card = untaken[method][0]->card;
+    std::vector<std::string> dirs;
+    for (const TrainedFolder* f : untaken[method]) dirs.push_back(f->dir);
+    add_runs(card.method, card.dispatcher, card.speed, card.baseline, dirs);
+  }
   return methods;
 }
 
@@ -164,8 +286,9 @@ EvalResult RunEval(const EvalOptions& opt) {
           r.speed = speed;
           r.name += "+" + speed;  // e.g. SFG+learned: keeps tables from different speeds apart
         }
-        if (std::none_of(flown.begin(), flown.end(),
-                         [&](const MethodRun& f) { return f.name == r.name; }))
+        if (std::none_of(flown.begin(), flown.end(), [&](const MethodRun& f) {
+              return f.name == r.name && f.train_seed == r.train_seed;
+            }))
           flown.push_back(r);
       }
     methods = flown;
@@ -233,9 +356,13 @@ EvalResult RunEval(const EvalOptions& opt) {
   if (!opt.trace_dir.empty()) {
     trace_lock = FolderLock(opt.trace_dir, "eval --trace");
     std::vector<std::string> folder_of_job;
-    for (const Job& job : jobs)
-      folder_of_job.push_back(FolderName(methods[job.method].name) + "_u" +
-                              std::to_string(job.uavs));
+    for (const Job& job : jobs) {
+      const MethodRun& m = methods[job.method];
+      // Several training runs of a method: one folder each (TSRL_seed-1_u20).
+      const std::string run =
+          m.runs > 1 && m.train_seed ? "_seed-" + std::to_string(*m.train_seed) : "";
+      folder_of_job.push_back(FolderName(m.name) + run + "_u" + std::to_string(job.uavs));
+    }
     traces = std::make_unique<TraceWriter>(opt.trace_dir, std::move(folder_of_job));
   }
   // Fault injection for the tests of the signal path: an interrupt after N episodes, or every
@@ -274,6 +401,7 @@ EvalResult RunEval(const EvalOptions& opt) {
         r.uavs = job.uavs;
         r.date = FormatIsoDate(job.date);
         r.seed = job.seed;
+        r.train_seed = method.train_seed;
         r.profit = m.profit;
         r.sensing_profit = m.sensing_profit;
         r.delivery_profit = m.delivery_profit;
@@ -338,10 +466,13 @@ EvalResult RunEval(const EvalOptions& opt) {
 
   EvalResult result;
   result.results = rows;
-  result.summary = Summarise(rows);
+  result.summary = Summarise(rows, {base.stats.bootstrap_reps, base.stats.bootstrap_seed});
   result.table = FormatSummaryTable(result.summary);
   WriteFileAtomically(folder.Path("results.csv"), ResultsCsv(result.results));
   WriteFileAtomically(folder.Path("summary.csv"), SummaryCsv(result.summary));
+  WriteFileAtomically(
+      folder.Path("runs.csv"),
+      RunsCsv(SummariseRuns(rows, {base.stats.bootstrap_reps, base.stats.bootstrap_seed})));
   if (traces) traces->Finish();
   result.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "core/eval/paired.h"
@@ -22,75 +23,188 @@ double Percentile(std::vector<double> v, double p) {
   return v[lo] + (v[hi] - v[lo]) * (pos - lo);
 }
 
-std::vector<SummaryRow> Summarise(const std::vector<ResultRow>& rows) {
-  std::vector<SummaryRow> out;
-  std::map<std::tuple<std::string, std::string, int>, size_t> index;
-  std::vector<std::vector<const ResultRow*>> groups;
+namespace {
+
+using Episode = std::pair<std::string, uint64_t>;  // (date, seed)
+// One group's training runs in train_seed order (so the tables do not depend on the order of
+// the --model flags): each run's profit per episode.
+struct GroupRuns {
+  std::vector<std::optional<uint64_t>> seeds;
+  std::vector<std::map<Episode, double>> profits;
+
+  void Add(const ResultRow& r) {
+    const auto at = std::lower_bound(seeds.begin(), seeds.end(), r.train_seed);
+    const size_t k = at - seeds.begin();
+    if (at == seeds.end() || *at != r.train_seed) {
+      seeds.insert(at, r.train_seed);
+      profits.emplace(profits.begin() + long(k));
+    }
+    profits[k][{r.date, r.seed}] = r.profit;
+  }
+};
+
+// "DECO" for "DECO+max": the trained method a label flies.
+std::string_view BaseLabel(std::string_view label) { return label.substr(0, label.find('+')); }
+
+// The episodes every run of both groups played, in (date, seed) order.
+std::vector<Episode> SharedEpisodes(const GroupRuns& a, const GroupRuns& b) {
+  std::vector<Episode> shared;
+  for (const auto& [episode, profit] : a.profits[0]) {
+    auto played = [&](const GroupRuns& g) {
+      return std::all_of(g.profits.begin(), g.profits.end(),
+                         [&](const auto& run) { return run.count(episode) > 0; });
+    };
+    if (played(a) && played(b)) shared.push_back(episode);
+  }
+  return shared;
+}
+
+RunProfits OnEpisodes(const GroupRuns& g, const std::vector<Episode>& episodes) {
+  RunProfits out;
+  for (const auto& run : g.profits) {
+    out.emplace_back();
+    for (const auto& e : episodes) out.back().push_back(run.at(e));
+  }
+  return out;
+}
+
+RunProfits AllEpisodes(const GroupRuns& g) {
+  RunProfits out;
+  for (const auto& run : g.profits) {
+    out.emplace_back();
+    for (const auto& [episode, profit] : run) out.back().push_back(profit);
+  }
+  return out;
+}
+
+struct Groups {
+  std::vector<SummaryRow> rows;
+  std::vector<GroupRuns> runs;
+};
+
+// Groups by (city, method, uavs), and by the training run too when `by_run`, with each group's
+// statistics (Δ is left to Compare).
+Groups Group(const std::vector<ResultRow>& rows, bool by_run) {
+  Groups out;
+  using Key = std::tuple<std::string, std::string, int, std::optional<uint64_t>>;
+  std::map<Key, size_t> index;
+  std::vector<std::vector<const ResultRow*>> members;
   for (const auto& r : rows) {
-    auto key = std::make_tuple(r.city, r.method, r.uavs);
+    const std::optional<uint64_t> run = by_run ? r.train_seed : std::nullopt;
+    auto key = std::make_tuple(r.city, r.method, r.uavs, run);
     auto it = index.find(key);
     if (it == index.end()) {
-      it = index.emplace(key, out.size()).first;
+      it = index.emplace(key, out.rows.size()).first;
       SummaryRow s;
       s.city = r.city;
       s.synthetic = r.synthetic;
       s.method = r.method;
       s.baseline = r.baseline;
       s.uavs = r.uavs;
-      out.push_back(s);
-      groups.emplace_back();
+      s.train_seed = run;
+      out.rows.push_back(s);
+      members.emplace_back();
     }
-    groups[it->second].push_back(&r);
+    members[it->second].push_back(&r);
   }
-  for (size_t g = 0; g < out.size(); ++g) {
-    SummaryRow& s = out[g];
-    double sum = 0, ratio = 0;
-    std::vector<double> decisions;
+  out.runs.resize(out.rows.size());
+  for (size_t g = 0; g < out.rows.size(); ++g) {
+    SummaryRow& s = out.rows[g];
+    double ratio = 0;
+    std::vector<double> decisions, profits;
     std::set<std::string> days;
     std::set<uint64_t> seeds;
-    for (const ResultRow* r : groups[g]) {
-      sum += r->profit;
+    for (const ResultRow* r : members[g]) {
+      out.runs[g].Add(*r);
+      s.trained |= r->train_seed.has_value();
+      profits.push_back(r->profit);
       ratio += r->upper_bound > 0 ? r->profit / r->upper_bound : 0;
       decisions.insert(decisions.end(), r->decision_ms.begin(), r->decision_ms.end());
       days.insert(r->date);
       seeds.insert(r->seed);
     }
-    const double n = double(groups[g].size());
-    s.profit_mean = sum / n;
+    const RunProfits by_run_profits = AllEpisodes(out.runs[g]);
+    std::vector<double> run_means;
+    for (const auto& run : by_run_profits) run_means.push_back(Mean(run));
+    s.profit_mean = Mean(run_means);
+    s.runs = static_cast<int>(by_run_profits.size());
+    s.train_std = BetweenRunStd(by_run_profits);
+    s.profit_iqm = InterquartileMean(profits);
+    const double pooled_mean = Mean(profits);
     double var = 0;
-    for (const ResultRow* r : groups[g])
-      var += (r->profit - s.profit_mean) * (r->profit - s.profit_mean);
-    s.profit_std = std::sqrt(var / n);
-    s.profit_over_ub = ratio / n;
+    for (double p : profits) var += (p - pooled_mean) * (p - pooled_mean);
+    s.profit_std = std::sqrt(var / double(profits.size()));
+    s.profit_over_ub = ratio / double(profits.size());
     s.decision_ms = Percentile(decisions, 50);
     s.days = static_cast<int>(days.size());
     s.seeds = static_cast<int>(seeds.size());
   }
-  // Δ against the best baseline of the same city and fleet size, paired episode by episode.
-  for (size_t g = 0; g < out.size(); ++g) {
-    SummaryRow& s = out[g];
-    size_t best = out.size();
-    for (size_t o = 0; o < out.size(); ++o)
-      if (out[o].baseline && out[o].city == s.city && out[o].uavs == s.uavs &&
-          (best == out.size() || out[o].profit_mean > out[best].profit_mean))
-        best = o;
-    if (best == out.size() || best == g) continue;
-    std::map<std::pair<std::string, uint64_t>, double> reference;
-    for (const ResultRow* r : groups[best]) reference[{r->date, r->seed}] = r->profit;
-    std::vector<double> a, b;
-    for (const ResultRow* r : groups[g]) {
-      auto it = reference.find({r->date, r->seed});
-      if (it == reference.end()) continue;
-      a.push_back(it->second);
-      b.push_back(r->profit);
-    }
-    PairedDelta d = ComparePaired(a, b);
-    if (d.n == 0 || d.mean_a == 0) continue;
-    s.has_delta = true;
-    s.delta_vs_best_baseline = d.relative();
-    s.delta_ci_low = d.relative_low();
-    s.delta_ci_high = d.relative_high();
-    s.delta_significant = d.significant();
+  return out;
+}
+
+// The best baseline (highest mean J) of each city and fleet size among `pooled`'s rows.
+size_t BestBaseline(const Groups& pooled, const SummaryRow& s) {
+  size_t best = pooled.rows.size();
+  for (size_t o = 0; o < pooled.rows.size(); ++o) {
+    const SummaryRow& r = pooled.rows[o];
+    if (r.baseline && r.city == s.city && r.uavs == s.uavs &&
+        (best == pooled.rows.size() || r.profit_mean > pooled.rows[best].profit_mean))
+      best = o;
+  }
+  return best;
+}
+
+// s's Δ against the reference group, paired episode by episode (over the episodes every run
+// of both played), its runs as the same models when both are one method's (DECO+max, DECO).
+void Compare(const SummaryRow& ref, const GroupRuns& ref_runs, const GroupRuns& runs,
+             const BootstrapOptions& bootstrap, SummaryRow* s) {
+  const std::vector<Episode> shared = SharedEpisodes(ref_runs, runs);
+  if (shared.empty()) return;
+  const RunPairing pairing =
+      BaseLabel(ref.method) == BaseLabel(s->method) && ref_runs.seeds == runs.seeds
+          ? RunPairing::kSameRuns
+          : RunPairing::kIndependent;
+  const RunsComparison c =
+      CompareRuns(OnEpisodes(ref_runs, shared), OnEpisodes(runs, shared), bootstrap, pairing);
+  if (c.delta.mean_a == 0) return;
+  s->has_delta = true;
+  s->delta_vs_best_baseline = c.delta.relative();
+  s->delta_ci_low = c.delta.relative_low();
+  s->delta_ci_high = c.delta.relative_high();
+  s->delta_significant = c.delta.significant();
+  s->delta_bootstrapped = c.bootstrapped;
+  s->p_improve = c.p_improve;
+  s->p_improve_low = c.p_improve_low;
+  s->p_improve_high = c.p_improve_high;
+  s->train_share = c.train_share;
+}
+
+}  // namespace
+
+std::vector<SummaryRow> Summarise(const std::vector<ResultRow>& rows,
+                                  const BootstrapOptions& bootstrap) {
+  Groups pooled = Group(rows, /*by_run=*/false);
+  for (size_t g = 0; g < pooled.rows.size(); ++g) {
+    const size_t best = BestBaseline(pooled, pooled.rows[g]);
+    if (best == pooled.rows.size() || best == g) continue;
+    Compare(pooled.rows[best], pooled.runs[best], pooled.runs[g], bootstrap, &pooled.rows[g]);
+  }
+  return pooled.rows;
+}
+
+std::vector<SummaryRow> SummariseRuns(const std::vector<ResultRow>& rows,
+                                      const BootstrapOptions& bootstrap) {
+  const Groups pooled = Group(rows, /*by_run=*/false);
+  Groups by_run = Group(rows, /*by_run=*/true);
+  std::vector<SummaryRow> out;
+  for (size_t g = 0; g < by_run.rows.size(); ++g) {
+    SummaryRow& s = by_run.rows[g];
+    if (!s.trained) continue;
+    // The reference is summary.csv's: the best baseline over all its runs.
+    const size_t best = BestBaseline(pooled, s);
+    if (best != pooled.rows.size() && pooled.rows[best].method != s.method)
+      Compare(pooled.rows[best], pooled.runs[best], by_run.runs[g], bootstrap, &s);
+    out.push_back(s);
   }
   return out;
 }
@@ -102,6 +216,7 @@ std::string ResultsCsv(const std::vector<ResultRow>& rows) {
                                "uavs",
                                "date",
                                "seed",
+                               "train_seed",
                                "profit",
                                "sensing_profit",
                                "delivery_profit",
@@ -125,6 +240,7 @@ std::string ResultsCsv(const std::vector<ResultRow>& rows) {
                .Add(r.uavs)
                .Add(r.date)
                .Add(static_cast<int64_t>(r.seed))
+               .Add(r.train_seed ? std::to_string(*r.train_seed) : std::string())
                .AddFixed(r.profit, 4)
                .AddFixed(r.sensing_profit, 4)
                .AddFixed(r.delivery_profit, 4)
@@ -144,21 +260,105 @@ std::string ResultsCsv(const std::vector<ResultRow>& rows) {
   return out;
 }
 
+namespace {
+
+// Δ and its interval, or three empty fields where there is none.
+void AddDelta(const SummaryRow& s, CsvLine* line) {
+  if (s.has_delta)
+    line->AddFixed(s.delta_vs_best_baseline, 6)
+        .AddFixed(s.delta_ci_low, 6)
+        .AddFixed(s.delta_ci_high, 6);
+  else
+    line->Add("").Add("").Add("");
+}
+
+void AddFixedOrEmpty(double value, int decimals, CsvLine* line) {
+  if (std::isnan(value))
+    line->Add("");
+  else
+    line->AddFixed(value, decimals);
+}
+
+}  // namespace
+
 std::string SummaryCsv(const std::vector<SummaryRow>& rows) {
-  std::string out = CsvHeader({"city", "synthetic", "method", "uavs", "profit_mean", "profit_std",
-                               "delta_vs_best_baseline", "delta_ci_low", "delta_ci_high",
-                               "decision_ms", "profit_over_ub", "days", "seeds"});
+  std::string out = CsvHeader({"city",
+                               "synthetic",
+                               "method",
+                               "uavs",
+                               "profit_mean",
+                               "profit_std",
+                               "delta_vs_best_baseline",
+                               "delta_ci_low",
+                               "delta_ci_high",
+                               "decision_ms",
+                               "profit_over_ub",
+                               "days",
+                               "seeds",
+                               "runs",
+                               "train_std",
+                               "profit_iqm",
+                               "p_improve",
+                               "p_improve_low",
+                               "p_improve_high",
+                               "delta_interval",
+                               "train_share"});
   for (const auto& s : rows) {
     CsvLine line;
     line.Add(s.city).Add(s.synthetic ? "true" : "false").Add(s.method).Add(s.uavs);
     line.AddFixed(s.profit_mean, 4).AddFixed(s.profit_std, 4);
-    if (s.has_delta)
-      line.AddFixed(s.delta_vs_best_baseline, 6)
-          .AddFixed(s.delta_ci_low, 6)
-          .AddFixed(s.delta_ci_high, 6);
-    else
-      line.Add("").Add("").Add("");
+    AddDelta(s, &line);
     line.AddFixed(s.decision_ms, 5).AddFixed(s.profit_over_ub, 6).Add(s.days).Add(s.seeds);
+    line.Add(s.runs);
+    AddFixedOrEmpty(s.train_std, 4, &line);
+    line.AddFixed(s.profit_iqm, 4);
+    if (s.has_delta) {
+      line.AddFixed(s.p_improve, 6).AddFixed(s.p_improve_low, 6).AddFixed(s.p_improve_high, 6);
+      line.Add(s.delta_bootstrapped ? "two-level-bootstrap" : "paired-t");
+      AddFixedOrEmpty(s.train_share, 6, &line);
+    } else {
+      line.Add("").Add("").Add("").Add("").Add("");
+    }
+    out += line.Finish();
+  }
+  return out;
+}
+
+namespace {
+
+// What the city's intervals cover: with one training run per learned method, the episodes only.
+std::string IntervalNote(const std::vector<SummaryRow>& rows, const std::string& city) {
+  std::vector<std::string> several, single;
+  for (const auto& r : rows) {
+    if (r.city != city || !r.trained) continue;
+    auto& list = r.runs > 1 ? several : single;
+    const std::string entry = r.runs > 1 ? r.method + " " + std::to_string(r.runs) : r.method;
+    if (std::find(list.begin(), list.end(), entry) == list.end()) list.push_back(entry);
+  }
+  std::string note;
+  if (!several.empty())
+    note += "  training runs: " + Join(several, ", ") +
+            "; their Δ intervals are a two-level paired bootstrap over the runs and the "
+            "episodes\n";
+  if (!single.empty())
+    note += "  one training run of " + Join(single, ", ") +
+            ": their Δ intervals cover the episodes, not the training seed\n";
+  return note;
+}
+
+}  // namespace
+
+std::string RunsCsv(const std::vector<SummaryRow>& runs) {
+  std::string out = CsvHeader({"city", "synthetic", "method", "uavs", "train_seed", "profit_mean",
+                               "profit_std", "profit_iqm", "delta_vs_best_baseline", "delta_ci_low",
+                               "delta_ci_high", "days", "seeds"});
+  for (const auto& s : runs) {
+    CsvLine line;
+    line.Add(s.city).Add(s.synthetic ? "true" : "false").Add(s.method).Add(s.uavs);
+    line.Add(s.train_seed ? std::to_string(*s.train_seed) : std::string());
+    line.AddFixed(s.profit_mean, 4).AddFixed(s.profit_std, 4).AddFixed(s.profit_iqm, 4);
+    AddDelta(s, &line);
+    line.Add(s.days).Add(s.seeds);
     out += line.Finish();
   }
   return out;
@@ -206,6 +406,7 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
       }
       out += "\n";
     }
+    out += IntervalNote(rows, city);
   }
   return out;
 }

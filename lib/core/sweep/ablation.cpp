@@ -9,7 +9,9 @@
 #include <tuple>
 
 #include "core/config/run_folder.h"
+#include "core/eval/over_runs.h"
 #include "core/eval/paired.h"
+#include "core/eval/tables.h"
 #include "core/policy/learned_methods.h"
 #include "core/policy/model_card.h"
 #include "core/policy/registry.h"
@@ -45,13 +47,31 @@ const std::vector<Variant>& Variants() {
 const Variant& Reference() { return Variants()[0]; }
 bool IsReference(const Variant& v) { return &v == &Reference(); }
 
-void CheckTsrlModel(const std::string& model) {
-  const ModelCard card = ReadCheckedModelCard(model);
-  if (card.method != Reference().label)
-    throw UsageError("--model " + model + ": " + card.path + " is a " + card.method +
-                     " model, not " + Reference().label +
-                     " (train it with tsrl train-high --method " + Reference().trains + ")");
-  RequireCompleteRun(model, "--model", false);
+std::vector<std::string> SeedList(const std::string& text) {
+  std::vector<std::string> seeds;
+  for (const auto& seed : Split(text, ','))
+    if (!Trim(seed).empty()) seeds.push_back(std::string(Trim(seed)));
+  return seeds;
+}
+
+// The model, or with training seeds each of its seed-<s> runs, must be a finished TSRL.
+void CheckTsrlModel(const std::string& model, const std::string& train_seeds) {
+  std::vector<std::string> runs = {model};
+  if (!train_seeds.empty()) {
+    runs.clear();
+    for (const auto& seed : SeedList(train_seeds)) runs.push_back(JoinPath(model, "seed-" + seed));
+  }
+  for (const auto& run : runs) {
+    if (!train_seeds.empty() && !FileExists(JoinPath(run, "model.yaml")))
+      throw UsageError("--model " + model + " with --train-seeds " + train_seeds + ": " + run +
+                       " has no model.yaml (train every seed into <model>/seed-<s>)");
+    const ModelCard card = ReadCheckedModelCard(run);
+    if (card.method != Reference().label)
+      throw UsageError("--model " + run + ": " + card.path + " is a " + card.method +
+                       " model, not " + Reference().label +
+                       " (train it with tsrl train-high --method " + Reference().trains + ")");
+    RequireCompleteRun(run, "--model", false);
+  }
 }
 
 // Cell 0's train-high is the given model: a link, so its training is seen as complete.
@@ -92,9 +112,13 @@ std::string AblationSpecYaml(const AblationSetup& s) {
   out << YAML::Key << "data" << YAML::Value << YAML::DoubleQuoted << s.data;
   out << YAML::Key << "low" << YAML::Value << YAML::DoubleQuoted << s.low;
   out << YAML::Key << "seeds" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-  for (const auto& seed : Split(s.seeds, ','))
-    if (!Trim(seed).empty()) out << std::string(Trim(seed));
+  for (const auto& seed : SeedList(s.seeds)) out << seed;
   out << YAML::EndSeq;
+  if (!s.train_seeds.empty()) {
+    out << YAML::Key << "train_seeds" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const auto& seed : SeedList(s.train_seeds)) out << seed;
+    out << YAML::EndSeq;
+  }
   for (const auto& [key, items] : {std::pair{"config", &s.configs}, std::pair{"set", &s.sets}}) {
     if (items->empty()) continue;
     out << YAML::Key << key << YAML::Value << YAML::BeginSeq;
@@ -124,19 +148,37 @@ std::string AblationSpecYaml(const AblationSetup& s) {
   return std::string(out.c_str()) + "\n";
 }
 
-using EpisodeProfits = std::map<std::pair<std::string, std::string>, double>;  // (date, seed)
-// (cell, method, uavs) -> the episodes' profits
-using CellResults = std::map<std::tuple<size_t, std::string, int>, EpisodeProfits>;
+using Episode = std::pair<std::string, std::string>;  // (date, seed)
+using EpisodeProfits = std::map<Episode, double>;
+// A variant's training runs (train_seed, "" when not trained) -> the episodes' profits.
+using RunResults = std::map<std::string, EpisodeProfits>;
+// (cell, method, uavs) -> its runs
+using CellResults = std::map<std::tuple<size_t, std::string, int>, RunResults>;
 
-void ReadResults(const std::string& path, size_t cell, CellResults* out, std::string* city) {
+void ReadResults(const std::string& path, size_t cell, CellResults* out, std::string* city,
+                 bool* scratch) {
   CsvReader csv(path);
-  const auto c = RequireColumns(csv, {"city", "method", "uavs", "date", "seed", "profit"});
+  const auto c =
+      ReadColumns(csv, {"city", "method", "uavs", "date", "seed", "profit"}, {"train_seed"});
   while (csv.Next()) {
     *city = std::string(csv.field(c[0]));
     const int uavs = int(ParseInt(csv.field(c[2])).value_or(0));
-    (*out)[{cell, std::string(csv.field(c[1])), uavs}]
-          [{std::string(csv.field(c[3])), std::string(csv.field(c[4]))}] =
-              ParseDouble(csv.field(c[5])).value_or(NAN);
+    const std::string run = c[6] == kNoColumn ? "" : std::string(csv.field(c[6]));
+    const auto profit = ParseDouble(csv.field(c[5]));
+    if (!profit || !std::isfinite(*profit))
+      throw UsageError(path + ":" + std::to_string(csv.line()) + ": profit '" +
+                       std::string(csv.field(c[5])) + "' is not a number");
+    // Variants trained from scratch (--set high.train.init=random) are the study's variants all
+    // the same: eval's "(scratch)" label is dropped here and said once in the table.
+    std::string method(csv.field(c[1]));
+    if (method.size() > kScratchSuffix.size() &&
+        method.compare(method.size() - kScratchSuffix.size(), kScratchSuffix.size(),
+                       kScratchSuffix) == 0) {
+      method.resize(method.size() - kScratchSuffix.size());
+      *scratch = true;
+    }
+    (*out)[{cell, method, uavs}][run]
+          [{std::string(csv.field(c[3])), std::string(csv.field(c[4]))}] = *profit;
   }
 }
 
@@ -145,6 +187,31 @@ double PopulationStd(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return v.empty() ? 0 : std::sqrt(s / double(v.size()));
+}
+
+// Every run's profits on the reference's episodes (those every reference run played), in
+// their order; RuntimeError naming what a run lacks.
+RunProfits OnEpisodes(const RunResults& runs, const std::vector<Episode>& episodes,
+                      const std::string& label) {
+  RunProfits out;
+  for (const auto& [seed, profits] : runs) {
+    out.emplace_back();
+    for (const auto& e : episodes) {
+      const auto match = profits.find(e);
+      if (match == profits.end())
+        throw RuntimeError(label + (seed.empty() ? "" : " (training seed " + seed + ")") +
+                           " lacks the episode " + e.first + " seed " + e.second + " that " +
+                           Reference().label + " played");
+      out.back().push_back(match->second);
+    }
+  }
+  return out;
+}
+
+std::vector<Episode> ReferenceEpisodes(const RunResults& reference) {
+  std::vector<Episode> episodes;
+  for (const auto& [episode, profit] : reference.begin()->second) episodes.push_back(episode);
+  return episodes;
 }
 
 std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
@@ -170,7 +237,7 @@ std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
 }  // namespace
 
 std::string WriteAblationSpec(const AblationSetup& s) {
-  if (!s.model.empty()) CheckTsrlModel(s.model);
+  if (!s.model.empty()) CheckTsrlModel(s.model, s.train_seeds);
   const std::string spec = AblationSpecYaml(s);
   const std::string path = JoinPath(s.out_dir, "ablation.yaml");
   if (FileExists(path)) {
@@ -196,50 +263,87 @@ std::string WriteAblationSpec(const AblationSetup& s) {
 AblationTables WriteAblationTables(const SweepOptions& sweep) {
   CellResults results;
   std::string city;
+  bool scratch = false;
+  const std::string reference_results =
+      JoinPath(JoinPath(JoinPath(sweep.out_dir, CellName(0)), "eval"), "results.csv");
   for (size_t cell = 0; cell < 3; ++cell)
     ReadResults(JoinPath(JoinPath(JoinPath(sweep.out_dir, CellName(cell)), "eval"), "results.csv"),
-                cell, &results, &city);
+                cell, &results, &city, &scratch);
   std::vector<int> fleets;
-  for (const auto& [key, profits] : results)
+  for (const auto& [key, runs] : results)
     if (std::get<0>(key) == Reference().cell && std::get<1>(key) == Reference().label)
       fleets.push_back(std::get<2>(key));
+  if (fleets.empty())
+    throw RuntimeError(reference_results + " has no " + Reference().label + " rows");
+  const StatsConfig stats = CellConfig(sweep.spec, sweep.spec.points[0]).stats;
+  const BootstrapOptions bootstrap{stats.bootstrap_reps, stats.bootstrap_seed};
 
   AblationTables out;
-  std::string csv = CsvHeader({"city", "variant", "uavs", "profit_mean", "profit_std",
-                               "delta_vs_tsrl", "delta_ci_low", "delta_ci_high"});
+  std::string csv =
+      CsvHeader({"city", "variant", "uavs", "profit_mean", "profit_std", "delta_vs_tsrl",
+                 "delta_ci_low", "delta_ci_high", "runs", "train_std", "p_improve", "p_improve_low",
+                 "p_improve_high", "delta_interval", "train_share"});
+  bool several = false;
   for (const Variant& v : Variants()) {
     std::string row_text = fmt::format("{:<8}", v.label);
     for (int uavs : fleets) {
-      const EpisodeProfits& ref = results[{Reference().cell, Reference().label, uavs}];
+      const RunResults& ref = results[{Reference().cell, Reference().label, uavs}];
       const auto found = results.find({v.cell, v.label, uavs});
       if (found == results.end())
         throw RuntimeError(CellName(v.cell) + " has no " + v.label + " rows for " +
                            std::to_string(uavs) + " UAVs in its results.csv");
-      std::vector<double> a, b;
-      for (const auto& [episode, profit] : ref) {
-        const auto match = found->second.find(episode);
-        if (match == found->second.end())
-          throw RuntimeError(v.label + " lacks the episode " + episode.first + " seed " +
-                             episode.second + " that " + Reference().label + " played");
-        a.push_back(profit);
-        b.push_back(match->second);
-      }
-      const PairedDelta d = ComparePaired(a, b);
+      const std::vector<Episode> episodes = ReferenceEpisodes(ref);
+      const RunProfits a = OnEpisodes(ref, episodes, Reference().label);
+      const RunProfits b = OnEpisodes(found->second, episodes, v.label);
+      // w/o VS flies TSRL's own runs: run by run, the same models.
+      const RunsComparison c = CompareRuns(
+          a, b, bootstrap,
+          v.cell == Reference().cell ? RunPairing::kSameRuns : RunPairing::kIndependent);
+      several |= b.size() > 1;
+      std::vector<double> pooled;
+      for (const auto& run : b) pooled.insert(pooled.end(), run.begin(), run.end());
       CsvLine row;
-      row.Add(city).Add(v.label).Add(uavs).AddFixed(Mean(b), 4).AddFixed(PopulationStd(b), 4);
+      row.Add(city)
+          .Add(v.label)
+          .Add(uavs)
+          .AddFixed(c.delta.mean_b, 4)
+          .AddFixed(PopulationStd(pooled), 4);
       if (IsReference(v))
         row.Add("").Add("").Add("");
       else
-        row.AddFixed(d.relative(), 6).AddFixed(d.relative_low(), 6).AddFixed(d.relative_high(), 6);
+        row.AddFixed(c.delta.relative(), 6)
+            .AddFixed(c.delta.relative_low(), 6)
+            .AddFixed(c.delta.relative_high(), 6);
+      row.Add(static_cast<int64_t>(b.size()));
+      const double train_std = BetweenRunStd(b);
+      if (std::isnan(train_std))
+        row.Add("");
+      else
+        row.AddFixed(train_std, 4);
+      if (IsReference(v)) {
+        row.Add("").Add("").Add("").Add("").Add("");
+      } else {
+        row.AddFixed(c.p_improve, 6).AddFixed(c.p_improve_low, 6).AddFixed(c.p_improve_high, 6);
+        row.Add(c.bootstrapped ? "two-level-bootstrap" : "paired-t");
+        if (std::isnan(c.train_share))
+          row.Add("");
+        else
+          row.AddFixed(c.train_share, 6);
+      }
       csv += row.Finish();
-      row_text += fmt::format(
-          " | {:5.2f} {:<24}", Mean(b) / 1e4,
-          IsReference(v) ? "(reference)" : FormatRelative(d) + (d.significant() ? "*" : ""));
+      row_text += fmt::format(" | {:5.2f} {:<24}", c.delta.mean_b / 1e4,
+                              IsReference(v)
+                                  ? "(reference)"
+                                  : FormatRelative(c.delta) + (c.delta.significant() ? "*" : ""));
     }
     out.table += row_text + "\n";
   }
-  std::string header = city + ": profit (x10^4 cents/day) and Δ vs " + Reference().label +
-                       ", paired, 95 % interval\n";
+  std::string header = city + (scratch ? " (every variant trained from scratch)" : "") +
+                       ": profit (x10^4 cents/day) and Δ vs " + Reference().label +
+                       (several ? ", two-level paired bootstrap over the training runs and the "
+                                  "episodes, 95 % interval\n"
+                                : ", paired, 95 % interval (one training run each: the "
+                                  "intervals do not cover the training seed)\n");
   header += "variant ";
   for (int uavs : fleets) header += fmt::format(" | uavs={:<26}", uavs);
   out.table = header + "\n" + out.table;

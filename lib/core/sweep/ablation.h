@@ -2,7 +2,8 @@
 // The paper's ablation study as a sweep (docs/running.md §11): TSRL, w/o SD and w/o SR trained
 // on the same Stage I controller, and w/o VS (TSRL's dispatcher flown at v_max), all evaluated
 // on the same test episodes, then
-//   ablation.csv  every variant's J and its paired Δ against TSRL with the 95 % interval
+//   ablation.csv  every variant's J and its paired Δ against TSRL with the 95 % interval (over
+//                 the training runs too with train_seeds)
 //   runtime.csv   the decision time of TSRL and w/o SD per fleet size (the paper's Table 3)
 
 #include <string>
@@ -17,6 +18,9 @@ struct AblationSetup {
   std::string model;      // an existing TSRL train-high folder to reuse, or ""
   std::vector<std::string> configs, sets;
   std::string uavs = "20,25,30", seeds = "0,1,2", split = "test";
+  // Training seeds ("0,1,2"; "" = one run each): every trained variant is trained once per seed
+  // and the tables are over the runs (docs/methods.md §16). With `model`, it holds seed-<s>.
+  std::string train_seeds;
   std::string out_dir;  // absolute
 };
 

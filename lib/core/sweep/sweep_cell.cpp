@@ -21,8 +21,19 @@ namespace {
 
 // Where a cell's stages read and write.
 struct CellPaths {
-  std::string data, low, tuned, model;
+  std::string data, low, tuned;
+  std::vector<std::string> models;  // train-high's run, or its seed-<s> runs
 };
+
+// train-high's run folders in `dir`: dir itself, or dir/seed-<s> for each of the spec's
+// train_seeds (docs/running.md §14).
+std::vector<std::string> TrainingRuns(const SweepOptions& o, const std::string& dir) {
+  if (o.spec.train_seeds.empty()) return {dir};
+  std::vector<std::string> runs;
+  for (uint64_t seed : o.spec.train_seeds)
+    runs.push_back(JoinPath(dir, "seed-" + std::to_string(seed)));
+  return runs;
+}
 
 std::string StageDir(const SweepOptions& o, size_t index, const Stage& stage) {
   if (!IsShared(stage.kind)) return JoinPath(CellDir(o, index), StageName(stage.kind));
@@ -78,15 +89,27 @@ std::vector<std::vector<std::string>> StageCommands(const SweepOptions& o, const
       return {with_config({o.tsrl, "tune-speed", "--data", paths.data, "--out", dir})};
     case StageKind::kTrainLow:
       return {with_config({o.tsrl, "train-low", "--data", paths.data, "--out", dir, "--resume"})};
-    case StageKind::kTrainHigh:
-      return {with_config({o.tsrl, "train-high", "--data", paths.data, "--low", paths.low, "--out",
-                           dir, "--resume"})};
+    case StageKind::kTrainHigh: {
+      // One run per training seed; a finished one is not started again.
+      std::vector<std::vector<std::string>> runs;
+      const std::vector<std::string> folders = TrainingRuns(o, dir);
+      for (size_t k = 0; k < folders.size(); ++k) {
+        if (RunStatus(folders[k]) == "complete") continue;
+        auto argv = with_config({o.tsrl, "train-high", "--data", paths.data, "--low", paths.low,
+                                 "--out", folders[k], "--resume"});
+        if (!o.spec.train_seeds.empty())
+          argv.insert(argv.end(),
+                      {"--set", "high.train.seed=" + std::to_string(o.spec.train_seeds[k])});
+        runs.push_back(argv);
+      }
+      return runs;
+    }
     case StageKind::kEval: {
       std::vector<std::string> seeds;
       for (int64_t s : o.spec.seeds) seeds.push_back(std::to_string(s));
       std::vector<std::string> argv = {o.tsrl,  "eval", "--data",  paths.data,
                                        "--out", dir,    "--seeds", Join(seeds, ",")};
-      if (!paths.model.empty()) argv.insert(argv.end(), {"--model", paths.model});
+      for (const auto& model : paths.models) argv.insert(argv.end(), {"--model", model});
       if (!paths.low.empty()) argv.insert(argv.end(), {"--low", paths.low});
       if (!paths.tuned.empty()) argv.insert(argv.end(), {"--tuned", paths.tuned});
       return {with_config(argv)};
@@ -110,7 +133,7 @@ void RunStageCommands(const std::vector<std::vector<std::string>>& commands,
 }
 
 // What the next stage reads from the one in `dir`.
-void RecordOutput(StageKind kind, const std::string& dir, CellPaths* paths) {
+void RecordOutput(const SweepOptions& o, StageKind kind, const std::string& dir, CellPaths* paths) {
   switch (kind) {
     case StageKind::kCity:
       paths->data = dir;
@@ -122,7 +145,7 @@ void RecordOutput(StageKind kind, const std::string& dir, CellPaths* paths) {
       paths->low = dir;
       break;
     case StageKind::kTrainHigh:
-      paths->model = dir;
+      paths->models = TrainingRuns(o, dir);
       break;
     case StageKind::kEval:
       break;
@@ -144,7 +167,7 @@ void RunStage(const SweepOptions& o, size_t index, const Stage& stage, const std
     log::Info("{}: complete in {}, reused", label, dir);
   else
     RunStageCommands(StageCommands(o, stage, point, dir, *paths), label, dir, cell_log);
-  RecordOutput(stage.kind, dir, paths);
+  RecordOutput(o, stage.kind, dir, paths);
 }
 
 // The grid values of the cell, as the spec gives them (formats §12).
@@ -168,7 +191,7 @@ void RunCellStages(const SweepOptions& o, size_t index, std::string* stage_dir) 
   RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run, cell);
   WriteFileAtomically(JoinPath(dir, "point.yaml"), PointYaml(o.spec.points[index]));
   log::Info("{}: {}", CellName(index), PointText(o.spec.points[index]));
-  CellPaths paths{o.spec.data, o.spec.low, "", ""};
+  CellPaths paths{o.spec.data, o.spec.low, "", {}};
   for (const Stage& stage : o.spec.stages) {
     *stage_dir = StageDir(o, index, stage);
     RunStage(o, index, stage, *stage_dir, &paths);

@@ -16,6 +16,11 @@ const std::vector<std::string> kSummaryColumns = {
     "profit_mean",  "profit_std",    "delta_vs_best_baseline",
     "delta_ci_low", "delta_ci_high", "decision_ms",
     "days",         "seeds"};
+// The columns over training runs (docs/methods.md §16): empty in a cell evaluated by a tsrl
+// older than them.
+const std::vector<std::string> kRunColumns = {"runs",           "train_std",     "profit_iqm",
+                                              "p_improve",      "p_improve_low", "p_improve_high",
+                                              "delta_interval", "train_share"};
 
 std::string TableLine(std::string_view cell, std::string_view point, std::string_view method,
                       std::string_view uavs, std::string_view profit, std::string_view delta) {
@@ -32,7 +37,10 @@ CollectResult CollectSweep(const SweepOptions& o) {
   std::vector<std::string> header = {"cell"};
   header.insert(header.end(), o.spec.keys.begin(), o.spec.keys.end());
   const bool has_eval = o.spec.Has(StageKind::kEval);
-  if (has_eval) header.insert(header.end(), kSummaryColumns.begin(), kSummaryColumns.end());
+  if (has_eval) {
+    header.insert(header.end(), kSummaryColumns.begin(), kSummaryColumns.end());
+    header.insert(header.end(), kRunColumns.begin(), kRunColumns.end());
+  }
   std::string csv = CsvHeader(header);
   for (size_t i = 0; i < o.spec.points.size(); ++i) {
     if (i % 256 == 0) CheckInterrupt();
@@ -50,10 +58,10 @@ CollectResult CollectSweep(const SweepOptions& o) {
       continue;
     }
     CsvReader reader(summary);
-    const std::vector<size_t> columns = RequireColumns(reader, kSummaryColumns);
+    const std::vector<size_t> columns = ReadColumns(reader, kSummaryColumns, kRunColumns);
     while (reader.Next()) {
       CsvLine row = prefix;
-      for (size_t c : columns) row.Add(reader.field(c));
+      for (size_t c : columns) row.Add(c == kNoColumn ? std::string_view() : reader.field(c));
       csv += row.Finish();
       ++result.rows;
       result.table +=

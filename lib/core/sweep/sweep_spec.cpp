@@ -255,6 +255,20 @@ void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* sp
   }
 }
 
+// `train_seeds: [0, 1, 2]`: distinct seeds, and a train-high stage to train with them.
+void ParseTrainSeeds(const SpecReader& reader, const YAML::Node& list, SweepSpec* spec) {
+  if (!spec->Has(StageKind::kTrainHigh))
+    reader.Fail(list, "'train_seeds' needs a train-high stage (the seeds are its runs)");
+  std::set<uint64_t> seen;
+  for (const auto& s : reader.StringList(list, "train_seeds")) {
+    int64_t seed = 0;
+    reader.At(list, [&] { seed = ParseIntegerAs("high.train.seed", s, "train_seeds"); });
+    if (!seen.insert(seed).second) reader.Fail(list, "'train_seeds' lists " + s + " twice");
+    spec->train_seeds.push_back(seed);
+  }
+  if (spec->train_seeds.empty()) reader.Fail(list, "'train_seeds' needs at least one seed");
+}
+
 void CheckLowKeys(const SpecReader& reader, const YAML::Node& root, const SweepSpec& spec) {
   if (spec.low.empty()) return;
   for (const auto& key : spec.keys)
@@ -304,13 +318,13 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   }
   if (!root.IsMap()) reader.Fail(root, "a sweep spec is a mapping (docs/running.md §10)");
   reader.RequireUniqueKeys(root, "field");
-  static const std::set<std::string> kFields = {"data",  "low",    "config", "set",
-                                                "seeds", "stages", "grid",   "points"};
+  static const std::set<std::string> kFields = {"data",   "low",  "config", "set",        "seeds",
+                                                "stages", "grid", "points", "train_seeds"};
   for (const auto& entry : root)
     if (!kFields.count(entry.first.Scalar()))
       reader.Fail(entry.first, "unknown field '" + entry.first.Scalar() +
-                                   "' (fields: data, low, config, set, seeds, stages, grid, "
-                                   "points)");
+                                   "' (fields: data, low, config, set, seeds, train_seeds, "
+                                   "stages, grid, points)");
   if (!root["stages"]) reader.Fail(root, "missing 'stages'");
   ParseStages(reader, root["stages"], &spec);
   spec.data = AbsolutePath(!overrides.data.empty() ? overrides.data
@@ -352,6 +366,7 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
     for (const auto& s : reader.StringList(root["seeds"], "seeds"))
       spec.seeds.push_back(ParseIntegerAs("data.seed", s, path + ": seeds"));
   }
+  if (root["train_seeds"]) ParseTrainSeeds(reader, root["train_seeds"], &spec);
   if (root["grid"]) ParseGrid(reader, root["grid"], &spec);
   if (root["points"]) {
     if (root["grid"]) reader.Fail(root["points"], "give either 'grid' or 'points', not both");
@@ -359,6 +374,19 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   }
   if (spec.points.empty()) spec.points.push_back({});  // no grid: one cell
   CheckLowKeys(reader, root, spec);
+  if (!spec.train_seeds.empty()) {
+    // Every other way to give train-high a seed would override the runs' own.
+    for (const char* key : {"high.train.seed", "train-high.seed"})
+      if (std::find(spec.keys.begin(), spec.keys.end(), key) != spec.keys.end())
+        reader.Fail(root["train_seeds"], std::string("'train_seeds' and a grid key ") + key +
+                                             " both set the training seed; keep one "
+                                             "(train_seeds makes one cell fly every run)");
+    for (const auto& [flag, value] : spec.Find(StageKind::kTrainHigh)->flags)
+      if (flag == "seed")
+        reader.Fail(root["train_seeds"],
+                    "'train_seeds' and the train-high flag 'seed' both set the training seed; "
+                    "keep one");
+  }
   for (const SweepPoint& point : spec.points) {
     CheckInterrupt();
     CheckPoint(reader, root["grid"] ? root["grid"] : root["points"], spec, point);

@@ -54,10 +54,13 @@ struct SweepSpec {
   std::vector<std::string> configs;  // config files for every stage (absolute)
   std::vector<std::string> sets;     // key=value for every stage
   std::vector<int64_t> seeds;        // evaluation seeds
-  std::vector<Stage> stages;         // in running order
-  std::vector<std::string> keys;     // the grid's keys, in the order of the CSV columns
-  std::vector<SweepPoint> points;    // one per cell, cell i = points[i]
-  SweepOverrides overrides;          // what the command line added (passed on to every cell)
+  // Training seeds: each cell's train-high runs once per seed (train-high/seed-<s>) and its
+  // eval flies every run (docs/running.md §14); empty: one run with the config's seed.
+  std::vector<uint64_t> train_seeds;
+  std::vector<Stage> stages;       // in running order
+  std::vector<std::string> keys;   // the grid's keys, in the order of the CSV columns
+  std::vector<SweepPoint> points;  // one per cell, cell i = points[i]
+  SweepOverrides overrides;        // what the command line added (passed on to every cell)
 
   bool Has(StageKind kind) const;
   const Stage* Find(StageKind kind) const;

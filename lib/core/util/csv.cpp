@@ -169,18 +169,30 @@ std::string CsvHeader(const std::vector<std::string>& columns) {
 
 std::vector<size_t> RequireColumns(CsvReader& csv, const std::vector<std::string>& names,
                                    const std::string& hint) {
+  return ReadColumns(csv, names, {}, hint);
+}
+
+std::vector<size_t> ReadColumns(CsvReader& csv, const std::vector<std::string>& required,
+                                const std::vector<std::string>& optional, const std::string& hint) {
   if (!csv.Next()) throw UsageError(csv.path() + ": empty file, expected a header");
-  std::vector<size_t> index;
-  std::vector<std::string> missing;
-  for (const auto& name : names) {
+  auto find = [&](const std::string& name) {
     size_t i = 0;
     while (i < csv.size() && Trim(csv.field(i)) != name) ++i;
-    if (i == csv.size()) missing.push_back(name);
-    index.push_back(i);
+    return i;
+  };
+  std::vector<size_t> index;
+  std::vector<std::string> missing;
+  for (const auto& name : required) {
+    index.push_back(find(name));
+    if (index.back() == csv.size()) missing.push_back(name);
   }
   if (!missing.empty())
     throw UsageError(csv.path() + ":1: missing required column" +
                      (missing.size() > 1 ? "s " : " ") + Join(missing, ", ") + hint);
+  for (const auto& name : optional) {
+    const size_t i = find(name);
+    index.push_back(i == csv.size() ? kNoColumn : i);
+  }
   return index;
 }
 

@@ -89,5 +89,11 @@ std::string CsvHeader(const std::vector<std::string>& columns);
 // UsageError naming the file and every missing column (and `hint`, if given).
 std::vector<size_t> RequireColumns(CsvReader& csv, const std::vector<std::string>& names,
                                    const std::string& hint = "");
+// The same for `required`, followed by the index of each `optional` column, kNoColumn for one
+// the file lacks (a column newer files have and older ones do not).
+constexpr size_t kNoColumn = static_cast<size_t>(-1);
+std::vector<size_t> ReadColumns(CsvReader& csv, const std::vector<std::string>& required,
+                                const std::vector<std::string>& optional,
+                                const std::string& hint = "");
 
 }  // namespace tsrl

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 
 #include "core/data/city.h"
 #include "core/util/atomic_file.h"
@@ -110,6 +111,88 @@ TEST(CliEval, LearnedMethodsAreFoundUnderModelsByTheirTrainingName) {
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.err, HasSubstr("looked in " + models.path() + "/wo-sd"));
   EXPECT_THAT(missing.err, HasSubstr("tsrl train-high --method wo-sd"));
+}
+
+// Several training runs of a method (runs/<method>/seed-<s>, docs/running.md §14) are one
+// method in the tables, each run a row group of its own in results.csv.
+TEST(CliEval, TrainingRunsUnderSeedFoldersAreOneMethod) {
+  testing::TempDir city, low, models, out, bad;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  if (!testing::CopyUntrainedModel("low", low.path()))
+    GTEST_SKIP() << "tsrl built without libtorch";
+  for (const char* seed : {"0", "1"}) {
+    auto made = testing::RunTsrl({"init-model", "--method", "deco", "--data", city.path(), "--set",
+                                  std::string("high.train.seed=") + seed, "--out",
+                                  models.path() + "/deco/seed-" + seed});
+    ASSERT_EQ(made.exit_code, 0) << made.err;
+  }
+  auto r = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,DECO", "--models",
+                             models.path(), "--low", low.path(), "--uavs", "3", "--seeds", "0,1",
+                             "--out", out.path()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("training runs: DECO 2"));
+  const auto results = testing::ReadCsvRows(out.File("results.csv"));
+  std::map<std::string, int> rows_per_seed;  // DECO's rows by train_seed
+  for (size_t k = 1; k < results.size(); ++k)
+    if (results[k][2] == "DECO")
+      ++rows_per_seed[results[k][6]];
+    else
+      EXPECT_EQ(results[k][6], "") << "SFG is not trained";
+  EXPECT_EQ(rows_per_seed, (std::map<std::string, int>{{"0", 2}, {"1", 2}}));  // 1 day x 2 seeds
+  const auto summary = testing::ReadCsvRows(out.File("summary.csv"));
+  ASSERT_EQ(summary.size(), 3u);  // SFG and DECO, one row each
+  const auto& header = summary[0];
+  auto column = [&](const std::string& name) {
+    return std::find(header.begin(), header.end(), name) - header.begin();
+  };
+  const auto& deco = summary[1][2] == "DECO" ? summary[1] : summary[2];
+  EXPECT_EQ(deco[column("runs")], "2");
+  EXPECT_EQ(deco[column("delta_interval")], "two-level-bootstrap");
+  EXPECT_NE(deco[column("train_std")], "");
+  const auto runs = testing::ReadCsvRows(out.File("runs.csv"));
+  ASSERT_EQ(runs.size(), 3u);  // DECO's two runs
+  EXPECT_EQ(runs[1][4], "0");
+  EXPECT_EQ(runs[2][4], "1");
+
+  // A run trained from scratch (high.train.init=random) is a method of its own beside the
+  // cloned runs --models finds.
+  auto scratch = testing::RunTsrl({"init-model", "--method", "deco", "--data", city.path(), "--set",
+                                   "high.train.init=random", "--out", bad.path() + "/s"});
+  ASSERT_EQ(scratch.exit_code, 0) << scratch.err;
+  auto both = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,DECO", "--models",
+                                models.path(), "--model", bad.path() + "/s", "--low", low.path(),
+                                "--uavs", "3", "--out", out.path() + "/both"});
+  ASSERT_EQ(both.exit_code, 0) << both.err;
+  const std::string with_scratch = testing::ReadText(out.path() + "/both/summary.csv");
+  EXPECT_THAT(with_scratch, HasSubstr(",DECO (scratch),3,"));
+  EXPECT_THAT(with_scratch, HasSubstr(",DECO,3,"));
+  EXPECT_THAT(both.out, HasSubstr("one training run of DECO (scratch)"));
+
+  // Runs of one method must be one config apart from the seed, each seed once.
+  auto other = testing::RunTsrl({"init-model", "--method", "deco", "--data", city.path(), "--set",
+                                 "high.train.seed=2", "--set", "high.embed=32", "--out",
+                                 bad.path() + "/deco/seed-2"});
+  ASSERT_EQ(other.exit_code, 0) << other.err;
+  auto mixed =
+      testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "DECO", "--model",
+                        models.path() + "/deco/seed-0", "--model", bad.path() + "/deco/seed-2",
+                        "--low", low.path(), "--uavs", "3", "--out", out.path() + "/mixed"});
+  EXPECT_EQ(mixed.exit_code, 2);
+  EXPECT_THAT(mixed.err, HasSubstr("are not training runs of one config (they differ in "
+                                   "high.embed)"));
+  std::filesystem::copy(models.path() + "/deco/seed-1", bad.path() + "/again",
+                        std::filesystem::copy_options::recursive);
+  auto twice = testing::RunTsrl({"eval", "--data", city.path(), "--model",
+                                 models.path() + "/deco/seed-1", "--model", bad.path() + "/again",
+                                 "--low", low.path(), "--uavs", "3", "--out", out.path() + "/x"});
+  EXPECT_EQ(twice.exit_code, 2);
+  EXPECT_THAT(twice.err, HasSubstr("the same run twice"));
+  std::filesystem::create_directories(models.path() + "/deco/seed-x");
+  auto named = testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "DECO", "--models",
+                                 models.path(), "--low", low.path(), "--uavs", "3", "--out",
+                                 out.path() + "/y"});
+  EXPECT_EQ(named.exit_code, 2);
+  EXPECT_THAT(named.err, HasSubstr("seed-x: a training run folder is seed-<integer>"));
 }
 
 }  // namespace

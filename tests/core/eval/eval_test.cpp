@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "core/eval/paired.h"
 #include "core/eval/tables.h"
@@ -57,6 +58,7 @@ TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCo
                                                  "uavs",
                                                  "date",
                                                  "seed",
+                                                 "train_seed",
                                                  "profit",
                                                  "sensing_profit",
                                                  "delivery_profit",
@@ -73,13 +75,30 @@ TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCo
                                                  "decision_ms_p50",
                                                  "decision_ms_p99"}));
   for (size_t r = 1; r < rows_a.size(); ++r)
-    for (size_t c = 0; c < 19; ++c)
+    for (size_t c = 0; c < 20; ++c)
       EXPECT_EQ(rows_a[r][c], rows_b[r][c]) << "row " << r << " col " << c;
   auto summary = testing::ReadCsvRows(a.File("summary.csv"));
-  EXPECT_EQ(summary[0], (std::vector<std::string>{
-                            "city", "synthetic", "method", "uavs", "profit_mean", "profit_std",
-                            "delta_vs_best_baseline", "delta_ci_low", "delta_ci_high",
-                            "decision_ms", "profit_over_ub", "days", "seeds"}));
+  EXPECT_EQ(summary[0], (std::vector<std::string>{"city",
+                                                  "synthetic",
+                                                  "method",
+                                                  "uavs",
+                                                  "profit_mean",
+                                                  "profit_std",
+                                                  "delta_vs_best_baseline",
+                                                  "delta_ci_low",
+                                                  "delta_ci_high",
+                                                  "decision_ms",
+                                                  "profit_over_ub",
+                                                  "days",
+                                                  "seeds",
+                                                  "runs",
+                                                  "train_std",
+                                                  "profit_iqm",
+                                                  "p_improve",
+                                                  "p_improve_low",
+                                                  "p_improve_high",
+                                                  "delta_interval",
+                                                  "train_share"}));
   EXPECT_EQ(summary.size(), 1u + 3 * 2);
   EXPECT_EQ(summary[1][0], "hangzhou");
   EXPECT_EQ(summary[1][1], "true");
@@ -203,6 +222,87 @@ TEST(Summarise, DeltaPairsEpisodesByDayAndSeedAndMarksSignificance) {
   EXPECT_NEAR(s[1].delta_ci_high, (2.5 + 3.182 * 0.645497) / 25, 1e-6);
   EXPECT_TRUE(s[1].delta_significant);
   EXPECT_THAT(FormatSummaryTable(s), HasSubstr("+10.0%*"));
+}
+
+// Two training runs of T against the heuristic A (the case of over_runs_test, by hand):
+// run means 21 and 70/3, Δ = 13/6 over A's 20; p_improve 11/12; the training share 147/151.
+TEST(Summarise, TrainingRunsAreOneRowWithTheTwoLevelInterval) {
+  auto row = [](std::string method, std::optional<uint64_t> train_seed, double profit,
+                std::string date) {
+    ResultRow r;
+    r.city = "c";
+    r.method = method;
+    r.baseline = !train_seed;
+    r.train_seed = train_seed;
+    r.uavs = 20;
+    r.date = date;
+    r.profit = profit;
+    return r;
+  };
+  std::vector<ResultRow> rows = {
+      row("A", {}, 10, "d1"), row("A", {}, 20, "d2"), row("A", {}, 30, "d3"), row("T", 0, 12, "d1"),
+      row("T", 0, 20, "d2"),  row("T", 0, 31, "d3"),  row("T", 1, 13, "d1"),  row("T", 1, 24, "d2"),
+      row("T", 1, 33, "d3"),  row("T", 1, 99, "d4")};  // d4: run 1 only
+  auto s = Summarise(rows, {2000, 0});
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].runs, 1);
+  EXPECT_FALSE(s[0].trained);
+  EXPECT_TRUE(std::isnan(s[0].train_std));
+  EXPECT_EQ(s[1].runs, 2);
+  EXPECT_TRUE(s[1].trained);
+  EXPECT_DOUBLE_EQ(s[1].profit_mean, (21 + (13 + 24 + 33 + 99) / 4.0) / 2);  // runs' means
+  // Δ only over the episodes every run of both played (d1-d3).
+  EXPECT_TRUE(s[1].delta_bootstrapped);
+  EXPECT_NEAR(s[1].delta_vs_best_baseline, 13.0 / 6 / 20, 1e-12);
+  EXPECT_NEAR(s[1].p_improve, 11.0 / 12, 1e-12);
+  EXPECT_NEAR(s[1].train_share, 147.0 / 151, 1e-12);
+  EXPECT_LE(s[1].delta_ci_low, s[1].delta_vs_best_baseline);
+  EXPECT_GE(s[1].delta_ci_high, s[1].delta_vs_best_baseline);
+  EXPECT_GE(s[1].delta_ci_low, 0);  // Δ* never falls below 0 here (over_runs_test)
+  // IQM of the 7 values 12 13 20 24 31 33 99: one dropped at each end, mean of 13..33 = 24.2.
+  EXPECT_DOUBLE_EQ(s[1].profit_iqm, (13 + 20 + 24 + 31 + 33) / 5.0);
+  const std::string csv = SummaryCsv(s);
+  // T's row: ... days 4, seeds 1, runs 2, train_std of the run means 21 and 42.25, the IQM, then
+  // p_improve 11/12, its interval, the interval's kind and the training share 147/151.
+  EXPECT_THAT(csv, HasSubstr(",4,1,2,15.0260,24.2000,0.916667,"));
+  EXPECT_THAT(csv, HasSubstr(",two-level-bootstrap,0.973510\n"));
+  // A has no Δ, no training runs: the new columns are empty but for runs and the IQM.
+  EXPECT_THAT(csv, HasSubstr(",1,,20.0000,,,,,\n"));
+  EXPECT_THAT(ResultsCsv(rows), HasSubstr(",d1,0,,10.0000,"));   // a heuristic: no train_seed
+  EXPECT_THAT(ResultsCsv(rows), HasSubstr(",d1,0,1,13.0000,"));  // T's run 1
+  EXPECT_THAT(FormatSummaryTable(s), HasSubstr("training runs: T 2; their Δ intervals are a "
+                                               "two-level paired bootstrap"));
+  // Identical tables from the same bootstrap seed.
+  EXPECT_EQ(SummaryCsv(Summarise(rows, {2000, 0})), csv);
+  // runs.csv: each run alone against A, paired t: differences 2, 0, 1 and 3, 4, 3.
+  const auto runs = SummariseRuns(rows);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].train_seed, 0u);
+  EXPECT_EQ(runs[1].train_seed, 1u);
+  EXPECT_DOUBLE_EQ(runs[0].delta_vs_best_baseline, 1.0 / 20);
+  EXPECT_DOUBLE_EQ(runs[1].delta_vs_best_baseline, 10.0 / 3 / 20);
+  EXPECT_DOUBLE_EQ(runs[1].profit_mean, (13 + 24 + 33 + 99) / 4.0);
+  EXPECT_THAT(RunsCsv(runs), HasSubstr("c,false,T,20,1,42.2500,"));
+}
+
+// One training run: today's paired t interval, and the table says it does not cover the seed.
+TEST(Summarise, OneTrainingRunSaysItsIntervalIsOverEpisodesOnly) {
+  std::vector<ResultRow> rows(4);
+  for (int k = 0; k < 4; ++k) {
+    rows[k].city = "c";
+    rows[k].uavs = 20;
+    rows[k].date = "d" + std::to_string(k % 2);
+    rows[k].method = k < 2 ? "A" : "T";
+    rows[k].baseline = k < 2;
+    if (k >= 2) rows[k].train_seed = 4;
+    rows[k].profit = 10 + k * k;
+  }
+  auto s = Summarise(rows);
+  EXPECT_FALSE(s[1].delta_bootstrapped);
+  EXPECT_TRUE(std::isnan(s[1].train_share));
+  EXPECT_THAT(SummaryCsv(s), HasSubstr(",paired-t,\n"));
+  EXPECT_THAT(FormatSummaryTable(s), HasSubstr("one training run of T: their Δ intervals cover "
+                                               "the episodes, not the training seed"));
 }
 
 TEST(PairedDelta, StudentsTGoesToTheNormalQuantile) {

@@ -136,6 +136,35 @@ TEST(SweepSpec, RejectsWhatCannotRunNamingTheFileAndKey) {
   EXPECT_THAT(e, HasSubstr("point lacks"));
 }
 
+// train_seeds: each cell trains once per seed; it needs a train-high stage and does not mix with
+// a grid over the seed (docs/running.md §10.1).
+TEST(SweepSpec, TrainSeedsAreDistinctAndNeedATrainHighStage) {
+  testing::TempDir dir;
+  testing::WriteText(dir.File("low.yaml"), "hidden: 32\n");
+  const std::string stages = "low: " + dir.path() +
+                             "\nstages:\n  city: {preset: shanghai}\n  train-high: {}\n"
+                             "  eval: {baseline: SFG}\n";
+  SweepSpec spec = Load(dir, stages + "train_seeds: [0, 2, 5]\ngrid:\n  sim.K: [3, 5]\n");
+  EXPECT_THAT(spec.train_seeds, ElementsAre(0u, 2u, 5u));
+  EXPECT_EQ(spec.points.size(), 2u);  // the seeds are within each cell, not more cells
+  EXPECT_TRUE(Load(dir, stages).train_seeds.empty());
+  std::string e = LoadError(dir, std::string(kStages) + "train_seeds: [0, 1]\n");
+  EXPECT_THAT(e, HasSubstr("'train_seeds' needs a train-high stage"));
+  e = LoadError(dir, stages + "train_seeds: [1, 1]\n");
+  EXPECT_THAT(e, HasSubstr("'train_seeds' lists 1 twice"));
+  e = LoadError(dir, stages + "train_seeds: [-1]\n");
+  EXPECT_THAT(e, HasSubstr("train_seeds"));
+  EXPECT_THAT(e, HasSubstr(dir.File("spec.yaml") + ":"));
+  e = LoadError(dir, stages + "train_seeds: [0, 1]\ngrid:\n  high.train.seed: [3, 4]\n");
+  EXPECT_THAT(e, HasSubstr("'train_seeds' and a grid key high.train.seed"));
+  e = LoadError(dir, stages + "train_seeds: [0, 1]\ngrid:\n  train-high.seed: [3, 4]\n");
+  EXPECT_THAT(e, HasSubstr("'train_seeds' and a grid key train-high.seed"));
+  std::string with_flag = stages;
+  with_flag.replace(with_flag.find("train-high: {}"), 14, "train-high: {seed: 3}");
+  e = LoadError(dir, with_flag + "train_seeds: [0, 1]\n");
+  EXPECT_THAT(e, HasSubstr("the train-high flag 'seed'"));
+}
+
 TEST(SweepSpec, CommandLineDataAndSetsComeAfterTheSpec) {
   testing::TempDir dir;
   testing::WriteText(dir.File("meta.yaml"), "city: hangzhou\n");
