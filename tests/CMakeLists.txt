@@ -62,7 +62,8 @@ endif()
 # experiments/scripts/paper.sh at its smoke budget end to end (both cities, two cells at a time,
 # so it holds two of ctest's slots), its Slurm chain against a stand-in sbatch, and bad usage.
 if(TSRL_SYSTEM_PYTHON)
-  foreach(test_class PaperSmokeTest PaperSlurmTest PaperGraphTest PaperUsageTest)
+  foreach(test_class PaperSmokeTest PaperSlurmTest PaperGraphTest PaperTrainSeedsTest
+                     PaperUsageTest)
     add_test(NAME scripts.${test_class}
              COMMAND ${TSRL_SYSTEM_PYTHON} -m unittest -v test_paper.${test_class}
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scripts)

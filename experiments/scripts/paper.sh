@@ -19,6 +19,10 @@
 # Budgets (TSRL_PAPER_BUDGET): `default` (the presets' budgets; DIR defaults to out/paper) or
 # `smoke` (tiny cities and budgets, a few minutes on two cores, for checking the chain; DIR
 # defaults to out/paper-smoke). A DIR holds one budget: another one is refused.
+# Training runs (docs/running.md §14): TSRL_TRAIN_SEEDS=0,1,2 trains every learned dispatcher of
+# Table 2, the ablation and the λ_shape and K studies once per seed (runs/<method>/seed-<s>) and
+# every table is over the runs; TSRL_TRAIN_SCRATCH=1 also trains each Table 2 method from scratch
+# (high.train.init=random, rows "TSRL (scratch)", ...). Unset: one run each, cloned from SFG.
 # Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage,
 # 130 / 143 / 129 stopped by SIGINT / SIGTERM / SIGHUP (passed on to the running tasks).
 set -euo pipefail
@@ -86,13 +90,20 @@ fi
 # A sweep cell whose config is exactly that of Table 2's TSRL (the default λ_shape, the default
 # K) would train the same model again (same config, seed, threads, Stage I): link that model as
 # the cell's train-high instead, as `tsrl ablate --model` does. Compared as tsrl resolves both.
+# With training seeds (TSRL_TRAIN_SEEDS) MODEL holds seed-<s> runs, each compared with the
+# cell's config at that seed.
 if [ "${1:-}" = "--reuse-if-same" ]; then
-  [ $# -ge 6 ] || die_usage "--reuse-if-same takes CELL MODEL TSRL DATA KEY=VALUE [--set ...]"
-  cell=$2 model=$3 tsrl=$4 data=$5 point=$6
-  shift 6
-  wanted=$("$tsrl" config --config "$data/config.yaml" "$@" --set "$point")
-  trained=$(grep -v '^#' "$model/config.yaml")
-  if [ "$wanted" = "$trained" ] && [ ! -e "$cell/train-high" ]; then
+  [ $# -ge 7 ] || die_usage "--reuse-if-same takes CELL MODEL TSRL DATA SEEDS KEY=VALUE [--set ...]"
+  cell=$2 model=$3 tsrl=$4 data=$5 seeds=$6 point=$7
+  shift 7
+  same=1
+  for seed in ${seeds//,/ }; do
+    run=$model seed_set=()
+    [ "$seed" = - ] || run=$model/seed-$seed seed_set=(--set "high.train.seed=$seed")
+    wanted=$("$tsrl" config --config "$data/config.yaml" "$@" --set "$point" "${seed_set[@]}")
+    [ -f "$run/config.yaml" ] && [ "$wanted" = "$(grep -v '^#' "$run/config.yaml")" ] || same=0
+  done
+  if [ $same -eq 1 ] && [ ! -e "$cell/train-high" ]; then
     ln -s "$model" "$cell/train-high"
     echo "paper.sh: $cell ($point) is the config of $model: its train-high links to it"
   fi
@@ -187,9 +198,24 @@ if [ -s "$OUT/slurm/jobs" ] && command -v squeue >/dev/null; then
 fi
 [ $DRY_RUN -eq 1 ] || rm -f "$OUT/slurm/jobs"
 
-# One folder, one study: the budget and cities it was started with.
+# Training seeds and scratch runs (unset: one cloned run per method, in runs/<method>).
+TRAIN_SEEDS=${TSRL_TRAIN_SEEDS:-}
+SCRATCH=${TSRL_TRAIN_SCRATCH:-0}
+if [ -n "$TRAIN_SEEDS" ]; then
+  [[ $TRAIN_SEEDS =~ ^[0-9]+(,[0-9]+)*$ ]] ||
+    die_usage "TSRL_TRAIN_SEEDS must be seeds separated by commas (0,1,2), not '$TRAIN_SEEDS'"
+  [ "$(tr ',' '\n' <<<"$TRAIN_SEEDS" | sort -u | wc -l)" -eq "$(tr ',' '\n' <<<"$TRAIN_SEEDS" | wc -l)" ] ||
+    die_usage "TSRL_TRAIN_SEEDS lists a seed twice: '$TRAIN_SEEDS'"
+fi
+[[ $SCRATCH =~ ^[01]$ ]] || die_usage "TSRL_TRAIN_SCRATCH must be 0 or 1, not '$SCRATCH'"
+
+# One folder, one study: the budget and cities it was started with (and its training runs).
 STUDY="budget: $BUDGET
 cities: $CITIES"
+[ -z "$TRAIN_SEEDS" ] || STUDY+="
+train_seeds: $TRAIN_SEEDS"
+[ "$SCRATCH" = 0 ] || STUDY+="
+scratch: true"
 if [ -f "$OUT/paper.yaml" ]; then
   [ "$(cat "$OUT/paper.yaml")" = "$STUDY" ] ||
     die_usage "$OUT holds a paper run with other settings ($OUT/paper.yaml:" \
@@ -273,9 +299,9 @@ sweep_tasks() {
   fi
   for ((cell = 0; cell < cells; cell++)); do
     if [ ${#values[@]} -gt 0 ]; then
-      task "$prefix-$cell" "$group" "$prefix-prepare $city-train-tsrl" -- bash "$SELF" \
+      task "$prefix-$cell" "$group" "$prefix-prepare $TSRL_IDS" -- bash "$SELF" \
         --reuse-if-same "$folder/$(printf 'cell-%04d' "$cell")" "$runs/tsrl" "$TSRL" "$data" \
-        "${REUSE%% *}=${values[$cell]}" "${C[@]}"
+        "${TRAIN_SEEDS:--}" "${REUSE%% *}=${values[$cell]}" "${C[@]}"
       also "$prefix-$cell" -- "$TSRL" sweep "$@" --cell "$cell" -q
     else
       task "$prefix-$cell" "$group" "$prefix-prepare" -- "$TSRL" sweep "$@" --cell "$cell" -q
@@ -289,6 +315,58 @@ sweep_tasks() {
 grid_values() {
   local key=${2//./\\.}
   sed -n "s/^  $key: \[\(.*\)\] *\$/\1/p" "$1" | tr ',' '\n' | sed 's/^ *//; s/ *$//'
+}
+
+# train_ids CITY NAME: the task ids of a method's training runs, one per TSRL_TRAIN_SEEDS seed
+# (or one, as before, without them).
+train_ids() {
+  local seed
+  if [ -z "$TRAIN_SEEDS" ]; then
+    echo "$1-train-$2"
+    return
+  fi
+  for seed in ${TRAIN_SEEDS//,/ }; do echo "$1-train-$2-seed$seed"; done
+}
+
+# train_tasks CITY NAME DIR [ARGS...]: a task per training run of `train-high ARGS` into DIR
+# (one run) or DIR/seed-<s>; sets RUN_IDS (the tasks) and RUN_MODELS (--model DIR for each run).
+train_tasks() {
+  local city=$1 name=$2 dir=$3 seed
+  shift 3
+  RUN_IDS=()
+  RUN_MODELS=()
+  if [ -z "$TRAIN_SEEDS" ]; then
+    train_task "$city-train-$name" "$dir" "$@"
+    return
+  fi
+  for seed in ${TRAIN_SEEDS//,/ }; do
+    train_task "$city-train-$name-seed$seed" "$dir/seed-$seed" "$@" --set "high.train.seed=$seed"
+  done
+}
+
+# train_task ID OUT ARGS...: one training run (`train-high ARGS INPUTS`; no budget --set
+# touches the seed), added to RUN_IDS and RUN_MODELS.
+train_task() {
+  local id=$1 out=$2
+  shift 2
+  task "$id" train "$city-low" -- "$TSRL" train-high "$@" "${INPUTS[@]}" --resume --out "$out"
+  RUN_IDS+=("$id")
+  RUN_MODELS+=(--model "$out")
+}
+
+# with_train_seeds SPEC: the sweep spec as paper.sh runs it: with TSRL_TRAIN_SEEDS, a copy in
+# DIR/specs with `train_seeds` added (the spec's own cells, each over the runs).
+with_train_seeds() {
+  if [ -z "$TRAIN_SEEDS" ]; then
+    echo "$1"
+    return
+  fi
+  local copy="$OUT/specs/$(basename "$1")"
+  mkdir -p "$OUT/specs"
+  { cat "$1"; echo "train_seeds: [${TRAIN_SEEDS//,/, }]  # added by paper.sh (TSRL_TRAIN_SEEDS)"; } \
+    >"$copy.tmp"
+  mv -f "$copy.tmp" "$copy"
+  echo "$copy"
 }
 
 T=(--threads 1)
@@ -311,16 +389,31 @@ for city in $CITIES; do
   task "$city-low" stage1 "$city-data" -- "$TSRL" train-low --data "$data" --resume "${C[@]}" \
     "${T[@]}" --out "$runs/low"
 
-  # Stage II: TSRL and the learned baselines, each over the same Stage I.
+  # Stage II: TSRL and the learned baselines, each over the same Stage I (a task per training
+  # run), and with TSRL_TRAIN_SCRATCH each from scratch too.
+  ALL_TRAIN_IDS=()
+  SCRATCH_MODELS=()
   for method in tsrl smore d2sn deco dyps; do
-    task "$city-train-$method" train "$city-low" -- "$TSRL" train-high --method "$method" \
-      "${INPUTS[@]}" --resume --out "$runs/$method"
+    train_tasks "$city" "$method" "$runs/$method" --method "$method"
+    ALL_TRAIN_IDS+=("${RUN_IDS[@]}")
+    if [ "$method" = tsrl ]; then
+      TSRL_IDS="${RUN_IDS[*]}"
+      TSRL_MODELS=("${RUN_MODELS[@]}")
+    fi
+    if [ "$SCRATCH" = 1 ]; then
+      train_tasks "$city" "$method-scratch" "$runs/scratch/$method" --method "$method" \
+        --set high.train.init=random
+      ALL_TRAIN_IDS+=("${RUN_IDS[@]}")
+      SCRATCH_MODELS+=("${RUN_MODELS[@]}")
+    fi
   done
+  TRAIN_SEED_ARGS=()
+  [ -z "$TRAIN_SEEDS" ] || TRAIN_SEED_ARGS=(--train-seeds "$TRAIN_SEEDS")
 
   # The ablation (w/o SD, w/o SR trained; TSRL and w/o VS from Table 2's TSRL, linked) and Table 3.
-  ablate=("$TSRL" ablate "${INPUTS[@]}" --model "$runs/tsrl" "${EPISODES[@]}" --out
-    "$OUT/ablate/$city")
-  task "$city-ablate-prepare" ablate "$city-train-tsrl" -- "${ablate[@]}" --emit slurm
+  ablate=("$TSRL" ablate "${INPUTS[@]}" --model "$runs/tsrl" "${TRAIN_SEED_ARGS[@]}"
+    "${EPISODES[@]}" --out "$OUT/ablate/$city")
+  task "$city-ablate-prepare" ablate "$TSRL_IDS" -- "${ablate[@]}" --emit slurm
   for cell in 1 2 0; do
     task "$city-ablate-$cell" ablate "$city-ablate-prepare" -- "${ablate[@]}" --cell "$cell" -q
   done
@@ -332,13 +425,14 @@ for city in $CITIES; do
   eval=("$TSRL" eval --data "$data" --low "$runs/low" "${C[@]}" "${T[@]}")
   task "$city-eval-speed" eval "$city-low $city-tuned" -- "${eval[@]}" --baseline SFG \
     --speed max,tuned,learned --tuned "$runs/tuned" "${EPISODES[@]}" --out "$base/eval/speed"
-  task "$city-eval-table2" eval "$city-train-tsrl $city-tuned" -- "${eval[@]}" \
-    --model "$runs/tsrl" --baseline Random,SFG,DFG --speed max,tuned,learned \
+  task "$city-eval-table2" eval "$TSRL_IDS $city-tuned" -- "${eval[@]}" \
+    "${TSRL_MODELS[@]}" --baseline Random,SFG,DFG --speed max,tuned,learned \
     --tuned "$runs/tuned" "${EPISODES[@]}" --out "$base/eval/table2"
-  task "$city-eval-full" eval "$(printf "$city-train-%s " tsrl smore d2sn deco dyps)" -- \
-    "${eval[@]}" --models "$runs" --baseline Random,SFG,DFG,SMORE,D2SN,DECO,DyPS,TSRL \
+  task "$city-eval-full" eval "${ALL_TRAIN_IDS[*]}" -- \
+    "${eval[@]}" --models "$runs" ${SCRATCH_MODELS[@]+"${SCRATCH_MODELS[@]}"} \
+    --baseline Random,SFG,DFG,SMORE,D2SN,DECO,DyPS,TSRL \
     --speed learned,max "${EPISODES[@]}" --out "$base/eval/full"
-  task "$city-eval-traced" eval "$city-train-tsrl" -- "${eval[@]}" --model "$runs/tsrl" \
+  task "$city-eval-traced" eval "$TSRL_IDS" -- "${eval[@]}" "${TSRL_MODELS[@]:0:2}" \
     --baseline SFG,DFG --uavs 20 --days 2 --seeds 0 --trace "$base/eval/trace" \
     --out "$base/eval/traced"
   REPORT_DEPS+=("$city-ablate-collect" "$city-lambda_shape-collect" "$city-k-collect"
@@ -353,9 +447,10 @@ for city in $CITIES; do
   INPUTS=(--data "$data" --low "$OUT/table2/$city/runs/low" "${C[@]}" "${T[@]}")
   # Over Stage II keys (one task per cell), and the regime map (its own cities, both stages).
   runs="$OUT/table2/$city/runs"
+  TSRL_IDS=$(train_ids "$city" tsrl | paste -sd' ')
   for study in lambda_shape:4:reward.lambda_shape k:5:sim.K; do
     IFS=: read -r name cells key <<<"$study"
-    spec="$ROOT/experiments/sweeps/$name.yaml"
+    spec=$(with_train_seeds "$ROOT/experiments/sweeps/$name.yaml")
     REUSE="$key $spec" sweep_tasks "$city-$name" "$cells" "$city-low" \
       --spec "$spec" "${INPUTS[@]}" --out "$OUT/sweeps/$name-$city"
   done

@@ -66,7 +66,18 @@ def delta_text(row, key):
         raise TableError(f"a row has only one end of its interval ({row})")
     significant = low is not None and (low > 0 or high < 0)
     interval = f" [{percent(low)}, {percent(high)}]" if low is not None else ""
-    return f"{percent(delta)} %{interval}{'*' if significant else ''}"
+    return f"{percent(delta)} %{interval}{'*' if significant else ''}{runs_note(row)}"
+
+
+def runs_note(row):
+    """' (3 runs, P↑ 0.83)' for a row over several training runs (the interval is the two-level
+    bootstrap's, docs/methods.md §16); '' for one run or a table without the column."""
+    runs = number(row.get("runs"))
+    if runs is None or runs < 2:
+        return ""
+    p_improve = number(row.get("p_improve"))
+    chance = f", P↑ {p_improve:.2f}" if p_improve is not None else ""
+    return f" ({int(runs)} runs{chance})"
 
 
 def profit_text(row):
@@ -268,8 +279,15 @@ def build(out):
     cities = run.get("cities", "").split()
     paper = Paper(out)
     paper.add("# The paper's study, regenerated\n")
+    seeds = run.get("train_seeds")
+    runs_text = (f"training seeds {seeds}: each learned row is over those runs, its interval a "
+                 "two-level bootstrap over runs and episodes, P↑ the chance a random run beats "
+                 "the reference on a random episode" if seeds else
+                 "one training run per learned method: the intervals cover the episodes, not "
+                 "the training seed")
+    scratch = ", every learned method also from scratch" if run.get("scratch") == "true" else ""
     paper.add(f"Written by `experiments/scripts/paper.sh` (budget `{run.get('budget')}`, cities "
-              f"{', '.join(cities)}, one training seed) from the CSVs under {md(os.path.relpath(out))}; every "
+              f"{', '.join(cities)}, {runs_text}{scratch}) from the CSVs under {md(os.path.relpath(out))}; every "
               "profit is J in 10⁴ cents per day (mean over test days × episode seeds), every Δ "
               "is paired over the same episodes with its 95 % interval against the row marked "
               "(reference) — the best of the methods compared in that table and fleet size, or "

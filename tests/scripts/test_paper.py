@@ -329,6 +329,80 @@ class PaperGraphTest(StubTestCase):
         self.assertNotIn("hangzhou-low", self.done())
 
 
+class PaperTrainSeedsTest(StubTestCase):
+    """TSRL_TRAIN_SEEDS and TSRL_TRAIN_SCRATCH: a training task per run, and every table that
+    flies a learned method flies all its runs (docs/running.md §13, §14)."""
+
+    def script(self, task):
+        with open(os.path.join(self.out, "tasks", task + ".sh")) as f:
+            return f.read()
+
+    def test_every_learned_table_gets_every_run(self):
+        env = dict(self.env, TSRL_TRAIN_SEEDS="0,1", TSRL_TRAIN_SCRATCH="1")
+        result = self.paper("--out", self.out, "--slurm", "--dry-run", env=env)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        tasks = self.tasks()
+        runs = os.path.join(self.out, "table2", "hangzhou", "runs")
+        for method in ("tsrl", "smore", "d2sn", "deco", "dyps"):
+            self.assertNotIn(f"hangzhou-train-{method}", tasks)
+            for seed in (0, 1):
+                cloned = self.script(f"hangzhou-train-{method}-seed{seed}")
+                self.assertIn(f"--method {method} --set high.train.seed={seed} --data ", cloned)
+                self.assertIn(f"--resume --out {runs}/{method}/seed-{seed}", cloned)
+                scratch = self.script(f"hangzhou-train-{method}-scratch-seed{seed}")
+                self.assertIn("--set high.train.init=random", scratch)
+                self.assertIn(f"{runs}/scratch/{method}/seed-{seed}", scratch)
+        full = self.script("hangzhou-eval-full")
+        self.assertIn(f"--models {runs} ", full)
+        self.assertIn(f"--model {runs}/scratch/dyps/seed-1", full)
+        self.assertEqual(len(self.deps("hangzhou-eval-full")), 5 * 2 * 2)
+        table2 = self.script("hangzhou-eval-table2")
+        self.assertIn(f"--model {runs}/tsrl/seed-0 --model {runs}/tsrl/seed-1", table2)
+        self.assertIn("--train-seeds 0\\,1", self.script("hangzhou-ablate-prepare"))  # %q
+        self.assertEqual(sorted(self.deps("hangzhou-ablate-prepare")),
+                         ["hangzhou-train-tsrl-seed0", "hangzhou-train-tsrl-seed1"])
+        # The studies run a copy of their spec with the seeds; a cell compares each seed's config.
+        spec = os.path.join(self.out, "specs", "lambda_shape.yaml")
+        self.assertTrue(rows(spec)[-1].startswith("train_seeds: [0, 1]"))
+        self.assertIn(f"--spec {spec}", self.script("hangzhou-lambda_shape-prepare"))
+        self.assertIn(f"{runs}/tsrl {self.build}/tsrl", self.script("hangzhou-lambda_shape-1"))
+        self.assertRegex(self.script("hangzhou-lambda_shape-1"), r" 0\\,1 reward\.lambda_shape=")
+        with open(os.path.join(self.out, "paper.yaml")) as f:
+            self.assertIn("train_seeds: 0,1\nscratch: true", f.read())
+        # The same folder with other training runs is another study.
+        other = self.paper("--out", self.out, "--slurm", "--dry-run")
+        self.assertEqual(other.returncode, 2)
+        self.assertIn("holds a paper run with other settings", other.stderr)
+
+    def test_paper_md_says_what_the_intervals_cover(self):
+        with tempfile.TemporaryDirectory() as out:
+            with open(os.path.join(out, "paper.yaml"), "w") as f:
+                f.write("budget: smoke\ncities: hangzhou\ntrain_seeds: 0,1,2\n")
+            summary = os.path.join(out, "table2", "hangzhou", "eval", "full", "summary.csv")
+            os.makedirs(os.path.dirname(summary))
+            with open(summary, "w") as f:
+                f.write("city,method,uavs,profit_mean,delta_vs_best_baseline,delta_ci_low,"
+                        "delta_ci_high,decision_ms,runs,p_improve\n"
+                        "hangzhou,SFG,20,100000,,,,0.1,1,\n"
+                        "hangzhou,TSRL,20,103000,0.03,0.01,0.05,0.2,3,0.83\n")
+            subprocess.run(["/usr/bin/python3", PAPER_MD, out], capture_output=True, text=True)
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+            self.assertIn("training seeds 0,1,2", text)
+            self.assertIn("+3.0 % [+1.0, +5.0]* (3 runs, P↑ 0.83)", text)
+            self.assertNotIn("one training run per learned method", text)
+
+    def test_bad_training_seeds_exit_2(self):
+        for seeds, message in (("0,x", "seeds separated by commas"), ("1,1", "a seed twice")):
+            env = dict(self.env, TSRL_TRAIN_SEEDS=seeds)
+            result = self.paper("--out", self.out, "--slurm", "--dry-run", env=env)
+            self.assertEqual(result.returncode, 2, seeds)
+            self.assertIn(message, result.stderr)
+        result = self.paper("--out", self.out, env=dict(self.env, TSRL_TRAIN_SCRATCH="yes"))
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("TSRL_TRAIN_SCRATCH must be 0 or 1", result.stderr)
+
+
 class PaperUsageTest(StubTestCase):
     def test_bad_arguments_exit_2_naming_them(self):
         for args, env, message in (
