@@ -253,6 +253,172 @@ class Paper:
             return "?"
 
 
+# -- the paper's claims ----------------------------------------------------------------------
+# Each claim is judged from the tables above with the intervals they carry: "reproduced" when
+# the intervals say so at every fleet size, "contradicted" when they exclude it, otherwise "not
+# decided" (with one training run per method the intervals do not cover the training seed).
+
+PAPER_GAINS = {"hangzhou": (0.17, 0.25), "shanghai": (0.37, 0.51)}  # TSRL over the best baseline
+
+
+def interval_of(row, key):
+    values = [number(column(row, k)) for k in (key, "delta_ci_low", "delta_ci_high")]
+    return None if None in values else values
+
+
+def t975(dof):
+    """Student's t two-sided 95 % quantile (as tsrl's paired.h; 1.96 beyond 30)."""
+    table = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201,
+             2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074,
+             2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+    return table[dof - 1] if 1 <= dof <= 30 else 1.96
+
+
+def paired_difference(path, a, b, key, uavs):
+    """b − a in `key` over the (date, seed) episodes both played at `uavs`, with its paired
+    t interval, as fractions of a's mean, from a results.csv."""
+    values = {}
+    for r in read_csv(path):
+        if r["uavs"] == uavs and r["method"] in (a, b):
+            values.setdefault(r["method"], {})[(r["date"], r["seed"])] = float(column(r, key))
+    if a not in values or b not in values:
+        raise TableError(f"it has no {a if a not in values else b} rows at {uavs} UAVs")
+    shared = sorted(set(values[a]) & set(values[b]))
+    d = [values[b][e] - values[a][e] for e in shared]
+    reference = sum(values[a][e] for e in shared) / len(shared)
+    mean = sum(d) / len(d)
+    half = 0.0
+    if len(d) >= 2:
+        sd = (sum((x - mean) ** 2 for x in d) / (len(d) - 1)) ** 0.5
+        half = t975(len(d) - 1) * sd / len(d) ** 0.5
+    scale = reference if reference else 1.0
+    return mean / scale, (mean - half) / scale, (mean + half) / scale
+
+
+def verdict(all_hold, any_excluded, runs, trained=True):
+    if any_excluded:
+        return "contradicted"
+    if all_hold:
+        return "reproduced"
+    if not trained:
+        return "not decided"
+    return "not decided at this many runs" if runs > 1 else "not decided (one training run)"
+
+
+def claim_tsrl_gain(paper, city):
+    path = os.path.join(paper.out, "table2", city, "eval", "full", "summary.csv")
+    low, high = PAPER_GAINS[city]
+    rows = [r for r in read_csv(path) if r["method"] == "TSRL"]
+    if not rows:
+        raise TableError("it has no TSRL rows")
+    hold, excluded, texts, runs = True, False, [], 1
+    for r in rows:
+        d = interval_of(r, "delta_vs_best_baseline")
+        if d is None:  # TSRL is itself the best baseline's reference: no Δ
+            hold = False
+            texts.append(f"{r['uavs']} UAVs: TSRL is the reference")
+            continue
+        runs = max(runs, int(number(r.get("runs")) or 1))
+        hold &= d[1] > 0 and d[2] >= low and d[1] <= high
+        excluded |= d[2] < low
+        texts.append(f"{r['uavs']} UAVs: {delta_text(r, 'delta_vs_best_baseline')}")
+    return (f"TSRL beats every baseline in {city.capitalize()} by {low:.0%}–{high:.0%}",
+            "; ".join(texts), verdict(hold, excluded, runs), path)
+
+
+def claim_wo_vs_worst(paper, city):
+    path = os.path.join(paper.out, "ablate", city, "ablation.csv")
+    rows = read_csv(path)
+    hold, excluded, texts, runs = True, False, [], 1
+    for uavs in sorted({r["uavs"] for r in rows}, key=int):
+        here = {r["variant"]: r for r in rows if r["uavs"] == uavs}
+        vs = interval_of(here["w/o VS"], "delta_vs_tsrl")
+        others = [interval_of(r, "delta_vs_tsrl") for v, r in here.items() if v not in ("TSRL", "w/o VS")]
+        runs = max(runs, int(number(here["w/o VS"].get("runs")) or 1))
+        # Worst: below TSRL and below every other variant, each by its interval.
+        hold &= vs[2] < 0 and all(vs[2] < o[1] for o in others)
+        excluded |= vs[1] >= 0 or any(o[2] < vs[1] for o in others)
+        texts.append(f"{uavs} UAVs: {delta_text(here['w/o VS'], 'delta_vs_tsrl')}")
+    return (f"w/o VS is the worst ablation in {city.capitalize()}", "; ".join(texts),
+            verdict(hold, excluded, runs), path)
+
+
+def claim_wo_sd_slower(paper, city):
+    path = os.path.join(paper.out, "ablate", city, "runtime.csv")
+    rows = read_csv(path)
+    ms = {(r["method"], r["uavs"]): float(r["decision_ms"]) for r in rows}
+    fleets = sorted({u for _, u in ms}, key=int)
+    slower = [ms[("w/o SD", u)] > ms[("TSRL", u)] for u in fleets]
+    texts = [f"{u} UAVs: {ms[('w/o SD', u)]:.3f} vs {ms[('TSRL', u)]:.3f} ms" for u in fleets]
+    return (f"w/o SD takes longer per decision than TSRL ({city.capitalize()}; medians, no "
+            "interval)", "; ".join(texts),
+            "reproduced" if all(slower) else "contradicted" if not any(slower) else "not decided",
+            path)
+
+
+def claim_best_value(paper, city, study, key, claimed):
+    path = os.path.join(paper.out, "sweeps", f"{study}-{city}", "sweep.csv")
+    rows = [r for r in read_csv(path) if r["method"] == "TSRL"]
+    by_value = {r[key]: interval_of(r, "delta_vs_best_baseline") for r in rows}
+    if claimed not in by_value or None in by_value.values():
+        raise TableError(f"it has no TSRL Δ for every {key}")
+    mine = by_value[claimed]
+    others = [d for v, d in by_value.items() if v != claimed]
+    runs = max(int(number(r.get("runs")) or 1) for r in rows)
+    texts = [f"{key} = {v}: {delta_text(r, 'delta_vs_best_baseline')}" for r, v in
+             ((r, r[key]) for r in rows)]
+    # Each cell's Δ is against SFG on the same episodes; cells are told apart by their intervals.
+    hold = all(mine[1] > o[2] for o in others)
+    excluded = any(o[1] > mine[2] for o in others)
+    return (f"{key} = {claimed} is the best value ({city.capitalize()}, TSRL's Δ vs SFG, 20 UAVs)",
+            "; ".join(texts), verdict(hold, excluded, runs), path)
+
+
+def claim_paired(paper, city, folder, a, b, key, what, trained):
+    """The claim that b is lower than a in `key` (fewer deliveries, less energy)."""
+    path = os.path.join(paper.out, "table2", city, "eval", folder, "results.csv")
+    fleets = sorted({r["uavs"] for r in read_csv(path)}, key=int)
+    hold, excluded, texts = True, False, []
+    tie = 1e-6  # as tsrl's paired.h: closer to 0 than a part per million is a tie
+    for uavs in fleets:
+        mean, low, high = paired_difference(path, a, b, key, uavs)
+        hold &= high < -tie
+        excluded |= low >= -tie
+        texts.append(f"{uavs} UAVs: {percent(mean)} % [{percent(low)}, {percent(high)}]")
+    return (f"{what} ({city.capitalize()}; {b} against {a} in {key}, paired over the episodes)",
+            "; ".join(texts), verdict(hold, excluded, 1, trained), path)
+
+
+def claims(paper, cities):
+    body = []
+    for city in cities:
+        checks = [lambda: claim_tsrl_gain(paper, city) if city in PAPER_GAINS else None,
+                  lambda: claim_wo_vs_worst(paper, city),
+                  lambda: claim_wo_sd_slower(paper, city),
+                  lambda: claim_best_value(paper, city, "k", "sim.K", "5"),
+                  lambda: claim_best_value(paper, city, "lambda_shape", "reward.lambda_shape",
+                                           "2.0e-4"),
+                  lambda: claim_paired(paper, city, "table2", "DFG", "SFG", "orders_done",
+                                       "SFG sacrifices deliveries", False),
+                  lambda: claim_paired(paper, city, "speed", "SFG", "SFG+learned", "energy_kj",
+                                       "The learned controller saves energy", True)]
+        for check in checks:
+            try:
+                result = check()
+            except FileNotFoundError as e:
+                body.append([f"({city})", "", "not decided: its table is missing",
+                             md(os.path.relpath(e.filename, paper.out))])
+                continue
+            except (TableError, KeyError, ValueError, TypeError, IndexError) as e:
+                body.append([f"({city})", md(str(e)), "not decided: its table is unreadable", ""])
+                continue
+            if result:
+                text, evidence, outcome, path = result
+                body.append([text, evidence, outcome, os.path.relpath(path, paper.out)])
+    paper.add(markdown_table(["claim", "our numbers (95 % intervals)", "verdict", "from"], body)
+              + "\n")
+
+
 def settings(out):
     values = {}
     with open(os.path.join(out, "paper.yaml")) as f:
@@ -310,6 +476,10 @@ def build(out):
         paper.sweep(f"k-{city}")
         paper.add(f"### Regime map ({city} preset: sensing tasks × mean wind)\n")
         paper.sweep(f"regime-{city}")
+    paper.add("## The paper's claims\n")
+    paper.add("Each claim against the tables above: *reproduced* when the 95 % intervals say so at "
+              "every fleet size, *contradicted* when they exclude it, otherwise *not decided*.\n")
+    claims(paper, cities)
     figures = sorted(glob.glob(os.path.join(glob.escape(out), "figures", "*.png")))
     paper.add("## Figures\n")
     paper.add("\n".join(f"- [{os.path.basename(f)[:-4]}](figures/{os.path.basename(f)})"
@@ -344,9 +514,9 @@ README_SECTIONS = ("Table 2", "The velocity controllers", "Ablation")
 
 
 def readme_sections(text):
-    """paper.md's introduction (without its title), the city headings and the README's tables
-    (Table 2, the velocity controllers, the ablation), leaving out any that are missing; the
-    studies stay in paper.md."""
+    """paper.md's introduction (without its title), the city headings, the README's tables
+    (Table 2, the velocity controllers, the ablation) and the paper's claims with their
+    verdicts, leaving out any that are missing; the studies stay in paper.md."""
     kept, left_out = [], []
     for chunk in re.split(r"(?m)^(?=#{1,3} )", text):
         heading, _, body = chunk.partition("\n")

@@ -391,6 +391,12 @@ class PaperTrainSeedsTest(StubTestCase):
             self.assertIn("training seeds 0,1,2", text)
             self.assertIn("+3.0 % [+1.0, +5.0]* (3 runs, P↑ 0.83)", text)
             self.assertNotIn("one training run per learned method", text)
+            # The claims: +3 % [+1, +5] cannot be the paper's 17-25 %; the rest has no table.
+            claims = text[text.index("## The paper's claims"):]
+            self.assertRegex(claims, r"TSRL beats every baseline in Hangzhou by 17%–25% \| "
+                                     r"20 UAVs: \+3\.0 % [^|]*\| contradicted \|")
+            self.assertIn("not decided: its table is missing | ablate/hangzhou/ablation.csv",
+                          claims)
 
     def test_bad_training_seeds_exit_2(self):
         for seeds, message in (("0,x", "seeds separated by commas"), ("1,1", "a seed twice")):

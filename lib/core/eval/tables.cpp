@@ -328,18 +328,48 @@ namespace {
 
 // What the city's intervals cover: with one training run per learned method, the episodes only.
 std::string IntervalNote(const std::vector<SummaryRow>& rows, const std::string& city) {
+  // Per method with several runs, the training seed's share of Δ's variance at each fleet size
+  // (in the table's order): what more runs, rather than more episodes, would narrow.
   std::vector<std::string> several, single;
+  std::map<std::string, std::vector<std::pair<int, std::string>>> shares;
+  std::map<std::string, int> runs;
+  auto listed = [&](const SummaryRow& r) {  // DECO+max is DECO's runs: named once, as DECO
+    const std::string_view base = BaseLabel(r.method);
+    if (base == r.method) return true;
+    return std::none_of(rows.begin(), rows.end(),
+                        [&](const SummaryRow& o) { return o.city == r.city && o.method == base; });
+  };
   for (const auto& r : rows) {
-    if (r.city != city || !r.trained) continue;
-    auto& list = r.runs > 1 ? several : single;
-    const std::string entry = r.runs > 1 ? r.method + " " + std::to_string(r.runs) : r.method;
-    if (std::find(list.begin(), list.end(), entry) == list.end()) list.push_back(entry);
+    if (r.city != city || !r.trained || !listed(r)) continue;
+    if (r.runs < 2) {
+      if (std::find(single.begin(), single.end(), r.method) == single.end())
+        single.push_back(r.method);
+      continue;
+    }
+    if (!shares.count(r.method)) several.push_back(r.method);
+    runs[r.method] = std::max(runs[r.method], r.runs);
+    shares[r.method].emplace_back(r.uavs, r.has_delta && !std::isnan(r.train_share)
+                                              ? FormatFixed(100 * r.train_share, 0) + " %"
+                                              : "-");
   }
   std::string note;
-  if (!several.empty())
-    note += "  training runs: " + Join(several, ", ") +
-            "; their Δ intervals are a two-level paired bootstrap over the runs and the "
-            "episodes\n";
+  if (!several.empty()) {
+    std::vector<std::string> entries;
+    for (const auto& method : several) {
+      auto by_fleet = shares[method];
+      std::sort(by_fleet.begin(), by_fleet.end());
+      std::vector<std::string> texts;
+      for (const auto& [uavs, text] : by_fleet) texts.push_back(text);
+      entries.push_back(method + " " + std::to_string(runs[method]) + " runs (" +
+                        Join(texts, " / ") + ")");
+    }
+    note +=
+        "  training runs (and the training seed's share of each Δ's variance, by fleet "
+        "size): " +
+        Join(entries, ", ") +
+        "; their Δ intervals are a two-level paired bootstrap over the runs and the "
+        "episodes\n";
+  }
   if (!single.empty())
     note += "  one training run of " + Join(single, ", ") +
             ": their Δ intervals cover the episodes, not the training seed\n";

@@ -130,7 +130,7 @@ TEST(CliEval, TrainingRunsUnderSeedFoldersAreOneMethod) {
                              models.path(), "--low", low.path(), "--uavs", "3", "--seeds", "0,1",
                              "--out", out.path()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("training runs: DECO 2"));
+  EXPECT_THAT(r.out, HasSubstr("by fleet size): DECO 2 runs ("));
   const auto results = testing::ReadCsvRows(out.File("results.csv"));
   std::map<std::string, int> rows_per_seed;  // DECO's rows by train_seed
   for (size_t k = 1; k < results.size(); ++k)

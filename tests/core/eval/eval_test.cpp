@@ -270,8 +270,9 @@ TEST(Summarise, TrainingRunsAreOneRowWithTheTwoLevelInterval) {
   EXPECT_THAT(csv, HasSubstr(",1,,20.0000,,,,,\n"));
   EXPECT_THAT(ResultsCsv(rows), HasSubstr(",d1,0,,10.0000,"));   // a heuristic: no train_seed
   EXPECT_THAT(ResultsCsv(rows), HasSubstr(",d1,0,1,13.0000,"));  // T's run 1
-  EXPECT_THAT(FormatSummaryTable(s), HasSubstr("training runs: T 2; their Δ intervals are a "
-                                               "two-level paired bootstrap"));
+  EXPECT_THAT(FormatSummaryTable(s),
+              HasSubstr("share of each Δ's variance, by fleet size): T 2 runs (97 %); their Δ "
+                        "intervals are a two-level paired bootstrap"));
   // Identical tables from the same bootstrap seed.
   EXPECT_EQ(SummaryCsv(Summarise(rows, {2000, 0})), csv);
   // runs.csv: each run alone against A, paired t: differences 2, 0, 1 and 3, 4, 3.
