@@ -19,6 +19,9 @@ packages=(
   libbenchmark-dev      # make bench
   libspdlog-dev         # diagnostics (levels, the run folder's log.txt)
   python3-matplotlib    # experiments/plots (make figures)
+  python3-dev pybind11-dev python3-pybind11 python3-numpy  # the Python module (docs/python.md)
+  python3-pytest        # its tests
+  python3-torch         # experiments/python/ppo_dispatch.py, the worked PPO example
   slurm-wlm             # the sweep's Slurm integration test starts a throwaway local cluster
   libjs-leaflet         # the map of `tsrl replay` (copied into each replay site)
   chromium              # the replay page's headless browser test

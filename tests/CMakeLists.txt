@@ -59,6 +59,19 @@ if(TSRL_SYSTEM_PYTHON)
   endforeach()
 endif()
 
+# The Python module (apps/python, docs/python.md) under Debian's pytest, against the built tsrl
+# and build/python; one entry per test file.
+if(TSRL_BUILD_PYTHON AND TSRL_SYSTEM_PYTHON)
+  foreach(test_file test_tsrl test_ppo_example)
+    add_test(NAME python.${test_file}
+             COMMAND ${TSRL_SYSTEM_PYTHON} -m pytest -q -p no:cacheprovider
+                     ${CMAKE_CURRENT_SOURCE_DIR}/python/${test_file}.py)
+    set_tests_properties(python.${test_file} PROPERTIES TIMEOUT 600
+                         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${CMAKE_BINARY_DIR}/python;TSRL_BUILD=${CMAKE_BINARY_DIR};TSRL_SOURCE=${CMAKE_SOURCE_DIR}"
+                         SKIP_REGULAR_EXPRESSION "\n[0-9]+ skipped in ")
+  endforeach()
+endif()
+
 # experiments/scripts/paper.sh at its smoke budget end to end (both cities, two cells at a time,
 # so it holds two of ctest's slots), its Slurm chain against a stand-in sbatch, and bad usage.
 if(TSRL_SYSTEM_PYTHON)

@@ -10,6 +10,10 @@ for bench in "$BUILD"/bench/tsrl_bench_*; do
   echo "== $(basename "$bench")"
   "$bench" "$BUILD/tsrl"
 done
+if [[ -d "$BUILD/python/tsrl" ]]; then
+  echo "== python_env_bench"
+  /usr/bin/python3 bench/python_env_bench.py "$BUILD"
+fi
 echo
 echo "== $TSRL_BENCH_RESULTS"
 column -s, -t < "$TSRL_BENCH_RESULTS" 2>/dev/null || cat "$TSRL_BENCH_RESULTS"

@@ -35,6 +35,8 @@ file(GLOB_RECURSE TSRL_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 add_library(tsrl_core STATIC ${TSRL_CORE_SOURCES} ${TSRL_BUILD_INFO_CPP} ${TSRL_EMBEDDED_CPP}
             ${TSRL_REPLAY_SITE_CPP})
 add_dependencies(tsrl_core tsrl_build_info)
+# Position-independent so that the Python module (a shared object) can link it.
+set_target_properties(tsrl_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(tsrl_core PUBLIC ${CMAKE_SOURCE_DIR}/lib)
 target_link_libraries(tsrl_core
   PUBLIC yaml-cpp Threads::Threads spdlog::spdlog fmt::fmt

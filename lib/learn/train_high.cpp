@@ -149,14 +149,8 @@ struct HighEnv {
 // Plays K micro steps (fewer at the day's end) with the velocity controller.
 void RunMacroStep(HighEnv& h, int k) {
   SensingEnv& env = *h.env;
-  const double vmax = env.max_airspeed_mpm();
   for (int s = 0; s < k && !env.done(); ++s) {
-    env.BuildSpeedObservation(&h.speed_obs);
-    h.low->Act(h.speed_obs, std::span<double>(h.fractions.data(), h.speed_obs.rows));
-    std::fill(h.airspeed.begin(), h.airspeed.end(), 0.0);
-    for (int r = 0; r < h.speed_obs.rows; ++r)
-      h.airspeed[h.speed_obs.uav[r]] = h.fractions[r] * vmax;
-    env.MicroStep(h.airspeed);
+    FlyMicroStep(env, *h.low, &h.speed_obs, &h.fractions, &h.airspeed);
     for (int i = 0; i < env.num_uavs(); ++i) h.km += env.uav_step(i).distance_m / 1000;
   }
 }

@@ -24,21 +24,26 @@ EpisodeOutcome EpisodeRunner::Run(const DayScenario& day, EventSink* sink) {
   env_->Reset(day);
   dispatcher_->Reset(day.seed);
   speed_->Reset(day.seed);
-  const double v_max = env_->max_airspeed_mpm();
   while (!env_->done()) {
     if (env_->at_macro_step()) {
       double us = 0;
       if (PlayDispatchStep(*env_, *dispatcher_, &obs_, &us) > 0) out.decision_us.push_back(us);
     }
-    env_->BuildSpeedObservation(&speed_obs_);
-    speed_->Act(speed_obs_, std::span<double>(fractions_.data(), speed_obs_.rows));
-    std::fill(airspeeds_.begin(), airspeeds_.end(), 0.0);
-    for (int r = 0; r < speed_obs_.rows; ++r) airspeeds_[speed_obs_.uav[r]] = fractions_[r] * v_max;
-    env_->MicroStep(airspeeds_);
+    FlyMicroStep(*env_, *speed_, &speed_obs_, &fractions_, &airspeeds_);
   }
   env_->set_event_sink(nullptr);
   out.metrics = env_->metrics();
   return out;
+}
+
+void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
+                  std::vector<double>* fractions, std::vector<double>* airspeeds) {
+  env.BuildSpeedObservation(obs);
+  speed.Act(*obs, std::span<double>(fractions->data(), obs->rows));
+  std::fill(airspeeds->begin(), airspeeds->end(), 0.0);
+  const double v_max = env.max_airspeed_mpm();
+  for (int r = 0; r < obs->rows; ++r) (*airspeeds)[obs->uav[r]] = (*fractions)[r] * v_max;
+  env.MicroStep(*airspeeds);
 }
 
 std::vector<EpisodeKey> EpisodeGrid(const std::vector<Date>& days, int seeds) {

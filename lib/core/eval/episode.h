@@ -16,6 +16,12 @@ struct EpisodeOutcome {
   std::vector<double> decision_us;  // observation build + decision, per dispatcher decision
 };
 
+// One micro step of `env` under `speed`: its airspeed for every UAV away from the depot, 0 for
+// the others (landed UAVs ignore it). `obs`, `fractions` and `airspeeds` are the caller's
+// scratch (fractions and airspeeds num_uavs long), so a step allocates nothing.
+void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
+                  std::vector<double>* fractions, std::vector<double>* airspeeds);
+
 // Owns the observation buffers so that running many episodes allocates nothing per step.
 class EpisodeRunner {
  public:

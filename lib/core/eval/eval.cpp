@@ -266,7 +266,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   auto t_start = std::chrono::steady_clock::now();
   if (opt.data_dir.empty()) throw UsageError("eval needs --data DIR (a city folder)");
   if (opt.out_dir.empty()) throw UsageError("eval needs --out DIR");
-  if (opt.baselines.empty() && opt.model_dirs.empty())
+  if (opt.baselines.empty() && opt.model_dirs.empty() && opt.extra_rows.empty())
     throw UsageError("eval needs --baseline NAMES and/or --model DIR");
   for (const auto& speed : opt.speeds) {
     auto names = SpeedControllerNames();
@@ -464,6 +464,7 @@ EvalResult RunEval(const EvalOptions& opt) {
         "wind stronger than their airspeed); they stayed out for the rest of the day",
         stranded_runs, rows.size(), stranded);
 
+  rows.insert(rows.end(), opt.extra_rows.begin(), opt.extra_rows.end());
   EvalResult result;
   result.results = rows;
   result.summary = Summarise(rows, {base.stats.bootstrap_reps, base.stats.bootstrap_seed});

@@ -38,6 +38,9 @@ struct EvalOptions {
   bool allow_incomplete = false;
   std::string out_dir, trace_dir;
   int threads = 1;
+  // Episodes of a method played outside eval (tsrl.evaluate's Python policy) on the same
+  // (fleet, day, seed) episodes: summarised and written with the others, after them.
+  std::vector<ResultRow> extra_rows;
   Config config;
   RunInfo run;
 };

@@ -1,0 +1,212 @@
+"""tsrl in Python: the delivery-and-sensing simulator as a batched environment, the heuristics,
+and `tsrl eval`'s paired statistics for a Python policy (docs/python.md).
+
+    import tsrl
+    city = tsrl.load_city("out/hangzhou")              # a folder made by `tsrl preprocess`
+    env = tsrl.DispatchEnv(city, num_envs=16, seed=0)
+    obs, info = env.reset()
+    sfg = tsrl.heuristic("SFG")
+    obs, reward, terminated, truncated, info = env.step(sfg(obs))
+
+The observation arrays are the environment's own buffers, overwritten by the next step: copy
+what you keep (`obs["uav"].copy()`, or assignment into a rollout buffer, which copies).
+"""
+
+import os
+import tempfile
+import time
+
+import numpy as np
+
+from . import _tsrl
+from ._tsrl import Config, City  # noqa: F401  (part of the API)
+
+__version__ = _tsrl.__version__
+UAV_COLUMNS = list(_tsrl.UAV_COLUMNS)
+TASK_COLUMNS = list(_tsrl.TASK_COLUMNS)
+GLOBAL_COLUMNS = list(_tsrl.GLOBAL_COLUMNS)
+OBSERVATION_KEYS = ("uav", "task", "global", "uav_mask", "task_mask", "pair_mask",
+                    "added_distance_m", "distance_m", "carrying")
+NULL_TASK = -1  # the task of the null action: the UAV takes nothing now
+
+
+def load_city(path):
+    """A processed city folder (`tsrl preprocess`, or `tsrl preprocess --synthetic`)."""
+    return _tsrl.load_city(os.fspath(path))
+
+
+def config(preset_or_file=None, overrides=(), city=None):
+    """A resolved config, as the CLI resolves `--config PRESET_OR_FILE --set KEY=VALUE ...`.
+
+    With `city`, it starts from the city folder's config.yaml as `tsrl eval --data` does;
+    otherwise from the default preset. Bad keys or values raise ValueError naming them.
+    """
+    files = [] if preset_or_file is None else [os.fspath(preset_or_file)]
+    return _tsrl.config(files, [str(o) for o in overrides], city)
+
+
+def _resolve_config(city, cfg, overrides=()):
+    base = city.config if cfg is None else cfg
+    if isinstance(cfg, (str, os.PathLike)):
+        base = config(cfg, city=city)
+    if not isinstance(base, Config):
+        raise TypeError("config must be a tsrl.Config, a preset name or a file, not %r" % (cfg,))
+    return base.with_overrides(list(overrides)) if overrides else base
+
+
+def _episode_list(episodes):
+    if episodes is None:
+        return []
+    out = []
+    for k, item in enumerate(episodes):
+        try:
+            date, seed = item
+        except (TypeError, ValueError):
+            raise ValueError("episodes[%d] must be a (date, seed) pair, not %r" % (k, item))
+        out.append((str(date), int(seed)))
+    return out
+
+
+class DispatchEnv:
+    """`num_envs` days of `city` at once, stopped at every decision of the sensing dispatcher.
+
+    An action per environment is a (uav, task) pair (task -1: the null action), or an ordered
+    list of pairs for several decisions in one macro step; `step` also takes an integer array of
+    shape (num_envs, 2). Each is checked against the masks; a refused one raises ValueError
+    naming the environment and the action, and no environment changes. The reward is ΔJ from
+    this decision to the next one; `info` has the shaping terms of train-high
+    (`reward_timeout`, `reward_shape`), J and its parts so far, and in `info["final"]` the
+    metrics of every day that ended in the step (the environment then starts its next day).
+    """
+
+    def __init__(self, city, config=None, split="train", num_envs=1, seed=0, speed="max",
+                 low=None, tuned=None, threads=1, episodes=None, overrides=()):
+        if isinstance(city, (str, os.PathLike)):
+            city = load_city(city)
+        self.city = city
+        self.config = _resolve_config(city, config, overrides)
+        self._env = _tsrl.VectorEnv(city, self.config, split, int(num_envs), int(seed), speed,
+                                    os.fspath(low) if low else "",
+                                    os.fspath(tuned) if tuned else "", int(threads),
+                                    _episode_list(episodes))
+        self.num_envs = self._env.num_envs
+        self.num_uavs = self._env.num_uavs
+        self.num_tasks = self._env.num_tasks
+
+    def reset(self, seed=None):
+        """Starts every environment on a day: (obs, info)."""
+        return self._env.reset(None if seed is None else int(seed))
+
+    def step(self, actions):
+        """(obs, reward, terminated, truncated, info); a day's end resets that environment."""
+        return self._env.step(actions)
+
+    def close(self):
+        self._env = None
+
+    def __repr__(self):
+        return "<tsrl.DispatchEnv %s x%d, %d UAVs, %d tasks>" % (
+            self.city.name, self.num_envs, self.num_uavs, self.num_tasks)
+
+
+def heuristic(name, seed=0):
+    """A heuristic dispatcher (Random, SFG, DFG) as a function of a batch observation that
+    returns an action array of shape (num_envs, 2)."""
+    return _tsrl.Heuristic(str(name), int(seed))
+
+
+def methods():
+    """Every method name `evaluate(baselines=...)` accepts."""
+    return list(_tsrl.methods())
+
+
+def _play_policy(policy, city, cfg, uavs, episodes, speed, low, tuned, batch, threads):
+    """Plays every episode with `policy`; one results row (a dict) per episode."""
+    env = DispatchEnv(city, cfg.with_overrides(["uav.count=%d" % uavs]), num_envs=batch,
+                      speed=speed, low=low, tuned=tuned, threads=threads, episodes=episodes)
+    # Environment e plays episodes e, e + batch, ...: its k-th finished day is e + k * batch.
+    finished = [0] * batch
+    decision_ms = [[] for _ in range(batch)]
+    rows = [None] * len(episodes)
+
+    def take(finals):
+        for done in finals:
+            e = done["env"]
+            k = e + finished[e] * batch
+            finished[e] += 1
+            if k < len(rows) and rows[k] is None:
+                rows[k] = {"uavs": uavs, "date": done["date"], "seed": done["seed"],
+                           "metrics": done, "decision_ms": decision_ms[e]}
+            decision_ms[e] = []
+
+    obs, info = env.reset()
+    take(info["final"])  # days without a single decision point end in reset
+    while any(row is None for row in rows):
+        t0 = time.perf_counter()
+        actions = policy(obs)
+        per_env_ms = (time.perf_counter() - t0) * 1000 / batch
+        for ms in decision_ms:
+            ms.append(per_env_ms)
+        obs, _, _, _, info = env.step(actions)
+        take(info["final"])
+    return rows
+
+
+def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,), split="test",
+             days=0, config=None, overrides=(), name="policy", speed="max", low=None,
+             tuned=None, out=None, threads=1, batch=16):
+    """Plays `policy` (a function of a batch observation returning actions) next to the named
+    methods on the same (day, seed) episodes and returns `tsrl eval`'s summary rows as dicts:
+    profit_mean, profit_std, delta_vs_best_baseline with its 95 % interval, p_improve, ...
+
+    Learned baselines (TSRL, DECO, ...) are flown from `models` (a `--models` folder); `low`
+    is the velocity controller for methods that fly `learned`. With `out`, results.csv,
+    summary.csv and runs.csv are written there as `tsrl eval --out` writes them. `speed`,
+    `low` and `tuned` choose the speed controller the policy flies with.
+    """
+    if isinstance(city, (str, os.PathLike)):
+        city = load_city(city)
+    cfg = _resolve_config(city, config, overrides)
+    fleets = [int(u) for u in (uavs or [int(cfg["uav.count"])])]
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("evaluate needs at least one episode seed")
+    if int(days) < 0:
+        raise ValueError("days must be >= 0 (0: every day of the split), not %d" % int(days))
+    taken = {m.lower() for m in methods()} | {str(b).lower() for b in baselines}
+    if str(name).lower() in taken:
+        raise ValueError("name %r is already a method's name; give the policy another" % name)
+    dates = city.days(split)
+    if days:
+        dates = dates[:int(days)]
+    if not dates:
+        raise ValueError("%s has no %s days" % (city.path, split))
+    episodes = [(d, s) for d in dates for s in seeds]
+    rows = []
+    for n in fleets:
+        rows += _play_policy(policy, city, cfg, n, episodes, speed, low, tuned,
+                             max(1, min(int(batch), len(episodes))), threads)
+    args = (city, cfg, str(name), rows, [str(b) for b in baselines],
+            os.fspath(models) if models else "", os.fspath(low) if low else "",
+            os.fspath(tuned) if tuned else "", fleets, seeds, split, int(days))
+    if out is not None:
+        return _tsrl.evaluate(*args, os.fspath(out), int(threads))
+    with tempfile.TemporaryDirectory(prefix="tsrl-evaluate-") as scratch:
+        return _tsrl.evaluate(*args, os.path.join(scratch, "eval"), int(threads))
+
+
+def random_valid_actions(obs, rng):
+    """A uniformly random valid (uav, task-or-null) pair per environment: a baseline for
+    benchmarks and smoke tests. `rng` is a numpy Generator."""
+    mask = obs["pair_mask"]
+    n = mask.shape[0]
+    flat = mask.reshape(n, -1)
+    scores = rng.random(flat.shape) * flat
+    pick = scores.argmax(axis=1)
+    tasks = mask.shape[2]
+    return np.stack([pick // tasks, pick % tasks - 1], axis=1).astype(np.int64)
+
+
+__all__ = ["City", "Config", "DispatchEnv", "config", "evaluate", "heuristic", "load_city",
+           "methods", "random_valid_actions", "UAV_COLUMNS", "TASK_COLUMNS", "GLOBAL_COLUMNS",
+           "OBSERVATION_KEYS", "NULL_TASK"]

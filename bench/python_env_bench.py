@@ -1,0 +1,85 @@
+#!/usr/bin/env python3
+"""Macro steps per second of tsrl.DispatchEnv from Python with random valid actions, at
+num_envs = 1, 16 and 64, next to the same environments stepped from C++ (step_randomly: the
+same decisions' distribution, no Python) in the same run; and the per-call overhead of the
+Python path at num_envs = 1. Records its figures in $TSRL_BENCH_RESULTS (name,value,unit).
+
+    python3 bench/python_env_bench.py BUILD_DIR
+"""
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def make_city(tsrl_binary, folder):
+    run = lambda *a: subprocess.run([tsrl_binary, *a], check=True, capture_output=True,
+                                    env={**os.environ, "TSRL_QUIET": "1"})
+    run("preprocess", "--synthetic", "--config", "hangzhou", "--out", folder)
+    run("fetch-weather", "--synthetic", "--out", folder)
+
+
+def python_rate(tsrl, city, num_envs, steps):
+    env = tsrl.DispatchEnv(city, num_envs=num_envs, seed=1)
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset()
+    for _ in range(20):  # warm-up
+        obs, *_ = env.step(tsrl.random_valid_actions(obs, rng))
+    drawing = 0.0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        t1 = time.perf_counter()
+        actions = tsrl.random_valid_actions(obs, rng)
+        drawing += time.perf_counter() - t1
+        obs, *_ = env.step(actions)
+    total = time.perf_counter() - t0
+    # Rates with and without the numpy draw of the actions (the "policy").
+    return steps * num_envs / total, steps * num_envs / (total - drawing)
+
+
+def cpp_rate(tsrl, city, num_envs, steps):
+    env = tsrl.DispatchEnv(city, num_envs=num_envs, seed=1)
+    env.reset()
+    env._env.step_randomly(20, 7)
+    return steps * num_envs / env._env.step_randomly(steps, 7)
+
+
+def record(name, value, unit):
+    path = os.environ.get("TSRL_BENCH_RESULTS")
+    print("%-40s %12.2f %s" % (name, value, unit))
+    if path:
+        with open(path, "a") as f:
+            f.write("%s,%.4f,%s\n" % (name, value, unit))
+
+
+def main():
+    build = sys.argv[1] if len(sys.argv) > 1 else "build"
+    sys.path.insert(0, os.path.join(build, "python"))
+    import tsrl
+    with tempfile.TemporaryDirectory() as scratch:
+        folder = os.path.join(scratch, "hangzhou")
+        make_city(os.path.join(build, "tsrl"), folder)
+        city = tsrl.load_city(folder)
+        print("synthetic Hangzhou, %s UAVs, %s sensing tasks, random valid actions"
+              % (city.config["uav.count"], city.config["sensing.count"]))
+        # Best of three, Python and C++ interleaved: the fastest of each is the least disturbed
+        # by whatever else the machine runs.
+        for n, steps in ((1, 6000), (16, 600), (64, 200)):
+            runs = [(python_rate(tsrl, city, n, steps), cpp_rate(tsrl, city, n, steps))
+                    for _ in range(3)]
+            py = max(r[0][0] for r in runs)
+            py_step = max(r[0][1] for r in runs)
+            cpp = max(r[1] for r in runs)
+            record("python_env_steps_per_s_n%d" % n, py, "macro steps/s")
+            record("cpp_env_steps_per_s_n%d" % n, cpp, "macro steps/s")
+            record("python_over_cpp_n%d" % n, 100 * py / cpp, "%")
+            # One step() call beyond the C++ step: the actions' conversion and check, the
+            # returned dicts (the numpy draw of the actions is not in it).
+            record("python_overhead_per_call_n%d" % n, (1 / py_step - 1 / cpp) * n * 1e6, "us")
+
+if __name__ == "__main__":
+    main()
