@@ -2,9 +2,16 @@
 """Training curves from the curve.csv of `tsrl train-low` (Stage I) or `tsrl train-high`
 (Stage II): one figure per run with the panels its file has among episode return, profit,
 entropy, explained variance and approximate KL, and with several runs also an overlay of all of
-them. Thin lines are the rows, thick ones a moving average."""
+them. Thin lines are the rows, thick ones a moving average.
+
+With --runs DIR, a method's training over seeds (DIR/seed-<s>/curve.csv, as table2.sh and
+paper.sh write them with TSRL_TRAIN_SEEDS): the mean over the seeds of their moving averages
+with a min–max band, and with --scratch DIR the same method trained from scratch beside it in
+each panel. A DIR holding one curve.csv and no --scratch is drawn as one run, as above."""
 
 import os
+import re
+import sys
 
 import numpy as np
 
@@ -124,18 +131,143 @@ def draw_overlay(curves):
     return fig
 
 
+SEED_FOLDER = re.compile(r"seed-[0-9]+")
+GRID_POINTS = 200  # common steps the seeds' curves are interpolated to
+
+
+def seed_curves(folder):
+    """The curve.csv files of one method's training in `folder`: its own (one run) or those of
+    its seed-<s> folders in seed order. A seed folder without one (a run not started yet) is
+    left out with a note, so a figure of the finished seeds can be drawn meanwhile."""
+    if not os.path.isdir(folder):
+        raise tp.InputError(f"{folder}: no such folder")
+    own = os.path.join(folder, "curve.csv")
+    seeds = sorted((name for name in os.listdir(folder) if SEED_FOLDER.fullmatch(name)
+                    and os.path.isdir(os.path.join(folder, name))), key=lambda name: int(name[5:]))
+    if seeds and os.path.isfile(own):
+        raise tp.InputError(f"{folder}: holds both curve.csv and seed-<s> runs")
+    if os.path.isfile(own):
+        return [own]
+    paths = []
+    for name in seeds:
+        path = os.path.join(folder, name, "curve.csv")
+        if os.path.isfile(path):
+            paths.append(path)
+        else:
+            print(f"{os.path.basename(sys.argv[0])}: note: {path}: no such file; that run is "
+                  "left out", file=sys.stderr)
+    if not paths:
+        raise tp.InputError(f"{folder}: no curve.csv and no seed-<s>/curve.csv")
+    return paths
+
+
+class Runs:
+    """One method's training runs (a seed each), cloned or from scratch, drawn as one line."""
+
+    def __init__(self, folder, label):
+        self.folder, self.label = folder, label
+        self.curves = [Curve(path, label) for path in seed_curves(folder)]
+        self.panels = [panel for panel in PANELS
+                       if any(panel in curve.panels for curve in self.curves)]
+
+    def band(self, column):
+        """(steps, mean, low, high) over the runs' moving averages (low and high None for one
+        run), or None when no run has a point in `column`. The seeds log at slightly different
+        steps (Stage II counts decisions), so each is interpolated to common steps, over the
+        range every run reached: beyond it a mean would be over fewer seeds than it says."""
+        smooth = [moving_average(*curve.series[column]) for curve in self.curves
+                  if any(panel.column == column for panel in curve.panels)]
+        smooth = [(steps, values) for steps, values in smooth if len(steps) > 0]
+        if not smooth:
+            return None
+        if len(smooth) == 1:
+            return smooth[0][0], smooth[0][1], None, None
+        first, last = max(steps[0] for steps, _ in smooth), min(steps[-1] for steps, _ in smooth)
+        if first > last:
+            raise tp.InputError(f"{self.folder}: the runs' '{column}' curves share no steps")
+        grid = np.linspace(first, last, GRID_POINTS)
+        stacked = np.array([np.interp(grid, steps, values) for steps, values in smooth])
+        return grid, stacked.mean(axis=0), stacked.min(axis=0), stacked.max(axis=0)
+
+
+def runs_name(runs, method, kind):
+    count = len(runs.curves)
+    return f"{method}{kind} ({count} run{'' if count == 1 else 's'})"
+
+
+def draw_seeds(groups, label):
+    """Each group's mean over seeds with its min–max band, groups in their own styles."""
+    panels = [panel for panel in PANELS
+              if any(panel in group.panels for group in groups.values())]
+    fig, axes = panel_axes(panels)
+    handles = {}
+    for panel in panels:
+        ax, values = axes[panel.column], []
+        for index, (name, group) in enumerate(groups.items()):
+            drawn = group.band(panel.column)
+            if drawn is None:
+                continue
+            steps, mean, low, high = drawn
+            style = tp.series_style(index)
+            if low is not None:
+                ax.fill_between(steps, low, high, color=style["color"], alpha=0.2, linewidth=0)
+                values.extend([*low, *high])
+            handles[name], = ax.plot(steps, mean, color=style["color"],
+                                     linestyle=style["linestyle"], linewidth=1.6)
+            values.extend(mean)
+        x_labels = {curve.x_label() for group in groups.values() for curve in group.curves}
+        label_panel(ax, panel, values,
+                    x_labels.pop() if len(x_labels) == 1 else "step (transitions or decisions)")
+    tp.legend_for(fig, handles, list(groups))
+    fig.suptitle(f"training curves over seeds: {label} (line: mean over the seeds of each "
+                 "run's moving average, band: min–max over the seeds)", fontsize=9)
+    return fig
+
+
+def plot_runs(args, parser):
+    """--runs [--scratch]: one figure, or the single run's figure of today."""
+    if args.curve:
+        parser.error("give curve.csv files or --runs, not both")
+    if args.label and len(args.label) != 1:
+        parser.error(f"{len(args.label)} --label for one --runs folder")
+    label = args.label[0] if args.label else run_labels([os.path.join(args.runs, "curve.csv")])[0]
+    name = f"{args.name}_{slug(label)}" if args.out else args.name
+    cloned = Runs(args.runs, label)
+    if args.scratch is None and len(cloned.curves) == 1:
+        curve = cloned.curves[0]
+        tp.save(draw_run(curve), tp.output_dir(args, curve.path), name)
+        return
+    method = os.path.basename(os.path.normpath(args.runs))
+    groups = {runs_name(cloned, method, ", cloned" if args.scratch else ""): cloned}
+    if args.scratch is not None:
+        scratch = Runs(args.scratch, label)
+        groups[runs_name(scratch, method, ", from scratch")] = scratch
+    tp.save(draw_seeds(groups, label), args.out or args.runs, name)
+
+
 def slug(text):
     return "".join(char if char.isalnum() or char in "-_" else "_" for char in text)
 
 
 def main():
     parser = tp.parser(__doc__)
-    parser.add_argument("curve", nargs="+", help="curve.csv of train-low or train-high")
+    parser.add_argument("curve", nargs="*", help="curve.csv of train-low or train-high")
+    parser.add_argument("--runs", metavar="DIR", help="instead of curve files: a method's "
+                        "training folder, DIR/curve.csv or DIR/seed-<s>/curve.csv")
+    parser.add_argument("--scratch", metavar="DIR", help="with --runs: the same method trained "
+                        "from scratch (runs/scratch/<method>, laid out likewise)")
     parser.add_argument("--label", action="append", help="a name per run, in order (default: "
-                        "the differing part of the folder paths)")
+                        "the differing part of the folder paths); with --runs one name")
     parser.add_argument("--name", default="training_curve", help="file name stem; with --out "
                         "the run's label is appended, the overlay gets _overlay")
     args = parser.parse_args()
+    if args.runs is not None:
+        plot_runs(args, parser)
+        return
+    if args.scratch is not None:
+        parser.error("--scratch needs --runs")
+    if not args.curve:
+        parser.error("give curve.csv files or --runs DIR")
     if args.label and len(args.label) != len(args.curve):
         parser.error(f"{len(args.label)} --label for {len(args.curve)} curve files")
     labels = args.label or run_labels(args.curve)

@@ -1,6 +1,8 @@
 #!/usr/bin/python3
 """Table 2 as grouped bars: profit mean ± std per method and fleet size, one panel per city,
-from one or more summary.csv files written by `tsrl eval`."""
+from one or more summary.csv files written by `tsrl eval`. A method flown over several training
+runs (summary.csv's `runs`) is labelled with their count and gets a thick error bar of ± the
+std of the runs' means (`train_std`); its Δ's '*' then comes from the two-level bootstrap."""
 
 import tsrlplots as tp
 

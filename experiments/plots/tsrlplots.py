@@ -12,9 +12,11 @@ import matplotlib
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt  # noqa: E402  (must follow the backend choice)
 from matplotlib import transforms  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 PROFIT_SCALE = 1e4  # the tables print money in ×10⁴ cents
 PROFIT_UNIT = "×10⁴ cents"
+SPREAD_WIDTH = 2.6  # points: the between-run error bar, thick enough to tell from the other
 
 # Okabe-Ito colours (colour-blind safe; light grey instead of its black, on which a black hatch
 # would vanish) and four of Paul Tol's, so that Table 2's twelve methods get twelve colours;
@@ -208,16 +210,20 @@ def line_panel(ax, lines, series, sparse_markers=False):
     return handles
 
 
-def legend_for(fig, handles, series):
-    """legend_below for the series that were drawn, in the order of `series`."""
+def legend_for(fig, handles, series, labels=None, extra=()):
+    """legend_below for the series that were drawn, in the order of `series`, each named by
+    labels[name] when given; `extra` appends (handle, label) pairs (keys to marks)."""
     drawn = [name for name in series if name in handles]
-    legend_below(fig, [handles[name] for name in drawn], drawn)
+    legend_below(fig, [handles[name] for name in drawn] + [handle for handle, _ in extra],
+                 [labels.get(name, name) if labels else name for name in drawn]
+                 + [label for _, label in extra])
 
 
-def grouped_bars(ax, groups, series, value, error=None, note=None):
+def grouped_bars(ax, groups, series, value, error=None, note=None, spread=None):
     """Bars for every series inside every group; value(group, series) gives the height (None =
     no bar), error() an optional symmetric error bar, note() an optional text written upwards
-    inside the bar from its base (bars start at 0, so there is room there for any height).
+    inside the bar from its base (bars start at 0, so there is room there for any height),
+    spread() an optional second, thick and capless error bar (None = none on that bar).
     A series keeps its style (by its place in `series`) in every panel; returns {name: handle}
     for the series that got a bar."""
     width = 0.8 / len(series)
@@ -226,15 +232,21 @@ def grouped_bars(ax, groups, series, value, error=None, note=None):
         style = series_style(index)
         bars = [(position - 0.4 + width * (index + 0.5), value(group, name),
                  (error(group, name) if error else None) or 0.0,
-                 note(group, name) if note else None)
+                 note(group, name) if note else None,
+                 spread(group, name) if spread else None)
                 for position, group in enumerate(groups) if value(group, name) is not None]
         if not bars:
             continue
-        positions, heights, errors, _ = zip(*bars)
+        positions, heights, errors, _, _ = zip(*bars)
         handles[name] = ax.bar(positions, heights, width, yerr=errors if error else None,
                                color=style["color"], hatch=style["hatch"], edgecolor="black",
                                linewidth=0.5, error_kw={"elinewidth": 0.7, "capsize": 1.5})
-        for position, _, _, text in bars:
+        thick = [(position, height, half) for position, height, _, _, half in bars
+                 if half is not None]
+        if thick:
+            ax.errorbar(*zip(*thick), fmt="none", ecolor="black", elinewidth=SPREAD_WIDTH,
+                        capsize=0)
+        for position, _, _, text, _ in bars:
             if text:
                 ax.annotate(text, (position, 0), xytext=(0, 3), textcoords="offset points",
                             ha="center", va="bottom", rotation=90, fontsize=7,
@@ -260,12 +272,44 @@ def delta_note(row, delta_column, with_value):
     return f"{100 * delta:+.1f} %{star}" if with_value else star or None
 
 
+def run_count(row):
+    """The training runs a summary row aggregates (docs/formats.md §6.2 `runs`); 1 for a file
+    written before that column, which was always one run per method."""
+    return int(row.optional_num("runs") or 1) if "runs" in row else 1
+
+
+def runs_label(name, counts):
+    """'TSRL (3 runs)' for a series over several training runs ('2–3 runs' when its rows
+    differ), else the name alone, as in the files without a `runs` column."""
+    low, high = min(counts), max(counts)
+    if high <= 1:
+        return name
+    count = f"{high if low == high else f'{low}–{high}'} runs"
+    # 'TSRL (scratch, 3 runs)' rather than 'TSRL (scratch) (3 runs)'
+    return f"{name[:-1]}, {count})" if name.endswith(")") else f"{name} ({count})"
+
+
+def between_runs(row):
+    """The std of the training runs' means (`train_std`, ×10⁴ cents) of a row over several runs:
+    how far another training seed moves the bar. None for one run (nothing to show)."""
+    if run_count(row) < 2 or "train_std" not in row:
+        return None
+    std = row.optional_num("train_std")
+    return None if std is None else std / PROFIT_SCALE
+
+
 def profit_bars(rows, series_column, delta_column, reference):
     """Profit mean ± std per fleet size, one bar per `series_column` value, one panel per city;
     in each bar its Δ against `reference` (only a '*' for a significant one when there are too
-    many bars for the numbers)."""
+    many bars for the numbers). A series over several training runs is labelled with their
+    count and gets a thick bar of ± the std of the runs' means over its thin one: the thin one
+    is the spread over episodes, the thick one what the training seed alone does. The Δ
+    interval behind the '*' is already the two-level bootstrap there (docs/methods.md §16); it
+    is relative to the reference, so it is no interval of the bar's own height."""
     cities = first_appearance(row["city"] for row in rows)
     series = first_appearance(row[series_column] for row in rows)
+    labels = {name: runs_label(name, [run_count(row) for row in rows
+                                      if row[series_column] == name]) for name in series}
     groups_in_all = len(fleet_sizes(rows))
     many = len(series) > 6
     # with many methods a panel gets wide, so the cities go under one another
@@ -285,16 +329,30 @@ def profit_bars(rows, series_column, delta_column, reference):
             row = cell.get((group, name))
             return delta_note(row, delta_column, with_value=not many) if row else None
 
-        handles.update(grouped_bars(ax, groups, series, value, note=note,
+        def spread(group, name):
+            row = cell.get((group, name))
+            return between_runs(row) if row else None
+
+        handles.update(grouped_bars(ax, groups, series, value, note=note, spread=spread,
                                     error=lambda group, name: value(group, name, "profit_std")))
         ax.set_xticklabels([str(group) for group in groups])
         ax.set_title(city)
         ax.set_xlabel("fleet size (UAVs)")
         ax.set_ylabel(f"profit J ({PROFIT_UNIT}/day)")
-    legend_for(fig, handles, series)
+    several = any(run_count(row) > 1 for row in rows)
+    extra = [(Line2D([], [], color="black", linewidth=SPREAD_WIDTH),
+              "± std of the training runs' means")] if several else []
+    legend_for(fig, handles, series, labels, extra)
     notes = (f"* = Δ vs {reference} whose 95 % paired interval excludes 0" if many else
              f"in each bar its Δ vs {reference}, * = 95 % paired interval excludes 0")
-    fig.suptitle(f"mean ± std over days × seeds; {notes}", fontsize=8)
+    if not several and not any(row.get("delta_interval") == "two-level-bootstrap"
+                               for row in rows):
+        fig.suptitle(f"mean ± std over days × seeds; {notes}", fontsize=8)
+        return fig
+    # runs or the bootstrap: say what each mark covers, the count being in the legend
+    fig.suptitle(f"mean ± std over (runs ×) days × seeds; thick: ± std of the training runs' "
+                 f"means (N runs in the legend)\n{notes} (a two-level bootstrap over runs, "
+                 f"then episodes, where either side has several runs)", fontsize=8)
     return fig
 
 

@@ -4,7 +4,9 @@
 # It reads, where they exist:
 #   ROOT/table2/<city>/ (table2.sh; or ROOT/<city>/ when ROOT is such a table2 folder itself):
 #     eval/table2/{summary,results}.csv, eval/speed/{summary,results}.csv,
-#     runs/low/curve.csv, runs/tsrl/curve.csv
+#     eval/full/{summary,results}.csv, runs/low/curve.csv, runs/tsrl/curve.csv,
+#     runs/<method>/seed-<s>/curve.csv and runs/scratch/<method>[/seed-<s>]/curve.csv
+#     (TSRL_TRAIN_SEEDS, TSRL_TRAIN_SCRATCH)
 #   ROOT/ablate/<city>/ablation.csv and runtime.csv, ROOT/sweeps/<name>/sweep.csv
 #   any trace folder under ROOT (one written by `tsrl eval --trace DIR`)
 # and writes every figure as PDF + PNG into ROOT/figures. A missing input is skipped with a
@@ -71,6 +73,20 @@ table2_figures() {
   else
     note "speed-controller bars: no <city>/eval/speed/summary.csv under $root"
   fi
+  mapfile -t summaries < <(existing "${cities[@]/%//eval/full/summary.csv}")
+  if [ ${#summaries[@]} -gt 0 ]; then
+    draw plot_table2.py "${summaries[@]}" --out "$figures" --name full_profit
+  else
+    note "full Table 2 bars: no <city>/eval/full/summary.csv under $root"
+  fi
+  for results in table2 full; do
+    mapfile -t summaries < <(existing "${cities[@]/%//eval/$results/results.csv}")
+    if [ ${#summaries[@]} -gt 0 ]; then
+      draw plot_profiles.py "${summaries[@]}" --out "$figures" --name "${results}_profiles"
+    else
+      note "performance profiles: no <city>/eval/$results/results.csv under $root"
+    fi
+  done
   for city in "${cities[@]}"; do
     for results in table2 speed; do
       if [ -f "$city/eval/$results/results.csv" ]; then
@@ -83,6 +99,30 @@ table2_figures() {
   done
   curve_figures "$figures" low "${cities[@]}"
   curve_figures "$figures" tsrl "${cities[@]}"
+  seed_curve_figures "$figures" "${cities[@]}"
+}
+
+# seed_curve_figures FIGURES CITY...: per city and Stage II method trained over seeds
+# (runs/<method>/seed-<s>) or also from scratch (runs/scratch/<method>), its curves banded over
+# the seeds, the scratch runs beside the cloned ones. A single cloned run is curve_figures' job.
+seed_curve_figures() {
+  local figures=$1 city folder method scratch drawn=0
+  for city in "${@:2}"; do
+    for folder in "$city"/runs/*/; do
+      folder=${folder%/}
+      method=$(basename "$folder")
+      case $method in low | tuned | scratch) continue ;; esac
+      scratch=()
+      [ -d "$city/runs/scratch/$method" ] && scratch=(--scratch "$city/runs/scratch/$method")
+      if [ ${#scratch[@]} -gt 0 ] || compgen -G "$folder/seed-*/curve.csv" >/dev/null; then
+        draw plot_curves.py --runs "$folder" "${scratch[@]}" --label "$(basename "$city")" \
+          --out "$figures" --name "${method}_seeds_curve"
+        drawn=1
+      fi
+    done
+  done
+  [ $drawn -eq 1 ] ||
+    note "training curves over seeds: no <city>/runs/<method>/seed-<s>/ or runs/scratch/<method>/"
 }
 
 # curve_figures FIGURES RUN CITY...: the training curves of runs/RUN, one per city + overlay.

@@ -191,6 +191,9 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
   const std::string sweep = dir_.File("sweep");
   auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", sweep, "--jobs", "2"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  // The printed table names each row's runs and the training seed's share of Δ's variance.
+  EXPECT_THAT(r.out, HasSubstr("runs  train share"));
+  EXPECT_THAT(r.out, ::testing::ContainsRegex("TSRL +3 +[0-9.]+ +[-+0-9.e]+ +2 +[0-9]+ %"));
   const std::string runs = sweep + "/cell-0000/train-high";
   for (const char* seed : {"1", "2"}) {
     EXPECT_THAT(testing::ReadText(runs + "/seed-" + seed + "/manifest.yaml"),
@@ -251,6 +254,8 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
                              "low.hidden=32"});
   ASSERT_EQ(a.exit_code, 0) << a.err;
   EXPECT_THAT(a.out, HasSubstr("two-level paired bootstrap over the training runs"));
+  EXPECT_THAT(a.out,
+              HasSubstr("training seed's share of each Δ's variance, by fleet size: w/o SD"));
   auto rows = testing::ReadCsvRows(out + "/ablation.csv");
   std::map<std::string, size_t> c;
   for (size_t i = 0; i < rows[0].size(); ++i) c[rows[0][i]] = i;

@@ -284,8 +284,11 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
                  "delta_ci_low", "delta_ci_high", "runs", "train_std", "p_improve", "p_improve_low",
                  "p_improve_high", "delta_interval", "train_share"});
   bool several = false;
+  // Per variant, the training seed's share of each Δ's variance by fleet size (stdout only).
+  std::vector<std::string> shares;
   for (const Variant& v : Variants()) {
     std::string row_text = fmt::format("{:<8}", v.label);
+    std::vector<std::string> variant_shares;
     for (int uavs : fleets) {
       const RunResults& ref = results[{Reference().cell, Reference().label, uavs}];
       const auto found = results.find({v.cell, v.label, uavs});
@@ -329,6 +332,8 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
           row.Add("");
         else
           row.AddFixed(c.train_share, 6);
+        variant_shares.push_back(
+            std::isnan(c.train_share) ? "-" : FormatFixed(100 * c.train_share, 0) + " %");
       }
       csv += row.Finish();
       row_text += fmt::format(" | {:5.2f} {:<24}", c.delta.mean_b / 1e4,
@@ -337,7 +342,11 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
                                   : FormatRelative(c.delta) + (c.delta.significant() ? "*" : ""));
     }
     out.table += row_text + "\n";
+    if (!variant_shares.empty()) shares.push_back(v.label + " " + Join(variant_shares, " / "));
   }
+  if (several)
+    out.table +=
+        "training seed's share of each Δ's variance, by fleet size: " + Join(shares, ", ") + "\n";
   std::string header = city + (scratch ? " (every variant trained from scratch)" : "") +
                        ": profit (x10^4 cents/day) and Δ vs " + Reference().label +
                        (several ? ", two-level paired bootstrap over the training runs and the "

@@ -5,6 +5,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/interrupt.h"
+#include "core/util/strings.h"
 
 namespace tsrl {
 
@@ -23,9 +24,16 @@ const std::vector<std::string> kRunColumns = {"runs",           "train_std",    
                                               "delta_interval", "train_share"};
 
 std::string TableLine(std::string_view cell, std::string_view point, std::string_view method,
-                      std::string_view uavs, std::string_view profit, std::string_view delta) {
-  return fmt::format("{:<10} {:<40} {:<14} {:>4}  {:>10}  {:>9}\n", cell, point.substr(0, 40),
-                     method, uavs, profit, delta);
+                      std::string_view uavs, std::string_view profit, std::string_view delta,
+                      std::string_view runs, std::string_view train_share) {
+  return fmt::format("{:<10} {:<40} {:<14} {:>4}  {:>10}  {:>9}  {:>4}  {:>11}\n", cell,
+                     point.substr(0, 40), method, uavs, profit, delta, runs, train_share);
+}
+
+// summary.csv's train_share (a fraction, empty with one run a side) as the table shows it.
+std::string ShareText(std::string_view field) {
+  if (field.empty()) return "-";
+  return FormatFixed(100 * std::stod(std::string(field)), 0) + " %";
 }
 
 }  // namespace
@@ -64,13 +72,20 @@ CollectResult CollectSweep(const SweepOptions& o) {
       for (size_t c : columns) row.Add(c == kNoColumn ? std::string_view() : reader.field(c));
       csv += row.Finish();
       ++result.rows;
+      // Runs and the training seed's share of Δ's variance: what more runs would narrow.
+      const size_t runs = columns[kSummaryColumns.size()];
+      const size_t share = columns[kSummaryColumns.size() + kRunColumns.size() - 1];
       result.table +=
           TableLine(CellName(i), PointText(o.spec.points[i]), reader.field(columns[1]),
-                    reader.field(columns[2]), reader.field(columns[3]), reader.field(columns[5]));
+                    reader.field(columns[2]), reader.field(columns[3]), reader.field(columns[5]),
+                    runs == kNoColumn || reader.field(runs).empty() ? "1" : reader.field(runs),
+                    share == kNoColumn ? "-" : ShareText(reader.field(share)));
     }
   }
   if (!result.table.empty())
-    result.table = TableLine("cell", "point", "method", "uavs", "profit", "delta") + result.table;
+    result.table =
+        TableLine("cell", "point", "method", "uavs", "profit", "delta", "runs", "train share") +
+        result.table;
   WriteFileAtomically(result.csv_path, csv);
   return result;
 }
