@@ -280,6 +280,11 @@ def test_config_and_data_errors_carry_the_clis_message(city_dir, tmp_path):
         tsrl.DispatchEnv(city, split="holdout")
     with pytest.raises(ValueError):
         tsrl.heuristic("TSRL")
+    with pytest.raises(ValueError, match="obs has no"):
+        tsrl.heuristic("SFG")({"uav_mask": np.zeros((1, 2))})
+    obs, _ = tsrl.DispatchEnv(city).reset()
+    with pytest.raises(ValueError, match="shapes"):
+        tsrl.heuristic("SFG")({**obs, "carrying": np.zeros((1, 1), dtype=bool)})
     with pytest.raises(ValueError):
         tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["NoSuchMethod"], days=1)
 

@@ -6,8 +6,7 @@ namespace tsrl {
 
 WorkerPool::WorkerPool(int threads) {
   try {
-    for (int t = 1; t < std::max(1, threads); ++t)
-      workers_.emplace_back([this] { WorkerLoop(); });
+    for (int t = 1; t < std::max(1, threads); ++t) workers_.emplace_back([this] { WorkerLoop(); });
   } catch (...) {  // e.g. the process may start no more threads: stop the ones that started
     Stop();
     throw;
