@@ -111,6 +111,31 @@ def test_evaluate_matches_tsrl_eval_and_sfg_from_python_ties_sfg_exactly(city, c
     assert len(read_csv(os.path.join(out, "results.csv"))) == 3 * 2 * 2
 
 
+def test_the_learned_velocity_controller_and_learned_baselines_fly_as_in_tsrl_eval(
+        city, city_dir, tmp_path):
+    low, models = str(tmp_path / "low"), str(tmp_path / "models")
+    made = run_tsrl("init-model", "--method", "low", "--data", city_dir, "--out", low,
+                    check=False)
+    if made.returncode != 0 and "libtorch" in made.stderr + made.stdout:
+        pytest.skip("this tsrl has no libtorch: no untrained models to fly")
+    assert made.returncode == 0, made.stderr
+    run_tsrl("init-model", "--method", "deco", "--data", city_dir, "--low", low, "--out",
+             os.path.join(models, "deco"))
+    out, cli = str(tmp_path / "py"), str(tmp_path / "cli")
+    rows = tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG", "DECO"], models=models,
+                         low=low, speed="learned", uavs=[UAVS], seeds=[0, 1], days=1, out=out)
+    assert {r["method"] for r in rows} == {"SFG", "DECO", "policy"}
+    run_tsrl("eval", "--data", city_dir, "--baseline", "SFG", "--speed", "learned", "--low", low,
+             "--days", "1", "--seeds", "0,1", "--uavs", str(UAVS), "--out", cli)
+    mine = [r for r in read_csv(os.path.join(out, "results.csv")) if r["method"] == "policy"]
+    theirs = read_csv(os.path.join(cli, "results.csv"))
+    assert [r["method"] for r in theirs] == ["SFG+learned"] * 2
+    assert [(r["date"], r["seed"], r["profit"]) for r in mine] == \
+        [(r["date"], r["seed"], r["profit"]) for r in theirs]
+    with pytest.raises(ValueError, match="low"):
+        tsrl.DispatchEnv(city, speed="learned", low=str(tmp_path / "nowhere"))
+
+
 # --- shapes, resets, seeds, threads --------------------------------------------------------
 
 
