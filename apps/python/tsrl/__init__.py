@@ -13,6 +13,7 @@ what you keep (`obs["uav"].copy()`, or assignment into a rollout buffer, which c
 """
 
 import os
+import sys
 import tempfile
 import time
 
@@ -120,7 +121,7 @@ def methods():
     return list(_tsrl.methods())
 
 
-def _play_policy(policy, city, cfg, uavs, episodes, speed, low, tuned, batch, threads):
+def _play_policy(policy, name, city, cfg, uavs, episodes, speed, low, tuned, batch, threads):
     """Plays every episode with `policy`; one results row (a dict) per episode."""
     env = DispatchEnv(city, cfg.with_overrides(["uav.count=%d" % uavs]), num_envs=batch,
                       speed=speed, low=low, tuned=tuned, threads=threads, episodes=episodes)
@@ -139,9 +140,11 @@ def _play_policy(policy, city, cfg, uavs, episodes, speed, low, tuned, batch, th
                            "metrics": done, "decision_ms": decision_ms[e]}
             decision_ms[e] = []
 
+    progress = _Progress("tsrl.evaluate: %s, %d UAVs" % (name, uavs), len(rows))
     obs, info = env.reset()
     take(info["final"])  # days without a single decision point end in reset
     while any(row is None for row in rows):
+        progress.show(sum(row is not None for row in rows))
         t0 = time.perf_counter()
         actions = policy(obs)
         per_env_ms = (time.perf_counter() - t0) * 1000 / batch
@@ -149,7 +152,25 @@ def _play_policy(policy, city, cfg, uavs, episodes, speed, low, tuned, batch, th
             ms.append(per_env_ms)
         obs, _, _, _, info = env.step(actions)
         take(info["final"])
+    progress.show(len(rows), final=True)
     return rows
+
+
+class _Progress:
+    """A line on stderr at most every two seconds, as the CLI's progress (TSRL_QUIET=1: none)."""
+
+    def __init__(self, what, total):
+        self.what, self.total = what, total
+        self.quiet = os.environ.get("TSRL_QUIET", "") not in ("", "0")
+        self.start = self.last = time.monotonic()
+
+    def show(self, done, final=False):
+        now = time.monotonic()
+        if self.quiet or (not final and now - self.last < 2.0):
+            return
+        self.last = now
+        sys.stderr.write("%s: %d/%d episodes, %.0f s\n" % (self.what, done, self.total,
+                                                            now - self.start))
 
 
 def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,), split="test",
@@ -184,7 +205,7 @@ def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,
     episodes = [(d, s) for d in dates for s in seeds]
     rows = []
     for n in fleets:
-        rows += _play_policy(policy, city, cfg, n, episodes, speed, low, tuned,
+        rows += _play_policy(policy, name, city, cfg, n, episodes, speed, low, tuned,
                              max(1, min(int(batch), len(episodes))), threads)
     args = (city, cfg, str(name), rows, [str(b) for b in baselines],
             os.fspath(models) if models else "", os.fspath(low) if low else "",
