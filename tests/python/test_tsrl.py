@@ -136,6 +136,22 @@ def test_the_learned_velocity_controller_and_learned_baselines_fly_as_in_tsrl_ev
         tsrl.DispatchEnv(city, speed="learned", low=str(tmp_path / "nowhere"))
 
 
+def test_the_tuned_constant_speed_flies_as_in_tsrl_eval(city, city_dir, tmp_path):
+    tuned, cli, out = str(tmp_path / "tuned"), str(tmp_path / "cli"), str(tmp_path / "py")
+    run_tsrl("tune-speed", "--data", city_dir, "--uavs", str(UAVS), "--fractions", "0.6,0.9",
+             "--days", "1", "--seeds", "1", "--out", tuned)
+    tsrl.evaluate(tsrl.heuristic("DFG"), city, baselines=["SFG"], speed="tuned", tuned=tuned,
+                  uavs=[UAVS], seeds=[0], days=1, out=out)
+    run_tsrl("eval", "--data", city_dir, "--baseline", "DFG", "--speed", "tuned", "--tuned",
+             tuned, "--days", "1", "--seeds", "0", "--uavs", str(UAVS), "--out", cli)
+    (mine,) = [r for r in read_csv(os.path.join(out, "results.csv")) if r["method"] == "policy"]
+    (theirs,) = read_csv(os.path.join(cli, "results.csv"))
+    assert theirs["method"] == "DFG+tuned"
+    assert mine["profit"] == theirs["profit"]
+    with pytest.raises(ValueError, match="tuned"):
+        tsrl.DispatchEnv(city, speed="tuned")
+
+
 # --- shapes, resets, seeds, threads --------------------------------------------------------
 
 
