@@ -70,14 +70,17 @@ def delta_text(row, key):
 
 
 def runs_note(row):
-    """' (3 runs, P↑ 0.83)' for a row over several training runs (the interval is the two-level
-    bootstrap's, docs/methods.md §16); '' for one run or a table without the column."""
+    """' (3 runs, P↑ 0.83, seed 40 %)' for a row over several training runs (the interval is
+    the two-level bootstrap's, docs/methods.md §16; "seed" is the training seed's share of the
+    Δ's variance, what more runs would narrow); '' for one run or a table without the column."""
     runs = number(row.get("runs"))
     if runs is None or runs < 2:
         return ""
     p_improve = number(row.get("p_improve"))
     chance = f", P↑ {p_improve:.2f}" if p_improve is not None else ""
-    return f" ({int(runs)} runs{chance})"
+    share = number(row.get("train_share"))
+    seed = f", seed {100 * share:.0f} %" if share is not None else ""
+    return f" ({int(runs)} runs{chance}{seed})"
 
 
 def profit_text(row):

@@ -382,14 +382,14 @@ class PaperTrainSeedsTest(StubTestCase):
             os.makedirs(os.path.dirname(summary))
             with open(summary, "w") as f:
                 f.write("city,method,uavs,profit_mean,delta_vs_best_baseline,delta_ci_low,"
-                        "delta_ci_high,decision_ms,runs,p_improve\n"
-                        "hangzhou,SFG,20,100000,,,,0.1,1,\n"
-                        "hangzhou,TSRL,20,103000,0.03,0.01,0.05,0.2,3,0.83\n")
+                        "delta_ci_high,decision_ms,runs,p_improve,train_share\n"
+                        "hangzhou,SFG,20,100000,,,,0.1,1,,\n"
+                        "hangzhou,TSRL,20,103000,0.03,0.01,0.05,0.2,3,0.83,0.4\n")
             subprocess.run(["/usr/bin/python3", PAPER_MD, out], capture_output=True, text=True)
             with open(os.path.join(out, "paper.md")) as f:
                 text = f.read()
             self.assertIn("training seeds 0,1,2", text)
-            self.assertIn("+3.0 % [+1.0, +5.0]* (3 runs, P↑ 0.83)", text)
+            self.assertIn("+3.0 % [+1.0, +5.0]* (3 runs, P↑ 0.83, seed 40 %)", text)
             self.assertNotIn("one training run per learned method", text)
             # The claims: +3 % [+1, +5] cannot be the paper's 17-25 %; the rest has no table.
             claims = text[text.index("## The paper's claims"):]
