@@ -103,7 +103,7 @@ py::dict MetricsDict(const EpisodeMetrics& m) {
 // The batched environment with its numpy buffers, which every step overwrites in place.
 class PyVectorEnv {
  public:
-  PyVectorEnv(const PyCity& city, const Config& config, VectorEnvOptions options) : city_(city) {
+  PyVectorEnv(const PyCity& city, const Config& config, VectorEnvOptions options) {
     auto source = std::make_shared<ScenarioSource>(config, city.city, city.weather);
     env_ = std::make_unique<VectorDispatchEnv>(source, config, std::move(options));
     const py::ssize_t n = env_->num_envs(), u = env_->num_uavs(), t = env_->num_tasks();
@@ -360,7 +360,6 @@ class PyVectorEnv {
     return true;
   }
 
-  PyCity city_;
   std::unique_ptr<VectorDispatchEnv> env_;
   VectorEnvBuffers buffers_;
   std::vector<std::vector<MacroAction>> actions_;

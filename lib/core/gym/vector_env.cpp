@@ -127,7 +127,6 @@ void VectorDispatchEnv::Reset(std::optional<uint64_t> seed, const VectorEnvBuffe
     seeded_ = true;
   }
   started_ = false;  // until every environment is at a decision point
-  finished_.clear();
   ForEachEnv([&](int e) {
     Slot& slot = *envs_[e];
     slot.finished.clear();
