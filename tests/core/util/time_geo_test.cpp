@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <ctime>
 
@@ -54,10 +55,16 @@ TEST(CivilTime, MinutesBefore1970FloorToTheDayBefore) {
   EXPECT_EQ(*ParseIsoMinute("1969-12-31T23:59"), -1);
 }
 
+// Bracketed with system_clock, the clock UtcNowIso reads: glibc's time() reads the coarse
+// realtime clock, which can trail it by a tick and so report the second before (seen in CI).
+std::time_t SystemClockSeconds() {
+  return std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+}
+
 TEST(CivilTime, UtcNowIsTheWallClockInIsoForm) {
-  const std::time_t before = std::time(nullptr);
+  const std::time_t before = SystemClockSeconds();
   const std::string now = UtcNowIso();
-  const std::time_t after = std::time(nullptr);
+  const std::time_t after = SystemClockSeconds();
   ASSERT_EQ(now.size(), 20u);
   EXPECT_EQ(now.back(), 'Z');
   std::tm tm{};
