@@ -1,5 +1,7 @@
 #include "learn/deco_net.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 
 #include "core/infer/weights.h"
@@ -23,12 +25,11 @@ struct TrunkImpl : torch::nn::Module {
   TrunkImpl(int in, int out, double head_gain) {
     int width = in;
     for (int k = 0; k < 5; ++k) {
-      linear.push_back(
-          register_module("l" + std::to_string(k), torch::nn::Linear(width, kTrunk[k])));
+      linear.push_back(register_module(fmt::format("l{}", k), torch::nn::Linear(width, kTrunk[k])));
       OrthogonalInit(linear.back(), std::sqrt(2.0));
       if (k < kNormed)
         norm.push_back(register_module(
-            "n" + std::to_string(k),
+            fmt::format("n{}", k),
             torch::nn::LayerNorm(torch::nn::LayerNormOptions({kTrunk[k]}).eps(1e-5))));
       width = kTrunk[k];
     }

@@ -1,5 +1,7 @@
 #include "learn/dyps_net.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 
 #include "core/infer/dyps_model.h"
@@ -25,7 +27,7 @@ struct TanhMlpImpl : torch::nn::Module {
   explicit TanhMlpImpl(const std::vector<int>& widths) {
     for (size_t k = 0; k + 1 < widths.size(); ++k) {
       layers.push_back(
-          register_module("l" + std::to_string(k), torch::nn::Linear(widths[k], widths[k + 1])));
+          register_module(fmt::format("l{}", k), torch::nn::Linear(widths[k], widths[k + 1])));
       OrthogonalInit(layers.back(), 5.0 / 3.0);  // the original's tanh gain
     }
   }
