@@ -17,7 +17,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-restrict)
 
 option(TSRL_WITH_TORCH "Build the torch library (networks, PPO) and its tests" ON)
 option(TSRL_BUILD_TESTS "Build the test binaries" ON)
-option(TSRL_BUILD_BENCH "Build the benchmarks" ON)
+option(TSRL_BUILD_BENCH "Define the benchmarks (built by make bench, not by make or make test)" ON)
+option(TSRL_PRECOMPILE_TORCH "Precompile torch/torch.h for the torch library and its tests" ON)
 option(TSRL_BUILD_PYTHON "Build the Python module tsrl (build/python, docs/python.md)" ON)
 
 find_package(yaml-cpp REQUIRED)
@@ -57,5 +58,7 @@ if(TSRL_BUILD_TESTS)
 endif()
 if(TSRL_BUILD_BENCH)
   find_package(benchmark REQUIRED)
-  add_subdirectory(bench)
+  # Not part of the default build: `make bench` builds the target tsrl_benchmarks, and `make
+  # test` (CI) does not spend its build time on them.
+  add_subdirectory(bench EXCLUDE_FROM_ALL)
 endif()

@@ -23,6 +23,7 @@ demo: build
 	experiments/scripts/demo.sh $(BUILD)
 
 bench: build
+	cmake --build $(BUILD) --target tsrl_benchmarks -j$(JOBS)
 	experiments/scripts/bench.sh $(BUILD)
 
 # Every table and figure of the paper's study, both cities, into out/paper (paper.md gathers the

@@ -1,5 +1,5 @@
-# Benchmarks (make bench), never part of make test. Each records its headline figures in
-# build/bench/results.csv (name,value,unit).
+# Benchmarks: `make bench` builds the target tsrl_benchmarks; neither make nor make test does.
+# Each records its headline figures in build/bench/results.csv (name,value,unit).
 add_library(tsrl_bench_results STATIC bench_results.cpp)
 target_include_directories(tsrl_bench_results PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tsrl_bench_results PUBLIC tsrl_core)
@@ -22,3 +22,5 @@ if(TSRL_WITH_TORCH)
 endif()
 
 set_target_properties(${TSRL_BENCH_TARGETS} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_custom_target(tsrl_benchmarks)
+add_dependencies(tsrl_benchmarks ${TSRL_BENCH_TARGETS})
