@@ -9,8 +9,9 @@
 # every figure (figures.sh) and DIR/paper.md, which gathers every table (paper_md.py).
 #
 # The work is a graph of tasks (one tsrl command or a few each); DIR/tasks/<id>.sh is each
-# task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds. Locally the tasks run
-# side by side (--jobs, default all cores; each task gets one thread), a task as soon as the ones
+# task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds and DIR/sessions.tsv
+# each local invocation's wall time and how it ended (a run stopped and resumed has several
+# lines; paper.md adds them up). Locally the tasks run side by side (--jobs, default all cores; each task gets one thread), a task as soon as the ones
 # it needs are done. With --slurm each study's tasks of one depth are one job array, submitted
 # with --dependency=afterok on the arrays it needs (--dry-run writes the scripts and prints the
 # sbatch commands instead). Rerunning skips every task that completed (DIR/done/<id>); training
@@ -471,6 +472,15 @@ for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; don
 # reaches its tsrl once: forwarded by paper.sh, not also from the terminal.
 declare -A TASK_OF
 
+# record_session HOW: appends this invocation to DIR/sessions.tsv (start as Unix seconds, wall
+# seconds, tasks finished, how it ended), so that a run done in several pieces has its total.
+SESSION_START=$(date +%s)
+SESSION_RAN=0
+record_session() {
+  printf '%s\t%s\t%s\t%s\n' "$SESSION_START" "$(($(date +%s) - SESSION_START))" "$SESSION_RAN" \
+    "$1" >>"$OUT/sessions.tsv"
+}
+
 # on_signal SIGNAL STATUS: passes the signal to every running task, waits for them to mark
 # their folders interrupted, and exits.
 on_signal() {
@@ -479,6 +489,7 @@ on_signal() {
   local pid
   for pid in "${!TASK_OF[@]}"; do kill -s "$1" -- "-$pid" 2>/dev/null || true; done
   wait || true
+  record_session "stopped by SIG$1"
   exit "$2"
 }
 
@@ -486,6 +497,7 @@ run_local() {
   local id dep ready status finished pending=() next=() running=0 failed=() blocked=0 ran=0
   local start=$SECONDS
   declare -A state
+  export TSRL_PAPER_SESSION_START=$SESSION_START  # paper-md counts the invocation that runs it
   for id in "${IDS[@]}"; do
     if [ -f "$OUT/done/$id" ]; then state[$id]=done; else pending+=("$id"); fi
   done
@@ -525,6 +537,7 @@ run_local() {
     unset "TASK_OF[$finished]"
     running=$((running - 1))
     ran=$((ran + 1))
+    SESSION_RAN=$ran
     if [ $status -eq 0 ]; then
       state[$id]=done
       echo "paper.sh: [$ran] done $id ($(task_seconds "$id") s, $((SECONDS - start)) s in)" >&2
@@ -538,6 +551,11 @@ run_local() {
   trap - INT TERM HUP
   set +m
   echo "paper.sh: $ran tasks ran in $((SECONDS - start)) s wall" >&2
+  if [ ${#failed[@]} -gt 0 ] || [ ${#pending[@]} -gt 0 ]; then
+    record_session failed
+  else
+    record_session done
+  fi
   if [ ${#pending[@]} -gt 0 ]; then
     echo "paper.sh: ${#pending[@]} tasks could not start (${pending[*]}): a dependency names" \
       "no task" >&2

@@ -146,7 +146,11 @@ class PaperSmokeTest(unittest.TestCase):
         self.assertNotIn("#### Ablation (hangzhou)", text)
         self.assertIn("Not generated yet (the run that wrote this paper.md is incomplete): "
                       "Ablation (hangzhou)", text)
-        self.assertNotIn("K study", text)  # the studies stay in paper.md
+        self.assertIn("#### K study (hangzhou", text)
+        self.assertIn("#### Regime map (shanghai", text)
+        self.assertIn("## Where the time went", text)
+        # The heuristics under each controller stay in paper.md.
+        self.assertNotIn("The heuristics and TSRL with each speed controller", text)
 
     def test_timing_covers_every_task(self):
         tasks = sorted(name[:-3] for name in os.listdir(self.path("tasks")))
@@ -158,6 +162,27 @@ class PaperSmokeTest(unittest.TestCase):
         self.assertEqual(sorted(timed), tasks)
         self.assertEqual(set(timed.values()), {0})
         self.assertEqual(sorted(os.listdir(self.path("done"))), tasks)
+        # The invocation that ran everything is in sessions.tsv and counted in paper.md.
+        first = rows(self.path("sessions.tsv"))[0].split("\t")
+        self.assertEqual((first[2], first[3]), (str(len(tasks)), "done"))
+        with open(self.path("paper.md")) as f:
+            self.assertRegex(f.read(), r"paper.sh ran [0-9.]+ min of wall time in 1 invocation: "
+                                       r"[0-9.]+ min running \(it wrote this paper.md\)")
+
+    def test_wall_time_adds_up_the_invocations(self):
+        with tempfile.TemporaryDirectory() as scratch:
+            out = os.path.join(scratch, "out")
+            shutil.copytree(self.out, out, ignore=shutil.ignore_patterns("figures", "logs"))
+            with open(os.path.join(out, "sessions.tsv"), "w") as f:
+                f.write("1797700000\t60\t3\tstopped by SIGTERM\n1797800000\t120\t9\tdone\n")
+            env = {k: v for k, v in os.environ.items() if k != "TSRL_PAPER_SESSION_START"}
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, out], capture_output=True,
+                                    text=True, env=env)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+        self.assertIn("paper.sh ran 3.0 min of wall time in 2 invocations (1 stopped by a signal "
+                      "and resumed): 1.0 min stopped by SIGTERM, 2.0 min done.", text)
 
     def test_rerun_skips_what_is_complete_and_keeps_the_tables(self):
         before = os.path.getmtime(self.path("table2/hangzhou/eval/full/summary.csv"))
@@ -327,6 +352,9 @@ class PaperGraphTest(StubTestCase):
                     for line in rows(os.path.join(self.out, "timing.tsv"))}
         self.assertEqual(statuses["hangzhou-low"], "143")
         self.assertNotIn("hangzhou-low", self.done())
+        session = rows(os.path.join(self.out, "sessions.tsv"))
+        self.assertEqual(len(session), 1)
+        self.assertEqual(session[0].split("\t")[3], "stopped by SIGTERM")
 
 
 class PaperTrainSeedsTest(StubTestCase):
