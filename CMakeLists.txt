@@ -56,6 +56,8 @@ if(TSRL_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+# `make bench` builds this target (empty with TSRL_BUILD_BENCH=OFF: bench.sh then runs what it finds).
+add_custom_target(tsrl_benchmarks)
 if(TSRL_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   # Not part of the default build: `make bench` builds the target tsrl_benchmarks, and `make

@@ -22,5 +22,4 @@ if(TSRL_WITH_TORCH)
 endif()
 
 set_target_properties(${TSRL_BENCH_TARGETS} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
-add_custom_target(tsrl_benchmarks)
 add_dependencies(tsrl_benchmarks ${TSRL_BENCH_TARGETS})

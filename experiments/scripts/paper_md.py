@@ -276,10 +276,11 @@ class Paper:
             endings.append("running (it wrote this paper.md)")
         if not walls:
             return
-        stops = sum(1 for e in endings if e.startswith("stopped"))
+        # Resumed: stopped by a signal and followed by another invocation.
+        resumed = sum(1 for e in endings[:-1] if e.startswith("stopped"))
         self.add(f"paper.sh ran {sum(walls) / 60:.1f} min of wall time in {len(walls)} "
                  f"invocation{'s' if len(walls) > 1 else ''}"
-                 + (f" ({stops} stopped by a signal and resumed)" if stops else "") + ": "
+                 + (f" ({resumed} stopped by a signal and resumed)" if resumed else "") + ": "
                  + ", ".join(f"{w / 60:.1f} min {e}" for w, e in zip(walls, endings)) + ".\n")
 
     def group_of(self, task):
