@@ -11,8 +11,8 @@
 # The work is a graph of tasks (one tsrl command or a few each); DIR/tasks/<id>.sh is each
 # task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds and DIR/sessions.tsv
 # each local invocation's wall time and how it ended (a run stopped and resumed has several
-# lines; paper.md adds them up). Locally the tasks run side by side (--jobs, default all cores; each task gets one thread), a task as soon as the ones
-# it needs are done. With --slurm each study's tasks of one depth are one job array, submitted
+# lines; paper.md adds them up). Locally the tasks run side by side (--jobs, default all cores;
+# each task gets one thread), a task as soon as the ones it needs are done. With --slurm each study's tasks of one depth are one job array, submitted
 # with --dependency=afterok on the arrays it needs (--dry-run writes the scripts and prints the
 # sbatch commands instead). Rerunning skips every task that completed (DIR/done/<id>); training
 # tasks continue their checkpoints.
