@@ -281,7 +281,7 @@ class Paper:
         self.add(f"paper.sh ran {sum(walls) / 60:.1f} min of wall time in {len(walls)} "
                  f"invocation{'s' if len(walls) > 1 else ''}"
                  + (f" ({resumed} stopped by a signal and resumed)" if resumed else "") + ": "
-                 + ", ".join(f"{w / 60:.1f} min {e}" for w, e in zip(walls, endings)) + ".\n")
+                 + ", ".join(f"{w / 60:.1f} min {md(e)}" for w, e in zip(walls, endings)) + ".\n")
 
     def group_of(self, task):
         try:

@@ -496,6 +496,23 @@ class PaperUsageTest(StubTestCase):
             self.assertEqual(result.returncode, 2)
             self.assertIn("has no generated block", result.stderr)
 
+    def test_a_hand_edited_sessions_line_reaches_paper_md_escaped(self):
+        with tempfile.TemporaryDirectory() as out:
+            with open(os.path.join(out, "paper.yaml"), "w") as f:
+                f.write("budget: smoke\ncities: hangzhou\n")
+            with open(os.path.join(out, "timing.tsv"), "w") as f:
+                f.write("hangzhou-data\t1797700000\t1.5\t0\n")
+            with open(os.path.join(out, "sessions.tsv"), "w") as f:
+                f.write("1797700000\t60\t3\t<script>x</script>|y\n")
+            env = {k: v for k, v in os.environ.items() if k != "TSRL_PAPER_SESSION_START"}
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, out], capture_output=True,
+                                    text=True, env=env)
+            self.assertEqual(result.returncode, 1, result.stderr)  # the tables are missing
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+        self.assertIn("1.0 min &lt;script&gt;x&lt;/script&gt;\\|y.", text)
+        self.assertNotIn("<script>", text)
+
 
 if __name__ == "__main__":
     unittest.main()
