@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # Every table and figure of the paper's study, both cities, from scratch, in one command:
 #   experiments/scripts/paper.sh [--out DIR] [--jobs N] [--build DIR] [--cities "hangzhou shanghai"]
+#                                [--studies ablate,lambda_shape,k,regime]
 #                                [--slurm [--dry-run] [--partition P] [--time T] [--mem M]
 #                                 [--sbatch-arg --name=value]...]
 # For each city: the synthetic city (orders + wind), tune-speed, Stage I, TSRL and the four
 # learned baselines (Stage II), Table 2 (every method with the learned controller and at v_max),
 # the speed table, the ablation with Table 3, the λ_shape and K studies, the regime map; then
 # every figure (figures.sh) and DIR/paper.md, which gathers every table (paper_md.py).
+# --studies names the studies to run after Table 2 (default: all four; `none`: Table 2 alone).
+# Table 2 always runs, since every study builds on its city, its Stage I and its TSRL; a folder
+# run with fewer studies can be rerun with more, and only the new ones run.
 #
 # The work is a graph of tasks (one tsrl command or a few each); DIR/tasks/<id>.sh is each
 # task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds and DIR/sessions.tsv
@@ -124,6 +128,8 @@ OUT=
 JOBS=$(nproc)
 BUILD=build
 CITIES="hangzhou shanghai"
+ALL_STUDIES="ablate lambda_shape k regime"
+STUDIES=${ALL_STUDIES// /,}
 SLURM=0
 DRY_RUN=0
 SBATCH_ARGS=()
@@ -131,7 +137,7 @@ SBATCH_ARGS=()
 SBATCH_OWN="array output error chdir ntasks cpus-per-task dependency parsable wrap job-name"
 while [ $# -gt 0 ]; do
   case $1 in
-    --out | --jobs | --build | --cities | --partition | --time | --mem | --sbatch-arg)
+    --out | --jobs | --build | --cities | --studies | --partition | --time | --mem | --sbatch-arg)
       [ $# -ge 2 ] || die_usage "$1 needs a value"
       [[ $2 != -* ]] || [ "$1" = --sbatch-arg ] || die_usage "$1 needs a value, not '$2'"
       ;;&
@@ -139,6 +145,7 @@ while [ $# -gt 0 ]; do
     --jobs) JOBS=$2; shift 2 ;;
     --build) BUILD=$2; shift 2 ;;
     --cities) CITIES=$2; shift 2 ;;
+    --studies) STUDIES=$2; shift 2 ;;
     --slurm) SLURM=1; shift ;;
     --dry-run) DRY_RUN=1; shift ;;
     --partition | --time | --mem) SBATCH_ARGS+=("$1=$2"); shift 2 ;;
@@ -169,6 +176,17 @@ done
 [ "$(printf '%s\n' "${CITY_LIST[@]}" | sort -u | wc -l)" -eq ${#CITY_LIST[@]} ] ||
   die_usage "--cities names a city twice: '$CITIES'"
 CITIES="${CITY_LIST[*]}"
+# Studies: a comma list of ALL_STUDIES, or none.
+[ -n "$STUDIES" ] || die_usage "--studies needs names (or none, for Table 2 alone)"
+[ "$STUDIES" != none ] || STUDIES=
+for study in ${STUDIES//,/ }; do
+  [[ " $ALL_STUDIES " == *" $study "* ]] ||
+    die_usage "--studies: no study '$study' (the studies are ${ALL_STUDIES// /, }, or none)"
+done
+[[ $STUDIES =~ ^([a-z_]+(,[a-z_]+)*)?$ ]] ||
+  die_usage "--studies takes names separated by commas (ablate,k), not '$STUDIES'"
+# wants STUDY: whether --studies names it.
+wants() { [[ ",$STUDIES," == *",$1,"* ]]; }
 BUDGET=${TSRL_PAPER_BUDGET:-default}
 case $BUDGET in
   default) OUT=${OUT:-out/paper} ;;
@@ -412,14 +430,17 @@ for city in $CITIES; do
   [ -z "$TRAIN_SEEDS" ] || TRAIN_SEED_ARGS=(--train-seeds "$TRAIN_SEEDS")
 
   # The ablation (w/o SD, w/o SR trained; TSRL and w/o VS from Table 2's TSRL, linked) and Table 3.
-  ablate=("$TSRL" ablate "${INPUTS[@]}" --model "$runs/tsrl" "${TRAIN_SEED_ARGS[@]}"
-    "${EPISODES[@]}" --out "$OUT/ablate/$city")
-  task "$city-ablate-prepare" ablate "$TSRL_IDS" -- "${ablate[@]}" --emit slurm
-  for cell in 1 2 0; do
-    task "$city-ablate-$cell" ablate "$city-ablate-prepare" -- "${ablate[@]}" --cell "$cell" -q
-  done
-  task "$city-ablate-collect" ablate "$city-ablate-0 $city-ablate-1 $city-ablate-2" -- \
-    "${ablate[@]}" --collect
+  if wants ablate; then
+    ablate=("$TSRL" ablate "${INPUTS[@]}" --model "$runs/tsrl" "${TRAIN_SEED_ARGS[@]}"
+      "${EPISODES[@]}" --out "$OUT/ablate/$city")
+    task "$city-ablate-prepare" ablate "$TSRL_IDS" -- "${ablate[@]}" --emit slurm
+    for cell in 1 2 0; do
+      task "$city-ablate-$cell" ablate "$city-ablate-prepare" -- "${ablate[@]}" --cell "$cell" -q
+    done
+    task "$city-ablate-collect" ablate "$city-ablate-0 $city-ablate-1 $city-ablate-2" -- \
+      "${ablate[@]}" --collect
+    REPORT_DEPS+=("$city-ablate-collect")
+  fi
 
   # The tables: SFG flown by each speed controller; the heuristics and TSRL with each; every
   # method with the learned controller and at v_max (Table 2); a traced day for the figures.
@@ -436,9 +457,7 @@ for city in $CITIES; do
   task "$city-eval-traced" eval "$TSRL_IDS" -- "${eval[@]}" "${TSRL_MODELS[@]:0:2}" \
     --baseline SFG,DFG --uavs 20 --days 2 --seeds 0 --trace "$base/eval/trace" \
     --out "$base/eval/traced"
-  REPORT_DEPS+=("$city-ablate-collect" "$city-lambda_shape-collect" "$city-k-collect"
-    "$city-regime-collect" "$city-eval-speed" "$city-eval-table2" "$city-eval-full"
-    "$city-eval-traced")
+  REPORT_DEPS+=("$city-eval-speed" "$city-eval-table2" "$city-eval-full" "$city-eval-traced")
 done
 # The studies after Table 2 in the list, so a partial run has Table 2 first.
 for city in $CITIES; do
@@ -451,18 +470,31 @@ for city in $CITIES; do
   TSRL_IDS=$(train_ids "$city" tsrl | paste -sd' ')
   for study in lambda_shape:4:reward.lambda_shape k:5:sim.K; do
     IFS=: read -r name cells key <<<"$study"
+    wants "$name" || continue
     spec=$(with_train_seeds "$ROOT/experiments/sweeps/$name.yaml")
     REUSE="$key $spec" sweep_tasks "$city-$name" "$cells" "$city-low" \
       --spec "$spec" "${INPUTS[@]}" --out "$OUT/sweeps/$name-$city"
+    REPORT_DEPS+=("$city-$name-collect")
   done
-  sweep_tasks "$city-regime" 4 "" --spec "$ROOT/experiments/sweeps/regime.yaml" --config "$city" \
-    "${C[@]}" "${T[@]}" --out "$OUT/sweeps/regime-$city"
+  if wants regime; then
+    sweep_tasks "$city-regime" 4 "" --spec "$ROOT/experiments/sweeps/regime.yaml" \
+      --config "$city" "${C[@]}" "${T[@]}" --out "$OUT/sweeps/regime-$city"
+    REPORT_DEPS+=("$city-regime-collect")
+  fi
 done
 # Every figure, then paper.md (which lists the figures and the time each part took).
 task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figures.sh" "$OUT"
 task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT"
 # Each script complete before it replaces the last one (a running Slurm task may read it).
 for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; done
+# The report gathers every table: while any other task is still to run (a rerun after a failure,
+# or with more --studies), its figures and paper.md are out of date and run again after it.
+for id in "${IDS[@]}"; do
+  [ "${GROUP[$id]}" = report ] || [ -f "$OUT/done/$id" ] || { STALE_REPORT=1 && break; }
+done
+if [ "${STALE_REPORT:-0}" = 1 ]; then
+  for id in "${IDS[@]}"; do [ "${GROUP[$id]}" != report ] || rm -f "$OUT/done/$id"; done
+fi
 
 # ---------------------------------------------------------------------------------------------
 # Running the graph locally: each task once the tasks it needs are done, JOBS at a time, in the

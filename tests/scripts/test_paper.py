@@ -357,6 +357,38 @@ class PaperGraphTest(StubTestCase):
         self.assertEqual(session[0].split("\t")[3], "stopped by SIGTERM")
 
 
+class PaperStudiesTest(StubTestCase):
+    """--studies: Table 2 alone, or with some studies, and more studies later in the same folder."""
+
+    def test_table2_alone_then_one_study_more(self):
+        result = self.paper("--out", self.out, "--jobs", "2", "--studies", "none")
+        tasks = set(self.tasks())
+        for city in CITIES:
+            self.assertIn(f"{city}-eval-full", tasks)
+            for study in ("ablate", "lambda_shape", "k", "regime"):
+                self.assertFalse([t for t in tasks if t.startswith(f"{city}-{study}-")], study)
+        self.assertEqual(sorted(self.deps("figures")),
+                         sorted(f"{c}-eval-{e}" for c in CITIES
+                                for e in ("speed", "table2", "full", "traced")))
+        # Every task but paper-md ran (it fails on the tables the stand-in never wrote).
+        self.assertIn("FAILED paper-md", result.stderr)
+        self.assertEqual(self.done(), tasks - {"paper-md"})
+        # The same folder with the K study: only its tasks (and the report) run.
+        again = self.paper("--out", self.out, "--jobs", "2", "--studies", "k")
+        new = set(self.tasks()) - tasks
+        self.assertEqual({t.split("-")[1] for t in new}, {"k"})
+        self.assertIn(f"{len(new) + 2} to run", again.stderr)  # and figures, paper-md
+        self.assertIn("hangzhou-k-collect", self.deps("figures"))
+        self.assertNotIn("hangzhou-lambda_shape-collect", self.deps("figures"))
+
+    def test_bad_studies_exit_2(self):
+        for studies, message in (("table3", "no study 'table3'"), ("ablate k", "commas"),
+                                 ("ablate,,k", "commas"), ("", "--studies needs names")):
+            result = self.paper("--out", self.out, "--studies", studies, timeout=60)
+            self.assertEqual(result.returncode, 2, studies)
+            self.assertIn(message, result.stderr)
+
+
 class PaperTrainSeedsTest(StubTestCase):
     """TSRL_TRAIN_SEEDS and TSRL_TRAIN_SCRATCH: a training task per run, and every table that
     flies a learned method flies all its runs (docs/running.md §13, §14)."""
