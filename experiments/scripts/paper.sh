@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every table and figure of the paper's study, both cities, from scratch, in one command:
 #   experiments/scripts/paper.sh [--out DIR] [--jobs N] [--build DIR] [--cities "hangzhou shanghai"]
-#                                [--studies ablate,lambda_shape,k,regime]
+#                                [--studies ablate,lambda_shape,k,regime | none]
 #                                [--slurm [--dry-run] [--partition P] [--time T] [--mem M]
 #                                 [--sbatch-arg --name=value]...]
 # For each city: the synthetic city (orders + wind), tune-speed, Stage I, TSRL and the four
@@ -10,7 +10,8 @@
 # every figure (figures.sh) and DIR/paper.md, which gathers every table (paper_md.py).
 # --studies names the studies to run after Table 2 (default: all four; `none`: Table 2 alone).
 # Table 2 always runs, since every study builds on its city, its Stage I and its TSRL; a folder
-# run with fewer studies can be rerun with more, and only the new ones run.
+# run with fewer studies can be rerun with more, and only the new ones run (the figures and
+# paper.md run again whenever any other task is still to run).
 #
 # The work is a graph of tasks (one tsrl command or a few each); DIR/tasks/<id>.sh is each
 # task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds and DIR/sessions.tsv
@@ -179,12 +180,12 @@ CITIES="${CITY_LIST[*]}"
 # Studies: a comma list of ALL_STUDIES, or none.
 [ -n "$STUDIES" ] || die_usage "--studies needs names (or none, for Table 2 alone)"
 [ "$STUDIES" != none ] || STUDIES=
+[[ $STUDIES =~ ^([a-z0-9_]+(,[a-z0-9_]+)*)?$ ]] ||
+  die_usage "--studies takes names separated by commas (ablate,k), not '$STUDIES'"
 for study in ${STUDIES//,/ }; do
   [[ " $ALL_STUDIES " == *" $study "* ]] ||
     die_usage "--studies: no study '$study' (the studies are ${ALL_STUDIES// /, }, or none)"
 done
-[[ $STUDIES =~ ^([a-z_]+(,[a-z_]+)*)?$ ]] ||
-  die_usage "--studies takes names separated by commas (ablate,k), not '$STUDIES'"
 # wants STUDY: whether --studies names it.
 wants() { [[ ",$STUDIES," == *",$1,"* ]]; }
 BUDGET=${TSRL_PAPER_BUDGET:-default}
@@ -489,10 +490,16 @@ task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/pa
 for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; done
 # The report gathers every table: while any other task is still to run (a rerun after a failure,
 # or with more --studies), its figures and paper.md are out of date and run again after it.
+STALE_REPORT=0
 for id in "${IDS[@]}"; do
   [ "${GROUP[$id]}" = report ] || [ -f "$OUT/done/$id" ] || { STALE_REPORT=1 && break; }
 done
-if [ "${STALE_REPORT:-0}" = 1 ]; then
+# is_done ID: whether task ID is complete and up to date.
+is_done() {
+  [ -f "$OUT/done/$1" ] && { [ $STALE_REPORT -eq 0 ] || [ "${GROUP[$1]}" != report ]; }
+}
+# A --dry-run only shows what would run; the tasks run by --run-task go by the marks.
+if [ $STALE_REPORT -eq 1 ] && [ $DRY_RUN -eq 0 ]; then
   for id in "${IDS[@]}"; do [ "${GROUP[$id]}" != report ] || rm -f "$OUT/done/$id"; done
 fi
 
@@ -531,7 +538,7 @@ run_local() {
   declare -A state
   export TSRL_PAPER_SESSION_START=$SESSION_START  # paper-md counts the invocation that runs it
   for id in "${IDS[@]}"; do
-    if [ -f "$OUT/done/$id" ]; then state[$id]=done; else pending+=("$id"); fi
+    if is_done "$id"; then state[$id]=done; else pending+=("$id"); fi
   done
   echo "paper.sh: ${#IDS[@]} tasks, ${#pending[@]} to run ($((${#IDS[@]} - ${#pending[@]})) done" \
     "before), $JOBS at a time; logs in $OUT/logs" >&2
@@ -619,7 +626,7 @@ run_slurm() {
       [ $((level[$dep] + 1)) -le $depth ] || depth=$((level[$dep] + 1))
     done
     level[$id]=$depth
-    [ -f "$OUT/done/$id" ] && continue
+    is_done "$id" && continue
     key="$(printf '%02d' "$depth")-${GROUP[$id]}"
     [ -n "${ids_of[$key]:-}" ] || keys+=("$key")
     ids_of[$key]+="$id "

@@ -2,9 +2,10 @@
 """Gathers every table of a paper.sh run into one Markdown file.
 
     experiments/scripts/paper_md.py OUT            writes OUT/paper.md
-    experiments/scripts/paper_md.py OUT --readme README.md
+    experiments/scripts/paper_md.py OUT --readme README.md [--block NAME]
                                                    also replaces README.md's generated block
-                                                   (between the paper.md markers) with it
+                                                   (between the paper.md markers, or the
+                                                   `paper.md NAME` ones) with it
 
 Reads only what the tsrl commands wrote (summary.csv, ablation.csv, runtime.csv, sweep.csv, the
 manifests) and paper.sh's timing.tsv, so every number in paper.md can be traced to a CSV. A
@@ -609,9 +610,14 @@ def splice_readme(readme, text, block=None):
     except OSError as e:
         return f"cannot read --readme {readme}: {e.strerror}"
     begin, end = old.find(begin_marker), old.find(end_marker)
-    if begin < 0 or end < begin or old.count(begin_marker) != 1 or old.count(end_marker) != 1:
+    if begin < 0 or end < 0:
         return (f"{readme} has no generated block: one line '{begin_marker}' followed by one "
                 f"'{end_marker}'")
+    if old.count(begin_marker) != 1 or old.count(end_marker) != 1:
+        return (f"{readme} has {old.count(begin_marker)} lines '{begin_marker}' and "
+                f"{old.count(end_marker)} '{end_marker}': a block is one of each")
+    if end < begin:
+        return f"{readme}: its line '{end_marker}' comes before '{begin_marker}'"
     body = "\n".join(readme_sections(text))
     body = re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", body, flags=re.M)
     before, rest = old.split(begin_marker, 1)
@@ -627,9 +633,9 @@ def main():
     parser.add_argument("--block", help="the name of the README's block to replace (a README "
                         "may hold several runs' blocks; default: the unnamed one)")
     args = parser.parse_args()
-    if args.block is not None and not re.fullmatch(r"[a-z0-9][a-z0-9-]*", args.block):
+    if args.block is not None and not re.fullmatch(r"[a-z0-9]+(-[a-z0-9]+)*", args.block):
         print(f"paper_md.py: error: --block '{args.block}': a block is named by lower-case "
-              "letters, digits and '-'", file=sys.stderr)
+              "letters and digits, words joined by single '-'", file=sys.stderr)
         return 2
     if args.block is not None and not args.readme:
         print("paper_md.py: error: --block goes with --readme", file=sys.stderr)
