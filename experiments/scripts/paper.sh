@@ -24,7 +24,8 @@
 #
 # Budgets (TSRL_PAPER_BUDGET): `default` (the presets' budgets; DIR defaults to out/paper) or
 # `smoke` (tiny cities and budgets, a few minutes on two cores, for checking the chain; DIR
-# defaults to out/paper-smoke). A DIR holds one budget: another one is refused.
+# defaults to out/paper-smoke). A DIR holds one budget: another one is refused. A later run may
+# add cities to a DIR; paper.md gathers every city run in it.
 # Training runs (docs/running.md §14): TSRL_TRAIN_SEEDS=0,1,2 trains every learned dispatcher of
 # Table 2, the ablation and the λ_shape and K studies once per seed (runs/<method>/seed-<s>) and
 # every table is over the runs; TSRL_TRAIN_SCRATCH=1 also trains each Table 2 method from scratch
@@ -229,20 +230,27 @@ if [ -n "$TRAIN_SEEDS" ]; then
 fi
 [[ $SCRATCH =~ ^[01]$ ]] || die_usage "TSRL_TRAIN_SCRATCH must be 0 or 1, not '$SCRATCH'"
 
-# One folder, one study: the budget and cities it was started with (and its training runs).
-STUDY="budget: $BUDGET
-cities: $CITIES"
+# One folder, one study: the budget it was started with (and its training runs). Its cities are
+# every city run in it so far: a later run may add one (paper.md gathers them all).
+STUDY="budget: $BUDGET"
 [ -z "$TRAIN_SEEDS" ] || STUDY+="
 train_seeds: $TRAIN_SEEDS"
 [ "$SCRATCH" = 0 ] || STUDY+="
 scratch: true"
+FOLDER_CITIES=$CITIES
 if [ -f "$OUT/paper.yaml" ]; then
-  [ "$(cat "$OUT/paper.yaml")" = "$STUDY" ] ||
+  [ "$(grep -v '^cities: ' "$OUT/paper.yaml")" = "$STUDY" ] ||
     die_usage "$OUT holds a paper run with other settings ($OUT/paper.yaml:" \
       "$(tr '\n' ' ' <"$OUT/paper.yaml")); choose another --out"
-else
-  echo "$STUDY" >"$OUT/paper.yaml"
+  FOLDER_CITIES=$(sed -n 's/^cities: //p' "$OUT/paper.yaml")
+  for city in $CITIES; do
+    [[ " $FOLDER_CITIES " == *" $city "* ]] || FOLDER_CITIES+=" $city"
+  done
 fi
+# budget first, then cities, as paper_md.py reads them
+{ head -n 1 <<<"$STUDY"; echo "cities: $FOLDER_CITIES"; tail -n +2 <<<"$STUDY"; } \
+  >"$OUT/paper.yaml.tmp"
+mv -f "$OUT/paper.yaml.tmp" "$OUT/paper.yaml"
 
 # ---------------------------------------------------------------------------------------------
 # Budgets. Every tsrl command gets SET; evaluation sizes are separate flags.

@@ -509,9 +509,21 @@ class PaperUsageTest(StubTestCase):
 
     def test_another_study_on_the_same_folder_is_refused(self):
         self.assertEqual(self.paper("--out", self.out, "--slurm", "--dry-run").returncode, 0)
-        other = self.paper("--out", self.out, "--cities", "hangzhou")
+        other = self.paper("--out", self.out, env=dict(self.env, TSRL_PAPER_BUDGET="default"))
         self.assertEqual(other.returncode, 2)
         self.assertIn("holds a paper run with other settings", other.stderr)
+
+    def test_a_city_can_be_added_to_a_folder(self):
+        first = self.paper("--out", self.out, "--cities", "shanghai", "--studies", "none")
+        self.assertIn("FAILED paper-md", first.stderr)  # the stand-in writes no tables
+        before = self.done()
+        self.assertFalse([t for t in before if t.startswith("hangzhou-")])
+        second = self.paper("--out", self.out, "--cities", "hangzhou", "--studies", "none")
+        with open(os.path.join(self.out, "paper.yaml")) as f:
+            self.assertEqual(f.read(), "budget: smoke\ncities: shanghai hangzhou\n")
+        ran = re.findall(r"done (\S+) \(", second.stderr)
+        self.assertTrue(ran and all(t.startswith("hangzhou-") or t == "figures" for t in ran), ran)
+        self.assertIn("shanghai-eval-full", self.done())
 
     def test_a_spec_with_other_cells_is_named(self):
         with tempfile.TemporaryDirectory() as sweep:
