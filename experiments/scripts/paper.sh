@@ -19,8 +19,8 @@
 # lines; paper.md adds them up). Locally the tasks run side by side (--jobs, default all cores;
 # each task gets one thread), a task as soon as the ones it needs are done. With --slurm each study's tasks of one depth are one job array, submitted
 # with --dependency=afterok on the arrays it needs (--dry-run writes the scripts and prints the
-# sbatch commands instead). Rerunning skips every task that completed (DIR/done/<id>); training
-# tasks continue their checkpoints.
+# sbatch commands instead). Rerunning skips every task that completed with the command it has now
+# (DIR/done/<id> holds its script's checksum); training tasks continue their checkpoints.
 #
 # Budgets (TSRL_PAPER_BUDGET): `default` (the presets' budgets; DIR defaults to out/paper) or
 # `smoke` (tiny cities and budgets, a few minutes on two cores, for checking the chain; DIR
@@ -29,7 +29,8 @@
 # Training runs (docs/running.md §14): TSRL_TRAIN_SEEDS=0,1,2 trains every learned dispatcher of
 # Table 2, the ablation and the λ_shape and K studies once per seed (runs/<method>/seed-<s>) and
 # every table is over the runs; TSRL_TRAIN_SCRATCH=1 also trains each Table 2 method from scratch
-# (high.train.init=random, rows "TSRL (scratch)", ...). Unset: one run each, cloned from SFG.
+# (high.train.init=random, rows "TSRL (scratch)", ...; a later run may add it to a DIR). Unset:
+# one run each, cloned from SFG.
 # Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage,
 # 130 / 143 / 129 stopped by SIGINT / SIGTERM / SIGHUP (passed on to the running tasks).
 set -euo pipefail
@@ -65,7 +66,9 @@ run_task() {
     echo "paper.sh: task $id is running elsewhere (another paper.sh or Slurm job)" >&2
     return 75
   fi
-  [ -f "$out/done/$id" ] && return 0
+  task_done "$out" "$id" && return 0
+  local ran
+  ran=$(script_sum "$out" "$id")
   start=$EPOCHREALTIME
   set +e
   (cd "$ROOT" && exec bash "$out/tasks/$id.sh") >"$out/logs/$id.log" 2>&1
@@ -74,8 +77,26 @@ run_task() {
   # id, start (Unix seconds), seconds, exit status
   printf '%s\t%s\t%s\t%d\n' "$id" "$start" "$(elapsed_since "$start")" "$status" \
     >>"$out/timing.tsv"
-  if [ $status -eq 0 ]; then touch "$out/done/$id"; fi
+  if [ $status -eq 0 ]; then
+    echo "$ran" >"$out/done/$id.tmp"
+    mv -f "$out/done/$id.tmp" "$out/done/$id"
+  fi
   return $status
+}
+
+# script_sum OUT ID: the checksum of the task's script, which its done mark records.
+script_sum() {
+  sha256sum <"$1/tasks/$2.sh" | cut -d' ' -f1
+}
+
+# task_done OUT ID: whether the task completed with the script it has now. A task whose command
+# changed (another --build, more training runs to evaluate, a report over more studies) runs
+# again; an empty mark (older paper.sh, or made by hand) counts as done.
+task_done() {
+  [ -f "$1/done/$2" ] || return 1
+  local mark
+  mark=$(<"$1/done/$2")
+  [ -z "$mark" ] || [ "$mark" = "$(script_sum "$1" "$2")" ]
 }
 
 # elapsed_since EPOCHREALTIME: seconds since then, one decimal.
@@ -230,23 +251,25 @@ if [ -n "$TRAIN_SEEDS" ]; then
 fi
 [[ $SCRATCH =~ ^[01]$ ]] || die_usage "TSRL_TRAIN_SCRATCH must be 0 or 1, not '$SCRATCH'"
 
-# One folder, one study: the budget it was started with (and its training runs). Its cities are
-# every city run in it so far: a later run may add one (paper.md gathers them all).
+# One folder, one study: the budget and the training seeds it was started with. Its cities and
+# scratch runs are those of every run in it so far: a later run may add a city or
+# TSRL_TRAIN_SCRATCH=1 (the tables that fly the new runs are made again; paper.md gathers all).
 STUDY="budget: $BUDGET"
 [ -z "$TRAIN_SEEDS" ] || STUDY+="
 train_seeds: $TRAIN_SEEDS"
-[ "$SCRATCH" = 0 ] || STUDY+="
-scratch: true"
 FOLDER_CITIES=$CITIES
 if [ -f "$OUT/paper.yaml" ]; then
-  [ "$(grep -v '^cities: ' "$OUT/paper.yaml")" = "$STUDY" ] ||
+  [ "$(grep -v -e '^cities: ' -e '^scratch: ' "$OUT/paper.yaml")" = "$STUDY" ] ||
     die_usage "$OUT holds a paper run with other settings ($OUT/paper.yaml:" \
       "$(tr '\n' ' ' <"$OUT/paper.yaml")); choose another --out"
   FOLDER_CITIES=$(sed -n 's/^cities: //p' "$OUT/paper.yaml")
   for city in $CITIES; do
     [[ " $FOLDER_CITIES " == *" $city "* ]] || FOLDER_CITIES+=" $city"
   done
+  if grep -qx 'scratch: true' "$OUT/paper.yaml"; then SCRATCH=1; fi
 fi
+[ "$SCRATCH" = 0 ] || STUDY+="
+scratch: true"
 # budget first, then cities, as paper_md.py reads them
 { head -n 1 <<<"$STUDY"; echo "cities: $FOLDER_CITIES"; tail -n +2 <<<"$STUDY"; } \
   >"$OUT/paper.yaml.tmp"
@@ -500,11 +523,11 @@ for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; don
 # or with more --studies), its figures and paper.md are out of date and run again after it.
 STALE_REPORT=0
 for id in "${IDS[@]}"; do
-  [ "${GROUP[$id]}" = report ] || [ -f "$OUT/done/$id" ] || { STALE_REPORT=1 && break; }
+  [ "${GROUP[$id]}" = report ] || task_done "$OUT" "$id" || { STALE_REPORT=1 && break; }
 done
 # is_done ID: whether task ID is complete and up to date.
 is_done() {
-  [ -f "$OUT/done/$1" ] && { [ $STALE_REPORT -eq 0 ] || [ "${GROUP[$1]}" != report ]; }
+  task_done "$OUT" "$1" && { [ $STALE_REPORT -eq 0 ] || [ "${GROUP[$1]}" != report ]; }
 }
 # A --dry-run only shows what would run; the tasks run by --run-task go by the marks.
 if [ $STALE_REPORT -eq 1 ] && [ $DRY_RUN -eq 0 ]; then

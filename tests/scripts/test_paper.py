@@ -475,6 +475,46 @@ class PaperTrainSeedsTest(StubTestCase):
             self.assertIn("| The learned controller saves energy (Hangzhou) |  | not decided",
                           claims)
 
+    def test_scratch_runs_added_later_redo_only_the_tables_that_fly_them(self):
+        seeds = dict(self.env, TSRL_TRAIN_SEEDS="0,1")
+        args = ("--out", self.out, "--cities", "hangzhou", "--studies", "none")
+        first = self.paper(*args, env=seeds)
+        self.assertIn("FAILED paper-md", first.stderr)  # the stand-in writes no tables
+        cloned = self.done()
+        again = self.paper(*args, env=dict(seeds, TSRL_TRAIN_SCRATCH="1"))
+        # (the figures run, and fail on the scratch curves the stand-in never wrote)
+        ran = set(re.findall(r"(?:done|FAILED) (\S+) \(", again.stderr))
+        scratch = {f"hangzhou-train-{m}-scratch-seed{s}"
+                   for m in ("tsrl", "smore", "d2sn", "deco", "dyps") for s in (0, 1)}
+        self.assertEqual(ran, scratch | {"hangzhou-eval-full", "figures"}, again.stderr)
+        self.assertIn("--model " + os.path.join(self.out, "table2", "hangzhou", "runs",
+                                                "scratch", "tsrl", "seed-0"),
+                      self.script("hangzhou-eval-full"))
+        with open(os.path.join(self.out, "paper.yaml")) as f:
+            self.assertEqual(f.read(), "budget: smoke\ncities: hangzhou\ntrain_seeds: 0,1\n"
+                                       "scratch: true\n")
+        # The folder keeps its scratch runs: a rerun without the variable redoes nothing.
+        third = self.paper(*args, env=seeds)
+        self.assertEqual(set(re.findall(r"(?:done|FAILED) (\S+) \(", third.stderr)),
+                         {"figures"}, third.stderr)  # only the report, which failed before
+        self.assertTrue(cloned - {"figures"} < self.done())
+
+    def test_a_task_whose_command_changed_runs_again(self):
+        args = ("--out", self.out, "--cities", "hangzhou", "--studies", "none")
+        self.paper(*args)
+        with open(os.path.join(self.out, "done", "hangzhou-tuned")) as f:
+            self.assertRegex(f.read(), r"^[0-9a-f]{64}\n$")  # the script's checksum
+        # A hand-made (or older paper.sh's) empty mark counts as done.
+        open(os.path.join(self.out, "done", "hangzhou-low"), "w").close()
+        other_build = os.path.join(self.temporary.name, "build2")
+        shutil.copytree(self.build, other_build)
+        again = subprocess.run(["bash", PAPER_SH, "--build", other_build, *args],
+                               capture_output=True, text=True, env=self.env, timeout=120,
+                               cwd=SOURCE)
+        ran = set(re.findall(r"done (\S+) \(", again.stderr))
+        self.assertIn("hangzhou-tuned", ran)
+        self.assertNotIn("hangzhou-low", ran)
+
     def test_bad_training_seeds_exit_2(self):
         for seeds, message in (("0,x", "seeds separated by commas"), ("1,1", "a seed twice")):
             env = dict(self.env, TSRL_TRAIN_SEEDS=seeds)
