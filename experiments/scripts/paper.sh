@@ -10,8 +10,8 @@
 # every figure (figures.sh) and DIR/paper.md, which gathers every table (paper_md.py).
 # --studies names the studies to run after Table 2 (default: all four; `none`: Table 2 alone).
 # Table 2 always runs, since every study builds on its city, its Stage I and its TSRL; a folder
-# run with fewer studies can be rerun with more, and only the new ones run (the figures and
-# paper.md run again whenever any other task is still to run).
+# run with fewer studies can be rerun with more, and only the new ones run (then the figures and
+# paper.md, since a task after one that runs again runs again too).
 #
 # The work is a graph of tasks (one tsrl command or a few each); DIR/tasks/<id>.sh is each
 # task's script, DIR/logs/<id>.log its output, DIR/timing.tsv its seconds and DIR/sessions.tsv
@@ -266,14 +266,19 @@ if [ -f "$OUT/paper.yaml" ]; then
   for city in $CITIES; do
     [[ " $FOLDER_CITIES " == *" $city "* ]] || FOLDER_CITIES+=" $city"
   done
-  if grep -qx 'scratch: true' "$OUT/paper.yaml"; then SCRATCH=1; fi
+  if grep -qx 'scratch: true' "$OUT/paper.yaml" && [ "$SCRATCH" = 0 ]; then
+    SCRATCH=1
+    echo "paper.sh: $OUT has scratch runs: every city of this run gets them too" >&2
+  fi
 fi
 [ "$SCRATCH" = 0 ] || STUDY+="
 scratch: true"
-# budget first, then cities, as paper_md.py reads them
-{ head -n 1 <<<"$STUDY"; echo "cities: $FOLDER_CITIES"; tail -n +2 <<<"$STUDY"; } \
-  >"$OUT/paper.yaml.tmp"
-mv -f "$OUT/paper.yaml.tmp" "$OUT/paper.yaml"
+# Budget first, then cities, as paper_md.py reads them; a --dry-run leaves a record alone.
+if [ $DRY_RUN -eq 0 ] || [ ! -f "$OUT/paper.yaml" ]; then
+  { head -n 1 <<<"$STUDY"; echo "cities: $FOLDER_CITIES"; tail -n +2 <<<"$STUDY"; } \
+    >"$OUT/paper.yaml.tmp"
+  mv -f "$OUT/paper.yaml.tmp" "$OUT/paper.yaml"
+fi
 
 # ---------------------------------------------------------------------------------------------
 # Budgets. Every tsrl command gets SET; evaluation sizes are separate flags.
@@ -519,20 +524,27 @@ task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figur
 task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT"
 # Each script complete before it replaces the last one (a running Slurm task may read it).
 for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; done
-# The report gathers every table: while any other task is still to run (a rerun after a failure,
-# or with more --studies), its figures and paper.md are out of date and run again after it.
-STALE_REPORT=0
-for id in "${IDS[@]}"; do
-  [ "${GROUP[$id]}" = report ] || task_done "$OUT" "$id" || { STALE_REPORT=1 && break; }
-done
-# is_done ID: whether task ID is complete and up to date.
-is_done() {
-  task_done "$OUT" "$1" && { [ $STALE_REPORT -eq 0 ] || [ "${GROUP[$1]}" != report ]; }
+# fresh ID: whether the task completed with the script it has now and so did every task it
+# needs, as in make: a task after one that runs again runs again too (the eval that flies a new
+# training run, the figures and paper.md after any new table).
+declare -A FRESH
+fresh() {
+  local dep
+  if [ -z "${FRESH[$1]:-}" ]; then
+    FRESH[$1]=0
+    if task_done "$OUT" "$1"; then
+      FRESH[$1]=1
+      for dep in ${DEPS[$1]}; do fresh "$dep" || { FRESH[$1]=0 && break; }; done
+    fi
+  fi
+  [ "${FRESH[$1]}" = 1 ]
 }
-# A --dry-run only shows what would run; the tasks run by --run-task go by the marks.
-if [ $STALE_REPORT -eq 1 ] && [ $DRY_RUN -eq 0 ]; then
-  for id in "${IDS[@]}"; do [ "${GROUP[$id]}" != report ] || rm -f "$OUT/done/$id"; done
-fi
+is_done() { fresh "$1"; }
+# The marks of the tasks that run again go, so that --run-task (Slurm) runs them too; a
+# --dry-run only shows what would run.
+for id in "${IDS[@]}"; do
+  if ! fresh "$id" && [ $DRY_RUN -eq 0 ]; then rm -f "$OUT/done/$id"; fi
+done
 
 # ---------------------------------------------------------------------------------------------
 # Running the graph locally: each task once the tasks it needs are done, JOBS at a time, in the

@@ -481,6 +481,16 @@ class PaperTrainSeedsTest(StubTestCase):
         first = self.paper(*args, env=seeds)
         self.assertIn("FAILED paper-md", first.stderr)  # the stand-in writes no tables
         cloned = self.done()
+        # Empty marks, as an older paper.sh left them: eval/full still runs again after the
+        # scratch runs it now flies. A --dry-run that adds them leaves paper.yaml alone.
+        for task in cloned:
+            open(os.path.join(self.out, "done", task), "w").close()
+        with open(os.path.join(self.out, "paper.yaml")) as f:
+            record = f.read()
+        plan = self.paper(*args, "--slurm", "--dry-run", env=dict(seeds, TSRL_TRAIN_SCRATCH="1"))
+        self.assertEqual(plan.returncode, 0, plan.stderr)
+        with open(os.path.join(self.out, "paper.yaml")) as f:
+            self.assertEqual(f.read(), record)
         again = self.paper(*args, env=dict(seeds, TSRL_TRAIN_SCRATCH="1"))
         # (the figures run, and fail on the scratch curves the stand-in never wrote)
         ran = set(re.findall(r"(?:done|FAILED) (\S+) \(", again.stderr))
@@ -505,7 +515,7 @@ class PaperTrainSeedsTest(StubTestCase):
         with open(os.path.join(self.out, "done", "hangzhou-tuned")) as f:
             self.assertRegex(f.read(), r"^[0-9a-f]{64}\n$")  # the script's checksum
         # A hand-made (or older paper.sh's) empty mark counts as done.
-        open(os.path.join(self.out, "done", "hangzhou-low"), "w").close()
+        open(os.path.join(self.out, "done", "hangzhou-data"), "w").close()
         other_build = os.path.join(self.temporary.name, "build2")
         shutil.copytree(self.build, other_build)
         again = subprocess.run(["bash", PAPER_SH, "--build", other_build, *args],
@@ -513,7 +523,7 @@ class PaperTrainSeedsTest(StubTestCase):
                                cwd=SOURCE)
         ran = set(re.findall(r"done (\S+) \(", again.stderr))
         self.assertIn("hangzhou-tuned", ran)
-        self.assertNotIn("hangzhou-low", ran)
+        self.assertNotIn("hangzhou-data", ran)
 
     def test_bad_training_seeds_exit_2(self):
         for seeds, message in (("0,x", "seeds separated by commas"), ("1,1", "a seed twice")):
