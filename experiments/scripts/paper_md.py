@@ -9,7 +9,8 @@
 
 Reads only what the tsrl commands wrote (summary.csv, ablation.csv, runtime.csv, sweep.csv, the
 manifests) and paper.sh's timing.tsv, so every number in paper.md can be traced to a CSV. A
-missing table is listed as missing, not left out silently. Profits are in 10^4 cents per day;
+missing table is listed as missing, not left out silently; `--studies LIST` (paper.sh passes its
+own) marks the tables of the studies left out as not run instead. Profits are in 10^4 cents per day;
 every Δ carries its paired 95 % interval, and * marks one whose interval excludes 0.
 """
 
@@ -130,18 +131,40 @@ def speed_of(label, labels):
     return base, "max" if base in HEURISTICS else "learned"
 
 
+STUDIES = ("ablate", "lambda_shape", "k", "regime")  # paper.sh --studies, in its order
+
+
+def study_of(relative):
+    """The paper.sh study a table path (relative to the run folder) belongs to, or None."""
+    if relative.startswith("ablate" + os.sep):
+        return "ablate"
+    if relative.startswith("sweeps" + os.sep):
+        return relative.split(os.sep)[1].rsplit("-", 1)[0]
+    return None
+
+
 class Paper:
-    def __init__(self, out):
+    def __init__(self, out, studies=STUDIES):
         self.out = out
+        self.studies = studies
         self.parts = []
         self.missing = []
         self.unreadable = []
+
+    def left_out(self, relative):
+        """Whether a missing table belongs to a study this run's --studies left out."""
+        study = study_of(relative)
+        return study is not None and study not in self.studies
 
     def add(self, text):
         self.parts.append(text)
 
     def table_or_missing(self, path, render):
         relative = os.path.relpath(path, self.out)
+        if not os.path.isfile(path) and self.left_out(relative):
+            self.add(f"*not run: `{relative}` (paper.sh --studies left out "
+                     f"{study_of(relative)})*\n")
+            return
         if not os.path.isfile(path):
             self.missing.append(relative)
             self.add(f"*missing: `{relative}`*\n")
@@ -465,8 +488,9 @@ def claims(paper, cities):
             try:
                 result = check()
             except FileNotFoundError as e:
-                body.append([claim, "", "not decided: its table is missing",
-                             md(os.path.relpath(e.filename, paper.out))])
+                relative = os.path.relpath(e.filename, paper.out)
+                why = "not run (--studies)" if paper.left_out(relative) else "its table is missing"
+                body.append([claim, "", f"not decided: {why}", md(relative)])
                 continue
             except (TableError, KeyError, ValueError, TypeError, IndexError) as e:
                 body.append([claim, md(str(e)), "not decided: its table is unreadable", ""])
@@ -499,10 +523,10 @@ def provenance(out):
     return sorted(commits)
 
 
-def build(out):
+def build(out, studies=STUDIES):
     run = settings(out)
     cities = run.get("cities", "").split()
-    paper = Paper(out)
+    paper = Paper(out, studies)
     paper.add("# The paper's study, regenerated\n")
     seeds = run.get("train_seeds")
     runs_text = (f"training seeds {seeds}: each learned row is over those runs, its interval a "
@@ -586,7 +610,7 @@ def readme_sections(text):
         elif heading.startswith("## ") and heading[3:] not in ("Figures", "Missing"):
             kept.append(chunk.rstrip() + "\n")
         elif heading.startswith("### ") and heading[4:].startswith(README_SECTIONS):
-            if "*missing: `" in chunk:
+            if "*missing: `" in chunk or "*not run: `" in chunk:
                 left_out.append(heading[4:])
             else:
                 kept.append(chunk.rstrip() + "\n")
@@ -630,6 +654,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", help="the paper.sh output folder")
     parser.add_argument("--readme", help="also replace this README's generated block")
+    parser.add_argument("--studies", help="the studies the run was asked for, as paper.sh "
+                        "--studies (default: all); the others are not run, not missing")
     parser.add_argument("--block", help="the name of the README's block to replace (a README "
                         "may hold several runs' blocks; default: the unnamed one)")
     args = parser.parse_args()
@@ -637,6 +663,14 @@ def main():
         print(f"paper_md.py: error: --block '{args.block}': a block is named by lower-case "
               "letters and digits, words joined by single '-'", file=sys.stderr)
         return 2
+    studies = STUDIES
+    if args.studies is not None:
+        studies = () if args.studies == "none" else tuple(args.studies.split(","))
+        unknown = [s for s in studies if s not in STUDIES]
+        if unknown or not studies and args.studies != "none":
+            print(f"paper_md.py: error: --studies '{args.studies}': the studies are "
+                  f"{', '.join(STUDIES)}, or none", file=sys.stderr)
+            return 2
     if args.block is not None and not args.readme:
         print("paper_md.py: error: --block goes with --readme", file=sys.stderr)
         return 2
@@ -644,7 +678,7 @@ def main():
         print(f"paper_md.py: error: {args.out} is not a paper.sh folder (no paper.yaml)",
               file=sys.stderr)
         return 2
-    text, missing, unreadable = build(os.path.abspath(args.out))
+    text, missing, unreadable = build(os.path.abspath(args.out), studies)
     write_atomically(os.path.join(args.out, "paper.md"), text)
     print(f"wrote {os.path.join(args.out, 'paper.md')}" +
           (f" ({len(missing)} tables missing)" if missing else ""))

@@ -403,6 +403,29 @@ class PaperStudiesTest(StubTestCase):
         self.assertIn("-report.sbatch", plan.stdout)
         self.assertNotIn("-k.sbatch", plan.stdout)
 
+    def test_paper_md_tells_a_study_not_asked_for_from_a_missing_table(self):
+        with tempfile.TemporaryDirectory() as out:
+            three_run_table2(out, "default",
+                             "hangzhou,TSRL,20,99000,-0.01,-0.03,0.01,0.2,3,0.4,0.7")
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--studies", "k"],
+                                    capture_output=True, text=True)
+            self.assertEqual(result.returncode, 1, result.stderr)  # eval/speed is missing
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+            missing = text[text.index("## Missing"):]
+            self.assertIn("*not run: `ablate/hangzhou/ablation.csv` (paper.sh --studies left out "
+                          "ablate)*", text)
+            self.assertNotIn("ablate/hangzhou", missing)
+            self.assertIn("sweeps/k-hangzhou/sweep.csv", missing)  # asked for, not there
+            self.assertIn("| w/o VS is the worst ablation in Hangzhou |  | not decided: not run "
+                          "(--studies) |", text)
+            self.assertIn("| sim.K = 5 is the best value (Hangzhou) |  | not decided: its table "
+                          "is missing |", text)
+            bad = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--studies", "table3"],
+                                 capture_output=True, text=True)
+            self.assertEqual(bad.returncode, 2)
+            self.assertIn("--studies 'table3'", bad.stderr)
+
     def test_bad_studies_exit_2(self):
         for studies, message in (("table3", "no study 'table3'"), ("ablate k", "commas"),
                                  ("ablate,,k", "commas"), ("", "--studies needs names")):
