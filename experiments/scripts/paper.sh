@@ -540,7 +540,6 @@ fresh() {
   fi
   [ "${FRESH[$1]}" = 1 ]
 }
-is_done() { fresh "$1"; }
 # The marks of the tasks that run again go, so that --run-task (Slurm) runs them too; a
 # --dry-run only shows what would run.
 for id in "${IDS[@]}"; do
@@ -582,7 +581,7 @@ run_local() {
   declare -A state
   export TSRL_PAPER_SESSION_START=$SESSION_START  # paper-md counts the invocation that runs it
   for id in "${IDS[@]}"; do
-    if is_done "$id"; then state[$id]=done; else pending+=("$id"); fi
+    if fresh "$id"; then state[$id]=done; else pending+=("$id"); fi
   done
   echo "paper.sh: ${#IDS[@]} tasks, ${#pending[@]} to run ($((${#IDS[@]} - ${#pending[@]})) done" \
     "before), $JOBS at a time; logs in $OUT/logs" >&2
@@ -670,7 +669,7 @@ run_slurm() {
       [ $((level[$dep] + 1)) -le $depth ] || depth=$((level[$dep] + 1))
     done
     level[$id]=$depth
-    is_done "$id" && continue
+    fresh "$id" && continue
     key="$(printf '%02d' "$depth")-${GROUP[$id]}"
     [ -n "${ids_of[$key]:-}" ] || keys+=("$key")
     ids_of[$key]+="$id "

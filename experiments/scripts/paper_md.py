@@ -463,28 +463,28 @@ def claims(paper, cities):
     body = []
     for city in cities:
         name = city.capitalize()
-        low, high = PAPER_GAINS.get(city, (0, 0))
         # (the claim, as named when its table is missing; its check)
-        checks = [(f"TSRL beats every baseline in {name} by {low:.0%}–{high:.0%}",
-                   lambda: claim_tsrl_gain(paper, city)),
-                  (f"w/o VS is the worst ablation in {name}",
-                   lambda: claim_wo_vs_worst(paper, city)),
-                  (f"w/o SD takes longer per decision than TSRL ({name})",
-                   lambda: claim_wo_sd_slower(paper, city)),
-                  (f"sim.K = 5 is the best value ({name})",
-                   lambda: claim_best_value(paper, city, "k", "sim.K", "5")),
-                  (f"reward.lambda_shape = 2.0e-4 is the best value ({name})",
-                   lambda: claim_best_value(paper, city, "lambda_shape", "reward.lambda_shape",
-                                            "2.0e-4")),
-                  (f"SFG sacrifices deliveries ({name})",
-                   lambda: claim_paired(paper, city, "table2", "DFG", "SFG", "orders_done",
-                                        "SFG sacrifices deliveries", False)),
-                  (f"The learned controller saves energy ({name})",
-                   lambda: claim_paired(paper, city, "speed", "SFG", "SFG+learned", "energy_kj",
-                                        "The learned controller saves energy", True))]
+        checks = []
+        if city in PAPER_GAINS:
+            low, high = PAPER_GAINS[city]
+            checks.append((f"TSRL beats every baseline in {name} by {low:.0%}–{high:.0%}",
+                           lambda: claim_tsrl_gain(paper, city)))
+        checks += [(f"w/o VS is the worst ablation in {name}",
+                    lambda: claim_wo_vs_worst(paper, city)),
+                   (f"w/o SD takes longer per decision than TSRL ({name})",
+                    lambda: claim_wo_sd_slower(paper, city)),
+                   (f"sim.K = 5 is the best value ({name})",
+                    lambda: claim_best_value(paper, city, "k", "sim.K", "5")),
+                   (f"reward.lambda_shape = 2.0e-4 is the best value ({name})",
+                    lambda: claim_best_value(paper, city, "lambda_shape", "reward.lambda_shape",
+                                             "2.0e-4")),
+                   (f"SFG sacrifices deliveries ({name})",
+                    lambda: claim_paired(paper, city, "table2", "DFG", "SFG", "orders_done",
+                                         "SFG sacrifices deliveries", False)),
+                   (f"The learned controller saves energy ({name})",
+                    lambda: claim_paired(paper, city, "speed", "SFG", "SFG+learned", "energy_kj",
+                                         "The learned controller saves energy", True))]
         for claim, check in checks:
-            if claim.startswith("TSRL beats") and city not in PAPER_GAINS:
-                continue
             try:
                 result = check()
             except FileNotFoundError as e:
@@ -666,8 +666,7 @@ def main():
     studies = STUDIES
     if args.studies is not None:
         studies = () if args.studies == "none" else tuple(args.studies.split(","))
-        unknown = [s for s in studies if s not in STUDIES]
-        if unknown or not studies and args.studies != "none":
+        if any(s not in STUDIES for s in studies):
             print(f"paper_md.py: error: --studies '{args.studies}': the studies are "
                   f"{', '.join(STUDIES)}, or none", file=sys.stderr)
             return 2
