@@ -263,6 +263,11 @@ if [ -f "$OUT/paper.yaml" ]; then
     die_usage "$OUT holds a paper run with other settings ($OUT/paper.yaml:" \
       "$(tr '\n' ' ' <"$OUT/paper.yaml")); choose another --out"
   FOLDER_CITIES=$(sed -n 's/^cities: //p' "$OUT/paper.yaml")
+  # They reach paper.md and the README: names as --cities takes them, or the record is refused.
+  for city in $FOLDER_CITIES; do
+    [[ $city =~ ^[a-z][a-z0-9_]*$ ]] ||
+      die_usage "$OUT/paper.yaml: 'cities' holds '$city', not a city preset name"
+  done
   for city in $CITIES; do
     [[ " $FOLDER_CITIES " == *" $city "* ]] || FOLDER_CITIES+=" $city"
   done

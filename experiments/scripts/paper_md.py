@@ -526,6 +526,11 @@ def provenance(out):
 def build(out, studies=STUDIES):
     run = settings(out)
     cities = run.get("cities", "").split()
+    # City names become headings and paths: only names as paper.sh --cities takes them.
+    for city in cities:
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", city):
+            raise TableError(f"{os.path.join(out, 'paper.yaml')}: 'cities' holds {city!r}, "
+                             "not a city preset name")
     paper = Paper(out, studies)
     paper.add("# The paper's study, regenerated\n")
     seeds = run.get("train_seeds")
@@ -677,7 +682,11 @@ def main():
         print(f"paper_md.py: error: {args.out} is not a paper.sh folder (no paper.yaml)",
               file=sys.stderr)
         return 2
-    text, missing, unreadable = build(os.path.abspath(args.out), studies)
+    try:
+        text, missing, unreadable = build(os.path.abspath(args.out), studies)
+    except TableError as e:
+        print(f"paper_md.py: error: {e}", file=sys.stderr)
+        return 2
     write_atomically(os.path.join(args.out, "paper.md"), text)
     print(f"wrote {os.path.join(args.out, 'paper.md')}" +
           (f" ({len(missing)} tables missing)" if missing else ""))

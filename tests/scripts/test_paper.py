@@ -587,6 +587,19 @@ class PaperUsageTest(StubTestCase):
         self.assertEqual(other.returncode, 2)
         self.assertIn("holds a paper run with other settings", other.stderr)
 
+    def test_a_hand_edited_city_in_paper_yaml_is_refused(self):
+        os.makedirs(self.out)
+        with open(os.path.join(self.out, "paper.yaml"), "w") as f:
+            f.write("budget: smoke\ncities: hangzhou <img src=x>\n")
+        result = self.paper("--out", self.out, "--cities", "hangzhou", timeout=60)
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("paper.yaml: 'cities' holds '<img', not a city preset name", result.stderr)
+        result = subprocess.run(["/usr/bin/python3", PAPER_MD, self.out], capture_output=True,
+                                text=True)
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("'cities' holds '<img'", result.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.out, "paper.md")))
+
     def test_a_city_can_be_added_to_a_folder(self):
         first = self.paper("--out", self.out, "--cities", "shanghai", "--studies", "none")
         self.assertIn("FAILED paper-md", first.stderr)  # the stand-in writes no tables
