@@ -60,15 +60,25 @@ void RunLocally(const SweepDriveFlags& flags, const SweepOptions& o,
 void Emit(const SweepDriveFlags& flags, const SweepOptions& o) {
   if (flags.emit != "slurm")
     throw UsageError("--emit: only 'slurm' is supported, not '" + flags.emit + "'");
-  const std::string path = EmitSlurm(o, flags.slurm);
-  std::printf("wrote %s\n", path.c_str());
-  if (!flags.submit) {
-    std::printf("submit with: sbatch %s\n", ShellQuote(path).c_str());
-    return;
-  }
-  const std::string job = SubmitSlurm(path);
+  const SlurmScripts scripts = EmitSlurm(o, flags.slurm);
+  if (!scripts.training.empty()) std::printf("wrote %s\n", scripts.training.c_str());
+  std::printf("wrote %s\n", scripts.cells.c_str());
   std::vector<std::string> collect = SweepArgv(o);
   collect.push_back("--collect");
+  if (!flags.submit) {
+    if (scripts.training.empty())
+      std::printf("submit with: sbatch %s\n", ShellQuote(scripts.cells).c_str());
+    else
+      std::printf(
+          "submit with: job=$(sbatch --parsable %s) && sbatch --dependency=afterok:${job%%%%;*} "
+          "--kill-on-invalid-dep=yes %s\n",
+          ShellQuote(scripts.training).c_str(), ShellQuote(scripts.cells).c_str());
+    return;
+  }
+  std::string training_job;
+  if (!scripts.training.empty()) training_job = SubmitSlurm(scripts.training);
+  const std::string job = SubmitSlurm(scripts.cells, training_job);
+  if (!training_job.empty()) std::printf("submitted training job %s; ", training_job.c_str());
   std::printf("submitted job %s; when it is done, collect with: %s\n", job.c_str(),
               CommandLine(collect).c_str());
 }
@@ -80,6 +90,10 @@ void AddSweepDriveFlags(CLI::App* app, SweepDriveFlags* f) {
       ->check(CLI::Range(1, 1024));
   f->cell_option = app->add_option("--cell", f->cell,
                                    "run only this cell, 0 to cells - 1 (what an array task calls)");
+  f->train_seed_option = app->add_option(
+      "--train-seed", f->train_seed,
+      "with --cell: only the cell's training run of this seed (one of the spec's train_seeds); "
+      "the cell's other runs may train beside it, and --cell alone then evaluates them");
   app->add_flag("--collect", f->collect, "(re)build the tables from the finished cells");
   app->add_option("--emit", f->emit, "write a job script instead of running: slurm");
   app->add_flag("--submit", f->submit, "with --emit slurm: submit it with sbatch");
@@ -108,7 +122,12 @@ void DriveSweep(const SweepDriveFlags& flags, const SweepOptions& o,
   if (int(flags.cell_given()) + int(flags.collect) + int(!flags.emit.empty()) > 1)
     throw UsageError("give at most one of --cell, --collect and --emit");
   if (flags.submit && flags.emit.empty()) throw UsageError("--submit needs --emit slurm");
-  if (flags.cell_given())
+  if (flags.train_seed_given() && !flags.cell_given())
+    throw UsageError("--train-seed goes with --cell: it trains one run of that cell");
+  if (flags.train_seed_given())
+    RunTrainingRun(o, ParseCellIndex(flags.cell, o.spec.points.size()),
+                   ParseTrainSeed(flags.train_seed, o.spec));
+  else if (flags.cell_given())
     RunCell(o, ParseCellIndex(flags.cell, o.spec.points.size()));
   else if (flags.collect)
     CollectOnly(o, tables);

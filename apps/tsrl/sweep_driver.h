@@ -18,6 +18,9 @@ struct SweepDriveFlags {
   // empty) is a bad index, not "no --cell".
   const CLI::Option* cell_option = nullptr;
   bool cell_given() const { return cell_option && cell_option->count() > 0; }
+  std::string train_seed;  // with --cell: that training run alone (RunTrainingRun)
+  const CLI::Option* train_seed_option = nullptr;
+  bool train_seed_given() const { return train_seed_option && train_seed_option->count() > 0; }
   bool collect = false, submit = false;
   std::string emit;
   SlurmOptions slurm;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 
+#include "core/config/run_folder.h"
 #include "core/util/atomic_file.h"
 #include "support/slurm_cluster.h"
 #include "support/test_support.h"
@@ -33,6 +34,29 @@ size_t CountSharedStage(const std::string& out, const std::string& stage) {
   for (const auto& entry : std::filesystem::directory_iterator(out + "/shared"))
     if (entry.is_directory() && entry.path().filename().string().rfind(stage, 0) == 0) ++n;
   return n;
+}
+
+// The job id in `tsrl sweep --emit slurm --submit`'s "submitted job <id>; ..." (the cells'
+// array), or "" when it printed none.
+std::string SubmittedJob(const std::string& out) {
+  const std::string marker = "submitted job ";
+  const size_t at = out.find(marker);
+  if (at == std::string::npos) return "";
+  return out.substr(at + marker.size(), out.find(';', at) - at - marker.size());
+}
+
+// Submits the sweep `spec` into `out` on `cluster` and waits for its cells' array to end well;
+// `*out_text` gets what the command printed.
+void SubmitAndWait(const testing::SlurmCluster& cluster, const std::string& spec,
+                   const std::string& out, std::string* out_text) {
+  auto emit = testing::RunTsrlWithEnv(
+      {cluster.ConfEnv()}, {"sweep", "--spec", spec, "--out", out, "--emit", "slurm", "--submit"});
+  ASSERT_EQ(emit.exit_code, 0) << emit.err;
+  *out_text = emit.out;
+  const std::string job = SubmittedJob(emit.out);
+  ASSERT_FALSE(job.empty()) << emit.out;
+  ASSERT_TRUE(cluster.WaitForJob(job, 400)) << cluster.ShowJob(job) << cluster.Logs();
+  EXPECT_THAT(cluster.ShowJob(job), Not(HasSubstr("ExitCode=1"))) << cluster.ShowJob(job);
 }
 
 class SweepWithTraining : public ::testing::Test {
@@ -69,16 +93,9 @@ TEST_F(SweepWithTraining, SlurmArrayGivesTheSameTableAsTheLocalRun) {
   ASSERT_TRUE(cluster.ready()) << cluster.error();
   // A space, a quote and a % in the folder: sbatch reads the quoted #SBATCH lines as meant.
   const std::string slurm = dir_.File("slurm run's 100%");
-  auto emit = testing::RunTsrlWithEnv({cluster.ConfEnv()}, {"sweep", "--spec", spec_, "--out",
-                                                            slurm, "--emit", "slurm", "--submit"});
-  ASSERT_EQ(emit.exit_code, 0) << emit.err;
-  const std::string marker = "submitted job ";
-  const size_t at = emit.out.find(marker);
-  ASSERT_NE(at, std::string::npos) << emit.out;
-  const std::string job =
-      emit.out.substr(at + marker.size(), emit.out.find(';', at) - at - marker.size());
-  ASSERT_TRUE(cluster.WaitForJob(job, 400)) << cluster.ShowJob(job) << cluster.Logs();
-  EXPECT_THAT(cluster.ShowJob(job), Not(HasSubstr("ExitCode=1"))) << cluster.ShowJob(job);
+  std::string emitted;
+  ASSERT_NO_FATAL_FAILURE(SubmitAndWait(cluster, spec_, slurm, &emitted));
+  const std::string job = SubmittedJob(emitted);
   for (int cell = 0; cell < 4; ++cell) {
     const std::string dir = slurm + "/cell-000" + std::to_string(cell);
     EXPECT_THAT(testing::ReadText(dir + "/manifest.yaml"), HasSubstr("status: complete"))
@@ -278,6 +295,77 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
                                    dir_.File("missing"), "--train-seeds", "1,3", "--model", runs});
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.err, HasSubstr("seed-3 has no model.yaml"));
+}
+
+// --cell C --train-seed S: each training run of a cell in a process of its own, side by side
+// (what paper.sh and a cluster run as separate tasks); --cell C then evaluates them, and the
+// table is the one a single process makes.
+TEST_F(SweepWithTraining, TrainingRunsOfACellRunApartAndGiveTheSameTable) {
+  testing::WriteText(
+      spec_, "data: " + city_.path() +
+                 "\nstages:\n  train-low: {}\n  train-high: {}\n"
+                 "  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                 "seeds: [0, 1]\ntrain_seeds: [1, 2]\n"
+                 "set: [low.train.total_steps=1500, low.hidden=32, high.train.total_steps=300,"
+                 " high.train.bc_decisions=200, high.train.bc_epochs=1]\n");
+  const std::string whole = dir_.File("whole"), apart = dir_.File("apart");
+  auto one = testing::RunTsrl({"sweep", "--spec", spec_, "--out", whole, "--jobs", "1"});
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+
+  testing::BackgroundTsrl seed1(
+      {"sweep", "--spec", spec_, "--out", apart, "--cell", "0", "--train-seed", "1"});
+  testing::BackgroundTsrl seed2(
+      {"sweep", "--spec", spec_, "--out", apart, "--cell", "0", "--train-seed", "2"});
+  const auto r1 = seed1.Wait(), r2 = seed2.Wait();
+  ASSERT_EQ(r1.exit_code, 0) << r1.err;
+  ASSERT_EQ(r2.exit_code, 0) << r2.err;
+  const std::string cell = apart + "/cell-0000";
+  for (const char* seed : {"1", "2"}) {
+    EXPECT_EQ(RunStatus(cell + "/train-high/seed-" + seed), "complete");
+    EXPECT_THAT(testing::ReadText(cell + "/train-seed-" + seed + ".log"),
+                HasSubstr("seed-" + std::string(seed)));
+  }
+  EXPECT_EQ(CountSharedStage(apart, "train-low"), 1u);  // made once, under its lock
+  EXPECT_NE(RunStatus(cell), "complete");               // the cell is done once its eval is
+  EXPECT_FALSE(std::filesystem::exists(cell + "/eval"));
+  auto again = testing::RunTsrl(
+      {"sweep", "--spec", spec_, "--out", apart, "--cell", "0", "--train-seed", "2"});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_THAT(again.err,
+              HasSubstr("training run " + cell + "/train-high/seed-2 is complete, reused"));
+
+  auto rest = testing::RunTsrl({"sweep", "--spec", spec_, "--out", apart, "--cell", "0"});
+  ASSERT_EQ(rest.exit_code, 0) << rest.err;
+  EXPECT_THAT(testing::ReadText(cell + "/cell.log"), Not(HasSubstr("train-high --data")));
+  auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", apart, "--collect"});
+  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_EQ(TableWithoutTimes(apart + "/sweep.csv"), TableWithoutTimes(whole + "/sweep.csv"));
+
+  // A seed the spec does not train, or --train-seed without its cell, is refused.
+  auto other = testing::RunTsrl(
+      {"sweep", "--spec", spec_, "--out", apart, "--cell", "0", "--train-seed", "3"});
+  EXPECT_EQ(other.exit_code, 2);
+  EXPECT_THAT(other.err, HasSubstr("--train-seed 3: the spec's train_seeds are 1, 2"));
+  auto alone = testing::RunTsrl({"sweep", "--spec", spec_, "--out", apart, "--train-seed", "1"});
+  EXPECT_EQ(alone.exit_code, 2);
+  EXPECT_THAT(alone.err, HasSubstr("--train-seed goes with --cell"));
+
+  // On a cluster: the training array, then the cells' array after it (afterok).
+  if (!testing::SlurmCluster::Installed())
+    GTEST_SKIP() << "Slurm is not installed (slurm-wlm; make setup installs it)";
+  testing::SlurmCluster cluster(2);
+  ASSERT_TRUE(cluster.ready()) << cluster.error();
+  const std::string slurm = dir_.File("slurm");
+  std::string emitted;
+  ASSERT_NO_FATAL_FAILURE(SubmitAndWait(cluster, spec_, slurm, &emitted));
+  EXPECT_THAT(emitted, HasSubstr("submitted training job "));
+  for (const char* seed : {"1", "2"})
+    EXPECT_EQ(RunStatus(slurm + "/cell-0000/train-high/seed-" + seed), "complete");
+  EXPECT_THAT(testing::ReadText(slurm + "/cell-0000/cell.log"),
+              Not(HasSubstr("train-high --data")));
+  auto slurm_collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", slurm, "--collect"});
+  ASSERT_EQ(slurm_collect.exit_code, 0) << slurm_collect.err;
+  EXPECT_EQ(TableWithoutTimes(slurm + "/sweep.csv"), TableWithoutTimes(whole + "/sweep.csv"));
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
+#include <optional>
 
 #include "core/sweep/stage_flags.h"
 #include "core/util/atomic_file.h"
@@ -25,13 +26,22 @@ struct CellPaths {
   std::vector<std::string> models;  // train-high's run, or its seed-<s> runs
 };
 
+// Which of a cell's stages run, and where their output goes: the whole cell into cell.log, or
+// one training run (--train-seed) into a log of its own, since the cell's other runs may be
+// training beside it.
+struct CellRun {
+  std::string log;
+  std::optional<uint64_t> train_seed;  // set: the stages up to train-high, for this seed only
+};
+
+std::string SeedFolder(uint64_t seed) { return "seed-" + std::to_string(seed); }
+
 // train-high's run folders in `dir`: dir itself, or dir/seed-<s> for each of the spec's
 // train_seeds (docs/running.md §14).
 std::vector<std::string> TrainingRuns(const SweepOptions& o, const std::string& dir) {
   if (o.spec.train_seeds.empty()) return {dir};
   std::vector<std::string> runs;
-  for (uint64_t seed : o.spec.train_seeds)
-    runs.push_back(JoinPath(dir, "seed-" + std::to_string(seed)));
+  for (uint64_t seed : o.spec.train_seeds) runs.push_back(JoinPath(dir, SeedFolder(seed)));
   return runs;
 }
 
@@ -68,7 +78,7 @@ void AddFlags(const Stage& stage, const SweepPoint& point, std::vector<std::stri
 // The command lines of one stage (the city stage is two).
 std::vector<std::vector<std::string>> StageCommands(const SweepOptions& o, const Stage& stage,
                                                     const SweepPoint& point, const std::string& dir,
-                                                    const CellPaths& paths) {
+                                                    const CellPaths& paths, const CellRun& run) {
   const std::vector<std::string> config = ConfigArgs(o, point);
   const std::string threads = std::to_string(o.threads);
   auto with_config = [&](std::vector<std::string> argv) {
@@ -94,7 +104,11 @@ std::vector<std::vector<std::string>> StageCommands(const SweepOptions& o, const
       std::vector<std::vector<std::string>> runs;
       const std::vector<std::string> folders = TrainingRuns(o, dir);
       for (size_t k = 0; k < folders.size(); ++k) {
-        if (RunStatus(folders[k]) == "complete") continue;
+        if (run.train_seed && o.spec.train_seeds[k] != *run.train_seed) continue;
+        if (RunStatus(folders[k]) == "complete") {
+          log::Info("training run {} is complete, reused", folders[k]);
+          continue;
+        }
         auto argv = with_config({o.tsrl, "train-high", "--data", paths.data, "--low", paths.low,
                                  "--out", folders[k], "--resume"});
         if (!o.spec.train_seeds.empty())
@@ -153,9 +167,10 @@ void RecordOutput(const SweepOptions& o, StageKind kind, const std::string& dir,
 }
 
 void RunStage(const SweepOptions& o, size_t index, const Stage& stage, const std::string& dir,
-              CellPaths* paths) {
-  const std::string label = CellName(index) + " " + StageName(stage.kind);
-  const std::string cell_log = JoinPath(CellDir(o, index), "cell.log");
+              const CellRun& run, CellPaths* paths) {
+  std::string label = CellName(index) + " " + StageName(stage.kind);
+  if (run.train_seed && stage.kind == StageKind::kTrainHigh)
+    label += " seed " + std::to_string(*run.train_seed);
   const SweepPoint point =
       IsShared(stage.kind) ? RelevantPart(stage.kind, o.spec.points[index]) : o.spec.points[index];
   FolderLock lock;
@@ -166,7 +181,7 @@ void RunStage(const SweepOptions& o, size_t index, const Stage& stage, const std
   if (StageComplete(stage, dir))
     log::Info("{}: complete in {}, reused", label, dir);
   else
-    RunStageCommands(StageCommands(o, stage, point, dir, *paths), label, dir, cell_log);
+    RunStageCommands(StageCommands(o, stage, point, dir, *paths, run), label, dir, run.log);
   RecordOutput(o, stage.kind, dir, paths);
 }
 
@@ -186,17 +201,56 @@ void RunCellStages(const SweepOptions& o, size_t index, std::string* stage_dir) 
   const std::string dir = CellDir(o, index);
   const bool resumed = FileExists(JoinPath(dir, "manifest.yaml"));
   RunFolderOptions cell = RunFolderOptions::InPlace(resumed);
-  // This process's output, as the sweep or Slurm logs it, and a stage `ablate --model` links in.
-  cell.expected = {"cell.log", "slurm-*", "train-high"};
+  // This process's output, as the sweep or Slurm logs it, a stage `ablate --model` links in, and
+  // training runs made ahead by `--train-seed`.
+  cell.expected = {"cell.log", "slurm-*", "train-high", "train-seed-*"};
   RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run, cell);
   WriteFileAtomically(JoinPath(dir, "point.yaml"), PointYaml(o.spec.points[index]));
   log::Info("{}: {}", CellName(index), PointText(o.spec.points[index]));
   CellPaths paths{o.spec.data, o.spec.low, "", {}};
+  const CellRun run{JoinPath(dir, "cell.log"), std::nullopt};
   for (const Stage& stage : o.spec.stages) {
     *stage_dir = StageDir(o, index, stage);
-    RunStage(o, index, stage, *stage_dir, &paths);
+    RunStage(o, index, stage, *stage_dir, run, &paths);
   }
   folder.Complete({{"cell", std::to_string(index)}});
+}
+
+// One training run of the cell. It takes no lock on the cell's folder, which the cell's other
+// runs share: the run's own folder is train-high's, with its lock.
+void RunTrainingRunStages(const SweepOptions& o, size_t index, uint64_t seed,
+                          std::string* stage_dir) {
+  const std::string dir = CellDir(o, index);
+  EnsureDirectory(dir);
+  log::Info("{} seed {}: {}", CellName(index), seed, PointText(o.spec.points[index]));
+  CellPaths paths{o.spec.data, o.spec.low, "", {}};
+  const CellRun run{JoinPath(dir, "train-seed-" + std::to_string(seed) + ".log"), seed};
+  for (const Stage& stage : o.spec.stages) {
+    if (!IsShared(stage.kind) && stage.kind != StageKind::kTrainHigh) continue;
+    *stage_dir = StageDir(o, index, stage);
+    if (stage.kind == StageKind::kTrainHigh) *stage_dir = JoinPath(*stage_dir, SeedFolder(seed));
+    RunStage(o, index, stage, StageDir(o, index, stage), run, &paths);
+  }
+}
+
+// Runs `body` for cell `index`; after an interrupt, the advice names the stage it stopped in
+// and the command (`argv`) that resumes it.
+template <typename Body>
+void WithResumeAdvice(const SweepOptions& o, size_t index, const std::vector<std::string>& argv,
+                      Body body) {
+  PrepareSweepFolder(o);
+  std::string stage_dir;
+  try {
+    body(&stage_dir);
+  } catch (const Interrupted&) {
+    // The cell's own run folder has no checkpoint: its stages do, and rerunning the cell
+    // resumes them (`--resume` is the stages' flag, not the sweep's).
+    SetInterruptAdvice(fmt::format(
+        "{} is interrupted{}; its finished stages are kept and a training stage continues from "
+        "its last checkpoint; resume with: {}",
+        CellName(index), stage_dir.empty() ? "" : " in " + stage_dir, CommandLine(argv)));
+    throw;
+  }
 }
 
 }  // namespace
@@ -219,6 +273,17 @@ std::vector<std::string> CellArgv(const SweepOptions& o, const std::string& inde
   return argv;
 }
 
+std::vector<std::string> TrainingRunArgv(const SweepOptions& o, const std::string& index,
+                                         const std::string& seed) {
+  std::vector<std::string> argv = CellArgv(o, index);
+  argv.insert(argv.end(), {"--train-seed", seed});
+  return argv;
+}
+
+std::string TrainingRunDir(const SweepOptions& o, size_t index, uint64_t seed) {
+  return JoinPath(JoinPath(CellDir(o, index), StageName(StageKind::kTrainHigh)), SeedFolder(seed));
+}
+
 size_t ParseCellIndex(const std::string& text, size_t cells) {
   const std::optional<int64_t> index = ParseInt(text);
   if (!index || *index < 0 || uint64_t(*index) >= cells)
@@ -227,22 +292,32 @@ size_t ParseCellIndex(const std::string& text, size_t cells) {
   return size_t(*index);
 }
 
+uint64_t ParseTrainSeed(const std::string& text, const SweepSpec& spec) {
+  if (spec.train_seeds.empty())
+    throw UsageError("--train-seed " + text +
+                     ": the spec has no train_seeds, so each cell has one training run; run "
+                     "the cell with --cell alone");
+  const std::optional<int64_t> seed = ParseInt(text);
+  for (uint64_t s : spec.train_seeds)
+    if (seed && *seed >= 0 && uint64_t(*seed) == s) return s;
+  std::vector<std::string> seeds;
+  for (uint64_t s : spec.train_seeds) seeds.push_back(std::to_string(s));
+  throw UsageError(
+      fmt::format("--train-seed {}: the spec's train_seeds are {}", text, Join(seeds, ", ")));
+}
+
 void RunCell(const SweepOptions& o, size_t index) {
   (void)ParseCellIndex(std::to_string(index), o.spec.points.size());
-  PrepareSweepFolder(o);
-  std::string stage_dir;
-  try {
-    RunCellStages(o, index, &stage_dir);
-  } catch (const Interrupted&) {
-    // The cell's own run folder has no checkpoint: its stages do, and rerunning the cell
-    // resumes them (`--resume` is the stages' flag, not the sweep's).
-    SetInterruptAdvice(fmt::format(
-        "{} is interrupted{}; its finished stages are kept and a training stage continues from "
-        "its last checkpoint; resume with: {}",
-        CellName(index), stage_dir.empty() ? "" : " in " + stage_dir,
-        CommandLine(CellArgv(o, std::to_string(index)))));
-    throw;
-  }
+  WithResumeAdvice(o, index, CellArgv(o, std::to_string(index)),
+                   [&](std::string* stage_dir) { RunCellStages(o, index, stage_dir); });
+}
+
+void RunTrainingRun(const SweepOptions& o, size_t index, uint64_t seed) {
+  (void)ParseCellIndex(std::to_string(index), o.spec.points.size());
+  (void)ParseTrainSeed(std::to_string(seed), o.spec);
+  WithResumeAdvice(
+      o, index, TrainingRunArgv(o, std::to_string(index), std::to_string(seed)),
+      [&](std::string* stage_dir) { RunTrainingRunStages(o, index, seed, stage_dir); });
 }
 
 std::string TimeSince(std::chrono::steady_clock::time_point start) {

@@ -6,6 +6,7 @@
 #include "core/config/run_folder.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/folder_lock.h"
 #include "core/util/interrupt.h"
 #include "core/util/strings.h"
 
@@ -99,6 +100,9 @@ void CompareWithFolder(const SweepOptions& o, bool compare_threads) {
   if (FileExists(inputs)) CompareInputs(o, ReadInputs(inputs), InputsOf(o), compare_threads);
 }
 
+// The lock cells take turns on while they make a new folder a sweep's (PrepareSweepFolder).
+const char* const kPrepareLock = ".prepare.lock";
+
 }  // namespace
 
 std::string CellDir(const SweepOptions& o, size_t index) {
@@ -107,16 +111,29 @@ std::string CellDir(const SweepOptions& o, size_t index) {
 
 void PrepareSweepFolder(const SweepOptions& o) {
   // A sweep folder is known by its spec.yaml; without one it must be new or empty, but for what
-  // `ablate` puts there first (its spec and the cell it links a model into).
-  if (FileExists(JoinPath(o.out_dir, "spec.yaml"))) {
+  // `ablate` puts there first (its spec and the cell it links a model into). Cells started at
+  // once on a new folder (`--cell`, `--train-seed`) take turns, so that none reads the folder
+  // while another is making it its own.
+  const std::string spec_copy = JoinPath(o.out_dir, "spec.yaml");
+  FolderLock turn;
+  if (!FileExists(spec_copy)) {
+    // Not into another command's folder; a sweep's may be appearing meanwhile (with the
+    // temporary files of its atomic writes).
+    RunFolderOptions ours;
+    ours.expected = {"ablation.yaml", "cell-*", kPrepareLock, "spec.yaml*",
+                     "inputs.yaml*",  "shared", "sweep*",     "slurm-train"};
+    RequireOwnFolder(o.out_dir, "sweep", ours);
+    EnsureDirectory(o.out_dir);
+    turn = FolderLock::Await(JoinPath(o.out_dir, kPrepareLock), "sweep");
+  }
+  if (FileExists(spec_copy)) {
     CompareWithFolder(o, true);
   } else {
     RunFolderOptions fresh;
-    fresh.expected = {"ablation.yaml", "cell-*"};
+    fresh.expected = {"ablation.yaml", "cell-*", kPrepareLock};
     RequireOwnFolder(o.out_dir, "sweep", fresh);
   }
-  EnsureDirectory(o.out_dir);
-  WriteFileAtomically(JoinPath(o.out_dir, "spec.yaml"), o.spec.text);
+  WriteFileAtomically(spec_copy, o.spec.text);
   WriteFileAtomically(JoinPath(o.out_dir, "inputs.yaml"), InputsYaml(InputsOf(o)));
 }
 

@@ -1,6 +1,8 @@
 #pragma once
 // A sweep as a Slurm array (docs/running.md §10.4): OUT/sweep.sbatch runs one array task per
-// cell not yet complete, each `tsrl sweep --cell $SLURM_ARRAY_TASK_ID`.
+// cell not yet complete, each `tsrl sweep --cell $SLURM_ARRAY_TASK_ID`. With train_seeds,
+// OUT/sweep-train.sbatch first runs one array task per training run not yet complete
+// (`--cell C --train-seed S`), so that a cell's runs train side by side.
 
 #include <string>
 #include <vector>
@@ -15,11 +17,19 @@ struct SlurmOptions {
   std::vector<std::string> extra;  // further sbatch options, each --name or --name=value
 };
 
-// Writes OUT/sweep.sbatch and returns its path. Every value from the command line is quoted for
-// the reader of its line: sbatch for the #SBATCH lines, the shell for the command; a line break
-// in a value, which would end its line early, is refused with UsageError naming the option.
-std::string EmitSlurm(const SweepOptions& options, const SlurmOptions& slurm);
-// `sbatch --parsable` on it (no shell); returns the job id.
-std::string SubmitSlurm(const std::string& sbatch_path);
+struct SlurmScripts {
+  std::string cells;
+  std::string training;  // empty: no training run to make first
+};
+
+// Writes OUT/sweep.sbatch, and OUT/sweep-train.sbatch when a pending cell has a training run
+// to make (else removes a stale one), and returns their paths. Every value from the command
+// line is quoted for the reader of its line: sbatch for the #SBATCH lines, the shell for the
+// command; a line break in a value, which would end its line early, is refused with UsageError
+// naming the option.
+SlurmScripts EmitSlurm(const SweepOptions& options, const SlurmOptions& slurm);
+// `sbatch --parsable` on it (no shell), after job `after` succeeds if one is given; returns the
+// job id.
+std::string SubmitSlurm(const std::string& sbatch_path, const std::string& after = "");
 
 }  // namespace tsrl

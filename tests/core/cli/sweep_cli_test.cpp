@@ -358,6 +358,65 @@ TEST_F(CliSweep, SlurmScriptRefusesALineBreakInEveryInputItRepeats) {
 }
 
 // An array task whose SLURM_ARRAY_TASK_ID is empty (sbatch did not read --array) runs
+// --train-seed picks one of a cell's training runs; a spec without train_seeds has one per cell.
+TEST_F(CliSweep, ATrainSeedWithoutTheSpecsTrainSeedsIsRefused) {
+  auto r = testing::RunTsrl(
+      {"sweep", "--spec", spec_, "--out", out_, "--cell", "0", "--train-seed", "0"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--train-seed 0: the spec has no train_seeds"));
+  EXPECT_FALSE(FileExists(out_ + "/cell-0000"));
+}
+
+// With train_seeds, --emit slurm writes a training array first, one task per run not yet
+// complete, each mapped to its cell and seed; the cells' array evaluates them after it.
+TEST_F(CliSweep, EmitsATrainingArrayTaskPerUnfinishedRun) {
+  testing::WriteText(spec_, "data: " + city_.path() +
+                                "\nstages:\n  train-low: {}\n  train-high: {}\n"
+                                "  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                                "train_seeds: [0, 2]\ngrid:\n  sim.K: [3, 5]\n");
+  auto complete = [&](const std::string& cell, const std::string& seed) {
+    const std::string run = out_ + "/" + cell + "/train-high/seed-" + seed;
+    std::filesystem::create_directories(run);
+    testing::WriteText(run + "/manifest.yaml", "status: complete\n");
+  };
+  complete("cell-0001", "2");
+  auto emit = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--emit", "slurm"});
+  ASSERT_EQ(emit.exit_code, 0) << emit.err;
+  const std::string train = testing::ReadText(out_ + "/sweep-train.sbatch");
+  EXPECT_THAT(train, HasSubstr("#SBATCH --array=0,1,2\n"));  // cell 1's seed 2 (task 3) is done
+  EXPECT_THAT(train, HasSubstr("#SBATCH --output=" + out_ + "/slurm-train/slurm-%A_%a.log\n"));
+  EXPECT_THAT(train, HasSubstr("seeds=(0 2)\n"));
+  EXPECT_TRUE(std::filesystem::is_directory(out_ + "/slurm-train"));
+  EXPECT_THAT(testing::ReadText(out_ + "/sweep.sbatch"),
+              HasSubstr("`sbatch --dependency=afterok:JOB " + out_ + "/sweep.sbatch`"));
+  EXPECT_THAT(emit.out, HasSubstr("submit with: job=$(sbatch --parsable " + out_ +
+                                  "/sweep-train.sbatch) && sbatch --dependency=afterok:${job%%;*}"
+                                  " --kill-on-invalid-dep=yes " +
+                                  out_ + "/sweep.sbatch"));
+  // What each array task runs, as its shell expands it.
+  std::string command;
+  for (const auto& line : CommandLines(train))
+    if (line.starts_with("exec ")) command = "echo " + line.substr(5);
+  ASSERT_FALSE(command.empty()) << train;
+  for (const auto& [task, cell_and_seed] :
+       std::vector<std::pair<std::string, std::string>>{{"0", "--cell 0 --train-seed 0"},
+                                                        {"1", "--cell 0 --train-seed 2"},
+                                                        {"2", "--cell 1 --train-seed 0"}}) {
+    const ChildExit r = RunCapturing(
+        {"/bin/bash", "-c", "SLURM_ARRAY_TASK_ID=" + task + "\nseeds=(0 2)\n" + command});
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, ::testing::EndsWith(cell_and_seed + "\n")) << task;
+  }
+  // Once every run is trained, only the cells' array is left, and the stale script goes.
+  complete("cell-0000", "0");
+  complete("cell-0000", "2");
+  complete("cell-0001", "0");
+  auto again = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--emit", "slurm"});
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_FALSE(FileExists(out_ + "/sweep-train.sbatch"));
+  EXPECT_THAT(again.out, HasSubstr("submit with: sbatch " + out_ + "/sweep.sbatch"));
+}
+
 // `--cell ""`: that is no cell index, not "every cell".
 TEST_F(CliSweep, AnEmptyCellIndexIsRefused) {
   auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", ""});
