@@ -345,11 +345,14 @@ also() {
 
 # sweep_tasks ID_PREFIX CELLS "DEPS" SWEEP_ARGS...: a sweep as tasks: its folder (prepared with
 # --emit slurm, which writes nothing but the folder and a script), one task per cell, --collect.
+# CELL_SEEDS="0,1,2" (set by the caller when the spec has those train_seeds) makes each cell's
+# training runs tasks of their own (--cell C --train-seed S), so that they train side by side;
+# the cell's task then evaluates them.
 #
 # REUSE="KEY SPEC_FILE" (set by the caller) makes each cell first link Table 2's TSRL when its grid
 # value of KEY leaves the config as Table 2's (--reuse-if-same); its cells then wait for it.
 sweep_tasks() {
-  local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=() values=()
+  local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=() values=() cell_deps reuse=()
   shift 3
   local folder=${*: -1}
   task "$prefix-prepare" "$group" "$deps" -- "$TSRL" sweep "$@" --emit slurm
@@ -359,10 +362,19 @@ sweep_tasks() {
     [ ${#values[@]} -eq "$cells" ] || values=()  # not a one-key list: every cell trains
   fi
   for ((cell = 0; cell < cells; cell++)); do
-    if [ ${#values[@]} -gt 0 ]; then
-      task "$prefix-$cell" "$group" "$prefix-prepare $TSRL_IDS" -- bash "$SELF" \
-        --reuse-if-same "$folder/$(printf 'cell-%04d' "$cell")" "$runs/tsrl" "$TSRL" "$data" \
-        "${TRAIN_SEEDS:--}" "${REUSE%% *}=${values[$cell]}" "${C[@]}"
+    cell_deps="$prefix-prepare"
+    [ ${#values[@]} -eq 0 ] || reuse=(bash "$SELF" --reuse-if-same \
+      "$folder/$(printf 'cell-%04d' "$cell")" "$runs/tsrl" "$TSRL" "$data" "${TRAIN_SEEDS:--}" \
+      "${REUSE%% *}=${values[$cell]}" "${C[@]}")
+    if [ -n "${CELL_SEEDS:-}" ]; then
+      if [ ${#reuse[@]} -gt 0 ]; then
+        task "$prefix-$cell-link" "$group" "$prefix-prepare $TSRL_IDS" -- "${reuse[@]}"
+        cell_deps="$prefix-$cell-link"
+      fi
+      seed_tasks "$prefix-$cell" "$group" "$cell_deps" "$TSRL" sweep "$@" --cell "$cell"
+      task "$prefix-$cell" "$group" "$SEED_IDS" -- "$TSRL" sweep "$@" --cell "$cell" -q
+    elif [ ${#reuse[@]} -gt 0 ]; then
+      task "$prefix-$cell" "$group" "$prefix-prepare $TSRL_IDS" -- "${reuse[@]}"
       also "$prefix-$cell" -- "$TSRL" sweep "$@" --cell "$cell" -q
     else
       task "$prefix-$cell" "$group" "$prefix-prepare" -- "$TSRL" sweep "$@" --cell "$cell" -q
@@ -370,6 +382,18 @@ sweep_tasks() {
     cell_ids+=("$prefix-$cell")
   done
   task "$prefix-collect" "$group" "${cell_ids[*]}" -- "$TSRL" sweep "$@" --collect
+}
+
+# seed_tasks ID GROUP "DEPS" COMMAND...: a task ID-seed<S> per CELL_SEEDS seed that runs
+# COMMAND --train-seed S -q (one training run of a sweep or ablation cell); SEED_IDS lists them.
+seed_tasks() {
+  local id=$1 group=$2 deps=$3 seed ids=()
+  shift 3
+  for seed in ${CELL_SEEDS//,/ }; do
+    task "$id-seed$seed" "$group" "$deps" -- "$@" --train-seed "$seed" -q
+    ids+=("$id-seed$seed")
+  done
+  SEED_IDS="${ids[*]}"
 }
 
 # grid_values SPEC_FILE KEY: the values of a spec's one-line grid list `  KEY: [a, b, c]`, one per line.
@@ -476,8 +500,13 @@ for city in $CITIES; do
     ablate=("$TSRL" ablate "${INPUTS[@]}" --model "$runs/tsrl" "${TRAIN_SEED_ARGS[@]}"
       "${EPISODES[@]}" --out "$OUT/ablate/$city")
     task "$city-ablate-prepare" ablate "$TSRL_IDS" -- "${ablate[@]}" --emit slurm
+    # Cell 0 evaluates Table 2's TSRL, linked; cells 1 and 2 train (w/o SD, the longest, first),
+    # with TSRL_TRAIN_SEEDS a task per training run.
     for cell in 1 2 0; do
-      task "$city-ablate-$cell" ablate "$city-ablate-prepare" -- "${ablate[@]}" --cell "$cell" -q
+      SEED_IDS="$city-ablate-prepare"
+      [ -z "$TRAIN_SEEDS" ] || [ "$cell" = 0 ] ||
+        CELL_SEEDS=$TRAIN_SEEDS seed_tasks "$city-ablate-$cell" ablate "$city-ablate-prepare" "${ablate[@]}" --cell "$cell"
+      task "$city-ablate-$cell" ablate "$SEED_IDS" -- "${ablate[@]}" --cell "$cell" -q
     done
     task "$city-ablate-collect" ablate "$city-ablate-0 $city-ablate-1 $city-ablate-2" -- \
       "${ablate[@]}" --collect
@@ -514,7 +543,7 @@ for city in $CITIES; do
     IFS=: read -r name cells key <<<"$study"
     wants "$name" || continue
     spec=$(with_train_seeds "$ROOT/experiments/sweeps/$name.yaml")
-    REUSE="$key $spec" sweep_tasks "$city-$name" "$cells" "$city-low" \
+    CELL_SEEDS=$TRAIN_SEEDS REUSE="$key $spec" sweep_tasks "$city-$name" "$cells" "$city-low" \
       --spec "$spec" "${INPUTS[@]}" --out "$OUT/sweeps/$name-$city"
     REPORT_DEPS+=("$city-$name-collect")
   done

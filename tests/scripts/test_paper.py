@@ -470,8 +470,34 @@ class PaperTrainSeedsTest(StubTestCase):
         spec = os.path.join(self.out, "specs", "lambda_shape.yaml")
         self.assertTrue(rows(spec)[-1].startswith("train_seeds: [0, 1]"))
         self.assertIn(f"--spec {spec}", self.script("hangzhou-lambda_shape-prepare"))
-        self.assertIn(f"{runs}/tsrl {self.build}/tsrl", self.script("hangzhou-lambda_shape-1"))
-        self.assertRegex(self.script("hangzhou-lambda_shape-1"), r" 0\\,1 reward\.lambda_shape=")
+        link = self.script("hangzhou-lambda_shape-1-link")
+        self.assertIn(f"{runs}/tsrl {self.build}/tsrl", link)
+        self.assertRegex(link, r" 0\\,1 reward\.lambda_shape=")
+        self.assertEqual(sorted(self.deps("hangzhou-lambda_shape-1-link")),
+                         ["hangzhou-lambda_shape-prepare", "hangzhou-train-tsrl-seed0",
+                          "hangzhou-train-tsrl-seed1"])
+        # Each training run of a study's cell is a task of its own, after the cell's link; the
+        # cell's task evaluates the runs. The regime map's spec has no training seeds.
+        folder = os.path.join(self.out, "sweeps", "lambda_shape-hangzhou")
+        for seed in (0, 1):
+            task = f"hangzhou-lambda_shape-1-seed{seed}"
+            self.assertEqual(self.deps(task), ["hangzhou-lambda_shape-1-link"])
+            self.assertIn(f"--out {folder} --cell 1 --train-seed {seed} -q \n", self.script(task))
+        self.assertEqual(self.deps("hangzhou-lambda_shape-1"),
+                         ["hangzhou-lambda_shape-1-seed0", "hangzhou-lambda_shape-1-seed1"])
+        self.assertIn(f"--out {folder} --cell 1 -q \n", self.script("hangzhou-lambda_shape-1"))
+        self.assertNotIn("hangzhou-regime-1-seed0", tasks)
+        self.assertEqual(self.deps("hangzhou-regime-1"), ["hangzhou-regime-prepare"])
+        # So is each training run of an ablation variant; cell 0 flies Table 2's TSRL runs.
+        for cell in (1, 2):
+            for seed in (0, 1):
+                task = f"hangzhou-ablate-{cell}-seed{seed}"
+                self.assertEqual(self.deps(task), ["hangzhou-ablate-prepare"])
+                self.assertIn(f" --cell {cell} --train-seed {seed} -q \n", self.script(task))
+            self.assertEqual(self.deps(f"hangzhou-ablate-{cell}"),
+                             [f"hangzhou-ablate-{cell}-seed0", f"hangzhou-ablate-{cell}-seed1"])
+        self.assertNotIn("hangzhou-ablate-0-seed0", tasks)
+        self.assertEqual(self.deps("hangzhou-ablate-0"), ["hangzhou-ablate-prepare"])
         with open(os.path.join(self.out, "paper.yaml")) as f:
             self.assertIn("train_seeds: 0,1\nscratch: true", f.read())
         # The same folder with other training runs is another study.
