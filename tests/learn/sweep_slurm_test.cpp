@@ -75,6 +75,17 @@ class SweepWithTraining : public ::testing::Test {
                    "grid:\n  reward.lambda_shape: [1.0e-4, 2.0e-4]\n  high.train.seed: [1, 2]\n");
   }
 
+  // One cell (no grid) whose dispatcher trains with the seeds 1 and 2.
+  void WriteSpecWithTrainSeeds() {
+    testing::WriteText(
+        spec_, "data: " + city_.path() +
+                   "\nstages:\n  train-low: {}\n  train-high: {}\n"
+                   "  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                   "seeds: [0, 1]\ntrain_seeds: [1, 2]\n"
+                   "set: [low.train.total_steps=1500, low.hidden=32, high.train.total_steps=300,"
+                   " high.train.bc_decisions=200, high.train.bc_epochs=1]\n");
+  }
+
   testing::TempDir city_, dir_;
   std::string spec_;
 };
@@ -198,13 +209,7 @@ std::map<std::string, double> RunMeans(const std::string& path, const std::strin
 // train_seeds: a sweep cell trains its dispatcher once per seed and evaluates the runs together;
 // ablate --train-seeds reuses those runs as TSRL's and trains each variant per seed.
 TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
-  testing::WriteText(
-      spec_, "data: " + city_.path() +
-                 "\nstages:\n  train-low: {}\n  train-high: {}\n"
-                 "  eval: {baseline: SFG, uavs: 3, split: val}\n"
-                 "seeds: [0, 1]\ntrain_seeds: [1, 2]\n"
-                 "set: [low.train.total_steps=1500, low.hidden=32, high.train.total_steps=300,"
-                 " high.train.bc_decisions=200, high.train.bc_epochs=1]\n");
+  WriteSpecWithTrainSeeds();
   const std::string sweep = dir_.File("sweep");
   auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", sweep, "--jobs", "2"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -301,13 +306,7 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
 // (what paper.sh and a cluster run as separate tasks); --cell C then evaluates them, and the
 // table is the one a single process makes.
 TEST_F(SweepWithTraining, TrainingRunsOfACellRunApartAndGiveTheSameTable) {
-  testing::WriteText(
-      spec_, "data: " + city_.path() +
-                 "\nstages:\n  train-low: {}\n  train-high: {}\n"
-                 "  eval: {baseline: SFG, uavs: 3, split: val}\n"
-                 "seeds: [0, 1]\ntrain_seeds: [1, 2]\n"
-                 "set: [low.train.total_steps=1500, low.hidden=32, high.train.total_steps=300,"
-                 " high.train.bc_decisions=200, high.train.bc_epochs=1]\n");
+  WriteSpecWithTrainSeeds();
   const std::string whole = dir_.File("whole"), apart = dir_.File("apart");
   auto one = testing::RunTsrl({"sweep", "--spec", spec_, "--out", whole, "--jobs", "1"});
   ASSERT_EQ(one.exit_code, 0) << one.err;
