@@ -75,6 +75,13 @@ class SweepWithTraining : public ::testing::Test {
                    "grid:\n  reward.lambda_shape: [1.0e-4, 2.0e-4]\n  high.train.seed: [1, 2]\n");
   }
 
+  // `tsrl ablate` on the city into `out`, 3 UAVs, on the validation days with these episode seeds.
+  std::vector<std::string> AblateArgs(const std::string& low, const std::string& out,
+                                      const std::string& seeds) const {
+    return {"ablate", "--data", city_.path(), "--low", low,       "--out", out,
+            "--uavs", "3",      "--seeds",    seeds,   "--split", "val"};
+  }
+
   // One cell (no grid) whose dispatcher trains with the seeds 1 and 2.
   void WriteSpecWithTrainSeeds() {
     testing::WriteText(
@@ -173,6 +180,18 @@ TEST_F(SweepWithTraining, AblateTrainsTheVariantsAndPairsEachWithTsrl) {
   EXPECT_EQ(runtime[1][1], "TSRL");
   EXPECT_EQ(runtime[3][1], "w/o SD");
 
+  // The pool ran the cells as `tsrl sweep --cell`; `tsrl ablate --cell` continues them as its
+  // own (and the other way round), so either front end's resume advice works.
+  std::vector<std::string> cell_args = args;
+  cell_args.insert(cell_args.end(), {"--cell", "1"});
+  auto cell = testing::RunTsrl(cell_args);
+  ASSERT_EQ(cell.exit_code, 0) << cell.err;
+  EXPECT_THAT(cell.err, Not(HasSubstr("train-high --data")));
+  EXPECT_THAT(testing::ReadText(out + "/cell-0001/manifest.yaml"), HasSubstr("command: ablate"));
+  auto as_sweep =
+      testing::RunTsrl({"sweep", "--spec", out + "/ablation.yaml", "--out", out, "--cell", "1"});
+  ASSERT_EQ(as_sweep.exit_code, 0) << as_sweep.err;
+
   // With --model the TSRL cell reuses that dispatcher instead of training one.
   const std::string reuse = dir_.File("reuse");
   args[6] = reuse;
@@ -245,35 +264,12 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
     if (entry.is_directory() && entry.path().filename().string().rfind("train-low", 0) == 0)
       low = entry.path().string();
   const std::string out = dir_.File("ablate");
-  auto a = testing::RunTsrl({"ablate",
-                             "--data",
-                             city_.path(),
-                             "--low",
-                             low,
-                             "--out",
-                             out,
-                             "--uavs",
-                             "3",
-                             "--seeds",
-                             "0,1",
-                             "--split",
-                             "val",
-                             "--train-seeds",
-                             "1,2",
-                             "--model",
-                             runs,
-                             "--jobs",
-                             "2",
-                             "--set",
-                             "high.train.total_steps=300",
-                             "--set",
-                             "high.train.bc_decisions=200",
-                             "--set",
-                             "high.train.bc_epochs=1",
-                             "--set",
-                             "low.train.total_steps=1500",
-                             "--set",
-                             "low.hidden=32"});
+  std::vector<std::string> args = AblateArgs(low, out, "0,1");
+  args.insert(args.end(), {"--train-seeds", "1,2", "--model", runs, "--jobs", "2", "--set",
+                           "high.train.total_steps=300", "--set", "high.train.bc_decisions=200",
+                           "--set", "high.train.bc_epochs=1", "--set", "low.train.total_steps=1500",
+                           "--set", "low.hidden=32"});
+  auto a = testing::RunTsrl(args);
   ASSERT_EQ(a.exit_code, 0) << a.err;
   EXPECT_THAT(a.out, HasSubstr("two-level paired bootstrap over the training runs"));
   EXPECT_THAT(a.out,
@@ -300,6 +296,38 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
                                    dir_.File("missing"), "--train-seeds", "1,3", "--model", runs});
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_THAT(missing.err, HasSubstr("seed-3 has no model.yaml"));
+}
+
+// `tsrl ablate --cell 1 --train-seed S` for two seeds at once on a new folder: neither refuses
+// the folder the other is making the study's, and each trains its own w/o SD run.
+TEST_F(SweepWithTraining, AblationRunsOfAVariantTrainApartOnANewFolder) {
+  const std::string low = dir_.File("low");
+  auto l = testing::RunTsrl({"train-low", "--data", city_.path(), "--steps", "1500", "--set",
+                             "low.hidden=32", "--out", low});
+  ASSERT_EQ(l.exit_code, 0) << l.err;
+  const std::string out = dir_.File("ablate");
+  auto run = [&](const std::string& seed) {
+    std::vector<std::string> args = AblateArgs(low, out, "0");
+    args.insert(args.end(), {"--train-seeds", "1,2", "--set", "high.train.total_steps=200", "--set",
+                             "high.train.bc_decisions=100", "--cell", "1", "--train-seed", seed});
+    return args;
+  };
+  testing::BackgroundTsrl seed1(run("1")), seed2(run("2"));
+  const auto r1 = seed1.Wait(), r2 = seed2.Wait();
+  ASSERT_EQ(r1.exit_code, 0) << r1.err;
+  ASSERT_EQ(r2.exit_code, 0) << r2.err;
+  for (const char* seed : {"1", "2"})
+    EXPECT_EQ(RunStatus(out + "/cell-0001/train-high/seed-" + seed), "complete");
+  EXPECT_FALSE(std::filesystem::exists(out + "/cell-0000/train-high"));  // not asked for
+}
+
+// What `--cell C` printed after its two training runs were made apart: it reused both and
+// trained nothing.
+void ExpectReusedBothRuns(const std::string& err, const std::string& cell) {
+  for (const char* seed : {"1", "2"})
+    EXPECT_THAT(err, HasSubstr("training run " + cell + "/train-high/seed-" + seed +
+                               " is complete, reused"));
+  EXPECT_THAT(err, Not(HasSubstr("train-high --data")));
 }
 
 // --cell C --train-seed S: each training run of a cell in a process of its own, side by side
@@ -335,7 +363,7 @@ TEST_F(SweepWithTraining, TrainingRunsOfACellRunApartAndGiveTheSameTable) {
 
   auto rest = testing::RunTsrl({"sweep", "--spec", spec_, "--out", apart, "--cell", "0"});
   ASSERT_EQ(rest.exit_code, 0) << rest.err;
-  EXPECT_THAT(testing::ReadText(cell + "/cell.log"), Not(HasSubstr("train-high --data")));
+  ExpectReusedBothRuns(rest.err, cell);
   auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", apart, "--collect"});
   ASSERT_EQ(collect.exit_code, 0) << collect.err;
   EXPECT_EQ(TableWithoutTimes(apart + "/sweep.csv"), TableWithoutTimes(whole + "/sweep.csv"));
@@ -358,10 +386,19 @@ TEST_F(SweepWithTraining, TrainingRunsOfACellRunApartAndGiveTheSameTable) {
   std::string emitted;
   ASSERT_NO_FATAL_FAILURE(SubmitAndWait(cluster, spec_, slurm, &emitted));
   EXPECT_THAT(emitted, HasSubstr("submitted training job "));
+  // The training array trained both runs (a log each), and the cell's task only evaluated.
+  size_t training_logs = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(slurm + "/slurm-train"))
+    training_logs += entry.path().filename().string().rfind("slurm-", 0) == 0;
+  EXPECT_EQ(training_logs, 2u);
   for (const char* seed : {"1", "2"})
-    EXPECT_EQ(RunStatus(slurm + "/cell-0000/train-high/seed-" + seed), "complete");
-  EXPECT_THAT(testing::ReadText(slurm + "/cell-0000/cell.log"),
-              Not(HasSubstr("train-high --data")));
+    EXPECT_THAT(testing::ReadText(slurm + "/cell-0000/train-seed-" + seed + ".log"),
+                HasSubstr("seed-" + std::string(seed)));
+  std::string cell_task_log;
+  for (const auto& entry : std::filesystem::directory_iterator(slurm + "/cell-0000"))
+    if (entry.path().filename().string().rfind("slurm-", 0) == 0)
+      cell_task_log = testing::ReadText(entry.path().string());
+  ExpectReusedBothRuns(cell_task_log, slurm + "/cell-0000");
   auto slurm_collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", slurm, "--collect"});
   ASSERT_EQ(slurm_collect.exit_code, 0) << slurm_collect.err;
   EXPECT_EQ(TableWithoutTimes(slurm + "/sweep.csv"), TableWithoutTimes(whole + "/sweep.csv"));

@@ -110,7 +110,9 @@ void RequireOwnFolder(const std::string& dir, const std::string& command,
   if (!std::filesystem::is_directory(dir, ec)) return;
   const std::string own = ManifestValue(dir, options.prefix, "command");
   if (!own.empty()) {
-    if (own == command) return;
+    if (own == command ||
+        std::find(options.same_as.begin(), options.same_as.end(), own) != options.same_as.end())
+      return;
     throw UsageError("'" + dir + "' holds the output of `tsrl " + own + "` (" + options.prefix +
                      "manifest.yaml): " + command + " does not write into another command's " +
                      "folder; choose another --out");

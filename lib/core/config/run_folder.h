@@ -50,6 +50,9 @@ struct RunFolderOptions {
   // Files the caller put in the folder for this run before it starts (a sweep cell's cell.log;
   // "slurm-*" for names that start so).
   std::vector<std::string> expected;
+  // Other commands whose runs in this folder this command continues as its own (a sweep cell,
+  // run by `tsrl sweep` or by `tsrl ablate`).
+  std::vector<std::string> same_as;
 
   static RunFolderOptions Staged(std::string prefix = "", std::vector<std::string> joins = {}) {
     RunFolderOptions o;

@@ -18,6 +18,7 @@
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/error.h"
+#include "core/util/folder_lock.h"
 #include "core/util/strings.h"
 
 namespace tsrl {
@@ -240,6 +241,8 @@ std::string WriteAblationSpec(const AblationSetup& s) {
   if (!s.model.empty()) CheckTsrlModel(s.model, s.train_seeds);
   const std::string spec = AblationSpecYaml(s);
   const std::string path = JoinPath(s.out_dir, "ablation.yaml");
+  // `ablate --cell` processes started at once on a new folder take turns (as the sweep's do).
+  const FolderLock turn = FolderLock::AwaitDirectory(s.out_dir);
   if (FileExists(path)) {
     // Compared as YAML, not as text, so that the same study written with other quoting
     // continues; the file is kept as it is, the sweep's spec.yaml copy too.

@@ -132,16 +132,22 @@ std::vector<std::vector<std::string>> StageCommands(const SweepOptions& o, const
   return {};
 }
 
+// The folder a stage command writes (its --out): a training run's own, for train-high's seeds.
+std::string OutFolder(const std::vector<std::string>& argv) {
+  for (size_t k = 0; k + 1 < argv.size(); ++k)
+    if (argv[k] == "--out") return argv[k + 1];
+  return "";
+}
+
 void RunStageCommands(const std::vector<std::vector<std::string>>& commands,
-                      const std::string& label, const std::string& dir,
-                      const std::string& cell_log) {
+                      const std::string& label, const std::string& cell_log) {
   for (const auto& argv : commands) {
     log::Info("{}: {}", label, CommandLine(argv));
     const auto start = std::chrono::steady_clock::now();
     const int code = RunProcess(argv, cell_log);
     if (code != 0)
       throw RuntimeError(fmt::format("{} failed (exit {}); its output is in {}, its log in {}",
-                                     label, code, cell_log, JoinPath(dir, "log.txt")));
+                                     label, code, cell_log, JoinPath(OutFolder(argv), "log.txt")));
     log::Info("{}: done in {}", label, TimeSince(start));
   }
 }
@@ -181,7 +187,7 @@ void RunStage(const SweepOptions& o, size_t index, const Stage& stage, const std
   if (StageComplete(stage, dir))
     log::Info("{}: complete in {}, reused", label, dir);
   else
-    RunStageCommands(StageCommands(o, stage, point, dir, *paths, run), label, dir, run.log);
+    RunStageCommands(StageCommands(o, stage, point, dir, *paths, run), label, run.log);
   RecordOutput(o, stage.kind, dir, paths);
 }
 
@@ -204,6 +210,9 @@ void RunCellStages(const SweepOptions& o, size_t index, std::string* stage_dir) 
   // This process's output, as the sweep or Slurm logs it, a stage `ablate --model` links in, and
   // training runs made ahead by `--train-seed`.
   cell.expected = {"cell.log", "slurm-*", "train-high", "train-seed-*"};
+  // The cells of an ablation run under either front end: `tsrl ablate --cell`, or the `tsrl
+  // sweep --cell` of its Slurm script and of the resume advice.
+  cell.same_as = {"sweep", "ablate"};
   RunFolder folder(dir, CellConfig(o.spec, o.spec.points[index]), o.run, cell);
   WriteFileAtomically(JoinPath(dir, "point.yaml"), PointYaml(o.spec.points[index]));
   log::Info("{}: {}", CellName(index), PointText(o.spec.points[index]));
@@ -226,7 +235,8 @@ void RunTrainingRunStages(const SweepOptions& o, size_t index, uint64_t seed,
   CellPaths paths{o.spec.data, o.spec.low, "", {}};
   const CellRun run{JoinPath(dir, "train-seed-" + std::to_string(seed) + ".log"), seed};
   for (const Stage& stage : o.spec.stages) {
-    if (!IsShared(stage.kind) && stage.kind != StageKind::kTrainHigh) continue;
+    // train-high reads the city and Stage I, not the tuned speeds.
+    if (stage.kind == StageKind::kTuneSpeed || stage.kind == StageKind::kEval) continue;
     *stage_dir = StageDir(o, index, stage);
     if (stage.kind == StageKind::kTrainHigh) *stage_dir = JoinPath(*stage_dir, SeedFolder(seed));
     RunStage(o, index, stage, StageDir(o, index, stage), run, &paths);
@@ -238,9 +248,9 @@ void RunTrainingRunStages(const SweepOptions& o, size_t index, uint64_t seed,
 template <typename Body>
 void WithResumeAdvice(const SweepOptions& o, size_t index, const std::vector<std::string>& argv,
                       Body body) {
-  PrepareSweepFolder(o);
   std::string stage_dir;
   try {
+    PrepareSweepFolder(o);  // may wait for another cell preparing a new folder
     body(&stage_dir);
   } catch (const Interrupted&) {
     // The cell's own run folder has no checkpoint: its stages do, and rerunning the cell
@@ -295,8 +305,8 @@ size_t ParseCellIndex(const std::string& text, size_t cells) {
 uint64_t ParseTrainSeed(const std::string& text, const SweepSpec& spec) {
   if (spec.train_seeds.empty())
     throw UsageError("--train-seed " + text +
-                     ": the spec has no train_seeds, so each cell has one training run; run "
-                     "the cell with --cell alone");
+                     ": the spec has no train_seeds (for ablate: --train-seeds), so each cell "
+                     "has one training run; run the cell with --cell alone");
   const std::optional<int64_t> seed = ParseInt(text);
   for (uint64_t s : spec.train_seeds)
     if (seed && *seed >= 0 && uint64_t(*seed) == s) return s;

@@ -19,8 +19,7 @@ namespace tsrl {
 // --config, --set, --max-cells), absolute where they are paths: what a later command on the
 // folder must repeat.
 std::vector<std::string> SweepArgv(const SweepOptions& options);
-// SweepArgv plus `--cell INDEX`: what the local pool and a Slurm array task run. `index` is
-// text so the Slurm script can give "$SLURM_ARRAY_TASK_ID".
+// SweepArgv plus `--cell INDEX`: what the local pool runs and the resume advice names.
 std::vector<std::string> CellArgv(const SweepOptions& options, const std::string& index);
 // CellArgv plus `--train-seed SEED`: one training run of the cell.
 std::vector<std::string> TrainingRunArgv(const SweepOptions& options, const std::string& index,

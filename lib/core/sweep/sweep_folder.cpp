@@ -100,9 +100,6 @@ void CompareWithFolder(const SweepOptions& o, bool compare_threads) {
   if (FileExists(inputs)) CompareInputs(o, ReadInputs(inputs), InputsOf(o), compare_threads);
 }
 
-// The lock cells take turns on while they make a new folder a sweep's (PrepareSweepFolder).
-const char* const kPrepareLock = ".prepare.lock";
-
 }  // namespace
 
 std::string CellDir(const SweepOptions& o, size_t index) {
@@ -110,31 +107,22 @@ std::string CellDir(const SweepOptions& o, size_t index) {
 }
 
 void PrepareSweepFolder(const SweepOptions& o) {
+  // Cells started at once on a new folder (`--cell`, `--train-seed`) take turns, so that none
+  // reads the folder while another is making it its own.
+  const FolderLock turn = FolderLock::AwaitDirectory(o.out_dir);
   // A sweep folder is known by its spec.yaml; without one it must be new or empty, but for what
-  // `ablate` puts there first (its spec and the cell it links a model into). Cells started at
-  // once on a new folder (`--cell`, `--train-seed`) take turns, so that none reads the folder
-  // while another is making it its own.
+  // `ablate` puts there first (its spec and the cell it links a model into).
   const std::string spec_copy = JoinPath(o.out_dir, "spec.yaml");
-  FolderLock turn;
-  if (!FileExists(spec_copy)) {
-    // Not into another command's folder; a sweep's may be appearing meanwhile (with the
-    // temporary files of its atomic writes).
-    RunFolderOptions ours;
-    ours.expected = {"ablation.yaml", "cell-*", kPrepareLock, "spec.yaml*",
-                     "inputs.yaml*",  "shared", "sweep*",     "slurm-train"};
-    RequireOwnFolder(o.out_dir, "sweep", ours);
-    EnsureDirectory(o.out_dir);
-    turn = FolderLock::Await(JoinPath(o.out_dir, kPrepareLock), "sweep");
-  }
   if (FileExists(spec_copy)) {
     CompareWithFolder(o, true);
   } else {
     RunFolderOptions fresh;
-    fresh.expected = {"ablation.yaml", "cell-*", kPrepareLock};
+    fresh.expected = {"ablation.yaml", "cell-*"};
     RequireOwnFolder(o.out_dir, "sweep", fresh);
   }
-  WriteFileAtomically(spec_copy, o.spec.text);
+  // spec.yaml last: the folder is a sweep's once both files are there.
   WriteFileAtomically(JoinPath(o.out_dir, "inputs.yaml"), InputsYaml(InputsOf(o)));
+  WriteFileAtomically(spec_copy, o.spec.text);
 }
 
 void CheckSweepFolder(const SweepOptions& o) {

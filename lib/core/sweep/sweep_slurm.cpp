@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <filesystem>
-#include <map>
 
 #include "core/config/run_folder.h"
 #include "core/sweep/sweep_cell.h"
@@ -106,13 +105,12 @@ std::string ScriptText(const SweepOptions& o, const SlurmOptions& slurm, const A
   return script + job.body;
 }
 
-// `argv` as a shell command, with each word equal to a key of `raw` given as its value instead
-// (the array task's index, unquoted so that the shell expands it).
-std::string ShellCommand(const std::vector<std::string>& argv,
-                         const std::map<std::string, std::string>& raw) {
+// `exec` of the sweep's command (SweepArgv, every word quoted) followed by `options`, which
+// the script writes itself: the array task's cell (and seed), expanded by the shell.
+std::string ExecLine(const SweepOptions& o, const std::string& options) {
   std::vector<std::string> quoted;
-  for (const auto& a : argv) quoted.push_back(raw.count(a) ? raw.at(a) : ShellQuote(a));
-  return Join(quoted, " ");
+  for (const auto& a : SweepArgv(o)) quoted.push_back(ShellQuote(a));
+  return "exec " + Join(quoted, " ") + " " + options + "\n";
 }
 
 // Every input the scripts repeat (--spec, --out, --set, --config, --data, --low, the binary; a
@@ -140,59 +138,76 @@ ArrayJob CellsJob(const SweepOptions& o, const SlurmOptions& slurm,
   ArrayJob job;
   job.header =
       "# Written by tsrl sweep --emit slurm (docs/running.md §10.4): one array task per cell\n";
-  job.header += after_training
-                    ? "# not yet complete, after the training runs of " +
-                          std::string(kTrainingScript) +
-                          ": submit with\n# `sbatch --dependency=afterok:JOB " + ShellQuote(path) +
-                          "`, JOB being that array's job id;\n"
-                    : "# not yet complete. Submit with `sbatch " + ShellQuote(path) + "`;\n";
+  job.header +=
+      after_training
+          ? "# not yet complete, after the training runs of " + std::string(kTrainingScript) +
+                ": submit with\n# `sbatch --dependency=afterok:JOB --kill-on-invalid-dep=yes " +
+                ShellQuote(path) + "`, JOB being that array's job id;\n"
+          : "# not yet complete. Submit with `sbatch " + ShellQuote(path) + "`;\n";
   job.header += "# when the array is done: " + CommandLine(collect) + "\n";
   job.array = ArrayText(cells, slurm);
   job.output = PatternLiteral(o.out_dir, "--out") + "/cell-%4a/slurm-%A_%a.log";
-  job.body =
-      "exec " + ShellCommand(CellArgv(o, "CELL"), {{"CELL", "\"$SLURM_ARRAY_TASK_ID\""}}) + "\n";
+  job.body = ExecLine(o, "--cell \"$SLURM_ARRAY_TASK_ID\"");
   return job;
 }
 
-// Array task i runs cell i / n's training run for the spec's (i % n)-th seed, n seeds.
+// A training run not yet complete: its cell and its seed.
+struct PendingRun {
+  size_t cell;
+  uint64_t seed;
+};
+
+// The training runs of the pending cells that are not complete.
+std::vector<PendingRun> PendingTrainingRuns(const SweepOptions& o,
+                                            const std::vector<size_t>& cells) {
+  std::vector<PendingRun> runs;
+  for (size_t cell : cells)
+    for (uint64_t seed : o.spec.train_seeds)
+      if (RunStatus(TrainingRunDir(o, cell, seed)) != "complete") runs.push_back({cell, seed});
+  return runs;
+}
+
+// Array task i runs the i-th pending run, listed in the script (so the indices stay below the
+// number of runs, under Slurm's MaxArraySize); an index that is not one of them stops the task
+// (exit 2) rather than reading as 0 in bash's arithmetic.
 ArrayJob TrainingJob(const SweepOptions& o, const SlurmOptions& slurm,
-                     const std::vector<size_t>& tasks) {
-  std::vector<std::string> seeds;
-  for (uint64_t seed : o.spec.train_seeds) seeds.push_back(std::to_string(seed));
-  const std::string n = std::to_string(seeds.size());
+                     const std::vector<PendingRun>& runs) {
+  std::vector<std::string> cells, seeds;
+  for (const auto& run : runs) {
+    cells.push_back(std::to_string(run.cell));
+    seeds.push_back(std::to_string(run.seed));
+  }
+  const std::string n = std::to_string(runs.size());
   ArrayJob job;
   job.header =
       "# Written by tsrl sweep --emit slurm (docs/running.md §10.4): one array task per training\n"
-      "# run not yet complete; task i is cell i / " +
-      n + "'s run for the training seed seeds[i % " + n +
-      "].\n# sweep.sbatch's array evaluates the runs once this array is done.\n";
+      "# run not yet complete, task i training cell cells[i] with the seed seeds[i];\n"
+      "# sweep.sbatch's array evaluates the runs once this array is done.\n";
   job.name_suffix = "-train";
-  job.array = ArrayText(tasks, slurm);
+  job.array = "0-" + std::to_string(runs.size() - 1);
+  if (slurm.max_parallel > 0) job.array += "%" + std::to_string(slurm.max_parallel);
   job.output = PatternLiteral(o.out_dir, "--out") + "/slurm-train/slurm-%A_%a.log";
-  job.body = "seeds=(" + Join(seeds, " ") + ")\n" + "exec " +
-             ShellCommand(TrainingRunArgv(o, "CELL", "SEED"),
-                          {{"CELL", "\"$((SLURM_ARRAY_TASK_ID / " + n + "))\""},
-                           {"SEED", "\"${seeds[SLURM_ARRAY_TASK_ID % " + n + "]}\""}}) +
-             "\n";
+  job.body = "cells=(" + Join(cells, " ") + ")\nseeds=(" + Join(seeds, " ") +
+             ")\n"
+             "task=${SLURM_ARRAY_TASK_ID-}\n"
+             "if ! [[ $task =~ ^[0-9]+$ ]] || ((task >= " +
+             n +
+             ")); then\n"
+             "  echo \"sweep-train.sbatch: SLURM_ARRAY_TASK_ID is '$task', not a task of its array "
+             "(0 to " +
+             std::to_string(runs.size() - 1) +
+             "): submit the script with sbatch\" >&2\n"
+             "  exit 2\n"
+             "fi\n" +
+             ExecLine(o, "--cell \"${cells[task]}\" --train-seed \"${seeds[task]}\"");
   return job;
-}
-
-// The training runs of the pending cells that are not complete, as training-array indices.
-std::vector<size_t> PendingTrainingRuns(const SweepOptions& o, const std::vector<size_t>& cells) {
-  std::vector<size_t> tasks;
-  const size_t n = o.spec.train_seeds.size();
-  for (size_t cell : cells)
-    for (size_t k = 0; k < n; ++k)
-      if (RunStatus(TrainingRunDir(o, cell, o.spec.train_seeds[k])) != "complete")
-        tasks.push_back(cell * n + k);
-  return tasks;
 }
 
 }  // namespace
 
 SlurmScripts EmitSlurm(const SweepOptions& o, const SlurmOptions& slurm) {
   const SweepStatus status = ReadSweepStatus(o);
-  const std::vector<size_t> training = PendingTrainingRuns(o, status.pending);
+  const std::vector<PendingRun> training = PendingTrainingRuns(o, status.pending);
   SlurmScripts paths{JoinPath(o.out_dir, "sweep.sbatch"), ""};
   // Both scripts are made before anything is written: each refuses a value it cannot hold.
   RefuseLineBreaks(o);
@@ -201,21 +216,20 @@ SlurmScripts EmitSlurm(const SweepOptions& o, const SlurmOptions& slurm) {
   const std::string train =
       training.empty() ? "" : ScriptText(o, slurm, TrainingJob(o, slurm, training));
   PrepareSweepFolder(o);
+  // A training script from before, once every run it lists is trained, would train nothing and
+  // is not to be submitted again.
+  const std::string training_path = JoinPath(o.out_dir, kTrainingScript);
+  if (training.empty()) std::filesystem::remove(training_path);
   if (status.pending.empty())
     throw UsageError("every cell of " + o.out_dir + " is complete; nothing to submit (--collect)");
   for (size_t i : status.pending) {
     if (i % 256 == 0) CheckInterrupt();
     EnsureDirectory(CellDir(o, i));  // Slurm opens the task's output file before it starts
   }
-  const std::string training_path = JoinPath(o.out_dir, kTrainingScript);
   if (!training.empty()) {
     EnsureDirectory(JoinPath(o.out_dir, "slurm-train"));  // the array tasks' logs
     paths.training = training_path;
     WriteFileAtomically(paths.training, train);
-  } else {
-    // Every run is trained: a script left from before would train nothing and is not to be
-    // submitted.
-    std::filesystem::remove(training_path);
   }
   WriteFileAtomically(paths.cells, cells);
   return paths;

@@ -77,6 +77,22 @@ FolderLock FolderLock::Await(const std::string& path, const std::string& command
   return lock;
 }
 
+FolderLock FolderLock::AwaitDirectory(const std::string& dir) {
+  EnsureDirectory(dir);
+  FolderLock lock;
+  lock.fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (lock.fd_ < 0)
+    throw RuntimeError("cannot open the folder '" + dir + "' to lock it: " + std::strerror(errno));
+  bool told = false;
+  while (!TryLock(lock.fd_, dir)) {
+    if (!told) log::Info("waiting for another tsrl process preparing {}", dir);
+    told = true;
+    CheckInterrupt();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return lock;
+}
+
 void FolderLock::RecordHolder(const std::string& what, const std::string& command) {
   const std::string previous = ReadHolder(fd_);
   if (!previous.empty())

@@ -23,6 +23,10 @@ class FolderLock {
   // SIGINT or SIGTERM is seen within 0.1 s (CheckInterrupt throws Interrupted). Logs once,
   // naming the holder, when it has to wait.
   static FolderLock Await(const std::string& path, const std::string& command);
+  // Waits, as Await does, for a lock on the directory `dir` itself (created if needed): a turn
+  // that puts no file into the folder, for the processes that may be making a new folder their
+  // own at once (PrepareSweepFolder); the holder is not recorded.
+  static FolderLock AwaitDirectory(const std::string& dir);
   ~FolderLock();
   FolderLock(FolderLock&& other) noexcept;
   FolderLock& operator=(FolderLock&& other) noexcept;

@@ -357,7 +357,6 @@ TEST_F(CliSweep, SlurmScriptRefusesALineBreakInEveryInputItRepeats) {
   }
 }
 
-// An array task whose SLURM_ARRAY_TASK_ID is empty (sbatch did not read --array) runs
 // --train-seed picks one of a cell's training runs; a spec without train_seeds has one per cell.
 TEST_F(CliSweep, ATrainSeedWithoutTheSpecsTrainSeedsIsRefused) {
   auto r = testing::RunTsrl(
@@ -383,30 +382,42 @@ TEST_F(CliSweep, EmitsATrainingArrayTaskPerUnfinishedRun) {
   auto emit = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--emit", "slurm"});
   ASSERT_EQ(emit.exit_code, 0) << emit.err;
   const std::string train = testing::ReadText(out_ + "/sweep-train.sbatch");
-  EXPECT_THAT(train, HasSubstr("#SBATCH --array=0,1,2\n"));  // cell 1's seed 2 (task 3) is done
+  EXPECT_THAT(train, HasSubstr("#SBATCH --array=0-2\n"));  // cell 1's seed 2 is done
   EXPECT_THAT(train, HasSubstr("#SBATCH --output=" + out_ + "/slurm-train/slurm-%A_%a.log\n"));
-  EXPECT_THAT(train, HasSubstr("seeds=(0 2)\n"));
+  EXPECT_THAT(train, HasSubstr("cells=(0 0 1)\nseeds=(0 2 0)\n"));
   EXPECT_TRUE(std::filesystem::is_directory(out_ + "/slurm-train"));
   EXPECT_THAT(testing::ReadText(out_ + "/sweep.sbatch"),
-              HasSubstr("`sbatch --dependency=afterok:JOB " + out_ + "/sweep.sbatch`"));
+              HasSubstr("`sbatch --dependency=afterok:JOB --kill-on-invalid-dep=yes " + out_ +
+                        "/sweep.sbatch`"));
   EXPECT_THAT(emit.out, HasSubstr("submit with: job=$(sbatch --parsable " + out_ +
                                   "/sweep-train.sbatch) && sbatch --dependency=afterok:${job%%;*}"
                                   " --kill-on-invalid-dep=yes " +
                                   out_ + "/sweep.sbatch"));
-  // What each array task runs, as its shell expands it.
-  std::string command;
-  for (const auto& line : CommandLines(train))
-    if (line.starts_with("exec ")) command = "echo " + line.substr(5);
-  ASSERT_FALSE(command.empty()) << train;
+  // What each array task runs, as bash runs the script (with echo for exec); an index that is
+  // not one of the array's stops the task instead of reading as 0.
+  std::string script = train;
+  const size_t exec = script.find("\nexec ");
+  ASSERT_NE(exec, std::string::npos) << train;
+  script.replace(exec + 1, 4, "echo");
   for (const auto& [task, cell_and_seed] :
        std::vector<std::pair<std::string, std::string>>{{"0", "--cell 0 --train-seed 0"},
                                                         {"1", "--cell 0 --train-seed 2"},
                                                         {"2", "--cell 1 --train-seed 0"}}) {
-    const ChildExit r = RunCapturing(
-        {"/bin/bash", "-c", "SLURM_ARRAY_TASK_ID=" + task + "\nseeds=(0 2)\n" + command});
+    const ChildExit r =
+        RunCapturing({"/usr/bin/env", "SLURM_ARRAY_TASK_ID=" + task, "/bin/bash", "-c", script});
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_THAT(r.out, ::testing::EndsWith(cell_and_seed + "\n")) << task;
   }
+  for (const std::string task : {"", "3", "1+1", "a[$(touch x)]"}) {
+    const ChildExit r =
+        RunCapturing({"/usr/bin/env", "SLURM_ARRAY_TASK_ID=" + task, "/bin/bash", "-c", script});
+    EXPECT_EQ(r.code, 2) << task << ": " << r.out;
+    EXPECT_THAT(r.err, HasSubstr("not a task of its array (0 to 2)")) << task;
+    EXPECT_EQ(r.out, "") << task;
+  }
+  const ChildExit unset =
+      RunCapturing({"/usr/bin/env", "-u", "SLURM_ARRAY_TASK_ID", "/bin/bash", "-c", script});
+  EXPECT_EQ(unset.code, 2) << unset.out;
   // Once every run is trained, only the cells' array is left, and the stale script goes.
   complete("cell-0000", "0");
   complete("cell-0000", "2");
@@ -415,8 +426,17 @@ TEST_F(CliSweep, EmitsATrainingArrayTaskPerUnfinishedRun) {
   ASSERT_EQ(again.exit_code, 0) << again.err;
   EXPECT_FALSE(FileExists(out_ + "/sweep-train.sbatch"));
   EXPECT_THAT(again.out, HasSubstr("submit with: sbatch " + out_ + "/sweep.sbatch"));
+  // Nor is one left once every cell is complete and there is nothing to submit.
+  testing::WriteText(out_ + "/sweep-train.sbatch", "#!/bin/bash\n");
+  for (const char* cell : {"cell-0000", "cell-0001"})
+    testing::WriteText(out_ + "/" + cell + "/manifest.yaml", "status: complete\n");
+  auto done = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--emit", "slurm"});
+  EXPECT_EQ(done.exit_code, 2);
+  EXPECT_THAT(done.err, HasSubstr("nothing to submit"));
+  EXPECT_FALSE(FileExists(out_ + "/sweep-train.sbatch"));
 }
 
+// An array task whose SLURM_ARRAY_TASK_ID is empty (sbatch did not read --array) runs
 // `--cell ""`: that is no cell index, not "every cell".
 TEST_F(CliSweep, AnEmptyCellIndexIsRefused) {
   auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", ""});

@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <filesystem>
 #include <thread>
 
 #include "core/util/atomic_file.h"
@@ -84,6 +85,21 @@ TEST(FolderLock, OneWriterAtATimeAndAnInterruptibleWait) {
   EXPECT_LT(SecondsSince(start), 1.0);
   first.Release();
   EXPECT_TRUE(FolderLock::Await(shared, "sweep cell-0001 train-low").held());
+}
+
+// A turn on a folder itself (cells making a new folder a sweep's): one holder at a time, the
+// folder created if needed and left without a file of the lock's.
+TEST(FolderLock, ATurnOnAFolderPutsNoFileInIt) {
+  testing::TempDir dir;
+  const std::string folder = dir.File("new sweep");
+  FolderLock turn = FolderLock::AwaitDirectory(folder);
+  EXPECT_TRUE(std::filesystem::is_empty(folder));
+  SetInterruptForTesting(SIGTERM);
+  EXPECT_THROW(FolderLock::AwaitDirectory(folder), Interrupted);  // it waited, then stopped
+  SetInterruptForTesting(0);
+  turn.Release();
+  EXPECT_TRUE(FolderLock::AwaitDirectory(folder).held());
+  EXPECT_TRUE(std::filesystem::is_empty(folder));
 }
 
 }  // namespace
