@@ -344,13 +344,15 @@ also() {
 
 
 # sweep_tasks ID_PREFIX CELLS "DEPS" SWEEP_ARGS...: a sweep as tasks: its folder (prepared with
-# --emit slurm, which writes nothing but the folder and a script), one task per cell, --collect.
+# --emit slurm, which writes nothing but the folder and its scripts), one task per cell, --collect.
 # CELL_SEEDS="0,1,2" (set by the caller when the spec has those train_seeds) makes each cell's
 # training runs tasks of their own (--cell C --train-seed S), so that they train side by side;
 # the cell's task then evaluates them.
 #
 # REUSE="KEY SPEC_FILE" (set by the caller) makes each cell first link Table 2's TSRL when its grid
-# value of KEY leaves the config as Table 2's (--reuse-if-same); its cells then wait for it.
+# value of KEY leaves the config as Table 2's (--reuse-if-same; with CELL_SEEDS a task of its own,
+# <prefix>-<cell>-link, which the cell's training runs wait for); every cell checks, since the
+# resolved configs are compared when the task runs.
 sweep_tasks() {
   local prefix=$1 cells=$2 deps=$3 group=${1#*-} cell cell_ids=() values=() cell_deps reuse=()
   shift 3
