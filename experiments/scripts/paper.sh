@@ -506,8 +506,8 @@ for city in $CITIES; do
     # with TSRL_TRAIN_SEEDS a task per training run.
     for cell in 1 2 0; do
       SEED_IDS="$city-ablate-prepare"
-      [ -z "$TRAIN_SEEDS" ] || [ "$cell" = 0 ] ||
-        CELL_SEEDS=$TRAIN_SEEDS seed_tasks "$city-ablate-$cell" ablate "$city-ablate-prepare" "${ablate[@]}" --cell "$cell"
+      [ -z "$TRAIN_SEEDS" ] || [ "$cell" = 0 ] || CELL_SEEDS=$TRAIN_SEEDS seed_tasks \
+        "$city-ablate-$cell" ablate "$city-ablate-prepare" "${ablate[@]}" --cell "$cell"
       task "$city-ablate-$cell" ablate "$SEED_IDS" -- "${ablate[@]}" --cell "$cell" -q
     done
     task "$city-ablate-collect" ablate "$city-ablate-0 $city-ablate-1 $city-ablate-2" -- \

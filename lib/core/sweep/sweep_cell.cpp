@@ -237,9 +237,10 @@ void RunTrainingRunStages(const SweepOptions& o, size_t index, uint64_t seed,
   for (const Stage& stage : o.spec.stages) {
     // train-high reads the city and Stage I, not the tuned speeds.
     if (stage.kind == StageKind::kTuneSpeed || stage.kind == StageKind::kEval) continue;
-    *stage_dir = StageDir(o, index, stage);
-    if (stage.kind == StageKind::kTrainHigh) *stage_dir = JoinPath(*stage_dir, SeedFolder(seed));
-    RunStage(o, index, stage, StageDir(o, index, stage), run, &paths);
+    const std::string stage_folder = StageDir(o, index, stage);
+    *stage_dir =
+        stage.kind == StageKind::kTrainHigh ? TrainingRunDir(o, index, seed) : stage_folder;
+    RunStage(o, index, stage, stage_folder, run, &paths);
   }
 }
 
@@ -283,13 +284,6 @@ std::vector<std::string> CellArgv(const SweepOptions& o, const std::string& inde
   return argv;
 }
 
-std::vector<std::string> TrainingRunArgv(const SweepOptions& o, const std::string& index,
-                                         const std::string& seed) {
-  std::vector<std::string> argv = CellArgv(o, index);
-  argv.insert(argv.end(), {"--train-seed", seed});
-  return argv;
-}
-
 std::string TrainingRunDir(const SweepOptions& o, size_t index, uint64_t seed) {
   return JoinPath(JoinPath(CellDir(o, index), StageName(StageKind::kTrainHigh)), SeedFolder(seed));
 }
@@ -325,9 +319,11 @@ void RunCell(const SweepOptions& o, size_t index) {
 void RunTrainingRun(const SweepOptions& o, size_t index, uint64_t seed) {
   (void)ParseCellIndex(std::to_string(index), o.spec.points.size());
   (void)ParseTrainSeed(std::to_string(seed), o.spec);
-  WithResumeAdvice(
-      o, index, TrainingRunArgv(o, std::to_string(index), std::to_string(seed)),
-      [&](std::string* stage_dir) { RunTrainingRunStages(o, index, seed, stage_dir); });
+  std::vector<std::string> resume = CellArgv(o, std::to_string(index));
+  resume.insert(resume.end(), {"--train-seed", std::to_string(seed)});
+  WithResumeAdvice(o, index, resume, [&](std::string* stage_dir) {
+    RunTrainingRunStages(o, index, seed, stage_dir);
+  });
 }
 
 std::string TimeSince(std::chrono::steady_clock::time_point start) {

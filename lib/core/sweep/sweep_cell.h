@@ -21,9 +21,6 @@ namespace tsrl {
 std::vector<std::string> SweepArgv(const SweepOptions& options);
 // SweepArgv plus `--cell INDEX`: what the local pool runs and the resume advice names.
 std::vector<std::string> CellArgv(const SweepOptions& options, const std::string& index);
-// CellArgv plus `--train-seed SEED`: one training run of the cell.
-std::vector<std::string> TrainingRunArgv(const SweepOptions& options, const std::string& index,
-                                         const std::string& seed);
 
 // The folder of cell `index`'s training run for `seed`, one of the spec's train_seeds.
 std::string TrainingRunDir(const SweepOptions& options, size_t index, uint64_t seed);

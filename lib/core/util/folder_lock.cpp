@@ -1,6 +1,7 @@
 #include "core/util/folder_lock.h"
 
 #include <fcntl.h>
+#include <fmt/format.h>
 #include <sys/file.h>
 #include <unistd.h>
 
@@ -35,6 +36,20 @@ bool TryLock(int fd, const std::string& path) {
   throw RuntimeError("cannot lock '" + path + "': " + std::strerror(errno));
 }
 
+// Polls until this process holds the lock on `fd`, logging `waiting()` once if it has to wait:
+// flock(LOCK_EX) would block through a signal (the kernel restarts it), and a wait must stay
+// interruptible (CheckInterrupt throws Interrupted).
+template <typename Message>
+void PollForLock(int fd, const std::string& path, Message waiting) {
+  bool told = false;
+  while (!TryLock(fd, path)) {
+    if (!told) log::Info("{}", waiting());
+    told = true;
+    CheckInterrupt();
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
 }  // namespace
 
 int FolderLock::Open(const std::string& path) {
@@ -65,14 +80,9 @@ FolderLock::FolderLock(const std::string& dir, const std::string& command) {
 FolderLock FolderLock::Await(const std::string& path, const std::string& command) {
   FolderLock lock;
   lock.fd_ = Open(path);
-  bool told = false;
-  // flock(LOCK_EX) would block through a signal (the kernel restarts it), so poll instead.
-  while (!TryLock(lock.fd_, path)) {
-    if (!told) log::Info("waiting for {} (held by {})", path, ReadHolder(lock.fd_));
-    told = true;
-    CheckInterrupt();
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  PollForLock(lock.fd_, path, [&] {
+    return fmt::format("waiting for {} (held by {})", path, ReadHolder(lock.fd_));
+  });
   lock.RecordHolder(path, command);
   return lock;
 }
@@ -83,13 +93,7 @@ FolderLock FolderLock::AwaitDirectory(const std::string& dir) {
   lock.fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (lock.fd_ < 0)
     throw RuntimeError("cannot open the folder '" + dir + "' to lock it: " + std::strerror(errno));
-  bool told = false;
-  while (!TryLock(lock.fd_, dir)) {
-    if (!told) log::Info("waiting for another tsrl process preparing {}", dir);
-    told = true;
-    CheckInterrupt();
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  PollForLock(lock.fd_, dir, [&] { return "waiting for another tsrl process preparing " + dir; });
   return lock;
 }
 
