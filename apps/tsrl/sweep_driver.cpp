@@ -32,6 +32,11 @@ std::vector<size_t> Collect(const SweepOptions& o, const std::function<void()>& 
   if (!r.missing.empty())
     log::Warn("{} cell(s) not complete, left out of sweep.csv: {}", r.missing.size(),
               CellList(r.missing));
+  if (r.uncompared > 0)
+    log::Warn(
+        "{} row(s) of sweep.csv have no Δ against the base cell {}: it is not complete, or "
+        "lacks their method, fleet size or episodes",
+        r.uncompared, r.base_cell);
   if (tables && r.missing.empty()) tables();
   return r.missing;
 }

@@ -427,21 +427,36 @@ def claim_wo_sd_slower(paper, city):
 
 
 def claim_best_value(paper, city, study, key, claimed):
+    """The paper's claim that TSRL earns its best profit at `claimed`: each other value's TSRL
+    profit against it, paired over the shared episodes (sweep.csv's Δ against its base cell,
+    the cell with the config's own values; docs/formats.md §12.1)."""
     path = os.path.join(paper.out, "sweeps", f"{study}-{city}", "sweep.csv")
     rows = [r for r in read_csv(path) if r["method"] == "TSRL"]
-    by_value = {r[key]: interval_of(r, "delta_vs_best_baseline") for r in rows}
-    if claimed not in by_value or None in by_value.values():
-        raise TableError(f"it has no TSRL Δ for every {key}")
-    mine = by_value[claimed]
-    others = [d for v, d in by_value.items() if v != claimed]
+    mine = [r for r in rows if r[key] == claimed]
+    if not mine:
+        raise TableError(f"it has no TSRL row at {key} = {claimed}")
+    if column(mine[0], "base_cell") != mine[0]["cell"]:
+        raise TableError(f"its base cell is {mine[0]['base_cell'] or 'none'}, not the cell of "
+                         f"{key} = {claimed}")
+    hold, excluded, texts = True, False, []
+    tie = 1e-6  # as tsrl's paired.h: closer to 0 than a part per million is a tie
+    for r in rows:
+        if r is mine[0] or r[key] == claimed:
+            continue
+        delta, low, high = (number(column(r, k)) for k in
+                            ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
+        if None in (delta, low, high):
+            raise TableError(f"the TSRL row at {key} = {r[key]} has no Δ against the base cell")
+        hold &= high < -tie       # every other value significantly below the claimed one
+        excluded |= low > tie     # some other value significantly above it
+        star = "*" if low > tie or high < -tie else ""
+        texts.append(f"{key} = {r[key]}: {percent(delta)} % [{percent(low)}, {percent(high)}]"
+                     f"{star}")
     runs = max(int(number(r.get("runs")) or 1) for r in rows)
-    texts = [f"{key} = {v}: {delta_text(r, 'delta_vs_best_baseline')}" for r, v in
-             ((r, r[key]) for r in rows)]
-    # Each cell's Δ is against SFG on the same episodes; cells are told apart by their intervals.
-    hold = all(mine[1] > o[2] for o in others)
-    excluded = any(o[1] > mine[2] for o in others)
-    return (f"{key} = {claimed} is the best value ({city.capitalize()}, TSRL's Δ vs SFG, 20 UAVs)",
-            "; ".join(texts), verdict(hold, excluded, runs), path)
+    uavs = "/".join(sorted({r["uavs"] for r in rows}, key=int))
+    return (f"{key} = {claimed} gives TSRL its best profit ({city.capitalize()}, {uavs} UAVs; "
+            f"each other value's TSRL profit against it, paired)", "; ".join(texts),
+            verdict(hold, excluded, runs), path)
 
 
 def claim_paired(paper, city, folder, a, b, key, what, trained):
@@ -473,9 +488,9 @@ def claims(paper, cities):
                     lambda: claim_wo_vs_worst(paper, city)),
                    (f"w/o SD takes longer per decision than TSRL ({name})",
                     lambda: claim_wo_sd_slower(paper, city)),
-                   (f"sim.K = 5 is the best value ({name})",
+                   (f"sim.K = 5 gives TSRL its best profit ({name})",
                     lambda: claim_best_value(paper, city, "k", "sim.K", "5")),
-                   (f"reward.lambda_shape = 2.0e-4 is the best value ({name})",
+                   (f"reward.lambda_shape = 2.0e-4 gives TSRL its best profit ({name})",
                     lambda: claim_best_value(paper, city, "lambda_shape", "reward.lambda_shape",
                                              "2.0e-4")),
                    (f"SFG sacrifices deliveries ({name})",

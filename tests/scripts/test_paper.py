@@ -419,7 +419,7 @@ class PaperStudiesTest(StubTestCase):
             self.assertIn("sweeps/k-hangzhou/sweep.csv", missing)  # asked for, not there
             self.assertIn("| w/o VS is the worst ablation in Hangzhou |  | not decided: not run "
                           "(--studies) |", text)
-            self.assertIn("| sim.K = 5 is the best value (Hangzhou) |  | not decided: its table "
+            self.assertIn("| sim.K = 5 gives TSRL its best profit (Hangzhou) |  | not decided: its table "
                           "is missing |", text)
             bad = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--studies", "table3"],
                                  capture_output=True, text=True)
@@ -523,6 +523,55 @@ class PaperTrainSeedsTest(StubTestCase):
                           "is missing | ablate/hangzhou/ablation.csv", claims)
             self.assertIn("| The learned controller saves energy (Hangzhou) |  | not decided",
                           claims)
+
+    def test_best_value_claims_compare_tsrls_profit_with_the_base_cell(self):
+        def k_study(out, rows_k1_k10):
+            sweep = os.path.join(out, "sweeps", "k-hangzhou", "sweep.csv")
+            os.makedirs(os.path.dirname(sweep), exist_ok=True)
+            with open(sweep, "w") as f:
+                f.write("cell,sim.K,city,method,uavs,profit_mean,delta_vs_best_baseline,"
+                        "delta_ci_low,delta_ci_high,runs,base_cell,delta_vs_base_cell,"
+                        "base_cell_ci_low,base_cell_ci_high,base_cell_p_improve\n")
+                for cell, k, base, d in (("cell-0000", "1", "cell-0001", rows_k1_k10[0]),
+                                         ("cell-0001", "5", "cell-0001", ",,"),
+                                         ("cell-0002", "10", "cell-0001", rows_k1_k10[1])):
+                    f.write(f"{cell},{k},hangzhou,SFG,20,100000,,,,1,{base},,,,\n"
+                            f"{cell},{k},hangzhou,TSRL,20,100000,-0.01,-0.02,0.0,3,{base},{d},"
+                            "0.4\n")
+
+        def claim(out):
+            subprocess.run(["/usr/bin/python3", PAPER_MD, out], capture_output=True, text=True)
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+            line = [l for l in text.splitlines() if l.startswith("| sim.K = 5 gives TSRL")]
+            self.assertEqual(len(line), 1, text)
+            return line[0]
+
+        with tempfile.TemporaryDirectory() as out:
+            three_run_table2(out, "smoke", "hangzhou,TSRL,20,103000,0.03,0.01,0.05,0.2,3,0.8,0.4")
+            # K = 1 significantly above K = 5: the paper's optimum is contradicted.
+            k_study(out, ["0.012,0.005,0.019", "-0.02,-0.03,-0.01"])
+            line = claim(out)
+            self.assertIn("(Hangzhou, 20 UAVs; each other value's TSRL profit against it, paired)",
+                          line)
+            self.assertIn("sim.K = 1: +1.2 % [+0.5, +1.9]*; sim.K = 10: −2.0 % [−3.0, −1.0]*",
+                          line)
+            self.assertTrue(line.endswith("| contradicted | sweeps/k-hangzhou/sweep.csv |"), line)
+            # Both significantly below: reproduced; one interval across 0: not decided.
+            k_study(out, ["-0.01,-0.015,-0.005", "-0.02,-0.03,-0.01"])
+            self.assertIn("| reproduced |", claim(out))
+            k_study(out, ["-0.01,-0.02,0.001", "-0.02,-0.03,-0.01"])
+            self.assertIn("| not decided at this many runs |", claim(out))
+            # Δs against another cell than K = 5's say nothing about K = 5.
+            k_study(out, ["-0.01,-0.015,-0.005", "-0.02,-0.03,-0.01"])
+            sweep = os.path.join(out, "sweeps", "k-hangzhou", "sweep.csv")
+            with open(sweep) as f:
+                text = f.read().replace(",cell-0001,", ",cell-0000,")
+            with open(sweep, "w") as f:
+                f.write(text)
+            line = claim(out)
+            self.assertIn("its base cell is cell-0000, not the cell of sim.K = 5", line)
+            self.assertIn("not decided: its table is unreadable", line)
 
     def test_scratch_runs_added_later_redo_only_the_tables_that_fly_them(self):
         seeds = dict(self.env, TSRL_TRAIN_SEEDS="0,1")

@@ -11,6 +11,7 @@
 #include "core/config/run_folder.h"
 #include "core/eval/over_runs.h"
 #include "core/eval/paired.h"
+#include "core/eval/run_results.h"
 #include "core/eval/tables.h"
 #include "core/policy/learned_methods.h"
 #include "core/policy/model_card.h"
@@ -149,37 +150,25 @@ std::string AblationSpecYaml(const AblationSetup& s) {
   return std::string(out.c_str()) + "\n";
 }
 
-using Episode = std::pair<std::string, std::string>;  // (date, seed)
-using EpisodeProfits = std::map<Episode, double>;
-// A variant's training runs (train_seed, "" when not trained) -> the episodes' profits.
-using RunResults = std::map<std::string, EpisodeProfits>;
 // (cell, method, uavs) -> its runs
 using CellResults = std::map<std::tuple<size_t, std::string, int>, RunResults>;
 
+// A cell's results.csv into `out`. Variants trained from scratch (--set
+// high.train.init=random) are the study's variants all the same: eval's "(scratch)" label is
+// dropped here and said once in the table.
 void ReadResults(const std::string& path, size_t cell, CellResults* out, std::string* city,
                  bool* scratch) {
-  CsvReader csv(path);
-  const auto c =
-      ReadColumns(csv, {"city", "method", "uavs", "date", "seed", "profit"}, {"train_seed"});
-  while (csv.Next()) {
-    *city = std::string(csv.field(c[0]));
-    const int uavs = int(ParseInt(csv.field(c[2])).value_or(0));
-    const std::string run = c[6] == kNoColumn ? "" : std::string(csv.field(c[6]));
-    const auto profit = ParseDouble(csv.field(c[5]));
-    if (!profit || !std::isfinite(*profit))
-      throw UsageError(path + ":" + std::to_string(csv.line()) + ": profit '" +
-                       std::string(csv.field(c[5])) + "' is not a number");
-    // Variants trained from scratch (--set high.train.init=random) are the study's variants all
-    // the same: eval's "(scratch)" label is dropped here and said once in the table.
-    std::string method(csv.field(c[1]));
+  ResultsFile file = ReadRunResults(path);
+  if (!file.methods.empty()) *city = file.city;
+  for (auto& [key, runs] : file.methods) {
+    std::string method = key.first;
     if (method.size() > kScratchSuffix.size() &&
         method.compare(method.size() - kScratchSuffix.size(), kScratchSuffix.size(),
                        kScratchSuffix) == 0) {
       method.resize(method.size() - kScratchSuffix.size());
       *scratch = true;
     }
-    (*out)[{cell, method, uavs}][run]
-          [{std::string(csv.field(c[3])), std::string(csv.field(c[4]))}] = *profit;
+    (*out)[{cell, method, key.second}] = std::move(runs);
   }
 }
 
@@ -188,31 +177,6 @@ double PopulationStd(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return v.empty() ? 0 : std::sqrt(s / double(v.size()));
-}
-
-// Every run's profits on the reference's episodes (those every reference run played), in
-// their order; RuntimeError naming what a run lacks.
-RunProfits OnEpisodes(const RunResults& runs, const std::vector<Episode>& episodes,
-                      const std::string& label) {
-  RunProfits out;
-  for (const auto& [seed, profits] : runs) {
-    out.emplace_back();
-    for (const auto& e : episodes) {
-      const auto match = profits.find(e);
-      if (match == profits.end())
-        throw RuntimeError(label + (seed.empty() ? "" : " (training seed " + seed + ")") +
-                           " lacks the episode " + e.first + " seed " + e.second + " that " +
-                           Reference().label + " played");
-      out.back().push_back(match->second);
-    }
-  }
-  return out;
-}
-
-std::vector<Episode> ReferenceEpisodes(const RunResults& reference) {
-  std::vector<Episode> episodes;
-  for (const auto& [episode, profit] : reference.begin()->second) episodes.push_back(episode);
-  return episodes;
 }
 
 std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
@@ -298,9 +262,9 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
       if (found == results.end())
         throw RuntimeError(CellName(v.cell) + " has no " + v.label + " rows for " +
                            std::to_string(uavs) + " UAVs in its results.csv");
-      const std::vector<Episode> episodes = ReferenceEpisodes(ref);
-      const RunProfits a = OnEpisodes(ref, episodes, Reference().label);
-      const RunProfits b = OnEpisodes(found->second, episodes, v.label);
+      const std::vector<Episode> episodes = SharedEpisodes(ref, ref);
+      const RunProfits a = OnEpisodes(ref, episodes, Reference().label, Reference().label);
+      const RunProfits b = OnEpisodes(found->second, episodes, v.label, Reference().label);
       // w/o VS flies TSRL's own runs: run by run, the same models.
       const RunsComparison c = CompareRuns(
           a, b, bootstrap,

@@ -2,6 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <optional>
+
+#include "core/config/config.h"
+#include "core/eval/over_runs.h"
+#include "core/eval/run_results.h"
 #include "core/util/atomic_file.h"
 #include "core/util/csv.h"
 #include "core/util/interrupt.h"
@@ -22,18 +27,68 @@ const std::vector<std::string> kSummaryColumns = {
 const std::vector<std::string> kRunColumns = {"runs",           "train_std",     "profit_iqm",
                                               "p_improve",      "p_improve_low", "p_improve_high",
                                               "delta_interval", "train_share"};
+// Each row against the same method and fleet size in the base cell (docs/formats.md §12.1).
+const std::vector<std::string> kBaseCellColumns = {"base_cell", "delta_vs_base_cell",
+                                                   "base_cell_ci_low", "base_cell_ci_high",
+                                                   "base_cell_p_improve"};
 
 std::string TableLine(std::string_view cell, std::string_view point, std::string_view method,
                       std::string_view uavs, std::string_view profit, std::string_view delta,
-                      std::string_view runs, std::string_view train_share) {
-  return fmt::format("{:<10} {:<40} {:<14} {:>4}  {:>10}  {:>9}  {:>4}  {:>11}\n", cell,
-                     point.substr(0, 40), method, uavs, profit, delta, runs, train_share);
+                      std::string_view runs, std::string_view train_share,
+                      std::string_view vs_base) {
+  return fmt::format("{:<10} {:<40} {:<14} {:>4}  {:>10}  {:>9}  {:>4}  {:>11}  {}\n", cell,
+                     point.substr(0, 40), method, uavs, profit, delta, runs, train_share, vs_base);
 }
 
 // summary.csv's train_share (a fraction, empty with one run a side) as the table shows it.
 std::string ShareText(std::string_view field) {
   if (field.empty()) return "-";
   return FormatFixed(100 * std::stod(std::string(field)), 0) + " %";
+}
+
+// The cell that runs the spec's own config: every grid value of its point is what the config
+// has anyway. None when no point matches, or when a grid key is a stage flag (a different
+// evaluation, not a different config).
+std::optional<size_t> BaseCell(const SweepSpec& spec) {
+  const std::string base = ConfigToYaml(CellConfig(spec, {}));
+  for (size_t i = 0; i < spec.points.size(); ++i) {
+    if (PointSets(spec.points[i]).size() != spec.points[i].size()) return std::nullopt;
+    if (ConfigToYaml(CellConfig(spec, spec.points[i])) == base) return i;
+  }
+  return std::nullopt;
+}
+
+std::string ResultsPath(const SweepOptions& o, size_t cell) {
+  return JoinPath(JoinPath(CellDir(o, cell), "eval"), "results.csv");
+}
+
+// A row's comparison with the base cell: b (this cell's runs) against a (the base cell's), on
+// the episodes both played. Without training (an eval-only spec flying the same models in every
+// cell) run r is the same model on both sides.
+struct BaseComparison {
+  bool compared = false;
+  RunsComparison c;
+};
+
+BaseComparison CompareWithBase(const RunResults* base, const RunResults* cell,
+                               const BootstrapOptions& bootstrap, bool same_models) {
+  BaseComparison out;
+  if (base == nullptr || cell == nullptr) return out;
+  const std::vector<Episode> episodes = SharedEpisodes(*base, *cell);
+  if (episodes.empty()) return out;
+  const RunProfits a = OnEpisodes(*base, episodes, "the base cell", "both");
+  const RunProfits b = OnEpisodes(*cell, episodes, "the cell", "both");
+  const RunPairing pairing =
+      same_models && a.size() == b.size() ? RunPairing::kSameRuns : RunPairing::kIndependent;
+  out.c = CompareRuns(a, b, bootstrap, pairing);
+  out.compared = true;
+  return out;
+}
+
+const RunResults* Find(const MethodResults& results, std::string_view method,
+                       std::string_view uavs) {
+  const auto it = results.find({std::string(method), int(ParseInt(uavs).value_or(0))});
+  return it == results.end() ? nullptr : &it->second;
 }
 
 }  // namespace
@@ -48,12 +103,29 @@ CollectResult CollectSweep(const SweepOptions& o) {
   if (has_eval) {
     header.insert(header.end(), kSummaryColumns.begin(), kSummaryColumns.end());
     header.insert(header.end(), kRunColumns.begin(), kRunColumns.end());
+    header.insert(header.end(), kBaseCellColumns.begin(), kBaseCellColumns.end());
   }
+  const auto complete = [&](size_t i) {
+    return RunStatus(CellDir(o, i)) == "complete" &&
+           (!has_eval || FileExists(JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv")));
+  };
+  // The base cell's runs, read once; its rows are what every other cell's are compared with.
+  const std::optional<size_t> base_cell = has_eval ? BaseCell(o.spec) : std::nullopt;
+  if (base_cell) result.base_cell = CellName(*base_cell);
+  const bool has_base = base_cell && complete(*base_cell);
+  const size_t base = base_cell.value_or(0);
+  MethodResults base_results;
+  BootstrapOptions bootstrap;
+  if (has_base) {
+    base_results = ReadRunResults(ResultsPath(o, base)).methods;
+    const StatsConfig stats = CellConfig(o.spec, o.spec.points[base]).stats;
+    bootstrap = {stats.bootstrap_reps, stats.bootstrap_seed};
+  }
+  const bool same_models = !o.spec.Has(StageKind::kTrainHigh);
   std::string csv = CsvHeader(header);
   for (size_t i = 0; i < o.spec.points.size(); ++i) {
     if (i % 256 == 0) CheckInterrupt();
-    const std::string summary = JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv");
-    if (RunStatus(CellDir(o, i)) != "complete" || (has_eval && !FileExists(summary))) {
+    if (!complete(i)) {
       result.missing.push_back(i);
       continue;
     }
@@ -65,26 +137,49 @@ CollectResult CollectSweep(const SweepOptions& o) {
       ++result.rows;
       continue;
     }
-    CsvReader reader(summary);
+    MethodResults cell_results;
+    if (has_base && i != base) cell_results = ReadRunResults(ResultsPath(o, i)).methods;
+    CsvReader reader(JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv"));
     const std::vector<size_t> columns = ReadColumns(reader, kSummaryColumns, kRunColumns);
     while (reader.Next()) {
       CsvLine row = prefix;
       for (size_t c : columns) row.Add(c == kNoColumn ? std::string_view() : reader.field(c));
+      const std::string_view method = reader.field(columns[1]), uavs = reader.field(columns[2]);
+      std::string vs_base = "-";
+      row.Add(has_base ? CellName(base) : "");
+      BaseComparison b;
+      if (has_base && i != base)
+        b = CompareWithBase(Find(base_results, method, uavs), Find(cell_results, method, uavs),
+                            bootstrap, same_models);
+      if (b.compared) {
+        row.AddFixed(b.c.delta.relative(), 6)
+            .AddFixed(b.c.delta.relative_low(), 6)
+            .AddFixed(b.c.delta.relative_high(), 6)
+            .AddFixed(b.c.p_improve, 6);
+        vs_base = FormatRelative(b.c.delta) + (b.c.delta.significant() ? "*" : "");
+      } else {
+        row.Add("").Add("").Add("").Add("");
+        if (has_base && i == base)
+          vs_base = "(base)";
+        else if (base_cell)
+          ++result.uncompared;
+      }
       csv += row.Finish();
       ++result.rows;
       // Runs and the training seed's share of Δ's variance: what more runs would narrow.
       const size_t runs = columns[kSummaryColumns.size()];
       const size_t share = columns[kSummaryColumns.size() + kRunColumns.size() - 1];
       result.table +=
-          TableLine(CellName(i), PointText(o.spec.points[i]), reader.field(columns[1]),
-                    reader.field(columns[2]), reader.field(columns[3]), reader.field(columns[5]),
+          TableLine(CellName(i), PointText(o.spec.points[i]), method, uavs,
+                    reader.field(columns[3]), reader.field(columns[5]),
                     runs == kNoColumn || reader.field(runs).empty() ? "1" : reader.field(runs),
-                    share == kNoColumn ? "-" : ShareText(reader.field(share)));
+                    share == kNoColumn ? "-" : ShareText(reader.field(share)), vs_base);
     }
   }
   if (!result.table.empty())
     result.table =
-        TableLine("cell", "point", "method", "uavs", "profit", "delta", "runs", "train share") +
+        TableLine("cell", "point", "method", "uavs", "profit", "delta", "runs", "train share",
+                  has_base ? "vs " + CellName(base) + " (the base cell)" : "vs base") +
         result.table;
   WriteFileAtomically(result.csv_path, csv);
   return result;

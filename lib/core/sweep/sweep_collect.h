@@ -13,6 +13,10 @@ struct CollectResult {
   size_t rows = 0;
   std::vector<size_t> missing;  // cells without a complete evaluation
   std::string table;            // short text table for stdout
+  // The cell that runs the spec's own config ("" when no cell does), and how many rows have no
+  // Δ against it (the base cell is not complete, or lacks the row's method or episodes).
+  std::string base_cell;
+  size_t uncompared = 0;
 };
 
 // Writes OUT/sweep.csv (atomically) from every complete cell, in cell order; the result lists

@@ -5,12 +5,16 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
+#include "core/eval/paired.h"
 #include "core/util/atomic_file.h"
 #include "core/util/strings.h"
 #include "core/util/subprocess.h"
@@ -98,6 +102,83 @@ TEST_F(CliSweep, RunsEveryCellAndCollectsTheirSummaries) {
   auto cell = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--cell", "9"});
   EXPECT_EQ(cell.exit_code, 2);
   EXPECT_THAT(cell.err, HasSubstr("--cell 9: the sweep has 4 cell(s), so --cell takes 0 to 3"));
+}
+
+// The column named `name` of a CSV's header row.
+size_t ColumnOf(const std::vector<std::string>& header, const std::string& name) {
+  const auto it = std::find(header.begin(), header.end(), name);
+  EXPECT_NE(it, header.end()) << name;
+  return size_t(it - header.begin());
+}
+
+// A cell's per-episode profits of one method, keyed "date/seed".
+std::map<std::string, double> EpisodeProfits(const std::string& results,
+                                             const std::string& method) {
+  const auto rows = testing::ReadCsvRows(results);
+  const size_t m = ColumnOf(rows[0], "method"), d = ColumnOf(rows[0], "date"),
+               s = ColumnOf(rows[0], "seed"), p = ColumnOf(rows[0], "profit");
+  std::map<std::string, double> out;
+  for (size_t r = 1; r < rows.size(); ++r)
+    if (rows[r][m] == method) out[rows[r][d] + "/" + rows[r][s]] = std::stod(rows[r][p]);
+  return out;
+}
+
+// The cell that runs the city's own config (sensing.count 4 as the city has it, sim.K 5 as the
+// preset has it) is the base: every other row carries its paired Δ against the same method
+// there, so a sweep says whether moving a key away from its default helps.
+TEST_F(CliSweep, EveryRowCarriesItsPairedDeltaAgainstTheBaseCell) {
+  auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--jobs", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto rows = testing::ReadCsvRows(out_ + "/sweep.csv");
+  ASSERT_EQ(rows.size(), 5u);
+  const size_t base = ColumnOf(rows[0], "base_cell"),
+               delta = ColumnOf(rows[0], "delta_vs_base_cell"),
+               low = ColumnOf(rows[0], "base_cell_ci_low"),
+               high = ColumnOf(rows[0], "base_cell_ci_high"),
+               p_improve = ColumnOf(rows[0], "base_cell_p_improve");
+  for (size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i][base], "cell-0003") << i;
+  EXPECT_EQ(rows[4][delta], "");  // the base cell's own row
+  EXPECT_THAT(r.out, HasSubstr("vs cell-0003 (the base cell)"));
+  EXPECT_THAT(r.out, HasSubstr("(base)"));
+
+  // cell-0002 (sim.K 3) against cell-0003 by hand: mean of the per-episode differences over the
+  // base's mean, ± t(n−1)·sd/√n; P↑ the share of episodes where cell-0002 earns more.
+  const auto a = EpisodeProfits(out_ + "/cell-0003/eval/results.csv", "SFG");
+  const auto b = EpisodeProfits(out_ + "/cell-0002/eval/results.csv", "SFG");
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GE(a.size(), 2u);
+  double sum_a = 0, sum_d = 0, wins = 0;
+  std::vector<double> d;
+  for (const auto& [episode, profit] : a) {
+    ASSERT_TRUE(b.count(episode)) << episode;
+    d.push_back(b.at(episode) - profit);
+    sum_a += profit;
+    sum_d += d.back();
+    wins += d.back() > 0 ? 1 : d.back() == 0 ? 0.5 : 0;
+  }
+  const double n = double(d.size()), mean_a = sum_a / n, mean_d = sum_d / n;
+  double ss = 0;
+  for (double x : d) ss += (x - mean_d) * (x - mean_d);
+  const double half = StudentT975(int(n) - 1) * std::sqrt(ss / (n - 1)) / std::sqrt(n);
+  ASSERT_NE(mean_d, 0) << "sim.K should change SFG's profit here";
+  EXPECT_NEAR(std::stod(rows[3][delta]), mean_d / mean_a, 1e-6);
+  EXPECT_NEAR(std::stod(rows[3][low]), (mean_d - half) / mean_a, 1e-6);
+  EXPECT_NEAR(std::stod(rows[3][high]), (mean_d + half) / mean_a, 1e-6);
+  EXPECT_NEAR(std::stod(rows[3][p_improve]), wins / n, 1e-6);
+
+  // A grid without the config's own values has no base cell: the columns stay empty.
+  testing::WriteText(dir_.File("no-base.yaml"),
+                     "data: " + city_.path() +
+                         "\nstages:\n  eval: {baseline: SFG, uavs: 3, split: val}\n"
+                         "seeds: [0, 1]\ngrid:\n  sim.K: [3, 7]\n");
+  auto other = testing::RunTsrl(
+      {"sweep", "--spec", dir_.File("no-base.yaml"), "--out", dir_.File("no-base")});
+  ASSERT_EQ(other.exit_code, 0) << other.err;
+  const auto plain = testing::ReadCsvRows(dir_.File("no-base") + "/sweep.csv");
+  ASSERT_EQ(plain.size(), 3u);
+  EXPECT_EQ(plain[1][ColumnOf(plain[0], "base_cell")], "");
+  EXPECT_EQ(plain[2][ColumnOf(plain[0], "delta_vs_base_cell")], "");
+  EXPECT_THAT(other.err, Not(HasSubstr("base cell")));
 }
 
 TEST_F(CliSweep, AFailingCellDoesNotStopTheOthersAndARerunRetriesIt) {
