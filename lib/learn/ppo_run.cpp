@@ -119,6 +119,14 @@ void PpoRun::SaveCheckpoint() {
   ck.Save(CheckpointPath(place_.out_dir));
 }
 
+void PpoRun::SaveProgress() {
+  curve_.Write();
+  val_.Write();
+  SaveCheckpoint();
+  log::Debug("checkpoint at update {} (step {})", progress_.updates, progress_.steps);
+  clock_.Mark("checkpoint");
+}
+
 RunIdentity PpoRun::FullIdentity() const {
   RunIdentity identity = Identity();
   identity["data"] = FilesFingerprint(place_.data_dir, {"orders.csv", "days.csv", "weather.csv"});
@@ -163,6 +171,7 @@ TrainingResult PpoRun::Run() {
   RunFolder folder(place_.out_dir, config_, run, RunFolderOptions::InPlace(resumed),
                    std::move(lock));
   identity_ = identity;
+  const int interrupt_after = InjectedUpdateInterrupt();
   if (resumed) {
     log::Info("resuming at step {} (update {})", progress_.steps, progress_.updates);
     clock_.Mark("start");
@@ -174,12 +183,15 @@ TrainingResult PpoRun::Run() {
     // The starting policy is the first candidate of model selection: training must beat it.
     ValidateAndSelect();
     clock_.Mark("validation");
+    // Kept at once: train-high's start clones SFG, ten minutes for w/o SD at the default
+    // budget, and a run interrupted before its first periodic checkpoint would redo it.
+    SaveProgress();
+    if (interrupt_after == 0) SetInterruptForTesting(SIGINT);
   }
 
   Progress bar(spec_.command, spec_.total_steps, spec_.unit);
   bar.Resume(progress_.steps);
   const int64_t first_step = progress_.steps;
-  const int interrupt_after = InjectedUpdateInterrupt();
   while (progress_.steps < spec_.total_steps) {
     const auto t0 = std::chrono::steady_clock::now();
     const int rows = Collect();
@@ -201,13 +213,7 @@ TrainingResult PpoRun::Run() {
       ValidateAndSelect();
       clock_.Mark("validation");
     }
-    if (progress_.updates % spec_.checkpoint_every == 0 || last) {
-      curve_.Write();
-      val_.Write();
-      SaveCheckpoint();
-      log::Debug("checkpoint at update {} (step {})", progress_.updates, progress_.steps);
-      clock_.Mark("checkpoint");
-    }
+    if (progress_.updates % spec_.checkpoint_every == 0 || last) SaveProgress();
   }
   bar.Finish();
   curve_.Write();

@@ -175,6 +175,8 @@ class PpoRun {
   void ValidateAndSelect();
   void AppendCurveRow(const PpoStats& stats, double samples_per_s, Progress* bar);
   void SaveCheckpoint();
+  // curve.csv, val.csv and the checkpoint, as they stand.
+  void SaveProgress();
 
   std::vector<Date> train_days_;
   std::vector<EpisodeKey> val_episodes_;

@@ -35,6 +35,12 @@ std::string CurveWithoutTiming(const std::string& path) {
   return out;
 }
 
+size_t Count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
 std::vector<std::string> LeftoverTemporaries(const std::string& dir) {
   std::vector<std::string> names;
   for (const auto& e : std::filesystem::directory_iterator(dir))
@@ -149,6 +155,28 @@ TEST_F(CliResume, AnInterruptedTrainHighResumesBitForBit) {
               testing::ReadText(straight.File("policy.bin")));
     EXPECT_EQ(testing::ReadText(broken.File("last_policy.bin")),
               testing::ReadText(straight.File("last_policy.bin")));
+
+    // Interrupted before its first PPO update: the clone of SFG is kept, and the resumed run
+    // neither clones again nor ends elsewhere.
+    testing::TempDir early;
+    auto d = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:0"}, high(early.path()));
+    ASSERT_EQ(d.exit_code, 130) << d.err;
+    EXPECT_THAT(d.err, HasSubstr("the last checkpoint"));
+    EXPECT_THAT(d.err, Not(HasSubstr("no checkpoint was written")));
+    const size_t clones = Count(testing::ReadText(early.File("log.txt")), "cloned SFG");
+    EXPECT_EQ(clones, 1u);
+    auto early_resume = high(early.path());
+    early_resume.push_back("--resume");
+    auto e = RunTsrl(early_resume);
+    ASSERT_EQ(e.exit_code, 0) << e.err;
+    EXPECT_THAT(e.err, HasSubstr("resuming at step 0 (update 0)"));
+    EXPECT_EQ(Count(testing::ReadText(early.File("log.txt")), "cloned SFG"), clones);
+    EXPECT_EQ(CurveWithoutTiming(early.File("curve.csv")),
+              CurveWithoutTiming(straight.File("curve.csv")));
+    EXPECT_EQ(testing::ReadText(early.File("val.csv")),
+              testing::ReadText(straight.File("val.csv")));
+    EXPECT_EQ(testing::ReadText(early.File("policy.bin")),
+              testing::ReadText(straight.File("policy.bin")));
   }
 }
 
@@ -238,12 +266,19 @@ TEST_F(CliResume, AResumeWithAnotherMethodOrControllerIsRefusedAndTheModelStaysI
   EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
-// Interrupted before its first checkpoint, a run says so rather than promising one.
+// Interrupted before its first checkpoint (while it clones SFG: the checkpoint of update 0
+// follows the clone), a run says so rather than promising one.
 TEST_F(CliResume, AnInterruptBeforeTheFirstCheckpointSaysThereIsNone) {
-  testing::TempDir run;
-  std::vector<std::string> args = TrainLow(run.path(), "4000");
-  args.insert(args.end(), {"--set", "low.train.checkpoint_every=100"});
-  auto r = RunTsrlWithEnv({"TSRL_FAULT_INJECT=interrupt-after-update:1"}, args);
+  testing::TempDir low, run;
+  ASSERT_EQ(RunTsrl(TrainLow(low.path(), "1500")).exit_code, 0);
+  testing::BackgroundTsrl training({"train-high", "--data", city_->path(), "--low", low.path(),
+                                    "--steps", "600", "--set", "high.train.bc_decisions=100000000",
+                                    "--set", "high.embed=32", "--set", "high.hidden=32", "--set",
+                                    "high.head_hidden=32", "--out", run.path()});
+  // The run folder is made (status running) just before the cloning starts.
+  ASSERT_TRUE(testing::WaitFor(60, [&] { return RunStatus(run.path()) == "running"; }));
+  training.Signal(SIGINT);
+  auto r = training.Wait();
   EXPECT_EQ(r.exit_code, 130) << r.err;
   EXPECT_FALSE(FileExists(run.File("checkpoint.pt")));
   EXPECT_THAT(r.err, HasSubstr("no checkpoint was written to " + run.path()));
