@@ -35,6 +35,18 @@ std::string CurveWithoutTiming(const std::string& path) {
   return out;
 }
 
+// A resumed run against one never interrupted: the same curve (but its timing column), the same
+// validation table and the same models.
+void ExpectSameRun(const testing::TempDir& resumed, const testing::TempDir& straight) {
+  EXPECT_EQ(CurveWithoutTiming(resumed.File("curve.csv")),
+            CurveWithoutTiming(straight.File("curve.csv")));
+  EXPECT_EQ(testing::ReadText(resumed.File("val.csv")),
+            testing::ReadText(straight.File("val.csv")));
+  for (const char* model : {"policy.bin", "last_policy.bin"})
+    EXPECT_EQ(testing::ReadText(resumed.File(model)), testing::ReadText(straight.File(model)))
+        << model;
+}
+
 size_t Count(const std::string& text, const std::string& what) {
   size_t n = 0;
   for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
@@ -95,13 +107,7 @@ TEST_F(CliResume, AnInterruptedTrainLowResumesBitForBit) {
   ASSERT_EQ(c.exit_code, 0) << c.err;
   EXPECT_THAT(c.err, HasSubstr("resuming at step"));
   EXPECT_EQ(RunStatus(broken.path()), "complete");
-  EXPECT_EQ(CurveWithoutTiming(broken.File("curve.csv")),
-            CurveWithoutTiming(straight.File("curve.csv")));
-  EXPECT_EQ(testing::ReadText(broken.File("val.csv")), testing::ReadText(straight.File("val.csv")));
-  EXPECT_EQ(testing::ReadText(broken.File("policy.bin")),
-            testing::ReadText(straight.File("policy.bin")));
-  EXPECT_EQ(testing::ReadText(broken.File("last_policy.bin")),
-            testing::ReadText(straight.File("last_policy.bin")));
+  ExpectSameRun(broken, straight);
   // Both command lines are in overrides.txt, and the log continues.
   EXPECT_THAT(testing::ReadText(broken.File("overrides.txt")), HasSubstr("--resume"));
   EXPECT_THAT(testing::ReadText(broken.File("log.txt")), HasSubstr("train-low resumes"));
@@ -149,12 +155,7 @@ TEST_F(CliResume, AnInterruptedTrainHighResumesBitForBit) {
     resume.push_back("--resume");
     auto c = RunTsrl(resume);
     ASSERT_EQ(c.exit_code, 0) << c.err;
-    EXPECT_EQ(CurveWithoutTiming(broken.File("curve.csv")),
-              CurveWithoutTiming(straight.File("curve.csv")));
-    EXPECT_EQ(testing::ReadText(broken.File("policy.bin")),
-              testing::ReadText(straight.File("policy.bin")));
-    EXPECT_EQ(testing::ReadText(broken.File("last_policy.bin")),
-              testing::ReadText(straight.File("last_policy.bin")));
+    ExpectSameRun(broken, straight);
 
     // Interrupted before its first PPO update: the clone of SFG is kept, and the resumed run
     // neither clones again nor ends elsewhere.
@@ -171,12 +172,7 @@ TEST_F(CliResume, AnInterruptedTrainHighResumesBitForBit) {
     ASSERT_EQ(e.exit_code, 0) << e.err;
     EXPECT_THAT(e.err, HasSubstr("resuming at step 0 (update 0)"));
     EXPECT_EQ(Count(testing::ReadText(early.File("log.txt")), "cloned SFG"), clones);
-    EXPECT_EQ(CurveWithoutTiming(early.File("curve.csv")),
-              CurveWithoutTiming(straight.File("curve.csv")));
-    EXPECT_EQ(testing::ReadText(early.File("val.csv")),
-              testing::ReadText(straight.File("val.csv")));
-    EXPECT_EQ(testing::ReadText(early.File("policy.bin")),
-              testing::ReadText(straight.File("policy.bin")));
+    ExpectSameRun(early, straight);
   }
 }
 
