@@ -32,10 +32,11 @@ std::vector<size_t> Collect(const SweepOptions& o, const std::function<void()>& 
   if (!r.missing.empty())
     log::Warn("{} cell(s) not complete, left out of sweep.csv: {}", r.missing.size(),
               CellList(r.missing));
+  for (const std::string& problem : r.problems) log::Warn("{}", problem);
   if (r.uncompared > 0)
     log::Warn(
-        "{} row(s) of sweep.csv have no Δ against the base cell {}: it is not complete, or "
-        "lacks their method, fleet size or episodes",
+        "{} row(s) of sweep.csv have no Δ against the base cell {}: a results.csv could not be "
+        "read, or the base cell is not complete or lacks their method, fleet size or episodes",
         r.uncompared, r.base_cell);
   if (tables && r.missing.empty()) tables();
   return r.missing;

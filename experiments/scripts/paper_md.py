@@ -430,18 +430,23 @@ def claim_best_value(paper, city, study, key, claimed):
     """The paper's claim that TSRL earns its best profit at `claimed`: each other value's TSRL
     profit against it, paired over the shared episodes (sweep.csv's Δ against its base cell,
     the cell with the config's own values; docs/formats.md §12.1)."""
-    path = os.path.join(paper.out, "sweeps", f"{study}-{city}", "sweep.csv")
+    folder = os.path.join(paper.out, "sweeps", f"{study}-{city}")
+    path = os.path.join(folder, "sweep.csv")
     rows = [r for r in read_csv(path) if r["method"] == "TSRL"]
-    mine = [r for r in rows if r[key] == claimed]
-    if not mine:
-        raise TableError(f"it has no TSRL row at {key} = {claimed}")
-    if column(mine[0], "base_cell") != mine[0]["cell"]:
-        raise TableError(f"its base cell is {mine[0]['base_cell'] or 'none'}, not the cell of "
-                         f"{key} = {claimed}")
+    # Judged on every value of the study or not at all (sweep.csv leaves out unfinished cells).
+    cells = sorted(e for e in os.listdir(folder) if re.fullmatch(r"cell-\d{4}", e))
+    if sorted({r["cell"] for r in rows}) != cells:
+        raise TableError(f"it has TSRL rows from {len({r['cell'] for r in rows})} of the "
+                         f"{len(cells)} cells")
+    mine = [r for r in rows if r["cell"] == column(r, "base_cell")]
+    if not mine or float(mine[0][key]) != float(claimed):
+        base = f"{key} = {mine[0][key]}" if mine else "none"
+        raise TableError(f"its base cell (the config's own value) is {base}, not {key} = "
+                         f"{claimed}")
     hold, excluded, texts = True, False, []
     tie = 1e-6  # as tsrl's paired.h: closer to 0 than a part per million is a tie
     for r in rows:
-        if r is mine[0] or r[key] == claimed:
+        if r["cell"] == mine[0]["cell"]:
             continue
         delta, low, high = (number(column(r, k)) for k in
                             ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))

@@ -527,7 +527,9 @@ class PaperTrainSeedsTest(StubTestCase):
     def test_best_value_claims_compare_tsrls_profit_with_the_base_cell(self):
         def k_study(out, rows_k1_k10):
             sweep = os.path.join(out, "sweeps", "k-hangzhou", "sweep.csv")
-            os.makedirs(os.path.dirname(sweep), exist_ok=True)
+            for cell in range(3):
+                os.makedirs(os.path.join(out, "sweeps", "k-hangzhou", f"cell-{cell:04d}"),
+                            exist_ok=True)
             with open(sweep, "w") as f:
                 f.write("cell,sim.K,city,method,uavs,profit_mean,delta_vs_best_baseline,"
                         "delta_ci_low,delta_ci_high,runs,base_cell,delta_vs_base_cell,"
@@ -570,7 +572,14 @@ class PaperTrainSeedsTest(StubTestCase):
             with open(sweep, "w") as f:
                 f.write(text)
             line = claim(out)
-            self.assertIn("its base cell is cell-0000, not the cell of sim.K = 5", line)
+            self.assertIn("its base cell (the config's own value) is sim.K = 1, not sim.K = 5",
+                          line)
+            self.assertIn("not decided: its table is unreadable", line)
+            # A study with a cell that is not in sweep.csv yet is not judged on the others.
+            k_study(out, ["-0.01,-0.015,-0.005", "-0.02,-0.03,-0.01"])
+            os.makedirs(os.path.join(out, "sweeps", "k-hangzhou", "cell-0003"))
+            line = claim(out)
+            self.assertIn("it has TSRL rows from 3 of the 4 cells", line)
             self.assertIn("not decided: its table is unreadable", line)
 
     def test_scratch_runs_added_later_redo_only_the_tables_that_fly_them(self):

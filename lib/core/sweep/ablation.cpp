@@ -168,7 +168,8 @@ void ReadResults(const std::string& path, size_t cell, CellResults* out, std::st
       method.resize(method.size() - kScratchSuffix.size());
       *scratch = true;
     }
-    (*out)[{cell, method, key.second}] = std::move(runs);
+    RunResults& merged = (*out)[{cell, method, key.second}];
+    for (auto& [seed, profits] : runs) merged[seed].merge(profits);
   }
 }
 
@@ -177,6 +178,14 @@ double PopulationStd(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return v.empty() ? 0 : std::sqrt(s / double(v.size()));
+}
+
+// The episodes of the reference's first run: every other run, the reference's own included,
+// must have played them all (OnEpisodes says which one lacks which).
+std::vector<Episode> ReferenceEpisodes(const RunResults& reference) {
+  std::vector<Episode> episodes;
+  for (const auto& entry : reference.begin()->second) episodes.push_back(entry.first);
+  return episodes;
 }
 
 std::string RuntimeCsv(const SweepOptions& sweep, const std::string& city) {
@@ -262,7 +271,7 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
       if (found == results.end())
         throw RuntimeError(CellName(v.cell) + " has no " + v.label + " rows for " +
                            std::to_string(uavs) + " UAVs in its results.csv");
-      const std::vector<Episode> episodes = SharedEpisodes(ref, ref);
+      const std::vector<Episode> episodes = ReferenceEpisodes(ref);
       const RunProfits a = OnEpisodes(ref, episodes, Reference().label, Reference().label);
       const RunProfits b = OnEpisodes(found->second, episodes, v.label, Reference().label);
       // w/o VS flies TSRL's own runs: run by run, the same models.

@@ -50,16 +50,36 @@ std::string ShareText(std::string_view field) {
 // has anyway. None when no point matches, or when a grid key is a stage flag (a different
 // evaluation, not a different config).
 std::optional<size_t> BaseCell(const SweepSpec& spec) {
-  const std::string base = ConfigToYaml(CellConfig(spec, {}));
+  const Config base = CellConfig(spec, {});
   for (size_t i = 0; i < spec.points.size(); ++i) {
-    if (PointSets(spec.points[i]).size() != spec.points[i].size()) return std::nullopt;
-    if (ConfigToYaml(CellConfig(spec, spec.points[i])) == base) return i;
+    if (i % 64 == 0) CheckInterrupt();
+    const std::vector<std::string> sets = PointSets(spec.points[i]);
+    if (sets.size() != spec.points[i].size()) return std::nullopt;
+    // Compared as the config resolves them, so that 2.0e-4 and 0.0002 are the same value.
+    const Config cell = ApplySets(base, sets);
+    bool same = true;
+    for (const auto& entry : spec.points[i])
+      same = same && ConfigValueText(cell, entry.first) == ConfigValueText(base, entry.first);
+    if (same) return i;
   }
   return std::nullopt;
 }
 
 std::string ResultsPath(const SweepOptions& o, size_t cell) {
   return JoinPath(JoinPath(CellDir(o, cell), "eval"), "results.csv");
+}
+
+// A cell's per-episode results; a file that cannot be read leaves its rows without a Δ against
+// the base cell and says why in `problems` (sweep.csv keeps the rows its summary.csv gives).
+bool ReadCellResults(const SweepOptions& o, size_t cell, MethodResults* out,
+                     std::vector<std::string>* problems) {
+  try {
+    *out = ReadRunResults(ResultsPath(o, cell)).methods;
+    return true;
+  } catch (const std::runtime_error& e) {
+    problems->push_back(e.what());
+    return false;
+  }
 }
 
 // A row's comparison with the base cell: b (this cell's runs) against a (the base cell's), on
@@ -112,19 +132,19 @@ CollectResult CollectSweep(const SweepOptions& o) {
   // The base cell's runs, read once; its rows are what every other cell's are compared with.
   const std::optional<size_t> base_cell = has_eval ? BaseCell(o.spec) : std::nullopt;
   if (base_cell) result.base_cell = CellName(*base_cell);
-  const bool has_base = base_cell && complete(*base_cell);
   const size_t base = base_cell.value_or(0);
   MethodResults base_results;
+  const bool has_base =
+      base_cell && complete(base) && ReadCellResults(o, base, &base_results, &result.problems);
   BootstrapOptions bootstrap;
   if (has_base) {
-    base_results = ReadRunResults(ResultsPath(o, base)).methods;
     const StatsConfig stats = CellConfig(o.spec, o.spec.points[base]).stats;
     bootstrap = {stats.bootstrap_reps, stats.bootstrap_seed};
   }
   const bool same_models = !o.spec.Has(StageKind::kTrainHigh);
   std::string csv = CsvHeader(header);
   for (size_t i = 0; i < o.spec.points.size(); ++i) {
-    if (i % 256 == 0) CheckInterrupt();
+    CheckInterrupt();  // each cell reads its results and bootstraps every row
     if (!complete(i)) {
       result.missing.push_back(i);
       continue;
@@ -138,7 +158,7 @@ CollectResult CollectSweep(const SweepOptions& o) {
       continue;
     }
     MethodResults cell_results;
-    if (has_base && i != base) cell_results = ReadRunResults(ResultsPath(o, i)).methods;
+    if (has_base && i != base) ReadCellResults(o, i, &cell_results, &result.problems);
     CsvReader reader(JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv"));
     const std::vector<size_t> columns = ReadColumns(reader, kSummaryColumns, kRunColumns);
     while (reader.Next()) {

@@ -17,6 +17,7 @@ struct CollectResult {
   // Δ against it (the base cell is not complete, or lacks the row's method or episodes).
   std::string base_cell;
   size_t uncompared = 0;
+  std::vector<std::string> problems;  // results.csv files that could not be read, and why
 };
 
 // Writes OUT/sweep.csv (atomically) from every complete cell, in cell order; the result lists

@@ -166,6 +166,18 @@ TEST_F(CliSweep, EveryRowCarriesItsPairedDeltaAgainstTheBaseCell) {
   EXPECT_NEAR(std::stod(rows[3][high]), (mean_d + half) / mean_a, 1e-6);
   EXPECT_NEAR(std::stod(rows[3][p_improve]), wins / n, 1e-6);
 
+  // A cell whose results.csv is gone keeps its summary's row, without a Δ, and the collect says
+  // which file it could not read.
+  std::filesystem::remove(out_ + "/cell-0001/eval/results.csv");
+  auto collect = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--collect"});
+  ASSERT_EQ(collect.exit_code, 0) << collect.err;
+  EXPECT_THAT(collect.err, HasSubstr("cell-0001/eval/results.csv"));
+  EXPECT_THAT(collect.err, HasSubstr("1 row(s) of sweep.csv have no Δ against the base cell"));
+  const auto partial = testing::ReadCsvRows(out_ + "/sweep.csv");
+  ASSERT_EQ(partial.size(), 5u);
+  EXPECT_EQ(partial[2][delta], "");
+  EXPECT_EQ(partial[3][delta], rows[3][delta]);
+
   // A grid without the config's own values has no base cell: the columns stay empty.
   testing::WriteText(dir_.File("no-base.yaml"),
                      "data: " + city_.path() +
