@@ -298,6 +298,34 @@ TEST_F(SweepWithTraining, TrainSeedsGiveEveryLearnedRowItsRuns) {
   EXPECT_THAT(missing.err, HasSubstr("seed-3 has no model.yaml"));
 }
 
+// Two cells that differ in a key training does not read (the bootstrap's repetitions) train
+// the same models seed by seed. Against the base cell their runs are paired by training seed,
+// so the Δ is exactly 0; drawn independently, runs of different seeds would widen it.
+TEST_F(SweepWithTraining, CellsWithTheSameTrainingSeedsArePairedRunByRun) {
+  WriteSpecWithTrainSeeds();
+  testing::WriteText(spec_,
+                     testing::ReadText(spec_) + "grid:\n  stats.bootstrap_reps: [2000, 1000]\n");
+  const std::string sweep = dir_.File("sweep");
+  auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", sweep, "--jobs", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto base = RunMeans(sweep + "/cell-0000/eval/results.csv", "TSRL", "3");
+  ASSERT_EQ(base.size(), 2u);
+  EXPECT_EQ(RunMeans(sweep + "/cell-0001/eval/results.csv", "TSRL", "3"), base);
+  ASSERT_NE(base.at("1"), base.at("2")) << "the seeds should give different runs here";
+  auto table = testing::ReadCsvRows(sweep + "/sweep.csv");
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < table[0].size(); ++i) col[table[0][i]] = i;
+  ASSERT_EQ(table.size(), 5u);  // (SFG, TSRL) x 2 cells
+  for (size_t i = 1; i < table.size(); ++i) {
+    EXPECT_EQ(table[i][col["base_cell"]], "cell-0000");
+    if (table[i][col["cell"]] != "cell-0001") continue;
+    EXPECT_EQ(table[i][col["delta_vs_base_cell"]], "0.000000") << table[i][col["method"]];
+    EXPECT_EQ(table[i][col["base_cell_ci_low"]], "0.000000");
+    EXPECT_EQ(table[i][col["base_cell_ci_high"]], "0.000000");
+    EXPECT_EQ(table[i][col["base_cell_p_improve"]], "0.500000");
+  }
+}
+
 // `tsrl ablate --cell 1 --train-seed S` for two seeds at once on a new folder: neither refuses
 // the folder the other is making the study's, and each trains its own w/o SD run.
 TEST_F(SweepWithTraining, AblationRunsOfAVariantTrainApartOnANewFolder) {

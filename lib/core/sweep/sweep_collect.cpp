@@ -83,12 +83,21 @@ bool ReadCellResults(const SweepOptions& o, size_t cell, MethodResults* out,
 }
 
 // A row's comparison with the base cell: b (this cell's runs) against a (the base cell's), on
-// the episodes both played. Without training (an eval-only spec flying the same models in every
-// cell) run r is the same model on both sides.
+// the episodes both played. Run r of both sides is drawn together when they share their
+// training seeds (a cell's seed-s run starts from the base cell's seed-s initialisation and
+// clone; only the grid's values differ: common random numbers), or when the spec trains nothing
+// and every cell flies the same models; otherwise each side's runs are drawn on their own.
 struct BaseComparison {
   bool compared = false;
   RunsComparison c;
 };
+
+bool SameRunKeys(const RunResults& a, const RunResults& b) {
+  if (a.size() != b.size()) return false;
+  for (auto i = a.begin(), j = b.begin(); i != a.end(); ++i, ++j)
+    if (i->first != j->first) return false;
+  return true;
+}
 
 BaseComparison CompareWithBase(const RunResults* base, const RunResults* cell,
                                const BootstrapOptions& bootstrap, bool same_models) {
@@ -98,9 +107,8 @@ BaseComparison CompareWithBase(const RunResults* base, const RunResults* cell,
   if (episodes.empty()) return out;
   const RunProfits a = OnEpisodes(*base, episodes, "the base cell", "both");
   const RunProfits b = OnEpisodes(*cell, episodes, "the cell", "both");
-  const RunPairing pairing =
-      same_models && a.size() == b.size() ? RunPairing::kSameRuns : RunPairing::kIndependent;
-  out.c = CompareRuns(a, b, bootstrap, pairing);
+  const bool paired = SameRunKeys(*base, *cell) || (same_models && a.size() == b.size());
+  out.c = CompareRuns(a, b, bootstrap, paired ? RunPairing::kSameRuns : RunPairing::kIndependent);
   out.compared = true;
   return out;
 }
