@@ -79,6 +79,20 @@ def delta_text(row, key):
     return f"{percent(delta)} %{interval}{'*' if significant else ''}{runs_note(row)}"
 
 
+def base_cell_text(row):
+    """'+1.2 % [+0.5, +1.9]*' against the sweep's base cell; '(itself)' on the base cell's rows,
+    '' where the row has no Δ (the base lacks its method or episodes)."""
+    if row.get("base_cell") == row["cell"]:
+        return "(itself)"
+    delta, low, high = (number(row.get(k)) for k in
+                        ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
+    if None in (delta, low, high):
+        return ""
+    tie = 1e-6  # as tsrl's paired.h
+    return f"{percent(delta)} % [{percent(low)}, {percent(high)}]" + \
+        ("*" if low > tie or high < -tie else "")
+
+
 def runs_note(row):
     """' (3 runs, P↑ 0.83, seed 40 %)' for a row over several training runs (the interval is
     the two-level bootstrap's, docs/methods.md §16; "seed" is the training seed's share of the
@@ -239,7 +253,16 @@ class Paper:
             body = [[r[k] for k in keys] + [r["method"], r["uavs"], profit_text(r),
                                             delta_text(r, "delta_vs_best_baseline")]
                     for r in rows]
-            return markdown_table(keys + ["method", "UAVs", "profit", "Δ vs the best baseline"], body)
+            columns = keys + ["method", "UAVs", "profit", "Δ vs the best baseline"]
+            # The same method in the cell with the config's own values (tsrl sweep --collect,
+            # docs/formats.md §12.1): what moving a key away from its default does.
+            if any(r.get("base_cell") for r in rows):
+                for line, r in zip(body, rows):
+                    line.append(base_cell_text(r))
+                base = next(r for r in rows if r.get("base_cell") == r["cell"])
+                columns.append("Δ vs " + ", ".join(f"{k} = {base[k]}" for k in keys) +
+                               " (paired)")
+            return markdown_table(columns, body)
 
         self.table_or_missing(path, render)
 

@@ -559,6 +559,14 @@ class PaperTrainSeedsTest(StubTestCase):
             self.assertIn("sim.K = 1: +1.2 % [+0.5, +1.9]*; sim.K = 10: −2.0 % [−3.0, −1.0]*",
                           line)
             self.assertTrue(line.endswith("| contradicted | sweeps/k-hangzhou/sweep.csv |"), line)
+            # The study's table shows the same Δs as a column of its own.
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+            self.assertIn("| Δ vs the best baseline | Δ vs sim.K = 5 (paired) |", text)
+            self.assertIn("| 1 | TSRL | 20 | 10.00 | −1.0 % [−2.0, +0.0] (3 runs) | +1.2 % [+0.5, "
+                          "+1.9]* |", text)
+            self.assertIn("| 5 | TSRL | 20 | 10.00 | −1.0 % [−2.0, +0.0] (3 runs) | (itself) |",
+                          text)
             # Both significantly below: reproduced; one interval across 0: not decided.
             k_study(out, ["-0.01,-0.015,-0.005", "-0.02,-0.03,-0.01"])
             self.assertIn("| reproduced |", claim(out))
