@@ -79,6 +79,10 @@ def delta_text(row, key):
     return f"{percent(delta)} %{interval}{'*' if significant else ''}{runs_note(row)}"
 
 
+# As tsrl's paired.h: an interval closer to 0 than a part per million is a tie, not a difference.
+TIE = 1e-6
+
+
 def base_cell_text(row):
     """'+1.2 % [+0.5, +1.9]*' against the sweep's base cell; '(itself)' on the base cell's rows,
     '' where the row has no Δ (the base lacks its method or episodes)."""
@@ -88,9 +92,8 @@ def base_cell_text(row):
                         ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
     if None in (delta, low, high):
         return ""
-    tie = 1e-6  # as tsrl's paired.h
     return f"{percent(delta)} % [{percent(low)}, {percent(high)}]" + \
-        ("*" if low > tie or high < -tie else "")
+        ("*" if low > TIE or high < -TIE else "")
 
 
 def runs_note(row):
@@ -467,7 +470,6 @@ def claim_best_value(paper, city, study, key, claimed):
         raise TableError(f"its base cell (the config's own value) is {base}, not {key} = "
                          f"{claimed}")
     hold, excluded, texts = True, False, []
-    tie = 1e-6  # as tsrl's paired.h: closer to 0 than a part per million is a tie
     for r in rows:
         if r["cell"] == mine[0]["cell"]:
             continue
@@ -475,11 +477,9 @@ def claim_best_value(paper, city, study, key, claimed):
                             ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
         if None in (delta, low, high):
             raise TableError(f"the TSRL row at {key} = {r[key]} has no Δ against the base cell")
-        hold &= high < -tie       # every other value significantly below the claimed one
-        excluded |= low > tie     # some other value significantly above it
-        star = "*" if low > tie or high < -tie else ""
-        texts.append(f"{key} = {r[key]}: {percent(delta)} % [{percent(low)}, {percent(high)}]"
-                     f"{star}")
+        hold &= high < -TIE       # every other value significantly below the claimed one
+        excluded |= low > TIE     # some other value significantly above it
+        texts.append(f"{key} = {r[key]}: {base_cell_text(r)}")
     runs = max(int(number(r.get("runs")) or 1) for r in rows)
     uavs = "/".join(sorted({r["uavs"] for r in rows}, key=int))
     return (f"{key} = {claimed} gives TSRL its best profit ({city.capitalize()}, {uavs} UAVs; "
@@ -492,11 +492,10 @@ def claim_paired(paper, city, folder, a, b, key, what, trained):
     path = os.path.join(paper.out, "table2", city, "eval", folder, "results.csv")
     fleets = sorted({r["uavs"] for r in read_csv(path)}, key=int)
     hold, excluded, texts = True, False, []
-    tie = 1e-6  # as tsrl's paired.h: closer to 0 than a part per million is a tie
     for uavs in fleets:
         mean, low, high = paired_difference(path, a, b, key, uavs)
-        hold &= high < -tie
-        excluded |= low >= -tie
+        hold &= high < -TIE
+        excluded |= low >= -TIE
         texts.append(f"{uavs} UAVs: {percent(mean)} % [{percent(low)}, {percent(high)}]")
     return (f"{what} ({city.capitalize()}; {b} against {a} in {key}, paired over the episodes)",
             "; ".join(texts), verdict(hold, excluded, 1, trained), path)

@@ -65,8 +65,9 @@ std::optional<size_t> BaseCell(const SweepSpec& spec) {
   return std::nullopt;
 }
 
-std::string ResultsPath(const SweepOptions& o, size_t cell) {
-  return JoinPath(JoinPath(CellDir(o, cell), "eval"), "results.csv");
+// A file of a cell's evaluation: summary.csv, results.csv.
+std::string EvalFile(const SweepOptions& o, size_t cell, const char* name) {
+  return JoinPath(JoinPath(CellDir(o, cell), "eval"), name);
 }
 
 // A cell's per-episode results; a file that cannot be read leaves its rows without a Δ against
@@ -74,7 +75,7 @@ std::string ResultsPath(const SweepOptions& o, size_t cell) {
 bool ReadCellResults(const SweepOptions& o, size_t cell, MethodResults* out,
                      std::vector<std::string>* problems) {
   try {
-    *out = ReadRunResults(ResultsPath(o, cell)).methods;
+    *out = ReadRunResults(EvalFile(o, cell, "results.csv")).methods;
     return true;
   } catch (const std::runtime_error& e) {
     problems->push_back(e.what());
@@ -135,7 +136,7 @@ CollectResult CollectSweep(const SweepOptions& o) {
   }
   const auto complete = [&](size_t i) {
     return RunStatus(CellDir(o, i)) == "complete" &&
-           (!has_eval || FileExists(JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv")));
+           (!has_eval || FileExists(EvalFile(o, i, "summary.csv")));
   };
   // The base cell's runs, read once; its rows are what every other cell's are compared with.
   const std::optional<size_t> base_cell = has_eval ? BaseCell(o.spec) : std::nullopt;
@@ -167,7 +168,7 @@ CollectResult CollectSweep(const SweepOptions& o) {
     }
     MethodResults cell_results;
     if (has_base && i != base) ReadCellResults(o, i, &cell_results, &result.problems);
-    CsvReader reader(JoinPath(JoinPath(CellDir(o, i), "eval"), "summary.csv"));
+    CsvReader reader(EvalFile(o, i, "summary.csv"));
     const std::vector<size_t> columns = ReadColumns(reader, kSummaryColumns, kRunColumns);
     while (reader.Next()) {
       CsvLine row = prefix;
