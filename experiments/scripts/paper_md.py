@@ -263,7 +263,8 @@ class Paper:
                 for line, r in zip(body, rows):
                     line.append(base_cell_text(r))
                 base = next(r for r in rows if r.get("base_cell") == r["cell"])
-                columns.append("Δ vs " + ", ".join(f"{k} = {base[k]}" for k in keys) +
+                # The values come from sweep.csv: escaped like every table cell.
+                columns.append("Δ vs " + ", ".join(md(f"{k} = {base[k]}") for k in keys) +
                                " (paired)")
             return markdown_table(columns, body)
 
