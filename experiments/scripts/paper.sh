@@ -558,7 +558,7 @@ done
 # Every figure, then paper.md (which lists the figures and the time each part took).
 task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figures.sh" "$OUT"
 task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT" \
-  --studies "${STUDIES:-none}"
+  --studies "${STUDIES:-none}" --cities "${CITIES// /,}"
 # Each script complete before it replaces the last one (a running Slurm task may read it).
 for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; done
 # fresh ID: whether the task completed with the script it has now and so did every task it

@@ -9,8 +9,9 @@
 
 Reads only what the tsrl commands wrote (summary.csv, ablation.csv, runtime.csv, sweep.csv, the
 manifests) and paper.sh's timing.tsv, so every number in paper.md can be traced to a CSV. A
-missing table is listed as missing, not left out silently; `--studies LIST` (paper.sh passes its
-own) marks the tables of the studies left out as not run instead. Profits are in 10^4 cents per day;
+missing table is listed as missing, not left out silently; `--studies LIST` and `--cities LIST`
+(paper.sh passes its own) mark the tables of the studies, or of the cities' studies, that the run
+left out as not run instead. Profits are in 10^4 cents per day;
 every Δ carries its paired 95 % interval, and * marks one whose interval excludes 0.
 """
 
@@ -160,18 +161,39 @@ def study_of(relative):
     return None
 
 
+def study_city(relative):
+    """The city of a study's table path (ablate/CITY/..., sweeps/STUDY-CITY/...), or None."""
+    parts = relative.split(os.sep)
+    if parts[0] == "ablate" and len(parts) > 1:
+        return parts[1]
+    if parts[0] == "sweeps" and len(parts) > 1:
+        return parts[1].rsplit("-", 1)[-1]
+    return None
+
+
 class Paper:
-    def __init__(self, out, studies=STUDIES):
+    def __init__(self, out, studies=STUDIES, asked_cities=None):
         self.out = out
         self.studies = studies
+        # The cities this paper.sh run was asked for (None: all); the folder may hold more, from
+        # earlier runs with other --cities, and their studies were not asked for this time.
+        self.asked_cities = asked_cities
         self.parts = []
         self.missing = []
         self.unreadable = []
 
     def left_out(self, relative):
-        """Whether a missing table belongs to a study this run's --studies left out."""
+        """Why a missing table was not asked for: the paper.sh option that left its study out
+        ("--studies left out k", "--cities left out shanghai"), or None if it was asked for."""
         study = study_of(relative)
-        return study is not None and study not in self.studies
+        if study is None:
+            return None
+        if study not in self.studies:
+            return f"--studies left out {study}"
+        city = study_city(relative)
+        if self.asked_cities is not None and city not in self.asked_cities:
+            return f"--cities left out {city}"
+        return None
 
     def add(self, text):
         self.parts.append(text)
@@ -179,8 +201,7 @@ class Paper:
     def table_or_missing(self, path, render):
         relative = os.path.relpath(path, self.out)
         if not os.path.isfile(path) and self.left_out(relative):
-            self.add(f"*not run: `{relative}` (paper.sh --studies left out "
-                     f"{study_of(relative)})*\n")
+            self.add(f"*not run: `{relative}` (paper.sh {self.left_out(relative)})*\n")
             return
         if not os.path.isfile(path):
             self.missing.append(relative)
@@ -532,7 +553,8 @@ def claims(paper, cities):
                 result = check()
             except FileNotFoundError as e:
                 relative = os.path.relpath(e.filename, paper.out)
-                why = "not run (--studies)" if paper.left_out(relative) else "its table is missing"
+                option = paper.left_out(relative)
+                why = f"not run ({option.split()[0]})" if option else "its table is missing"
                 body.append([claim, "", f"not decided: {why}", md(relative)])
                 continue
             except (TableError, KeyError, ValueError, TypeError, IndexError) as e:
@@ -566,7 +588,7 @@ def provenance(out):
     return sorted(commits)
 
 
-def build(out, studies=STUDIES):
+def build(out, studies=STUDIES, asked_cities=None):
     run = settings(out)
     cities = run.get("cities", "").split()
     # City names become headings and paths: only names as paper.sh --cities takes them.
@@ -574,7 +596,7 @@ def build(out, studies=STUDIES):
         if not re.fullmatch(r"[a-z][a-z0-9_]*", city):
             raise TableError(f"{os.path.join(out, 'paper.yaml')}: 'cities' holds {city!r}, "
                              "not a city preset name")
-    paper = Paper(out, studies)
+    paper = Paper(out, studies, asked_cities)
     paper.add("# The paper's study, regenerated\n")
     seeds = run.get("train_seeds")
     runs_text = (f"training seeds {seeds}: each learned row is over those runs, its interval a "
@@ -664,7 +686,7 @@ def readme_sections(text):
                 kept.append(chunk.rstrip() + "\n")
     if left_out:
         kept.append("Not in the run that wrote this paper.md (it is incomplete, or ran fewer "
-                    "--studies): " +
+                    "--studies or --cities): " +
                     "; ".join(left_out) + ".\n")
     kept.append("The heuristics under each speed controller and the figures are in the "
                 "generated `paper.md` (`make paper`).\n")
@@ -704,6 +726,9 @@ def main():
     parser.add_argument("--readme", help="also replace this README's generated block")
     parser.add_argument("--studies", help="the studies the run was asked for, as paper.sh "
                         "--studies (default: all); the others are not run, not missing")
+    parser.add_argument("--cities", help="the cities the run was asked for, as paper.sh "
+                        "--cities (default: every city of paper.yaml); the studies of the "
+                        "others are not run, not missing")
     parser.add_argument("--block", help="the name of the README's block to replace (a README "
                         "may hold several runs' blocks; default: the unnamed one)")
     args = parser.parse_args()
@@ -718,6 +743,13 @@ def main():
             print(f"paper_md.py: error: --studies '{args.studies}': the studies are "
                   f"{', '.join(STUDIES)}, or none", file=sys.stderr)
             return 2
+    asked_cities = None
+    if args.cities is not None:
+        asked_cities = tuple(args.cities.split(","))
+        if not all(re.fullmatch(r"[a-z][a-z0-9_]*", c) for c in asked_cities):
+            print(f"paper_md.py: error: --cities '{args.cities}': cities are preset names "
+                  "separated by commas", file=sys.stderr)
+            return 2
     if args.block is not None and not args.readme:
         print("paper_md.py: error: --block goes with --readme", file=sys.stderr)
         return 2
@@ -726,7 +758,7 @@ def main():
               file=sys.stderr)
         return 2
     try:
-        text, missing, unreadable = build(os.path.abspath(args.out), studies)
+        text, missing, unreadable = build(os.path.abspath(args.out), studies, asked_cities)
     except TableError as e:
         print(f"paper_md.py: error: {e}", file=sys.stderr)
         return 2

@@ -426,6 +426,40 @@ class PaperStudiesTest(StubTestCase):
             self.assertEqual(bad.returncode, 2)
             self.assertIn("--studies 'table3'", bad.stderr)
 
+
+    def test_paper_md_tells_a_city_not_asked_for_from_a_missing_table(self):
+        # A folder with both cities' Table 2, whose last run was --cities hangzhou: Shanghai's
+        # studies were not asked for, Hangzhou's were (and are missing here).
+        with tempfile.TemporaryDirectory() as out:
+            three_run_table2(out, "default",
+                             "hangzhou,TSRL,20,99000,-0.01,-0.03,0.01,0.2,3,0.4,0.7")
+            with open(os.path.join(out, "paper.yaml"), "w") as f:
+                f.write("budget: default\ncities: hangzhou shanghai\ntrain_seeds: 0,1,2\n")
+            result = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--studies", "ablate,k",
+                                     "--cities", "hangzhou"], capture_output=True, text=True)
+            self.assertEqual(result.returncode, 1, result.stderr)
+            with open(os.path.join(out, "paper.md")) as f:
+                text = f.read()
+            missing = text[text.index("## Missing"):]
+            self.assertIn("*not run: `ablate/shanghai/ablation.csv` (paper.sh --cities left out "
+                          "shanghai)*", text)
+            self.assertIn("*not run: `sweeps/k-shanghai/sweep.csv` (paper.sh --cities left out "
+                          "shanghai)*", text)
+            self.assertIn("*not run: `sweeps/lambda_shape-hangzhou/sweep.csv` (paper.sh --studies "
+                          "left out lambda_shape)*", text)
+            self.assertIn("ablate/hangzhou/ablation.csv", missing)
+            self.assertIn("table2/shanghai/eval/full/summary.csv", missing)  # Table 2 is asked
+            self.assertNotIn("ablate/shanghai", missing)
+            self.assertIn("| w/o VS is the worst ablation in Shanghai |  | not decided: not run "
+                          "(--cities) |", text)
+            self.assertIn("| w/o VS is the worst ablation in Hangzhou |  | not decided: its table "
+                          "is missing |", text)
+            # paper.sh's form, names joined by commas, and nothing else.
+            bad = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--cities",
+                                  "hangzhou shanghai"],
+                                 capture_output=True, text=True)
+            self.assertEqual(bad.returncode, 2)
+            self.assertIn("--cities 'hangzhou shanghai'", bad.stderr)
     def test_bad_studies_exit_2(self):
         for studies, message in (("table3", "no study 'table3'"), ("ablate k", "commas"),
                                  ("ablate,,k", "commas"), ("", "--studies needs names")):
