@@ -85,16 +85,19 @@ TIE = 1e-6
 
 
 def base_cell_text(row):
-    """'+1.2 % [+0.5, +1.9]*' against the sweep's base cell; '(itself)' on the base cell's rows,
-    '' where the row has no Δ (the base lacks its method or episodes)."""
+    """'+1.2 % [+0.5, +1.9]* (seed 25 %)' against the sweep's base cell, with the training seed's
+    share of the Δ's variance where sweep.csv has it; '(itself)' on the base cell's rows, ''
+    where the row has no Δ (the base lacks its method or episodes)."""
     if row.get("base_cell") == row["cell"]:
         return "(itself)"
     delta, low, high = (number(row.get(k)) for k in
                         ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
     if None in (delta, low, high):
         return ""
+    share = number(row.get("base_cell_train_share"))
     return f"{percent(delta)} % [{percent(low)}, {percent(high)}]" + \
-        ("*" if low > TIE or high < -TIE else "")
+        ("*" if low > TIE or high < -TIE else "") + \
+        (f" (seed {100 * share:.0f} %)" if share is not None else "")
 
 
 def runs_note(row):

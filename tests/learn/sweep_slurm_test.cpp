@@ -323,6 +323,10 @@ TEST_F(SweepWithTraining, CellsWithTheSameTrainingSeedsArePairedRunByRun) {
     EXPECT_EQ(table[i][col["base_cell_ci_low"]], "0.000000");
     EXPECT_EQ(table[i][col["base_cell_ci_high"]], "0.000000");
     EXPECT_EQ(table[i][col["base_cell_p_improve"]], "0.500000");
+    // Paired run by run, TSRL's two runs add no variance (nor do the episodes): its share is
+    // 0. SFG is one run a side, so its share cannot be estimated.
+    EXPECT_EQ(table[i][col["base_cell_train_share"]],
+              table[i][col["method"]] == "TSRL" ? "0.000000" : "");
   }
 }
 

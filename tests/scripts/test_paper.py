@@ -559,7 +559,7 @@ class PaperTrainSeedsTest(StubTestCase):
                           claims)
 
     def test_best_value_claims_compare_tsrls_profit_with_the_base_cell(self):
-        def k_study(out, rows_k1_k10):
+        def k_study(out, rows_k1_k10, share=""):
             sweep = os.path.join(out, "sweeps", "k-hangzhou", "sweep.csv")
             for cell in range(3):
                 os.makedirs(os.path.join(out, "sweeps", "k-hangzhou", f"cell-{cell:04d}"),
@@ -567,13 +567,14 @@ class PaperTrainSeedsTest(StubTestCase):
             with open(sweep, "w") as f:
                 f.write("cell,sim.K,city,method,uavs,profit_mean,delta_vs_best_baseline,"
                         "delta_ci_low,delta_ci_high,runs,base_cell,delta_vs_base_cell,"
-                        "base_cell_ci_low,base_cell_ci_high,base_cell_p_improve\n")
+                        "base_cell_ci_low,base_cell_ci_high,base_cell_p_improve,"
+                        "base_cell_train_share\n")
                 for cell, k, base, d in (("cell-0000", "1", "cell-0001", rows_k1_k10[0]),
                                          ("cell-0001", "5", "cell-0001", ",,"),
                                          ("cell-0002", "10", "cell-0001", rows_k1_k10[1])):
-                    f.write(f"{cell},{k},hangzhou,SFG,20,100000,,,,1,{base},,,,\n"
+                    f.write(f"{cell},{k},hangzhou,SFG,20,100000,,,,1,{base},,,,,\n"
                             f"{cell},{k},hangzhou,TSRL,20,100000,-0.01,-0.02,0.0,3,{base},{d},"
-                            "0.4\n")
+                            f"0.4,{share}\n")
 
         def claim(out):
             subprocess.run(["/usr/bin/python3", PAPER_MD, out], capture_output=True, text=True)
@@ -593,12 +594,16 @@ class PaperTrainSeedsTest(StubTestCase):
             self.assertIn("sim.K = 1: +1.2 % [+0.5, +1.9]*; sim.K = 10: −2.0 % [−3.0, −1.0]*",
                           line)
             self.assertTrue(line.endswith("| contradicted | sweeps/k-hangzhou/sweep.csv |"), line)
+            # The training seed's share of each Δ's variance, where sweep.csv has it.
+            k_study(out, ["0.012,0.005,0.019", "-0.02,-0.03,-0.01"], share="0.25")
+            self.assertIn("sim.K = 1: +1.2 % [+0.5, +1.9]* (seed 25 %); sim.K = 10: −2.0 % "
+                          "[−3.0, −1.0]* (seed 25 %)", claim(out))
             # The study's table shows the same Δs as a column of its own.
             with open(os.path.join(out, "paper.md")) as f:
                 text = f.read()
             self.assertIn("| Δ vs the best baseline | Δ vs sim.K = 5 (paired) |", text)
             self.assertIn("| 1 | TSRL | 20 | 10.00 | −1.0 % [−2.0, +0.0] (3 runs) | +1.2 % [+0.5, "
-                          "+1.9]* |", text)
+                          "+1.9]* (seed 25 %) |", text)
             self.assertIn("| 5 | TSRL | 20 | 10.00 | −1.0 % [−2.0, +0.0] (3 runs) | (itself) |",
                           text)
             # Both significantly below: reproduced; one interval across 0: not decided.

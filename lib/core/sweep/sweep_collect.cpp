@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <optional>
 
 #include "core/config/config.h"
@@ -28,9 +29,9 @@ const std::vector<std::string> kRunColumns = {"runs",           "train_std",    
                                               "p_improve",      "p_improve_low", "p_improve_high",
                                               "delta_interval", "train_share"};
 // Each row against the same method and fleet size in the base cell (docs/formats.md §12.1).
-const std::vector<std::string> kBaseCellColumns = {"base_cell", "delta_vs_base_cell",
-                                                   "base_cell_ci_low", "base_cell_ci_high",
-                                                   "base_cell_p_improve"};
+const std::vector<std::string> kBaseCellColumns = {"base_cell",           "delta_vs_base_cell",
+                                                   "base_cell_ci_low",    "base_cell_ci_high",
+                                                   "base_cell_p_improve", "base_cell_train_share"};
 
 std::string TableLine(std::string_view cell, std::string_view point, std::string_view method,
                       std::string_view uavs, std::string_view profit, std::string_view delta,
@@ -185,9 +186,14 @@ CollectResult CollectSweep(const SweepOptions& o) {
             .AddFixed(b.c.delta.relative_low(), 6)
             .AddFixed(b.c.delta.relative_high(), 6)
             .AddFixed(b.c.p_improve, 6);
+        // The training seed's share of this Δ's variance: empty with one run a side.
+        if (std::isnan(b.c.train_share))
+          row.Add("");
+        else
+          row.AddFixed(b.c.train_share, 6);
         vs_base = FormatRelative(b.c.delta) + (b.c.delta.significant() ? "*" : "");
       } else {
-        row.Add("").Add("").Add("").Add("");
+        row.Add("").Add("").Add("").Add("").Add("");
         if (has_base && i == base)
           vs_base = "(base)";
         else if (base_cell)

@@ -165,6 +165,8 @@ TEST_F(CliSweep, EveryRowCarriesItsPairedDeltaAgainstTheBaseCell) {
   EXPECT_NEAR(std::stod(rows[3][low]), (mean_d - half) / mean_a, 1e-6);
   EXPECT_NEAR(std::stod(rows[3][high]), (mean_d + half) / mean_a, 1e-6);
   EXPECT_NEAR(std::stod(rows[3][p_improve]), wins / n, 1e-6);
+  // One run a side: the training seed's share of the variance cannot be estimated.
+  EXPECT_EQ(rows[3][ColumnOf(rows[0], "base_cell_train_share")], "");
 
   // A cell whose results.csv is gone keeps its summary's row, without a Δ, and the collect says
   // which file it could not read.
