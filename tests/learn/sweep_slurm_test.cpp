@@ -328,6 +328,7 @@ TEST_F(SweepWithTraining, CellsWithTheSameTrainingSeedsArePairedRunByRun) {
     EXPECT_EQ(table[i][col["base_cell_train_share"]],
               table[i][col["method"]] == "TSRL" ? "0.000000" : "");
   }
+  EXPECT_THAT(r.out, HasSubstr("(seed 0 %)"));  // the stdout table says it too
 }
 
 // `tsrl ablate --cell 1 --train-seed S` for two seeds at once on a new folder: neither refuses

@@ -192,6 +192,8 @@ CollectResult CollectSweep(const SweepOptions& o) {
         else
           row.AddFixed(b.c.train_share, 6);
         vs_base = FormatRelative(b.c.delta) + (b.c.delta.significant() ? "*" : "");
+        if (!std::isnan(b.c.train_share))
+          vs_base += " (seed " + FormatFixed(100 * b.c.train_share, 0) + " %)";
       } else {
         row.Add("").Add("").Add("").Add("").Add("");
         if (has_base && i == base)
