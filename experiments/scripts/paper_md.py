@@ -10,8 +10,8 @@
 Reads only what the tsrl commands wrote (summary.csv, ablation.csv, runtime.csv, sweep.csv, the
 manifests) and paper.sh's timing.tsv, so every number in paper.md can be traced to a CSV. A
 missing table is listed as missing, not left out silently; `--studies LIST` and `--cities LIST`
-(paper.sh passes its own) mark the tables of the studies, or of the cities' studies, that the run
-left out as not run instead. Profits are in 10^4 cents per day;
+(paper.sh passes its own) mark the tables of the studies, or of the cities, that the run left out
+as not run instead. Profits are in 10^4 cents per day;
 every Δ carries its paired 95 % interval, and * marks one whose interval excludes 0.
 """
 
@@ -164,13 +164,14 @@ def study_of(relative):
     return None
 
 
-def study_city(relative):
-    """The city of a study's table path (ablate/CITY/..., sweeps/STUDY-CITY/...), or None."""
+def table_city(relative):
+    """The city of a table path (table2/CITY/..., ablate/CITY/..., sweeps/STUDY-CITY/...), or
+    None."""
     parts = relative.split(os.sep)
-    if parts[0] == "ablate" and len(parts) > 1:
+    if parts[0] in ("table2", "ablate") and len(parts) > 1:
         return parts[1]
-    if parts[0] == "sweeps" and len(parts) > 1:
-        return parts[1].rsplit("-", 1)[-1]
+    if parts[0] == "sweeps" and len(parts) > 1 and "-" in parts[1]:
+        return parts[1].rsplit("-", 1)[1]
     return None
 
 
@@ -186,15 +187,13 @@ class Paper:
         self.unreadable = []
 
     def left_out(self, relative):
-        """Why a missing table was not asked for: the paper.sh option that left its study out
+        """Why a missing table was not asked for: the paper.sh option that left it out
         ("--studies left out k", "--cities left out shanghai"), or None if it was asked for."""
         study = study_of(relative)
-        if study is None:
-            return None
-        if study not in self.studies:
+        if study is not None and study not in self.studies:
             return f"--studies left out {study}"
-        city = study_city(relative)
-        if self.asked_cities is not None and city not in self.asked_cities:
+        city = table_city(relative)
+        if self.asked_cities is not None and city is not None and city not in self.asked_cities:
             return f"--cities left out {city}"
         return None
 
@@ -203,8 +202,9 @@ class Paper:
 
     def table_or_missing(self, path, render):
         relative = os.path.relpath(path, self.out)
-        if not os.path.isfile(path) and self.left_out(relative):
-            self.add(f"*not run: `{relative}` (paper.sh {self.left_out(relative)})*\n")
+        why_not_run = self.left_out(relative)
+        if not os.path.isfile(path) and why_not_run:
+            self.add(f"*not run: `{relative}` (paper.sh {why_not_run})*\n")
             return
         if not os.path.isfile(path):
             self.missing.append(relative)
@@ -599,6 +599,10 @@ def build(out, studies=STUDIES, asked_cities=None):
         if not re.fullmatch(r"[a-z][a-z0-9_]*", city):
             raise TableError(f"{os.path.join(out, 'paper.yaml')}: 'cities' holds {city!r}, "
                              "not a city preset name")
+    for city in asked_cities or ():
+        if city not in cities:
+            raise TableError(f"--cities names {city!r}, which is not a city of "
+                             f"{os.path.join(out, 'paper.yaml')} ({', '.join(cities)})")
     paper = Paper(out, studies, asked_cities)
     paper.add("# The paper's study, regenerated\n")
     seeds = run.get("train_seeds")
@@ -729,9 +733,9 @@ def main():
     parser.add_argument("--readme", help="also replace this README's generated block")
     parser.add_argument("--studies", help="the studies the run was asked for, as paper.sh "
                         "--studies (default: all); the others are not run, not missing")
-    parser.add_argument("--cities", help="the cities the run was asked for, as paper.sh "
-                        "--cities (default: every city of paper.yaml); the studies of the "
-                        "others are not run, not missing")
+    parser.add_argument("--cities", help="the cities the run was asked for, separated by "
+                        "commas (default: every city of paper.yaml); the tables of the others "
+                        "are not run, not missing")
     parser.add_argument("--block", help="the name of the README's block to replace (a README "
                         "may hold several runs' blocks; default: the unnamed one)")
     args = parser.parse_args()

@@ -428,38 +428,65 @@ class PaperStudiesTest(StubTestCase):
 
 
     def test_paper_md_tells_a_city_not_asked_for_from_a_missing_table(self):
-        # A folder with both cities' Table 2, whose last run was --cities hangzhou: Shanghai's
-        # studies were not asked for, Hangzhou's were (and are missing here).
+        # A folder of both cities whose last run was --cities hangzhou: Shanghai's tables were
+        # not asked for, Hangzhou's were (its Table 2 is here, its ablation and K study not).
         with tempfile.TemporaryDirectory() as out:
             three_run_table2(out, "default",
                              "hangzhou,TSRL,20,99000,-0.01,-0.03,0.01,0.2,3,0.4,0.7")
             with open(os.path.join(out, "paper.yaml"), "w") as f:
                 f.write("budget: default\ncities: hangzhou shanghai\ntrain_seeds: 0,1,2\n")
-            result = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--studies", "ablate,k",
-                                     "--cities", "hangzhou"], capture_output=True, text=True)
+
+            def paper_md(*args):
+                result = subprocess.run(["/usr/bin/python3", PAPER_MD, out, *args],
+                                        capture_output=True, text=True)
+                text = ""
+                if os.path.exists(os.path.join(out, "paper.md")):
+                    with open(os.path.join(out, "paper.md")) as f:
+                        text = f.read()
+                return result, text
+
+            # Hangzhou's speed and heuristics tables, so that its Table 2 is complete.
+            full = os.path.join(out, "table2", "hangzhou", "eval", "full", "summary.csv")
+            for table in ("speed", "table2"):
+                os.makedirs(os.path.join(out, "table2", "hangzhou", "eval", table))
+                shutil.copy(full, os.path.join(out, "table2", "hangzhou", "eval", table))
+            result, text = paper_md("--studies", "ablate,k", "--cities", "hangzhou")
             self.assertEqual(result.returncode, 1, result.stderr)
-            with open(os.path.join(out, "paper.md")) as f:
-                text = f.read()
             missing = text[text.index("## Missing"):]
-            self.assertIn("*not run: `ablate/shanghai/ablation.csv` (paper.sh --cities left out "
-                          "shanghai)*", text)
-            self.assertIn("*not run: `sweeps/k-shanghai/sweep.csv` (paper.sh --cities left out "
-                          "shanghai)*", text)
-            self.assertIn("*not run: `sweeps/lambda_shape-hangzhou/sweep.csv` (paper.sh --studies "
-                          "left out lambda_shape)*", text)
-            self.assertIn("ablate/hangzhou/ablation.csv", missing)
-            self.assertIn("table2/shanghai/eval/full/summary.csv", missing)  # Table 2 is asked
-            self.assertNotIn("ablate/shanghai", missing)
+            # Hangzhou's ablation and K study were asked for and are not there; nothing else is
+            # missing.
+            self.assertEqual(re.findall(r"(?m)^- `(.*)`$", missing),
+                             ["ablate/hangzhou/ablation.csv", "ablate/hangzhou/runtime.csv",
+                              "sweeps/k-hangzhou/sweep.csv"])
+            for table, why in (("ablate/shanghai/ablation.csv", "--cities left out shanghai"),
+                               ("sweeps/k-shanghai/sweep.csv", "--cities left out shanghai"),
+                               ("table2/shanghai/eval/full/summary.csv",
+                                "--cities left out shanghai"),
+                               ("sweeps/lambda_shape-hangzhou/sweep.csv",
+                                "--studies left out lambda_shape")):
+                self.assertIn(f"*not run: `{table}` (paper.sh {why})*", text)
             self.assertIn("| w/o VS is the worst ablation in Shanghai |  | not decided: not run "
                           "(--cities) |", text)
             self.assertIn("| w/o VS is the worst ablation in Hangzhou |  | not decided: its table "
                           "is missing |", text)
-            # paper.sh's form, names joined by commas, and nothing else.
-            bad = subprocess.run(["/usr/bin/python3", PAPER_MD, out, "--cities",
-                                  "hangzhou shanghai"],
-                                 capture_output=True, text=True)
-            self.assertEqual(bad.returncode, 2)
-            self.assertIn("--cities 'hangzhou shanghai'", bad.stderr)
+            # Everything this run was asked for is there: exit 0.
+            result, text = paper_md("--studies", "none", "--cities", "hangzhou")
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertNotIn("## Missing", text)
+            # Asked for every city, the same folder is missing Shanghai's tables.
+            result, text = paper_md("--studies", "none")
+            self.assertEqual(result.returncode, 1, result.stderr)
+            self.assertIn("table2/shanghai/eval/full/summary.csv", text[text.index("## Missing"):])
+            # Comma-separated names of the folder's cities, and nothing else (exit 2).
+            for cities, message in (("hangzhou shanghai", "separated by commas"),
+                                    ("hangzou", "'hangzou', which is not a city of")):
+                if os.path.exists(os.path.join(out, "paper.md")):
+                    os.remove(os.path.join(out, "paper.md"))
+                result, text = paper_md("--cities", cities)
+                self.assertEqual(result.returncode, 2, cities)
+                self.assertIn(message, result.stderr)
+                self.assertEqual(text, "")
+
     def test_bad_studies_exit_2(self):
         for studies, message in (("table3", "no study 'table3'"), ("ablate k", "commas"),
                                  ("ablate,,k", "commas"), ("", "--studies needs names")):
@@ -742,6 +769,9 @@ class PaperUsageTest(StubTestCase):
         ran = re.findall(r"done (\S+) \(", second.stderr)
         self.assertTrue(ran and all(t.startswith("hangzhou-") or t == "figures" for t in ran), ran)
         self.assertIn("shanghai-eval-full", self.done())
+        # paper.md is told which cities this run was asked for (the others' tables are not run).
+        with open(os.path.join(self.out, "tasks", "paper-md.sh")) as f:
+            self.assertIn("--cities hangzhou", f.read())
 
     def test_a_spec_with_other_cells_is_named(self):
         with tempfile.TemporaryDirectory() as sweep:

@@ -136,7 +136,10 @@ TEST_F(CliSweep, EveryRowCarriesItsPairedDeltaAgainstTheBaseCell) {
                low = ColumnOf(rows[0], "base_cell_ci_low"),
                high = ColumnOf(rows[0], "base_cell_ci_high"),
                p_improve = ColumnOf(rows[0], "base_cell_p_improve");
-  for (size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i][base], "cell-0003") << i;
+  for (size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i].size(), rows[0].size()) << "row " << i << " is not as wide as the header";
+    EXPECT_EQ(rows[i][base], "cell-0003") << i;
+  }
   EXPECT_EQ(rows[4][delta], "");  // the base cell's own row
   EXPECT_THAT(r.out, HasSubstr("vs cell-0003 (the base cell)"));
   EXPECT_THAT(r.out, HasSubstr("(base)"));
