@@ -158,7 +158,7 @@ class PaperSmokeTest(unittest.TestCase):
         self.assertIn("#### Ablation (shanghai)", text)
         self.assertNotIn("#### Ablation (hangzhou)", text)
         self.assertIn("Not in the run that wrote this paper.md (it is incomplete, or ran fewer "
-                      "--studies): Ablation (hangzhou)", text)
+                      "--studies or --cities): Ablation (hangzhou)", text)
         self.assertIn("#### K study (hangzhou", text)
         self.assertIn("#### Regime map (shanghai", text)
         self.assertIn("## Where the time went", text)
