@@ -6,6 +6,7 @@
 
 #include "core/eval/tables.h"
 #include "core/util/rng.h"
+#include "core/util/strings.h"
 
 namespace tsrl {
 
@@ -174,6 +175,10 @@ double BetweenRunStd(const RunProfits& runs) {
   if (runs.size() < 2) return std::numeric_limits<double>::quiet_NaN();
   const std::vector<double> means = RunMeans(runs);
   return std::sqrt(PopulationVariance(means) * double(means.size()) / double(means.size() - 1));
+}
+
+std::string TrainShareText(double share) {
+  return std::isnan(share) ? "-" : FormatFixed(100 * share, 0) + " %";
 }
 
 }  // namespace tsrl

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "core/eval/paired.h"
@@ -62,6 +63,9 @@ ResampledStats Resampled(const RunProfits& a, const RunProfits& b, const std::ve
 // The interquartile mean: the mean of the values left after dropping the lowest and the highest
 // floor(n / 4) (scipy.stats.trim_mean(x, 0.25), as rliable computes it). 0 for none.
 double InterquartileMean(std::vector<double> values);
+
+// A training seed's share as the stdout tables print it: "40 %", or "-" for NaN (one run a side).
+std::string TrainShareText(double share);
 
 // The sample standard deviation (n − 1) of the runs' means; NaN for fewer than two runs.
 double BetweenRunStd(const RunProfits& runs);

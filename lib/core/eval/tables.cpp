@@ -272,13 +272,6 @@ void AddDelta(const SummaryRow& s, CsvLine* line) {
     line->Add("").Add("").Add("");
 }
 
-void AddFixedOrEmpty(double value, int decimals, CsvLine* line) {
-  if (std::isnan(value))
-    line->Add("");
-  else
-    line->AddFixed(value, decimals);
-}
-
 }  // namespace
 
 std::string SummaryCsv(const std::vector<SummaryRow>& rows) {
@@ -310,12 +303,12 @@ std::string SummaryCsv(const std::vector<SummaryRow>& rows) {
     AddDelta(s, &line);
     line.AddFixed(s.decision_ms, 5).AddFixed(s.profit_over_ub, 6).Add(s.days).Add(s.seeds);
     line.Add(s.runs);
-    AddFixedOrEmpty(s.train_std, 4, &line);
+    line.AddFixedOrEmpty(s.train_std, 4);
     line.AddFixed(s.profit_iqm, 4);
     if (s.has_delta) {
       line.AddFixed(s.p_improve, 6).AddFixed(s.p_improve_low, 6).AddFixed(s.p_improve_high, 6);
       line.Add(s.delta_bootstrapped ? "two-level-bootstrap" : "paired-t");
-      AddFixedOrEmpty(s.train_share, 6, &line);
+      line.AddFixedOrEmpty(s.train_share, 6);
     } else {
       line.Add("").Add("").Add("").Add("").Add("");
     }
@@ -348,9 +341,7 @@ std::string IntervalNote(const std::vector<SummaryRow>& rows, const std::string&
     }
     if (!shares.count(r.method)) several.push_back(r.method);
     runs[r.method] = std::max(runs[r.method], r.runs);
-    shares[r.method].emplace_back(r.uavs, r.has_delta && !std::isnan(r.train_share)
-                                              ? FormatFixed(100 * r.train_share, 0) + " %"
-                                              : "-");
+    shares[r.method].emplace_back(r.uavs, r.has_delta ? TrainShareText(r.train_share) : "-");
   }
   std::string note;
   if (!several.empty()) {

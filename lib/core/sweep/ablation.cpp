@@ -295,21 +295,14 @@ AblationTables WriteAblationTables(const SweepOptions& sweep) {
             .AddFixed(c.delta.relative_high(), 6);
       row.Add(static_cast<int64_t>(b.size()));
       const double train_std = BetweenRunStd(b);
-      if (std::isnan(train_std))
-        row.Add("");
-      else
-        row.AddFixed(train_std, 4);
+      row.AddFixedOrEmpty(train_std, 4);
       if (IsReference(v)) {
         row.Add("").Add("").Add("").Add("").Add("");
       } else {
         row.AddFixed(c.p_improve, 6).AddFixed(c.p_improve_low, 6).AddFixed(c.p_improve_high, 6);
         row.Add(c.bootstrapped ? "two-level-bootstrap" : "paired-t");
-        if (std::isnan(c.train_share))
-          row.Add("");
-        else
-          row.AddFixed(c.train_share, 6);
-        variant_shares.push_back(
-            std::isnan(c.train_share) ? "-" : FormatFixed(100 * c.train_share, 0) + " %");
+        row.AddFixedOrEmpty(c.train_share, 6);
+        variant_shares.push_back(TrainShareText(c.train_share));
       }
       csv += row.Finish();
       row_text += fmt::format(" | {:5.2f} {:<24}", c.delta.mean_b / 1e4,

@@ -43,8 +43,7 @@ std::string TableLine(std::string_view cell, std::string_view point, std::string
 
 // summary.csv's train_share (a fraction, empty with one run a side) as the table shows it.
 std::string ShareText(std::string_view field) {
-  if (field.empty()) return "-";
-  return FormatFixed(100 * std::stod(std::string(field)), 0) + " %";
+  return field.empty() ? "-" : TrainShareText(std::stod(std::string(field)));
 }
 
 // The cell that runs the spec's own config: every grid value of its point is what the config
@@ -187,13 +186,10 @@ CollectResult CollectSweep(const SweepOptions& o) {
             .AddFixed(b.c.delta.relative_high(), 6)
             .AddFixed(b.c.p_improve, 6);
         // The training seed's share of this Δ's variance: empty with one run a side.
-        if (std::isnan(b.c.train_share))
-          row.Add("");
-        else
-          row.AddFixed(b.c.train_share, 6);
+        row.AddFixedOrEmpty(b.c.train_share, 6);
         vs_base = FormatRelative(b.c.delta) + (b.c.delta.significant() ? "*" : "");
         if (!std::isnan(b.c.train_share))
-          vs_base += " (seed " + FormatFixed(100 * b.c.train_share, 0) + " %)";
+          vs_base += " (seed " + TrainShareText(b.c.train_share) + ")";
       } else {
         row.Add("").Add("").Add("").Add("").Add("");
         if (has_base && i == base)

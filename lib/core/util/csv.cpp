@@ -1,5 +1,6 @@
 #include "core/util/csv.h"
 
+#include <cmath>
 #include <cstring>
 
 #include "core/util/atomic_file.h"
@@ -159,6 +160,10 @@ CsvLine& CsvLine::AddFixed(double value, int decimals) {
   Separator();
   text_ += FormatFixed(value, decimals);
   return *this;
+}
+
+CsvLine& CsvLine::AddFixedOrEmpty(double value, int decimals) {
+  return std::isnan(value) ? Add(std::string_view()) : AddFixed(value, decimals);
 }
 
 std::string CsvHeader(const std::vector<std::string>& columns) {

@@ -73,6 +73,9 @@ class CsvLine {
   CsvLine& Add(int value) { return Add(static_cast<int64_t>(value)); }
   CsvLine& Add(size_t value) { return Add(static_cast<int64_t>(value)); }
   CsvLine& AddFixed(double value, int decimals);
+  // AddFixed, or an empty field for NaN (a statistic that cannot be estimated, e.g. a spread over
+  // one training run).
+  CsvLine& AddFixedOrEmpty(double value, int decimals);
   // The line with its trailing newline.
   std::string Finish() const { return text_ + "\n"; }
   const std::string& text() const { return text_; }
