@@ -1,0 +1,51 @@
+#include "core/util/log.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "support/test_support.h"
+
+namespace tsrl {
+namespace {
+
+// A run killed without a chance to clean up (SIGKILL, the OOM killer) keeps what its log.txt
+// had on disk. Reading the file while the FileLog is still open is what such a run leaves.
+TEST(FileLog, AnInfoLineIsOnDiskWhileTheRunIsStillGoing) {
+  testing::TempDir tmp;
+  const std::string path = tmp.File("log.txt");
+  log::FileLog file(path, /*append=*/false);
+  log::Debug("reading the city");
+  EXPECT_EQ(testing::ReadText(path).find("reading the city"), std::string::npos)
+      << "debug lines wait for the next info line";
+  log::WriteFileOnly(log::Level::kInfo, "train-high  47% 56787/120000 decisions");
+  const std::string on_disk = testing::ReadText(path);
+  EXPECT_NE(on_disk.find("reading the city"), std::string::npos) << on_disk;
+  EXPECT_NE(on_disk.find("47% 56787/120000 decisions"), std::string::npos) << on_disk;
+}
+
+TEST(FileLog, LinesLoggedBeforeTheFolderOpenedComeFirstAndAResumeAppends) {
+  testing::TempDir tmp;
+  const std::string path = tmp.File("log.txt");
+  {
+    log::FileLog first(path, /*append=*/false);
+    log::Info("first invocation");
+  }
+  log::Info("before the folder opened");
+  {
+    log::FileLog resumed(path, /*append=*/true);
+    log::Info("resumed invocation");
+  }
+  const std::string text = testing::ReadText(path);
+  const size_t first = text.find("first invocation");
+  const size_t before = text.find("before the folder opened");
+  const size_t resumed = text.find("resumed invocation");
+  ASSERT_NE(first, std::string::npos) << text;
+  ASSERT_NE(before, std::string::npos) << text;
+  ASSERT_NE(resumed, std::string::npos) << text;
+  EXPECT_LT(first, before);
+  EXPECT_LT(before, resumed);
+}
+
+}  // namespace
+}  // namespace tsrl
