@@ -100,7 +100,7 @@ FolderLock FolderLock::AwaitDirectory(const std::string& dir) {
 void FolderLock::RecordHolder(const std::string& what, const std::string& command) {
   const std::string previous = ReadHolder(fd_);
   if (!previous.empty())
-    log::Debug("{}: taking over the lock of a finished run ({})", what, previous);
+    log::Debug("{}: taking over the lock of a run that has ended ({})", what, previous);
   char host[256] = "unknown";
   gethostname(host, sizeof host - 1);
   const std::string me = "pid " + std::to_string(::getpid()) + " on " + host + ", tsrl " + command +

@@ -129,6 +129,15 @@ State& S() {
   return *state;
 }
 
+// Whether the file exists and its last byte is not a newline.
+bool EndsMidLine(const std::string& path) {
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (!file) return false;
+  const bool mid_line = std::fseek(file, -1, SEEK_END) == 0 && std::fgetc(file) != '\n';
+  std::fclose(file);
+  return mid_line;
+}
+
 }  // namespace
 
 Level ParseLevel(std::string_view text) {
@@ -199,8 +208,10 @@ FileLog::FileLog(const std::string& path, bool append)
   CloseFiles();  // a failed run's file, kept open for its error, ends here
   // What was logged before the folder opened belongs to this run: those lines are already
   // formatted, so they go into the file as they are, before spdlog appends to it.
+  const bool cut_off = append && EndsMidLine(path);
   std::FILE* file = std::fopen(path.c_str(), append ? "ab" : "wb");
   if (!file) throw RuntimeError("cannot open the log file '" + path + "'");
+  if (cut_off) std::fputc('\n', file);  // a killed run's last line, cut off by the kill
   for (const auto& line : s.hold->Take()) std::fwrite(line.data(), 1, line.size(), file);
   if (std::fclose(file) != 0) throw RuntimeError("cannot write the log file '" + path + "'");
   try {

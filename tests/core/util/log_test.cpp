@@ -47,5 +47,20 @@ TEST(FileLog, LinesLoggedBeforeTheFolderOpenedComeFirstAndAResumeAppends) {
   EXPECT_LT(before, resumed);
 }
 
+TEST(FileLog, AResumeAfterAKillStartsOnANewLine) {
+  testing::TempDir tmp;
+  const std::string path = tmp.File("log.txt");
+  const std::string cut = "2026-12-25 01:20:39.331 info  trai";  // the kill came mid-line
+  testing::WriteText(path, cut);
+  {
+    log::FileLog resumed(path, /*append=*/true);
+    log::Info("resuming at step 64240");
+  }
+  const std::string text = testing::ReadText(path);
+  ASSERT_EQ(text.rfind(cut + "\n", 0), 0u) << text;
+  EXPECT_EQ(text.substr(cut.size() + 1, 2), "20") << "a timestamped line follows: " << text;
+  EXPECT_NE(text.find("resuming at step 64240"), std::string::npos) << text;
+}
+
 }  // namespace
 }  // namespace tsrl
