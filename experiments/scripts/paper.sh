@@ -597,6 +597,27 @@ SESSION_RAN=0
 record_session() {
   printf '%s\t%s\t%s\t%s\n' "$SESSION_START" "$(($(date +%s) - SESSION_START))" "$SESSION_RAN" \
     "$1" >>"$OUT/sessions.tsv"
+  rm -f -- "$OUT/session.running"
+}
+
+# DIR/session.running holds the running invocation's start and tasks finished, rewritten after
+# each task. An invocation killed without a chance to record itself (SIGKILL, a lost machine)
+# leaves it behind; the next one (the folder lock says the old one is gone) records it from
+# there, its wall time counted to its last sign of life (the file's mtime).
+mark_session() {
+  printf '%s\t%s\n' "$SESSION_START" "$SESSION_RAN" >"$OUT/session.running.tmp"
+  mv -f -- "$OUT/session.running.tmp" "$OUT/session.running"
+}
+record_killed_session() {
+  local marker=$OUT/session.running start ran last
+  [ -f "$marker" ] || return 0
+  IFS=$'\t' read -r start ran <"$marker" || true
+  last=$(stat -c %Y -- "$marker")
+  if [[ $start =~ ^[0-9]+$ && $ran =~ ^[0-9]+$ ]]; then
+    printf '%s\t%s\t%s\t%s\n' "$start" "$((last > start ? last - start : 0))" "$ran" \
+      "killed (no end recorded; timed to its last finished task)" >>"$OUT/sessions.tsv"
+  fi
+  rm -f -- "$marker"
 }
 
 # on_signal SIGNAL STATUS: passes the signal to every running task, waits for them to mark
@@ -616,6 +637,8 @@ run_local() {
   local start=$SECONDS
   declare -A state
   export TSRL_PAPER_SESSION_START=$SESSION_START  # paper-md counts the invocation that runs it
+  record_killed_session
+  mark_session
   for id in "${IDS[@]}"; do
     if fresh "$id"; then state[$id]=done; else pending+=("$id"); fi
   done
@@ -656,6 +679,7 @@ run_local() {
     running=$((running - 1))
     ran=$((ran + 1))
     SESSION_RAN=$ran
+    mark_session
     if [ $status -eq 0 ]; then
       state[$id]=done
       echo "paper.sh: [$ran] done $id ($(task_seconds "$id") s, $((SECONDS - start)) s in)" >&2

@@ -358,11 +358,15 @@ class Paper:
             endings.append("running (it wrote this paper.md)")
         if not walls:
             return
-        # Resumed: stopped by a signal and followed by another invocation.
+        # Resumed: stopped by a signal, or killed (paper.sh recorded it at the next start),
+        # and followed by another invocation.
         resumed = sum(1 for e in endings[:-1] if e.startswith("stopped"))
+        killed = sum(1 for e in endings[:-1] if e.startswith("killed"))
+        notes = ([f"{resumed} stopped by a signal and resumed"] if resumed else []) + (
+            [f"{killed} killed and resumed"] if killed else [])
         self.add(f"paper.sh ran {sum(walls) / 60:.1f} min of wall time in {len(walls)} "
                  f"invocation{'s' if len(walls) > 1 else ''}"
-                 + (f" ({resumed} stopped by a signal and resumed)" if resumed else "") + ": "
+                 + (f" ({', '.join(notes)})" if notes else "") + ": "
                  + ", ".join(f"{w / 60:.1f} min {md(e)}" for w, e in zip(walls, endings)) + ".\n")
 
     def group_of(self, task):

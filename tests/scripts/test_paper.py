@@ -369,6 +369,46 @@ class PaperGraphTest(StubTestCase):
         self.assertEqual(len(session), 1)
         self.assertEqual(session[0].split("\t")[3], "stopped by SIGTERM")
 
+    def test_an_invocation_killed_without_a_word_is_recorded_by_the_next(self):
+        # SIGKILL (or a lost machine) gives paper.sh no chance to record itself; what it left
+        # in session.running lets the next invocation count it.
+        env = dict(self.env, STUB_SLOW="train-low", STUB_SLEEP="60")
+        process = subprocess.Popen(["bash", PAPER_SH, "--build", self.build, "--out", self.out,
+                                    "--jobs", "2"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL, env=env, cwd=SOURCE,
+                                   start_new_session=True)
+        marker = os.path.join(self.out, "session.running")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if os.path.exists(marker) and rows(marker) and rows(marker)[0].split("\t")[1] != "0":
+                break
+            time.sleep(0.1)
+        start, ran = rows(marker)[0].split("\t")
+        self.assertGreater(int(ran), 0)
+        # Every task too, until none is left (one may start while pkill reads the process
+        # list); a task still alive would hold the folder's lock, as it should. paper.sh is
+        # reaped first: as a zombie it would match pkill for ever.
+        subprocess.run(["pkill", "-KILL", "-s", str(process.pid)], check=False)
+        process.wait(timeout=10)
+        deadline = time.monotonic() + 30
+        while (subprocess.run(["pkill", "-KILL", "-s", str(process.pid)]).returncode == 0
+               and time.monotonic() < deadline):
+            time.sleep(0.05)
+        self.assertFalse(os.path.exists(os.path.join(self.out, "sessions.tsv")))
+        ran = rows(marker)[0].split("\t")[1]  # tasks may have finished before the kill landed
+        again = self.paper("--out", self.out, "--jobs", "2")
+        self.assertTrue(os.path.exists(os.path.join(self.out, "sessions.tsv")), again.stderr)
+        sessions = [line.split("\t") for line in rows(os.path.join(self.out, "sessions.tsv"))]
+        self.assertEqual(len(sessions), 2, again.stderr)
+        self.assertEqual(sessions[0][0], start)
+        self.assertEqual(sessions[0][2], ran)
+        self.assertLess(int(sessions[0][1]), 60)  # timed to its last finished task, not to now
+        self.assertTrue(sessions[0][3].startswith("killed"), sessions[0])
+        self.assertNotEqual(sessions[1][3][:6], "killed")
+        self.assertFalse(os.path.exists(marker))
+        with open(os.path.join(self.out, "paper.md")) as f:
+            self.assertIn("in 2 invocations (1 killed and resumed): ", f.read())
+
 
 class PaperStudiesTest(StubTestCase):
     """--studies: Table 2 alone, or with some studies, and more studies later in the same folder."""
