@@ -600,22 +600,29 @@ record_session() {
   rm -f -- "$OUT/session.running"
 }
 
-# DIR/session.running holds the running invocation's start and tasks finished, rewritten after
-# each task. An invocation killed without a chance to record itself (SIGKILL, a lost machine)
-# leaves it behind; the next one (the folder lock says the old one is gone) records it from
-# there, its wall time counted to its last sign of life (the file's mtime).
+# DIR/session.running holds the running invocation's start, tasks finished and the time it was
+# rewritten (after each task). An invocation killed without a chance to record itself (SIGKILL,
+# a lost machine) leaves it behind; the next local one (the folder lock says the old one and its
+# tasks are gone) records it from there, timed to its last sign of life: the newest of that
+# time and of its task logs' last writes (a training writes a progress line every few seconds).
+# Best effort: a marker that cannot be written (full disk) does not stop the run.
 mark_session() {
-  printf '%s\t%s\n' "$SESSION_START" "$SESSION_RAN" >"$OUT/session.running.tmp"
-  mv -f -- "$OUT/session.running.tmp" "$OUT/session.running"
+  { printf '%s\t%s\t%s\n' "$SESSION_START" "$SESSION_RAN" "$(date +%s)" \
+      >"$OUT/session.running.tmp" &&
+      mv -f -- "$OUT/session.running.tmp" "$OUT/session.running"; } 2>/dev/null || true
 }
 record_killed_session() {
-  local marker=$OUT/session.running start ran last
+  local marker=$OUT/session.running start ran last newest
   [ -f "$marker" ] || return 0
-  IFS=$'\t' read -r start ran <"$marker" || true
-  last=$(stat -c %Y -- "$marker")
-  if [[ $start =~ ^[0-9]+$ && $ran =~ ^[0-9]+$ ]]; then
+  IFS=$'\t' read -r start ran last <"$marker" || true
+  if [[ $start =~ ^[0-9]+$ && $ran =~ ^[0-9]+$ && $last =~ ^[0-9]+$ ]] &&
+    ! grep -q "^$start"$'\t' "$OUT/sessions.tsv" 2>/dev/null; then  # not recorded just before a kill
+    newest=$(find "$OUT/logs" -maxdepth 1 -name '*.log' -newermt "@$start" -printf '%T@\n' \
+      2>/dev/null | sort -n | tail -n 1)
+    newest=${newest%.*}
+    [[ $newest =~ ^[0-9]+$ ]] && [ "$newest" -gt "$last" ] && last=$newest
     printf '%s\t%s\t%s\t%s\n' "$start" "$((last > start ? last - start : 0))" "$ran" \
-      "killed (no end recorded; timed to its last finished task)" >>"$OUT/sessions.tsv"
+      "killed (no end recorded; timed to its last log line)" >>"$OUT/sessions.tsv"
   fi
   rm -f -- "$marker"
 }
@@ -637,6 +644,9 @@ run_local() {
   local start=$SECONDS
   declare -A state
   export TSRL_PAPER_SESSION_START=$SESSION_START  # paper-md counts the invocation that runs it
+  trap 'on_signal INT 130' INT  # before the marker: a signal from here on is "stopped by"
+  trap 'on_signal TERM 143' TERM
+  trap 'on_signal HUP 129' HUP
   record_killed_session
   mark_session
   for id in "${IDS[@]}"; do
@@ -645,9 +655,6 @@ run_local() {
   echo "paper.sh: ${#IDS[@]} tasks, ${#pending[@]} to run ($((${#IDS[@]} - ${#pending[@]})) done" \
     "before), $JOBS at a time; logs in $OUT/logs" >&2
   set -m
-  trap 'on_signal INT 130' INT
-  trap 'on_signal TERM 143' TERM
-  trap 'on_signal HUP 129' HUP
   while :; do
     next=()
     for id in ${pending[@]+"${pending[@]}"}; do

@@ -29,6 +29,10 @@ fi
 if [ -n "${STUB_SLOW:-}" ] && [[ $args =~ $STUB_SLOW ]]; then
   trap 'echo "$$ got TERM" >>"$STUB_LOG"; exit 143' TERM
   trap 'echo "$$ got INT" >>"$STUB_LOG"; exit 130' INT
-  for ((i = 0; i < ${STUB_SLEEP:-30} * 10; i++)); do sleep 0.1; done
+  for ((i = 0; i < ${STUB_SLEEP:-30} * 10; i++)); do
+    sleep 0.1
+    # A progress line a second, as a training writes one every few seconds.
+    [ -z "${STUB_PROGRESS:-}" ] || ((i % 10 != 9)) || echo "stub: $(((i + 1) / 10)) s" >&2
+  done
 fi
 exit 0

@@ -372,19 +372,20 @@ class PaperGraphTest(StubTestCase):
     def test_an_invocation_killed_without_a_word_is_recorded_by_the_next(self):
         # SIGKILL (or a lost machine) gives paper.sh no chance to record itself; what it left
         # in session.running lets the next invocation count it.
-        env = dict(self.env, STUB_SLOW="train-low", STUB_SLEEP="60")
+        env = dict(self.env, STUB_SLOW="train-low", STUB_SLEEP="60", STUB_PROGRESS="1")
         process = subprocess.Popen(["bash", PAPER_SH, "--build", self.build, "--out", self.out,
                                     "--jobs", "2"], stdout=subprocess.DEVNULL,
                                    stderr=subprocess.DEVNULL, env=env, cwd=SOURCE,
                                    start_new_session=True)
+        self.addCleanup(subprocess.run, ["pkill", "-KILL", "-s", str(process.pid)])
         marker = os.path.join(self.out, "session.running")
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:
             if os.path.exists(marker) and rows(marker) and rows(marker)[0].split("\t")[1] != "0":
                 break
             time.sleep(0.1)
-        start, ran = rows(marker)[0].split("\t")
-        self.assertGreater(int(ran), 0)
+        self.assertTrue(os.path.exists(marker), "paper.sh wrote no session.running")
+        time.sleep(2.5)  # the slow training's progress lines reach its log after the marker
         # Every task too, until none is left (one may start while pkill reads the process
         # list); a task still alive would hold the folder's lock, as it should. paper.sh is
         # reaped first: as a zombie it would match pkill for ever.
@@ -395,14 +396,18 @@ class PaperGraphTest(StubTestCase):
                and time.monotonic() < deadline):
             time.sleep(0.05)
         self.assertFalse(os.path.exists(os.path.join(self.out, "sessions.tsv")))
-        ran = rows(marker)[0].split("\t")[1]  # tasks may have finished before the kill landed
+        # Read after the kill: tasks may have finished before it landed.
+        start, ran, marked = rows(marker)[0].split("\t")
+        logs = os.path.join(self.out, "logs")
+        last_log = max(int(os.stat(os.path.join(logs, n)).st_mtime) for n in os.listdir(logs))
+        self.assertGreater(last_log, int(marked))  # so the wall time below is the log's
         again = self.paper("--out", self.out, "--jobs", "2")
         self.assertTrue(os.path.exists(os.path.join(self.out, "sessions.tsv")), again.stderr)
         sessions = [line.split("\t") for line in rows(os.path.join(self.out, "sessions.tsv"))]
         self.assertEqual(len(sessions), 2, again.stderr)
         self.assertEqual(sessions[0][0], start)
         self.assertEqual(sessions[0][2], ran)
-        self.assertLess(int(sessions[0][1]), 60)  # timed to its last finished task, not to now
+        self.assertEqual(int(sessions[0][1]), last_log - int(start))  # its last sign of life
         self.assertTrue(sessions[0][3].startswith("killed"), sessions[0])
         self.assertNotEqual(sessions[1][3][:6], "killed")
         self.assertFalse(os.path.exists(marker))

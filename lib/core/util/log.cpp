@@ -113,8 +113,8 @@ struct State {
         "tsrl",
         spdlog::sinks_init_list{console, std::static_pointer_cast<spdlog::sinks::sink>(files)});
     console_logger->set_level(spdlog::level::trace);
-    // Flushing at info keeps log.txt current to its last progress line when the process dies
-    // without a word (SIGKILL, the OOM killer, a lost node): before, the tail of a killed
+    // Flushing at info hands log.txt to the kernel at every progress line, so a process
+    // killed outright (SIGKILL, the OOM killer) keeps its log: before, the tail of a killed
     // run's log, minutes of it, stayed in stdio's buffer. Info lines come every few seconds
     // at most (progress lines are rate-limited), so this is one write() per few seconds.
     console_logger->flush_on(spdlog::level::info);

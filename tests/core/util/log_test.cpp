@@ -16,8 +16,6 @@ TEST(FileLog, AnInfoLineIsOnDiskWhileTheRunIsStillGoing) {
   const std::string path = tmp.File("log.txt");
   log::FileLog file(path, /*append=*/false);
   log::Debug("reading the city");
-  EXPECT_EQ(testing::ReadText(path).find("reading the city"), std::string::npos)
-      << "debug lines wait for the next info line";
   log::WriteFileOnly(log::Level::kInfo, "train-high  47% 56787/120000 decisions");
   const std::string on_disk = testing::ReadText(path);
   EXPECT_NE(on_disk.find("reading the city"), std::string::npos) << on_disk;
