@@ -604,7 +604,8 @@ record_session() {
 # rewritten (after each task). An invocation killed without a chance to record itself (SIGKILL,
 # a lost machine) leaves it behind; the next local one (the folder lock says the old one and its
 # tasks are gone) records it from there, timed to its last sign of life: the newest of that
-# time and of its task logs' last writes (a training writes a progress line every few seconds).
+# time and of the last writes to its task logs and run folders' log.txt (a training writes a
+# progress line to its log.txt every few seconds, -q or not).
 # Best effort: a marker that cannot be written (full disk) does not stop the run.
 mark_session() {
   { printf '%s\t%s\t%s\n' "$SESSION_START" "$SESSION_RAN" "$(date +%s)" \
@@ -617,8 +618,8 @@ record_killed_session() {
   IFS=$'\t' read -r start ran last <"$marker" || true
   if [[ $start =~ ^[0-9]+$ && $ran =~ ^[0-9]+$ && $last =~ ^[0-9]+$ ]] &&
     ! grep -q "^$start"$'\t' "$OUT/sessions.tsv" 2>/dev/null; then  # not recorded just before a kill
-    newest=$(find "$OUT/logs" -maxdepth 1 -name '*.log' -newermt "@$start" -printf '%T@\n' \
-      2>/dev/null | sort -n | tail -n 1)
+    newest=$(find "$OUT" \( -name '*.log' -o -name log.txt \) -newermt "@$start" \
+      -printf '%T@\n' 2>/dev/null | sort -n | tail -n 1)
     newest=${newest%.*}
     [[ $newest =~ ^[0-9]+$ ]] && [ "$newest" -gt "$last" ] && last=$newest
     printf '%s\t%s\t%s\t%s\n' "$start" "$((last > start ? last - start : 0))" "$ran" \

@@ -398,8 +398,9 @@ class PaperGraphTest(StubTestCase):
         self.assertFalse(os.path.exists(os.path.join(self.out, "sessions.tsv")))
         # Read after the kill: tasks may have finished before it landed.
         start, ran, marked = rows(marker)[0].split("\t")
-        logs = os.path.join(self.out, "logs")
-        last_log = max(int(os.stat(os.path.join(logs, n)).st_mtime) for n in os.listdir(logs))
+        logs = [os.path.join(folder, name) for folder, _, names in os.walk(self.out)
+                for name in names if name.endswith(".log") or name == "log.txt"]
+        last_log = max(int(os.stat(path).st_mtime) for path in logs)
         self.assertGreater(last_log, int(marked))  # so the wall time below is the log's
         again = self.paper("--out", self.out, "--jobs", "2")
         self.assertTrue(os.path.exists(os.path.join(self.out, "sessions.tsv")), again.stderr)
