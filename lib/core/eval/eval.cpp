@@ -260,14 +260,10 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   return methods;
 }
 
-}  // namespace
-
-EvalResult RunEval(const EvalOptions& opt) {
-  auto t_start = std::chrono::steady_clock::now();
-  if (opt.data_dir.empty()) throw UsageError("eval needs --data DIR (a city folder)");
-  if (opt.out_dir.empty()) throw UsageError("eval needs --out DIR");
-  if (opt.baselines.empty() && opt.model_dirs.empty() && opt.extra_rows.empty())
-    throw UsageError("eval needs --baseline NAMES and/or --model DIR");
+// The methods RunEval plays, each checked: its folders complete, its speed controller given, its
+// dispatcher built once (so a method that cannot be built fails before any episode is played).
+// With `warn`, a folder trained on another city is logged.
+std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models, bool warn) {
   for (const auto& speed : opt.speeds) {
     auto names = SpeedControllerNames();
     if (std::find(names.begin(), names.end(), speed) == names.end())
@@ -275,7 +271,6 @@ EvalResult RunEval(const EvalOptions& opt) {
                        Join(names, ", ") + ")");
   }
   const Config& base = opt.config;
-
   std::vector<MethodRun> methods = MethodsToRun(opt);
   if (!opt.speeds.empty()) {
     std::vector<MethodRun> flown;
@@ -306,23 +301,41 @@ EvalResult RunEval(const EvalOptions& opt) {
   for (const auto& m : methods) {
     if (!m.context.model_dir.empty()) {
       RequireCompleteRun(m.context.model_dir, "--model", opt.allow_incomplete);
-      if (warned.insert(m.context.model_dir).second)
+      if (warn && warned.insert(m.context.model_dir).second)
         WarnIfOtherCity(ReadModelCard(m.context.model_dir).city, base.city.name,
                         m.name + " (" + m.context.model_dir + ")");
     }
-    if (m.speed == "learned" && warned.insert(m.context.low_dir).second)
+    if (warn && m.speed == "learned" && warned.insert(m.context.low_dir).second)
       WarnIfOtherCity(ReadLowModelCard(m.context.low_dir).city, base.city.name,
                       "the velocity controller " + m.context.low_dir);
   }
-  ModelStore models;
   for (auto& m : methods) {
-    m.context.models = &models;
+    m.context.models = models;
     try {  // a method that cannot be built fails now, not after the others' episodes
       (void)MakeDispatcher(m.dispatcher, m.context);
     } catch (const UsageError& e) {
       throw UsageError("method " + m.name + ": " + e.what());
     }
   }
+  return methods;
+}
+
+}  // namespace
+
+void CheckEvalMethods(const EvalOptions& options) {
+  ModelStore models;
+  (void)CheckedMethods(options, &models, /*warn=*/false);
+}
+
+EvalResult RunEval(const EvalOptions& opt) {
+  auto t_start = std::chrono::steady_clock::now();
+  if (opt.data_dir.empty()) throw UsageError("eval needs --data DIR (a city folder)");
+  if (opt.out_dir.empty()) throw UsageError("eval needs --out DIR");
+  if (opt.baselines.empty() && opt.model_dirs.empty() && opt.extra_rows.empty())
+    throw UsageError("eval needs --baseline NAMES and/or --model DIR");
+  const Config& base = opt.config;
+  ModelStore models;
+  std::vector<MethodRun> methods = CheckedMethods(opt, &models, /*warn=*/true);
 
   ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
   std::vector<Date> days = source.Days(opt.split, opt.days);

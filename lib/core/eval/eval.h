@@ -53,5 +53,9 @@ struct EvalResult {
 };
 
 EvalResult RunEval(const EvalOptions& options);
+// What RunEval checks of its methods before it plays an episode (names, --model/--models/--low/
+// --tuned folders, every dispatcher built once), throwing the same UsageError: tsrl.evaluate
+// calls it before the Python policy plays, so a typo does not cost the policy's episodes.
+void CheckEvalMethods(const EvalOptions& options);
 
 }  // namespace tsrl

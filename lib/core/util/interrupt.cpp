@@ -57,7 +57,7 @@ void CheckInterrupt() {
   if (int s = InterruptSignal()) throw Interrupted(s);
 }
 
-void SetInterruptForTesting(int signal) { g_signal.store(signal); }
+void RequestInterrupt(int signal) { g_signal.store(signal); }
 
 void SetInterruptAdvice(std::string advice) { g_advice = std::move(advice); }
 std::string InterruptAdvice() { return g_advice; }

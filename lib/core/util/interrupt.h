@@ -25,8 +25,10 @@ int InterruptSignal();
 inline bool InterruptRequested() { return InterruptSignal() != 0; }
 // Throws Interrupted when a signal has arrived.
 void CheckInterrupt();
-// As if `signal` had arrived (fault injection and tests); 0 clears it.
-void SetInterruptForTesting(int signal);
+// As if `signal` had arrived; 0 clears it. For a host that takes the signals itself (the Python
+// module: Ctrl-C in tsrl.evaluate) and for fault injection.
+void RequestInterrupt(int signal);
+inline void SetInterruptForTesting(int signal) { RequestInterrupt(signal); }
 const char* SignalName(int signal);
 
 // What the user can do after an interrupt ("resume with: ..."), set by the run that was
