@@ -65,7 +65,7 @@ endif()
 # The Python module (apps/python, docs/python.md) under Debian's pytest, against the built tsrl
 # and build/python; one entry per test file.
 if(TSRL_BUILD_PYTHON AND TSRL_SYSTEM_PYTHON)
-  foreach(test_file test_tsrl test_ppo_example)
+  foreach(test_file test_tsrl test_parity test_ppo_example)
     add_test(NAME python.${test_file}
              COMMAND ${TSRL_SYSTEM_PYTHON} -m pytest -q -p no:cacheprovider
                      ${CMAKE_CURRENT_SOURCE_DIR}/python/${test_file}.py)

@@ -7,11 +7,17 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <chrono>
+#include <cmath>
+#include <csignal>
 #include <cstdint>
+#include <future>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "core/config/config.h"
@@ -25,6 +31,7 @@
 #include "core/util/build_info.h"
 #include "core/util/civil_time.h"
 #include "core/util/error.h"
+#include "core/util/interrupt.h"
 #include "core/util/rng.h"
 #include "core/util/strings.h"
 #include "core/weather/weather.h"
@@ -33,6 +40,17 @@ namespace py = pybind11;
 
 namespace tsrl::python {
 namespace {
+
+constexpr int kMaxEnvs = 100'000;
+
+// A dict key made once, interned (the literal's address is its identity): the dicts of every
+// step (obs, info, a finished day's metrics) then cost no string allocations or hashing.
+py::handle Key(const char* literal) {
+  static auto* keys = new std::unordered_map<const char*, PyObject*>;  // never freed
+  auto [it, added] = keys->try_emplace(literal, nullptr);
+  if (added) it->second = PyUnicode_InternFromString(literal);
+  return it->second;
+}
 
 // A processed city folder, loaded once and shared by every environment made from it.
 struct PyCity {
@@ -48,7 +66,7 @@ PyCity LoadPyCity(const std::string& path) {
   const std::string base = JoinPath(path, "config.yaml");
   if (!FileExists(base))
     throw UsageError("'" + path + "' is not a city folder (no config.yaml); make one with " +
-                     "`tsrl preprocess` or `tsrl preprocess --synthetic`");
+                     "tsrl preprocess");
   c.config = LoadConfigOver(base, {}, {});
   c.city = std::make_shared<City>(LoadCity(path));
   c.weather = std::make_shared<WeatherSeries>(ReadWeatherCsv(JoinPath(path, "weather.csv")));
@@ -80,23 +98,23 @@ std::vector<EpisodeKey> ParseEpisodes(const std::vector<std::pair<std::string, i
 
 py::dict MetricsDict(const EpisodeMetrics& m) {
   py::dict d;
-  d["profit"] = m.profit;
-  d["sensing_profit"] = m.sensing_profit;
-  d["delivery_profit"] = m.delivery_profit;
-  d["energy_cost"] = m.energy_cost;
-  d["phi"] = m.phi;
-  d["orders_total"] = m.orders_total;
-  d["orders_done"] = m.orders_done;
-  d["orders_late"] = m.orders_late;
-  d["orders_timed_out"] = m.orders_timed_out;
-  d["orders_unserved"] = m.orders_unserved();
-  d["sensing_total"] = m.sensing_total;
-  d["sensing_done"] = m.sensing_done;
-  d["sensing_expired"] = m.sensing_expired();
-  d["energy_kj"] = m.energy_j / 1000;
-  d["upper_bound"] = m.upper_bound;
-  d["forced_returns"] = m.forced_returns;
-  d["uavs_stranded"] = m.uavs_stranded;
+  d[Key("profit")] = m.profit;
+  d[Key("sensing_profit")] = m.sensing_profit;
+  d[Key("delivery_profit")] = m.delivery_profit;
+  d[Key("energy_cost")] = m.energy_cost;
+  d[Key("phi")] = m.phi;
+  d[Key("orders_total")] = m.orders_total;
+  d[Key("orders_done")] = m.orders_done;
+  d[Key("orders_late")] = m.orders_late;
+  d[Key("orders_timed_out")] = m.orders_timed_out;
+  d[Key("orders_unserved")] = m.orders_unserved();
+  d[Key("sensing_total")] = m.sensing_total;
+  d[Key("sensing_done")] = m.sensing_done;
+  d[Key("sensing_expired")] = m.sensing_expired();
+  d[Key("energy_kj")] = m.energy_j / 1000;
+  d[Key("upper_bound")] = m.upper_bound;
+  d[Key("forced_returns")] = m.forced_returns;
+  d[Key("uavs_stranded")] = m.uavs_stranded;
   return d;
 }
 
@@ -106,27 +124,9 @@ class PyVectorEnv {
   PyVectorEnv(const PyCity& city, const Config& config, VectorEnvOptions options) {
     auto source = std::make_shared<ScenarioSource>(config, city.city, city.weather);
     env_ = std::make_unique<VectorDispatchEnv>(source, config, std::move(options));
-    const py::ssize_t n = env_->num_envs(), u = env_->num_uavs(), t = env_->num_tasks();
-    uav_ = py::array_t<float>({n, u, py::ssize_t(DispatchObservation::kUavFeatures)});
-    task_ = py::array_t<float>({n, t, py::ssize_t(DispatchObservation::kTaskFeatures)});
-    global_ = py::array_t<float>({n, py::ssize_t(DispatchObservation::kGlobalFeatures)});
-    uav_mask_ = py::array_t<bool>({n, u});
-    task_mask_ = py::array_t<bool>({n, t});
-    pair_mask_ = py::array_t<bool>({n, u, t + 1});
-    carrying_ = py::array_t<bool>({n, u});
-    added_ = py::array_t<float>({n, u, t});
-    distance_ = py::array_t<float>({n, u, t});
-    buffers_.uav = uav_.mutable_data();
-    buffers_.task = task_.mutable_data();
-    buffers_.global = global_.mutable_data();
-    buffers_.uav_mask = reinterpret_cast<uint8_t*>(uav_mask_.mutable_data());
-    buffers_.task_mask = reinterpret_cast<uint8_t*>(task_mask_.mutable_data());
-    buffers_.pair_mask = reinterpret_cast<uint8_t*>(pair_mask_.mutable_data());
-    buffers_.carrying = reinterpret_cast<uint8_t*>(carrying_.mutable_data());
-    buffers_.added_distance_m = added_.mutable_data();
-    buffers_.distance_m = distance_.mutable_data();
+    AllocateObservation();
     NewPerEnvArrays();
-    actions_.resize(n);
+    actions_.resize(env_->num_envs());
   }
 
   py::tuple Reset(std::optional<int64_t> seed) {
@@ -146,7 +146,9 @@ class PyVectorEnv {
     NewPerEnvArrays();
     {
       py::gil_scoped_release release;
+      const auto t0 = std::chrono::steady_clock::now();
       env_->Step(actions_, buffers_);
+      step_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     return py::make_tuple(Observation(), reward_, terminated_, truncated_, Info());
   }
@@ -176,6 +178,10 @@ class PyVectorEnv {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
+  // The seconds every step() call so far spent in the C++ step itself, without the GIL: the
+  // rest of a call's wall time is the binding's overhead (bench/python_env_bench.py).
+  double step_seconds() const { return step_seconds_; }
+
   int num_envs() const { return env_->num_envs(); }
   int num_uavs() const { return env_->num_uavs(); }
   int num_tasks() const { return env_->num_tasks(); }
@@ -197,6 +203,50 @@ class PyVectorEnv {
    private:
     PyVectorEnv* env_;
   };
+
+  // The observation arrays the environments write into (docs/python.md: reused in place). The
+  // caller gets views of arrays this object owns: numpy refuses to resize an array that does
+  // not own its memory, where resizing an owner (refcheck=False) would free the memory the
+  // environments write into.
+  void AllocateObservation() {
+    const py::ssize_t n = env_->num_envs(), u = env_->num_uavs(), t = env_->num_tasks();
+    buffers_.uav = View(uav_, {n, u, py::ssize_t(DispatchObservation::kUavFeatures)});
+    buffers_.task = View(task_, {n, t, py::ssize_t(DispatchObservation::kTaskFeatures)});
+    buffers_.global = View(global_, {n, py::ssize_t(DispatchObservation::kGlobalFeatures)});
+    buffers_.uav_mask = reinterpret_cast<uint8_t*>(View(uav_mask_, {n, u}));
+    buffers_.task_mask = reinterpret_cast<uint8_t*>(View(task_mask_, {n, t}));
+    buffers_.pair_mask = reinterpret_cast<uint8_t*>(View(pair_mask_, {n, u, t + 1}));
+    buffers_.carrying = reinterpret_cast<uint8_t*>(View(carrying_, {n, u}));
+    buffers_.added_distance_m = View(added_, {n, u, t});
+    buffers_.distance_m = View(distance_, {n, u, t});
+  }
+
+  // A new array of `shape`, kept in owners_, and `view` set to a view of it; its memory.
+  template <typename T>
+  T* View(py::array_t<T>& view, std::vector<py::ssize_t> shape) {
+    py::array_t<T> owner(shape);
+    T* data = owner.mutable_data();
+    view = py::array_t<T>(shape, data, owner);
+    owners_.push_back(std::move(owner));
+    return data;
+  }
+
+  struct ObservationArray {
+    const char* key;
+    const py::array* array;
+  };
+  // In the order of docs/python.md's table.
+  std::array<ObservationArray, 9> ObservationArrays() const {
+    return {{{"uav", &uav_},
+             {"task", &task_},
+             {"global", &global_},
+             {"uav_mask", &uav_mask_},
+             {"task_mask", &task_mask_},
+             {"pair_mask", &pair_mask_},
+             {"added_distance_m", &added_},
+             {"distance_m", &distance_},
+             {"carrying", &carrying_}}};
+  }
 
   // The per-environment values (reward, terminated, info) are new arrays at every call, so a
   // caller may keep them; the observation arrays are the buffers reused in place (documented).
@@ -227,39 +277,31 @@ class PyVectorEnv {
 
   py::dict Observation() const {
     py::dict obs;
-    obs["uav"] = uav_;
-    obs["task"] = task_;
-    obs["global"] = global_;
-    obs["uav_mask"] = uav_mask_;
-    obs["task_mask"] = task_mask_;
-    obs["pair_mask"] = pair_mask_;
-    obs["added_distance_m"] = added_;
-    obs["distance_m"] = distance_;
-    obs["carrying"] = carrying_;
+    for (const ObservationArray& a : ObservationArrays()) obs[Key(a.key)] = *a.array;
     return obs;
   }
 
   py::dict Info() const {
     py::dict info;
-    info["reward_timeout"] = timeout_;
-    info["reward_shape"] = shape_;
-    info["profit"] = profit_;
-    info["sensing_profit"] = sensing_;
-    info["delivery_profit"] = delivery_;
-    info["energy_cost"] = energy_;
-    info["time_min"] = time_;
-    info["micro_step"] = step_;
-    info["day"] = day_;
-    info["episode_seed"] = seed_;
+    info[Key("reward_timeout")] = timeout_;
+    info[Key("reward_shape")] = shape_;
+    info[Key("profit")] = profit_;
+    info[Key("sensing_profit")] = sensing_;
+    info[Key("delivery_profit")] = delivery_;
+    info[Key("energy_cost")] = energy_;
+    info[Key("time_min")] = time_;
+    info[Key("micro_step")] = step_;
+    info[Key("day")] = day_;
+    info[Key("episode_seed")] = seed_;
     py::list finished;
     for (const auto& f : env_->finished()) {
       py::dict d = MetricsDict(f.metrics);
-      d["env"] = f.env;
-      d["date"] = FormatIsoDate(f.key.date);
-      d["seed"] = f.key.seed;
+      d[Key("env")] = f.env;
+      d[Key("date")] = FormatIsoDate(f.key.date);
+      d[Key("seed")] = f.key.seed;
       finished.append(d);
     }
-    info["final"] = finished;
+    info[Key("final")] = finished;
     return info;
   }
 
@@ -269,7 +311,7 @@ class PyVectorEnv {
                            py::repr(item).cast<std::string>() + " " + why +
                            "; no environment was changed");
     };
-    if (!py::isinstance<py::sequence>(item) || py::isinstance<py::str>(item))
+    if (!py::isinstance<py::sequence>(item) || IsText(item))
       throw fail("is not a (uav, task) pair");
     auto seq = py::reinterpret_borrow<py::sequence>(item);
     if (seq.size() != 2) throw fail("is not a (uav, task) pair");
@@ -277,13 +319,17 @@ class PyVectorEnv {
     int* fields[2] = {&a.uav, &a.task};
     for (size_t k = 0; k < 2; ++k) {
       py::object v = seq[k];
-      if (py::isinstance<py::bool_>(v) || py::isinstance<py::float_>(v) ||
+      // Booleans (Python's and numpy's) and floats are not indices, though bool has __index__.
+      if (py::isinstance<py::bool_>(v) || py::isinstance<py::float_>(v) || IsNumpyBool(v) ||
           !py::hasattr(v, "__index__"))
         throw fail("has a non-integer entry");
       int64_t x = 0;
       try {
         x = v.attr("__index__")().cast<int64_t>();
-      } catch (const py::error_already_set&) {
+      } catch (py::error_already_set& error) {
+        // A float array's __index__ raises TypeError; anything else (KeyboardInterrupt in a
+        // user's __index__) is the caller's to see.
+        if (!error.matches(PyExc_TypeError)) throw;
         throw fail("has a non-integer entry");
       } catch (const py::cast_error&) {  // beyond int64
         throw fail("has an index out of range");
@@ -292,6 +338,22 @@ class PyVectorEnv {
       *fields[k] = static_cast<int>(x);
     }
     return a;
+  }
+
+  static bool IsText(const py::handle& h) {
+    return py::isinstance<py::str>(h) || py::isinstance<py::bytes>(h) || PyByteArray_Check(h.ptr());
+  }
+
+  static bool IsNumpyBool(const py::handle& h) {
+    if (!py::hasattr(h, "dtype")) return false;
+    py::object dtype = h.attr("dtype");
+    return py::hasattr(dtype, "kind") && dtype.attr("kind").cast<std::string>() == "b";
+  }
+
+  // An entry of a pair: not itself a sequence of entries (a string and a 0-d array are one).
+  static bool IsScalarEntry(const py::handle& h) {
+    if (!py::isinstance<py::sequence>(h) || IsText(h)) return true;
+    return py::hasattr(h, "ndim") && py::cast<int>(h.attr("ndim")) == 0;
   }
 
   // An integer array of shape (num_envs, 2): one decision per environment. Or a sequence of
@@ -316,20 +378,21 @@ class PyVectorEnv {
       auto view = as64.unchecked<2>();
       for (size_t e = 0; e < n; ++e) {
         int64_t uav = view(e, 0), task = view(e, 1);
+        std::string shown = "(" + std::to_string(uav) + ", " + std::to_string(task) + ")";
         if (unsigned64) {
           auto u = unsigned64->unchecked<2>();
+          shown = "(" + std::to_string(u(e, 0)) + ", " + std::to_string(u(e, 1)) + ")";
           uav = u(e, 0) > 1'000'000'000u ? INT64_MAX : static_cast<int64_t>(u(e, 0));
           task = u(e, 1) > 1'000'000'000u ? INT64_MAX : static_cast<int64_t>(u(e, 1));
         }
         if (uav < -1 || uav > 1'000'000'000 || task < -1 || task > 1'000'000'000)
-          throw InvalidAction("env " + std::to_string(e) + ": action (" + std::to_string(uav) +
-                              ", " + std::to_string(task) +
-                              ") has an index out of range; no environment was changed");
+          throw InvalidAction("env " + std::to_string(e) + ": action " + shown +
+                              " has an index out of range; no environment was changed");
         actions_[e].push_back({static_cast<int>(uav), static_cast<int>(task)});
       }
       return;
     }
-    if (!py::isinstance<py::sequence>(actions) || py::isinstance<py::str>(actions))
+    if (!py::isinstance<py::sequence>(actions) || IsText(actions))
       throw InvalidAction("actions must be an integer array of shape (" + std::to_string(n) +
                           ", 2) or a list of one entry per environment");
     auto seq = py::reinterpret_borrow<py::sequence>(actions);
@@ -340,7 +403,8 @@ class PyVectorEnv {
       py::object item = seq[e];
       if (IsPair(item)) {
         actions_[e].push_back(ParsePair(item, e));
-      } else if (py::isinstance<py::sequence>(item) && !py::isinstance<py::str>(item)) {
+      } else if (py::isinstance<py::sequence>(item) && !IsText(item)) {
+        if (IsFlat(item)) throw ParsePairError(item, e);  // (0, 1, 2): a pair of the wrong size
         for (py::handle pair : item) actions_[e].push_back(ParsePair(pair, e));
       } else {
         throw InvalidAction("env " + std::to_string(e) + ": action " +
@@ -350,14 +414,26 @@ class PyVectorEnv {
     }
   }
 
-  // (3, 7) rather than [(3, 7), (4, -1)]: two integers.
+  // (3, 7) rather than [(3, 7), (4, -1)]: two entries, neither a sequence of entries.
   static bool IsPair(const py::handle& item) {
-    if (!py::isinstance<py::sequence>(item) || py::isinstance<py::str>(item)) return false;
+    if (!py::isinstance<py::sequence>(item) || IsText(item)) return false;
     auto seq = py::reinterpret_borrow<py::sequence>(item);
-    if (seq.size() != 2) return false;
-    for (size_t k = 0; k < 2; ++k)
-      if (py::isinstance<py::sequence>(seq[k])) return false;
+    return seq.size() == 2 && IsScalarEntry(seq[0]) && IsScalarEntry(seq[1]);
+  }
+
+  // A non-empty sequence of entries, none a sequence: meant as one pair, whatever its length.
+  static bool IsFlat(const py::handle& item) {
+    auto seq = py::reinterpret_borrow<py::sequence>(item);
+    if (seq.size() == 0) return false;
+    for (size_t k = 0; k < seq.size(); ++k)
+      if (!IsScalarEntry(seq[k])) return false;
     return true;
+  }
+
+  InvalidAction ParsePairError(const py::handle& item, size_t e) const {
+    return InvalidAction("env " + std::to_string(e) + ": action " +
+                         py::repr(item).cast<std::string>() +
+                         " is not a (uav, task) pair; no environment was changed");
   }
 
   std::unique_ptr<VectorDispatchEnv> env_;
@@ -368,6 +444,8 @@ class PyVectorEnv {
   py::array_t<double> reward_, timeout_, shape_, profit_, sensing_, delivery_, energy_, time_;
   py::array_t<int32_t> step_, day_;
   py::array_t<int64_t> seed_;
+  std::vector<py::array> owners_;  // the memory of the observation views (AllocateObservation)
+  double step_seconds_ = 0;
   bool busy_ = false;
 };
 
@@ -385,22 +463,12 @@ class PyHeuristic {
   }
 
   py::array_t<int64_t> Decide(const py::dict& obs) {
-    auto get = [&](const char* key) {
-      if (!obs.contains(key)) throw UsageError(std::string("heuristic: obs has no '") + key + "'");
-      return py::array::ensure(obs[key]);
-    };
-    auto uav_mask =
-        py::array_t<uint8_t, py::array::c_style | py::array::forcecast>(get("uav_mask"));
-    auto task_mask =
-        py::array_t<uint8_t, py::array::c_style | py::array::forcecast>(get("task_mask"));
-    auto pair_mask =
-        py::array_t<uint8_t, py::array::c_style | py::array::forcecast>(get("pair_mask"));
-    auto carrying =
-        py::array_t<uint8_t, py::array::c_style | py::array::forcecast>(get("carrying"));
-    auto added =
-        py::array_t<float, py::array::c_style | py::array::forcecast>(get("added_distance_m"));
-    auto distance =
-        py::array_t<float, py::array::c_style | py::array::forcecast>(get("distance_m"));
+    auto uav_mask = ObsArray<uint8_t>(obs, "uav_mask");
+    auto task_mask = ObsArray<uint8_t>(obs, "task_mask");
+    auto pair_mask = ObsArray<uint8_t>(obs, "pair_mask");
+    auto carrying = ObsArray<uint8_t>(obs, "carrying");
+    auto added = ObsArray<float>(obs, "added_distance_m");
+    auto distance = ObsArray<float>(obs, "distance_m");
     if (pair_mask.ndim() != 3 || added.ndim() != 3)
       throw UsageError("heuristic: obs['pair_mask'] must be (num_envs, uavs, tasks + 1)");
     const int n = static_cast<int>(pair_mask.shape(0)), u = static_cast<int>(pair_mask.shape(1)),
@@ -438,6 +506,20 @@ class PyHeuristic {
   }
 
  private:
+  template <typename T>
+  static py::array_t<T, py::array::c_style | py::array::forcecast> ObsArray(const py::dict& obs,
+                                                                            const char* key) {
+    const std::string what = std::string("heuristic: obs['") + key + "']";
+    if (!obs.contains(key)) throw UsageError(std::string("heuristic: obs has no '") + key + "'");
+    py::array array = py::array::ensure(obs[key]);  // null when it cannot be an array
+    try {
+      if (array) return py::array_t<T, py::array::c_style | py::array::forcecast>(array);
+    } catch (py::error_already_set& error) {
+      if (!error.matches(PyExc_ValueError) && !error.matches(PyExc_TypeError)) throw;
+    }
+    throw UsageError(what + " is not a numeric array");
+  }
+
   std::unique_ptr<Dispatcher> Make() const {
     ComponentContext context;
     context.config = &config_;
@@ -455,27 +537,35 @@ class PyHeuristic {
 
 py::dict SummaryDict(const SummaryRow& r) {
   py::dict d;
-  d["city"] = r.city;
-  d["synthetic"] = r.synthetic;
-  d["method"] = r.method;
-  d["baseline"] = r.baseline;
-  d["uavs"] = r.uavs;
-  d["profit_mean"] = r.profit_mean;
-  d["profit_std"] = r.profit_std;
+  d[Key("city")] = r.city;
+  d[Key("synthetic")] = r.synthetic;
+  d[Key("method")] = r.method;
+  d[Key("baseline")] = r.baseline;
+  d[Key("uavs")] = r.uavs;
+  d[Key("profit_mean")] = r.profit_mean;
+  d[Key("profit_std")] = r.profit_std;
   py::object none = py::none();
-  d["delta_vs_best_baseline"] = r.has_delta ? py::float_(r.delta_vs_best_baseline) : none;
-  d["delta_ci_low"] = r.has_delta ? py::float_(r.delta_ci_low) : none;
-  d["delta_ci_high"] = r.has_delta ? py::float_(r.delta_ci_high) : none;
-  d["delta_significant"] = r.has_delta ? py::bool_(r.delta_significant) : none;
-  d["p_improve"] = r.has_delta ? py::float_(r.p_improve) : none;
-  d["p_improve_low"] = r.has_delta ? py::float_(r.p_improve_low) : none;
-  d["p_improve_high"] = r.has_delta ? py::float_(r.p_improve_high) : none;
-  d["decision_ms"] = r.decision_ms;
-  d["profit_over_ub"] = r.profit_over_ub;
-  d["profit_iqm"] = r.profit_iqm;
-  d["runs"] = r.runs;
-  d["days"] = r.days;
-  d["seeds"] = r.seeds;
+  d[Key("delta_vs_best_baseline")] = r.has_delta ? py::float_(r.delta_vs_best_baseline) : none;
+  d[Key("delta_ci_low")] = r.has_delta ? py::float_(r.delta_ci_low) : none;
+  d[Key("delta_ci_high")] = r.has_delta ? py::float_(r.delta_ci_high) : none;
+  d[Key("delta_significant")] = r.has_delta ? py::bool_(r.delta_significant) : none;
+  d[Key("p_improve")] = r.has_delta ? py::float_(r.p_improve) : none;
+  d[Key("p_improve_low")] = r.has_delta ? py::float_(r.p_improve_low) : none;
+  d[Key("p_improve_high")] = r.has_delta ? py::float_(r.p_improve_high) : none;
+  d[Key("decision_ms")] = r.decision_ms;
+  d[Key("profit_over_ub")] = r.profit_over_ub;
+  d[Key("profit_iqm")] = r.profit_iqm;
+  d[Key("runs")] = r.runs;
+  // Over several training runs (docs/python.md §4): the spread between them and the training
+  // seed's share of the Δ's variance; None with one run.
+  d[Key("train_std")] = std::isnan(r.train_std) ? none : py::float_(r.train_std);
+  d[Key("train_share")] =
+      r.has_delta && !std::isnan(r.train_share) ? py::float_(r.train_share) : none;
+  d[Key("delta_interval")] = !r.has_delta           ? none
+                             : r.delta_bootstrapped ? py::str("two-level-bootstrap")
+                                                    : py::str("paired-t");
+  d[Key("days")] = r.days;
+  d[Key("seeds")] = r.seeds;
   return d;
 }
 
@@ -514,17 +604,62 @@ ResultRow PolicyRow(const PyCity& city, const std::string& method, int uavs,
 
 // `tsrl eval` over the named methods, with the Python policy's episodes (`policy_rows`: dicts
 // of uavs, date, seed, metrics, decision_ms) summarised among them.
-py::list Evaluate(const PyCity& city, const Config& config, const std::string& policy_name,
-                  const py::list& policy_rows, const std::vector<std::string>& baselines,
-                  const std::string& models, const std::string& low, const std::string& tuned,
-                  const std::vector<int>& uavs, const std::vector<int64_t>& seeds,
-                  const std::string& split, int days, const std::string& out, int threads) {
+EvalOptions EvalOptionsOf(const PyCity& city, const Config& config,
+                          const std::vector<std::string>& baselines, const std::string& models,
+                          const std::string& low, const std::string& tuned) {
   EvalOptions opt;
   opt.data_dir = city.path;
   opt.baselines = baselines;
   opt.models_dir = models;
   opt.low_dir = low;
   opt.tuned_dir = tuned;
+  opt.config = config;
+  return opt;
+}
+
+// RunEval on a thread of its own, so that Ctrl-C reaches it: Python's SIGINT handler only sets
+// a flag for the main thread's next bytecode, which a long evaluation would not reach until its
+// end. The flag is polled every 0.1 s and handed to tsrl's interrupt (util/interrupt.h); the
+// evaluation stops at its next episode and KeyboardInterrupt is raised.
+EvalResult RunEvalInterruptibly(const EvalOptions& opt) {
+  py::gil_scoped_release release;
+  auto run = std::async(std::launch::async, [&opt] { return RunEval(opt); });
+  bool interrupted = false;
+  while (run.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+    if (interrupted) continue;
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) {  // the KeyboardInterrupt is now pending
+      interrupted = true;
+      RequestInterrupt(SIGINT);
+    }
+  }
+  if (!interrupted) return run.get();
+  // Whatever the evaluation ended with (Interrupted, or a job's error that came first), the
+  // interrupt is over for this process, and the user sees their KeyboardInterrupt.
+  try {
+    run.get();
+  } catch (...) {
+  }
+  RequestInterrupt(0);
+  py::gil_scoped_acquire gil;
+  throw py::error_already_set();
+}
+
+// What the evaluation will check of its methods, before the Python policy plays its episodes.
+void CheckEvaluate(const PyCity& city, const Config& config,
+                   const std::vector<std::string>& baselines, const std::string& models,
+                   const std::string& low, const std::string& tuned) {
+  CheckEvalMethods(EvalOptionsOf(city, config, baselines, models, low, tuned));
+}
+
+// `tsrl eval` over the named methods, with the Python policy's episodes (`policy_rows`: dicts
+// of uavs, date, seed, metrics, decision_ms) summarised among them.
+py::list Evaluate(const PyCity& city, const Config& config, const std::string& policy_name,
+                  const py::list& policy_rows, const std::vector<std::string>& baselines,
+                  const std::string& models, const std::string& low, const std::string& tuned,
+                  const std::vector<int>& uavs, const std::vector<int64_t>& seeds,
+                  const std::string& split, int days, const std::string& out, int threads) {
+  EvalOptions opt = EvalOptionsOf(city, config, baselines, models, low, tuned);
   opt.uavs = uavs;
   opt.split = ParseSplit(split);
   opt.days = days;
@@ -532,7 +667,6 @@ py::list Evaluate(const PyCity& city, const Config& config, const std::string& p
   for (int64_t s : seeds) opt.seeds.push_back(static_cast<uint64_t>(s));
   opt.out_dir = out;
   opt.threads = threads;
-  opt.config = config;
   opt.run.command = "python: tsrl.evaluate";
   for (py::handle item : policy_rows) {
     auto d = py::reinterpret_borrow<py::dict>(item);
@@ -541,11 +675,7 @@ py::list Evaluate(const PyCity& city, const Config& config, const std::string& p
                                        d["metrics"].cast<py::dict>(),
                                        d["decision_ms"].cast<std::vector<double>>()));
   }
-  EvalResult result;
-  {
-    py::gil_scoped_release release;
-    result = RunEval(opt);
-  }
+  EvalResult result = RunEvalInterruptibly(opt);
   py::list rows;
   for (const auto& r : result.summary) rows.append(SummaryDict(r));
   return rows;
@@ -572,6 +702,9 @@ PYBIND11_MODULE(_tsrl, m) {
       PyErr_SetString(PyExc_ValueError, e.what());
     } catch (const tsrl::RuntimeError& e) {
       PyErr_SetString(PyExc_RuntimeError, e.what());
+    } catch (
+        const Interrupted& e) {  // a signal tsrl's own handlers took (a host that installs them)
+      PyErr_SetString(PyExc_KeyboardInterrupt, e.what());
     }
   });
 
@@ -629,6 +762,13 @@ PYBIND11_MODULE(_tsrl, m) {
                        const std::string& tuned, int threads,
                        const std::vector<std::pair<std::string, int64_t>>& episodes) {
              if (seed < 0) throw UsageError("seed must be >= 0");
+             // About 60 kB an environment: a typo's 10**9 must not exhaust the machine.
+             if (num_envs > kMaxEnvs)
+               throw UsageError("num_envs must be at most " + std::to_string(kMaxEnvs) + ", not " +
+                                std::to_string(num_envs));
+             if (threads > 256)  // the CLI's --threads range
+               throw UsageError("threads: expected an integer in [1, 256], got " +
+                                std::to_string(threads));
              VectorEnvOptions o;
              o.split = ParseSplit(split);
              o.num_envs = num_envs;
@@ -646,6 +786,7 @@ PYBIND11_MODULE(_tsrl, m) {
       .def("reset", &PyVectorEnv::Reset, py::arg("seed") = py::none())
       .def("step", &PyVectorEnv::Step, py::arg("actions"))
       .def("step_randomly", &PyVectorEnv::StepRandomly, py::arg("steps"), py::arg("seed") = 0)
+      .def_property_readonly("step_seconds", &PyVectorEnv::step_seconds)
       .def_property_readonly("num_envs", &PyVectorEnv::num_envs)
       .def_property_readonly("num_uavs", &PyVectorEnv::num_uavs)
       .def_property_readonly("num_tasks", &PyVectorEnv::num_tasks);
@@ -658,6 +799,17 @@ PYBIND11_MODULE(_tsrl, m) {
         py::arg("policy_rows"), py::arg("baselines"), py::arg("models"), py::arg("low"),
         py::arg("tuned"), py::arg("uavs"), py::arg("seeds"), py::arg("split"), py::arg("days"),
         py::arg("out"), py::arg("threads"));
+  m.def("check_evaluate", &CheckEvaluate, py::arg("city"), py::arg("config"), py::arg("baselines"),
+        py::arg("models"), py::arg("low"), py::arg("tuned"));
+  m.def("is_method_name", [](const std::string& name) {
+    try {  // the registry's own matching: case, spaces, '-', '_', '/' and aliases
+      (void)FindMethod(name);
+      return true;
+    } catch (const UsageError&) {
+      return false;
+    }
+  });
+  m.def("name_key", [](const std::string& name) { return NameKey(name); });
   m.def("methods", [] {
     std::vector<std::string> names;
     for (const auto& spec : Methods()) names.push_back(spec.name);

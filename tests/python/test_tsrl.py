@@ -3,10 +3,7 @@ city made by the built `tsrl`. Run by ctest (python.*) with PYTHONPATH=build/pyt
 TSRL_BUILD=build; by hand: PYTHONPATH=build/python TSRL_BUILD=build python3 -m pytest tests/python
 """
 
-import csv
-import datetime
 import os
-import subprocess
 import sys
 
 import numpy as np
@@ -14,44 +11,7 @@ import pytest
 
 import tsrl
 
-BUILD = os.environ.get("TSRL_BUILD", os.path.join(os.path.dirname(__file__), "..", "..", "build"))
-TSRL = os.path.join(BUILD, "tsrl")
-UAVS = 6
-TASKS = 30
-SETS = ["uav.count=%d" % UAVS, "sensing.count=%d" % TASKS]
-
-
-def run_tsrl(*args, check=True):
-    proc = subprocess.run([TSRL, *args], capture_output=True, text=True,
-                          env={**os.environ, "TSRL_QUIET": "1"})
-    if check and proc.returncode != 0:
-        raise AssertionError("tsrl %s failed (%d): %s" % (" ".join(args), proc.returncode,
-                                                         proc.stderr))
-    return proc
-
-
-@pytest.fixture(scope="session")
-def city_dir(tmp_path_factory):
-    path = str(tmp_path_factory.mktemp("city") / "hangzhou")
-    base = tsrl.config("hangzhou")
-    start = base["city.start_date"].strip("'\"")
-    year, month, day = (int(x) for x in start.split("-"))
-    end = datetime.date(year, month, day) + datetime.timedelta(days=14)
-    sets = SETS + ["city.end_date=%s" % end.isoformat()]
-    set_args = [a for s in sets for a in ("--set", s)]
-    run_tsrl("preprocess", "--synthetic", "--config", "hangzhou", *set_args, "--out", path)
-    run_tsrl("fetch-weather", "--synthetic", "--out", path)
-    return path
-
-
-@pytest.fixture(scope="session")
-def city(city_dir):
-    return tsrl.load_city(city_dir)
-
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+from tsrl_testing import TASKS, UAVS, read_csv, run_tsrl, untrained_deco
 
 
 def play_day(env, policy):
@@ -113,14 +73,7 @@ def test_evaluate_matches_tsrl_eval_and_sfg_from_python_ties_sfg_exactly(city, c
 
 def test_the_learned_velocity_controller_and_learned_baselines_fly_as_in_tsrl_eval(
         city, city_dir, tmp_path):
-    low, models = str(tmp_path / "low"), str(tmp_path / "models")
-    made = run_tsrl("init-model", "--method", "low", "--data", city_dir, "--out", low,
-                    check=False)
-    if made.returncode != 0 and "libtorch" in made.stderr + made.stdout:
-        pytest.skip("this tsrl has no libtorch: no untrained models to fly")
-    assert made.returncode == 0, made.stderr
-    run_tsrl("init-model", "--method", "deco", "--data", city_dir, "--low", low, "--out",
-             os.path.join(models, "deco"))
+    low, models = untrained_deco(city_dir, str(tmp_path))
     out, cli = str(tmp_path / "py"), str(tmp_path / "cli")
     rows = tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG", "DECO"], models=models,
                          low=low, speed="learned", uavs=[UAVS], seeds=[0, 1], days=1, out=out)
@@ -376,24 +329,178 @@ def test_per_env_arrays_are_new_each_step_and_reset_goes_on_drawing(city):
 
 def test_one_env_stepped_from_two_threads_is_refused(city):
     import threading
+    import time
     env = tsrl.DispatchEnv(city, num_envs=8, seed=1)
     obs, _ = env.reset()
-    started = threading.Event()
-
-    def long_run():
-        started.set()
-        env._env.step_randomly(3000)
-
-    worker = threading.Thread(target=long_run)
+    worker = threading.Thread(target=lambda: env._env.step_randomly(3000))
     worker.start()
-    started.wait()
-    import time
-    time.sleep(0.05)
     try:
-        with pytest.raises(RuntimeError, match="another thread"):
-            env.step(tsrl.heuristic("SFG")(obs))
+        # A wrong-shaped action: refused as busy while the worker steps, else refused as wrong
+        # (and nothing stepped), so polling until "busy" cannot race the worker.
+        deadline = time.monotonic() + 10
+        refused_as_busy = False
+        while not refused_as_busy and worker.is_alive() and time.monotonic() < deadline:
+            try:
+                env.step(np.zeros((1, 2), np.int64))
+            except RuntimeError as error:
+                assert "another thread" in str(error)
+                refused_as_busy = True
+            except ValueError:
+                time.sleep(0.001)
+        assert refused_as_busy
     finally:
         worker.join()
+
+
+def test_an_observation_array_cannot_be_resized_under_the_environments(city):
+    # ndarray.resize(refcheck=False) on an array that owned the environments' memory freed it,
+    # and the next step wrote into freed memory (a segfault, found by probing). The arrays
+    # handed out are views, which numpy refuses to resize.
+    env = tsrl.DispatchEnv(city, num_envs=2, seed=3)
+    obs, _ = env.reset()
+    sfg = tsrl.heuristic("SFG")
+    for key in tsrl.OBSERVATION_KEYS:
+        with pytest.raises(ValueError, match="does not own its data"):
+            obs[key].resize((10**6,), refcheck=False)
+    fresh = tsrl.DispatchEnv(city, num_envs=2, seed=3)
+    fresh_obs, _ = fresh.reset()
+    for _ in range(20):
+        obs, r1, _, _, _ = env.step(sfg(obs))
+        fresh_obs, r2, _, _, _ = fresh.step(sfg(fresh_obs))
+        assert np.array_equal(r1, r2) and np.array_equal(obs["uav"], fresh_obs["uav"])
+
+
+def test_actions_that_only_look_like_integers_are_refused_naming_the_env(city):
+    env = tsrl.DispatchEnv(city, num_envs=2, seed=5)
+    obs, _ = env.reset()
+    valid = [tuple(int(x) for x in pair) for pair in tsrl.heuristic("SFG")(obs)]
+    cases = {
+        "numpy bools": [(np.True_, np.False_), valid[1]],
+        "bytes": [b"\x00\x00", valid[1]],
+        "three entries": [valid[0], (0, 1, 2)],
+        "strings": [("0", "1"), valid[1]],
+    }
+    for label, actions in cases.items():
+        with pytest.raises(ValueError, match=r"env [01]: action") as error:
+            env.step(actions)
+        assert ("env 1" in str(error.value)) == (label == "three entries"), (label, error.value)
+    with pytest.raises(ValueError, match=r"\(0, 18446744073709551615\) has an index out of range"):
+        env.step(np.array([[0, 2**64 - 1], valid[1]], np.uint64))
+
+    class Interrupting:  # an exception of the user's own in __index__ is theirs to see
+        def __index__(self):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        env.step([(Interrupting(), 0), valid[1]])
+    # 0-d integer arrays are integers: the pair is taken.
+    zero_d = [(np.array(valid[0][0]), np.array(valid[0][1])), valid[1]]
+    fresh = tsrl.DispatchEnv(city, num_envs=2, seed=5)
+    fresh.reset()
+    _, r1, _, _, _ = env.step(zero_d)
+    _, r2, _, _, _ = fresh.step(valid)
+    assert np.array_equal(r1, r2)
+
+
+def test_integer_arguments_are_checked_not_truncated(city):
+    env = tsrl.DispatchEnv(city, num_envs=1, seed=0)
+    for seed, message in ((1.5, "must be an integer"), ("7", "must be an integer"),
+                          (True, "must be an integer"), (2**64, r"must be in \[0, "),
+                          (-1, r"must be in \[0, ")):
+        with pytest.raises(ValueError, match="reset: the seed " + message):
+            env.reset(seed=seed)
+    for kwargs, message in (({"num_envs": 2.7}, "num_envs must be an integer"),
+                            ({"num_envs": 10**9}, r"num_envs must be in \[1, 100000\]"),
+                            ({"threads": 10**6}, r"threads must be in \[1, 256\]"),
+                            ({"seed": 2**64}, r"seed must be in \[0, "),
+                            ({"episodes": [("2022-05-01", 0.5)]}, "seed must be an integer")):
+        with pytest.raises(ValueError, match=message):
+            tsrl.DispatchEnv(city, **kwargs)
+    with pytest.raises(ValueError, match=r"seed must be in \[0, "):
+        tsrl.heuristic("Random", seed=-1)
+    env.close()
+    with pytest.raises(ValueError, match="closed"):
+        env.step([[]])
+
+
+def test_a_heuristic_names_the_observation_key_it_cannot_read(city):
+    env = tsrl.DispatchEnv(city, num_envs=2, seed=0)
+    obs, _ = env.reset()
+    sfg = tsrl.heuristic("SFG")
+    for bad in ([[1, 2], [3]], None, "mask"):
+        with pytest.raises(ValueError, match=r"heuristic: obs\['uav_mask'\] is not a numeric"):
+            sfg({**obs, "uav_mask": bad})
+    empty = {k: v[:0] for k, v in obs.items()}
+    assert sfg(empty).shape == (0, 2)
+    assert tsrl.random_valid_actions(empty, np.random.default_rng(0)).shape == (0, 2)
+
+
+def test_evaluate_checks_its_methods_before_the_policy_plays(city, tmp_path):
+    calls = []
+
+    def policy(obs):
+        calls.append(1)
+        return tsrl.heuristic("SFG")(obs)
+
+    with pytest.raises(ValueError, match="unknown method 'nope'"):
+        tsrl.evaluate(policy, city, baselines=["nope"], days=1)
+    with pytest.raises(ValueError, match="DECO needs a trained dispatcher"):
+        tsrl.evaluate(policy, city, baselines=["DECO"], days=1)
+    with pytest.raises(ValueError, match="exists and is not a folder"):
+        tsrl.evaluate(policy, city, days=1, out=__file__)
+    for name in ("SFG ", " sfg", "S_FG", "wo-sd", "", " - "):
+        with pytest.raises(ValueError, match="name"):
+            tsrl.evaluate(policy, city, baselines=["SFG"], days=1, name=name)
+    with pytest.raises(ValueError, match="at least one fleet size"):
+        tsrl.evaluate(policy, city, days=1, uavs=[])
+    assert calls == []
+    # A lone string is one name and repeated fleet sizes and seeds are played once, as in eval.
+    out = tmp_path / "eval"
+    rows = tsrl.evaluate(policy, city, baselines="SFG", days=1, uavs=[5, 5], seeds=[0, 0],
+                         out=out)
+    assert [(r["method"], r["uavs"]) for r in rows] == [("SFG", 5), ("policy", 5)]
+    results = read_csv(out / "results.csv")
+    assert len(results) == 2 * len(city.days("test")[:1])
+
+
+def test_ctrl_c_stops_evaluate_while_tsrl_evaluates_its_methods(city, tmp_path, monkeypatch):
+    import signal
+    import threading
+    import time
+    # Every baseline episode made 100 ms longer (fault injection), so the C++ part lasts seconds.
+    monkeypatch.setenv("TSRL_FAULT_INJECT", "stall-episodes:100")
+    evaluate = tsrl._tsrl.evaluate
+    sent = []
+
+    timers = []
+
+    def evaluate_then_interrupt(*args):
+        def interrupt():
+            sent.append(time.monotonic())
+            os.kill(os.getpid(), signal.SIGINT)
+        timers.append(threading.Timer(0.3, interrupt))
+        timers[-1].start()
+        return evaluate(*args)
+
+    monkeypatch.setattr(tsrl._tsrl, "evaluate", evaluate_then_interrupt)
+    out = tmp_path / "eval"
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG", "DFG", "Random"],
+                          uavs=[5, 6], seeds=[0, 1, 2], out=out)
+    finally:  # a signal must not outlive this test and stop the session
+        for timer in timers:
+            timer.cancel()
+            timer.join()
+    assert len(sent) == 1  # the signal came while tsrl played the methods
+    assert time.monotonic() - sent[0] < 2.0  # 0.1 s polling and one episode, not the rest
+    assert not (out / "summary.csv").exists()
+    assert (out / "last-failed-run").is_dir()
+    # The interrupt is over: the next evaluation runs to its end.
+    monkeypatch.delenv("TSRL_FAULT_INJECT")
+    monkeypatch.setattr(tsrl._tsrl, "evaluate", evaluate)
+    rows = tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG"], days=1)
+    assert [r["method"] for r in rows] == ["SFG", "policy"]
 
 
 def test_evaluate_refuses_a_name_taken_empty_seeds_and_negative_days(city):

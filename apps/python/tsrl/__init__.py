@@ -12,6 +12,7 @@ The observation arrays are the environment's own buffers, overwritten by the nex
 what you keep (`obs["uav"].copy()`, or assignment into a rollout buffer, which copies).
 """
 
+import operator
 import os
 import sys
 import tempfile
@@ -31,6 +32,44 @@ OBSERVATION_KEYS = ("uav", "task", "global", "uav_mask", "task_mask", "pair_mask
 NULL_TASK = -1  # the task of the null action: the UAV takes nothing now
 
 
+def _as_int(value, what, low=None, high=None):
+    """An integer argument (a Python or numpy integer, not a bool, float or string), in range."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError("%s must be an integer, not %r" % (what, value))
+    try:
+        number = operator.index(value)
+    except TypeError:
+        raise ValueError("%s must be an integer, not %r" % (what, value)) from None
+    if (low is not None and number < low) or (high is not None and number > high):
+        bounds = "[%s, %s]" % ("-inf" if low is None else low, "inf" if high is None else high)
+        raise ValueError("%s must be in %s, not %d" % (what, bounds, number))
+    return number
+
+
+_SEED_MAX = 2**63 - 1  # seeds are unsigned 64-bit in C++; kept within int64 for numpy's sake
+
+
+def _names(value, what):
+    """A list of strings; a lone string is one name, not its characters."""
+    if isinstance(value, (str, os.PathLike)):
+        return [os.fspath(value)]
+    try:
+        return [os.fspath(v) if isinstance(v, os.PathLike) else str(v) for v in value]
+    except TypeError:
+        raise ValueError("%s must be a list of strings, not %r" % (what, value)) from None
+
+
+def _unique(values, what):
+    """`values` without repeats, in order; repeats are warned about, as the CLI does."""
+    out = []
+    for v in values:
+        if v not in out:
+            out.append(v)
+    if len(out) < len(values):
+        sys.stderr.write("tsrl.evaluate: %s lists a value twice: each is used once\n" % what)
+    return out
+
+
 def load_city(path):
     """A processed city folder (`tsrl preprocess`, or `tsrl preprocess --synthetic`)."""
     return _tsrl.load_city(os.fspath(path))
@@ -43,7 +82,7 @@ def config(preset_or_file=None, overrides=(), city=None):
     otherwise from the default preset. Bad keys or values raise ValueError naming them.
     """
     files = [] if preset_or_file is None else [os.fspath(preset_or_file)]
-    return _tsrl.config(files, [str(o) for o in overrides], city)
+    return _tsrl.config(files, _names(overrides or (), "overrides"), city)
 
 
 def _resolve_config(city, cfg, overrides=()):
@@ -52,7 +91,8 @@ def _resolve_config(city, cfg, overrides=()):
         base = config(cfg, city=city)
     if not isinstance(base, Config):
         raise TypeError("config must be a tsrl.Config, a preset name or a file, not %r" % (cfg,))
-    return base.with_overrides(list(overrides)) if overrides else base
+    overrides = _names(overrides or (), "overrides")
+    return base.with_overrides(overrides) if overrides else base
 
 
 def _episode_list(episodes):
@@ -64,7 +104,7 @@ def _episode_list(episodes):
             date, seed = item
         except (TypeError, ValueError):
             raise ValueError("episodes[%d] must be a (date, seed) pair, not %r" % (k, item))
-        out.append((str(date), int(seed)))
+        out.append((str(date), _as_int(seed, "episodes[%d]'s seed" % k, 0, _SEED_MAX)))
     return out
 
 
@@ -86,24 +126,32 @@ class DispatchEnv:
             city = load_city(city)
         self.city = city
         self.config = _resolve_config(city, config, overrides)
-        self._env = _tsrl.VectorEnv(city, self.config, split, int(num_envs), int(seed), speed,
+        self._env = _tsrl.VectorEnv(city, self.config, str(split),
+                                    _as_int(num_envs, "num_envs", 1, 100_000),
+                                    _as_int(seed, "seed", 0, _SEED_MAX), str(speed),
                                     os.fspath(low) if low else "",
-                                    os.fspath(tuned) if tuned else "", int(threads),
-                                    _episode_list(episodes))
+                                    os.fspath(tuned) if tuned else "",
+                                    _as_int(threads, "threads", 1, 256), _episode_list(episodes))
         self.num_envs = self._env.num_envs
         self.num_uavs = self._env.num_uavs
         self.num_tasks = self._env.num_tasks
 
     def reset(self, seed=None):
         """Starts every environment on a day: (obs, info)."""
-        return self._env.reset(None if seed is None else int(seed))
+        return self._open().reset(None if seed is None else _as_int(seed, "reset: the seed", 0,
+                                                                     _SEED_MAX))
 
     def step(self, actions):
         """(obs, reward, terminated, truncated, info); a day's end resets that environment."""
-        return self._env.step(actions)
+        return self._open().step(actions)
 
     def close(self):
         self._env = None
+
+    def _open(self):
+        if self._env is None:
+            raise ValueError("this DispatchEnv is closed")
+        return self._env
 
     def __repr__(self):
         return "<tsrl.DispatchEnv %s x%d, %d UAVs, %d tasks>" % (
@@ -113,7 +161,7 @@ class DispatchEnv:
 def heuristic(name, seed=0):
     """A heuristic dispatcher (Random, SFG, DFG) as a function of a batch observation that
     returns an action array of shape (num_envs, 2)."""
-    return _tsrl.Heuristic(str(name), int(seed))
+    return _tsrl.Heuristic(str(name), _as_int(seed, "seed", 0, 2**64 - 1))
 
 
 def methods():
@@ -188,32 +236,50 @@ def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,
     if isinstance(city, (str, os.PathLike)):
         city = load_city(city)
     cfg = _resolve_config(city, config, overrides)
-    fleets = [int(u) for u in (uavs or [int(cfg["uav.count"])])]
-    seeds = [int(s) for s in seeds]
+    if uavs is None or isinstance(uavs, (int, np.integer)):
+        uavs = [int(cfg["uav.count"]) if uavs is None else uavs]
+    fleets = _unique([_as_int(u, "uavs", 1, 1000) for u in uavs], "uavs")
+    if not fleets:
+        raise ValueError("evaluate needs at least one fleet size (uavs=None: the config's)")
+    if isinstance(seeds, (int, np.integer)):
+        seeds = [seeds]
+    seeds = _unique([_as_int(s, "seeds", 0, _SEED_MAX) for s in seeds], "seeds")
     if not seeds:
         raise ValueError("evaluate needs at least one episode seed")
-    if int(days) < 0:
-        raise ValueError("days must be >= 0 (0: every day of the split), not %d" % int(days))
-    taken = {m.lower() for m in methods()} | {str(b).lower() for b in baselines}
-    if str(name).lower() in taken:
+    days = _as_int(days, "days (0: every day of the split)", 0)
+    threads = _as_int(threads, "threads", 1, 256)
+    batch = _as_int(batch, "batch", 1, 100_000)
+    baselines = _names(baselines, "baselines")
+    name = str(name)
+    # Method names are matched as the registry matches them (case, spaces, "-", "_", "/" and
+    # aliases ignored), so "SFG " or "wo-sd" would be a method's row too.
+    if not _tsrl.name_key(name):
+        raise ValueError("name %r is empty as a method name" % name)
+    if _tsrl.is_method_name(name) or _tsrl.name_key(name) in map(_tsrl.name_key, baselines):
         raise ValueError("name %r is already a method's name; give the policy another" % name)
+    if out is not None and os.path.exists(out) and not os.path.isdir(out):
+        raise ValueError("out: '%s' exists and is not a folder" % os.fspath(out))
+    low_dir = os.fspath(low) if low else ""
+    tuned_dir = os.fspath(tuned) if tuned else ""
+    models_dir = os.fspath(models) if models else ""
+    # The methods are checked now, not after the policy has played every episode.
+    _tsrl.check_evaluate(city, cfg, baselines, models_dir, low_dir, tuned_dir)
     dates = city.days(split)
     if days:
-        dates = dates[:int(days)]
+        dates = dates[:days]
     if not dates:
         raise ValueError("%s has no %s days" % (city.path, split))
     episodes = [(d, s) for d in dates for s in seeds]
     rows = []
     for n in fleets:
         rows += _play_policy(policy, name, city, cfg, n, episodes, speed, low, tuned,
-                             max(1, min(int(batch), len(episodes))), threads)
-    args = (city, cfg, str(name), rows, [str(b) for b in baselines],
-            os.fspath(models) if models else "", os.fspath(low) if low else "",
-            os.fspath(tuned) if tuned else "", fleets, seeds, split, int(days))
+                             min(batch, len(episodes)), threads)
+    args = (city, cfg, name, rows, baselines, models_dir, low_dir, tuned_dir, fleets, seeds,
+            split, days)
     if out is not None:
-        return _tsrl.evaluate(*args, os.fspath(out), int(threads))
+        return _tsrl.evaluate(*args, os.fspath(out), threads)
     with tempfile.TemporaryDirectory(prefix="tsrl-evaluate-") as scratch:
-        return _tsrl.evaluate(*args, os.path.join(scratch, "eval"), int(threads))
+        return _tsrl.evaluate(*args, os.path.join(scratch, "eval"), threads)
 
 
 def random_valid_actions(obs, rng):
@@ -221,6 +287,8 @@ def random_valid_actions(obs, rng):
     benchmarks and smoke tests. `rng` is a numpy Generator."""
     mask = obs["pair_mask"]
     n = mask.shape[0]
+    if n == 0:
+        return np.zeros((0, 2), np.int64)
     flat = mask.reshape(n, -1)
     scores = rng.random(flat.shape) * flat
     pick = scores.argmax(axis=1)
