@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Macro steps per second of tsrl.DispatchEnv from Python with random valid actions, at
 num_envs = 1, 16 and 64, next to the same environments stepped from C++ (step_randomly: the
-same decisions' distribution, no Python) in the same run; and the per-call overhead of the
-Python path at num_envs = 1. Records its figures in $TSRL_BENCH_RESULTS (name,value,unit).
+same decisions' distribution, no Python) in the same run; the overhead of one step() call
+beyond the C++ step it makes, at each num_envs; and 64 environments on two threads. Records its
+figures in $TSRL_BENCH_RESULTS (name,value,unit).
 
     python3 bench/python_env_bench.py BUILD_DIR
 """
@@ -23,13 +24,17 @@ def make_city(tsrl_binary, folder):
     run("fetch-weather", "--synthetic", "--out", folder)
 
 
-def python_rate(tsrl, city, num_envs, steps):
-    env = tsrl.DispatchEnv(city, num_envs=num_envs, seed=1)
+def python_rate(tsrl, city, num_envs, steps, threads=1):
+    """Macro steps per second from Python, with and without the numpy draw of the actions (the
+    "policy"), and the mean overhead of one step() call: its wall time beyond the C++ step
+    inside it (the module times that part, env._env.step_seconds), in the same calls."""
+    env = tsrl.DispatchEnv(city, num_envs=num_envs, seed=1, threads=threads)
     rng = np.random.default_rng(0)
     obs, _ = env.reset()
     for _ in range(20):  # warm-up
         obs, *_ = env.step(tsrl.random_valid_actions(obs, rng))
     drawing = 0.0
+    in_cpp = env._env.step_seconds
     t0 = time.perf_counter()
     for _ in range(steps):
         t1 = time.perf_counter()
@@ -37,8 +42,9 @@ def python_rate(tsrl, city, num_envs, steps):
         drawing += time.perf_counter() - t1
         obs, *_ = env.step(actions)
     total = time.perf_counter() - t0
-    # Rates with and without the numpy draw of the actions (the "policy").
-    return steps * num_envs / total, steps * num_envs / (total - drawing)
+    in_cpp = env._env.step_seconds - in_cpp
+    overhead_us = (total - drawing - in_cpp) / steps * 1e6
+    return steps * num_envs / total, steps * num_envs / (total - drawing), overhead_us
 
 
 def cpp_rate(tsrl, city, num_envs, steps):
@@ -72,14 +78,18 @@ def main():
             runs = [(python_rate(tsrl, city, n, steps), cpp_rate(tsrl, city, n, steps))
                     for _ in range(3)]
             py = max(r[0][0] for r in runs)
-            py_step = max(r[0][1] for r in runs)
             cpp = max(r[1] for r in runs)
             record("python_env_steps_per_s_n%d" % n, py, "macro steps/s")
             record("cpp_env_steps_per_s_n%d" % n, cpp, "macro steps/s")
             record("python_over_cpp_n%d" % n, 100 * py / cpp, "%")
             # One step() call beyond the C++ step: the actions' conversion and check, the
-            # returned dicts (the numpy draw of the actions is not in it).
-            record("python_overhead_per_call_n%d" % n, (1 / py_step - 1 / cpp) * n * 1e6, "us")
+            # returned arrays and dicts (the numpy draw of the actions is not in it). Least
+            # disturbed of the three.
+            record("python_overhead_per_call_n%d" % n, min(r[0][2] for r in runs), "us")
+        # The same 64 environments stepped on two threads (identical results, tested).
+        py2 = max(python_rate(tsrl, city, 64, 200, threads=2)[0] for _ in range(3))
+        record("python_env_steps_per_s_n64_threads2", py2, "macro steps/s")
+
 
 if __name__ == "__main__":
     main()
