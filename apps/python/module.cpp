@@ -378,16 +378,20 @@ class PyVectorEnv {
       auto view = as64.unchecked<2>();
       for (size_t e = 0; e < n; ++e) {
         int64_t uav = view(e, 0), task = view(e, 1);
-        std::string shown = "(" + std::to_string(uav) + ", " + std::to_string(task) + ")";
         if (unsigned64) {
           auto u = unsigned64->unchecked<2>();
-          shown = "(" + std::to_string(u(e, 0)) + ", " + std::to_string(u(e, 1)) + ")";
           uav = u(e, 0) > 1'000'000'000u ? INT64_MAX : static_cast<int64_t>(u(e, 0));
           task = u(e, 1) > 1'000'000'000u ? INT64_MAX : static_cast<int64_t>(u(e, 1));
         }
-        if (uav < -1 || uav > 1'000'000'000 || task < -1 || task > 1'000'000'000)
-          throw InvalidAction("env " + std::to_string(e) + ": action " + shown +
-                              " has an index out of range; no environment was changed");
+        if (uav < -1 || uav > 1'000'000'000 || task < -1 || task > 1'000'000'000) {
+          // The values as given (an unsigned one is shown unsigned).
+          auto shown = [&](size_t k) {
+            return unsigned64 ? std::to_string(unsigned64->unchecked<2>()(e, k))
+                              : std::to_string(view(e, k));
+          };
+          throw InvalidAction("env " + std::to_string(e) + ": action (" + shown(0) + ", " +
+                              shown(1) + ") has an index out of range; no environment was changed");
+        }
         actions_[e].push_back({static_cast<int>(uav), static_cast<int>(task)});
       }
       return;
