@@ -9,6 +9,7 @@ figures in $TSRL_BENCH_RESULTS (name,value,unit).
 """
 
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -26,24 +27,27 @@ def make_city(tsrl_binary, folder):
 
 def python_rate(tsrl, city, num_envs, steps, threads=1):
     """Macro steps per second from Python, with and without the numpy draw of the actions (the
-    "policy"), and the mean overhead of one step() call: its wall time beyond the C++ step
-    inside it (the module times that part, env._env.step_seconds), in the same calls."""
+    "policy"), and the median overhead of one step() call: its wall time beyond the C++ step
+    inside it (the module times that part, env._env.step_seconds). The median, since a call
+    the VM preempts in its Python part would weigh on a mean."""
     env = tsrl.DispatchEnv(city, num_envs=num_envs, seed=1, threads=threads)
     rng = np.random.default_rng(0)
     obs, _ = env.reset()
     for _ in range(20):  # warm-up
         obs, *_ = env.step(tsrl.random_valid_actions(obs, rng))
     drawing = 0.0
-    in_cpp = env._env.step_seconds
+    overheads = []
     t0 = time.perf_counter()
     for _ in range(steps):
         t1 = time.perf_counter()
         actions = tsrl.random_valid_actions(obs, rng)
-        drawing += time.perf_counter() - t1
+        t2 = time.perf_counter()
+        in_cpp = env._env.step_seconds
         obs, *_ = env.step(actions)
+        overheads.append(time.perf_counter() - t2 - (env._env.step_seconds - in_cpp))
+        drawing += t2 - t1
     total = time.perf_counter() - t0
-    in_cpp = env._env.step_seconds - in_cpp
-    overhead_us = (total - drawing - in_cpp) / steps * 1e6
+    overhead_us = statistics.median(overheads) * 1e6
     return steps * num_envs / total, steps * num_envs / (total - drawing), overhead_us
 
 
