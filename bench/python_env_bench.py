@@ -26,8 +26,8 @@ def make_city(tsrl_binary, folder):
 
 
 def python_rate(tsrl, city, num_envs, steps, threads=1):
-    """Macro steps per second from Python, with and without the numpy draw of the actions (the
-    "policy"), and the median overhead of one step() call: its wall time beyond the C++ step
+    """Macro steps per second from Python, the numpy draw of the actions (the "policy")
+    included, and the median overhead of one step() call: its wall time beyond the C++ step
     inside it (the module times that part, env._env.step_seconds). The median, since a call
     the VM preempts in its Python part would weigh on a mean."""
     env = tsrl.DispatchEnv(city, num_envs=num_envs, seed=1, threads=threads)
@@ -35,20 +35,16 @@ def python_rate(tsrl, city, num_envs, steps, threads=1):
     obs, _ = env.reset()
     for _ in range(20):  # warm-up
         obs, *_ = env.step(tsrl.random_valid_actions(obs, rng))
-    drawing = 0.0
     overheads = []
     t0 = time.perf_counter()
     for _ in range(steps):
-        t1 = time.perf_counter()
         actions = tsrl.random_valid_actions(obs, rng)
-        t2 = time.perf_counter()
+        t1 = time.perf_counter()
         in_cpp = env._env.step_seconds
         obs, *_ = env.step(actions)
-        overheads.append(time.perf_counter() - t2 - (env._env.step_seconds - in_cpp))
-        drawing += t2 - t1
+        overheads.append(time.perf_counter() - t1 - (env._env.step_seconds - in_cpp))
     total = time.perf_counter() - t0
-    overhead_us = statistics.median(overheads) * 1e6
-    return steps * num_envs / total, steps * num_envs / (total - drawing), overhead_us
+    return steps * num_envs / total, statistics.median(overheads) * 1e6
 
 
 def cpp_rate(tsrl, city, num_envs, steps):
@@ -89,7 +85,7 @@ def main():
             # One step() call beyond the C++ step: the actions' conversion and check, the
             # returned arrays and dicts (the numpy draw of the actions is not in it). Least
             # disturbed of the three.
-            record("python_overhead_per_call_n%d" % n, min(r[0][2] for r in runs), "us")
+            record("python_overhead_per_call_n%d" % n, min(r[0][1] for r in runs), "us")
         # The same 64 environments stepped on two threads (identical results, tested).
         py2 = max(python_rate(tsrl, city, 64, 200, threads=2)[0] for _ in range(3))
         record("python_env_steps_per_s_n64_threads2", py2, "macro steps/s")

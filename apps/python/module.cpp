@@ -7,13 +7,11 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdint>
 #include <future>
-#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -40,8 +38,6 @@ namespace py = pybind11;
 
 namespace tsrl::python {
 namespace {
-
-constexpr int kMaxEnvs = 100'000;
 
 // A dict key made once, interned (the literal's address is its identity): the dicts of every
 // step (obs, info, a finished day's metrics) then cost no string allocations or hashing.
@@ -221,31 +217,14 @@ class PyVectorEnv {
     buffers_.distance_m = View(distance_, {n, u, t});
   }
 
-  // A new array of `shape`, kept in owners_, and `view` set to a view of it; its memory.
+  // `view` set to a view of a new array of `shape`, which it keeps alive as its base; returns
+  // the memory.
   template <typename T>
   T* View(py::array_t<T>& view, std::vector<py::ssize_t> shape) {
     py::array_t<T> owner(shape);
     T* data = owner.mutable_data();
     view = py::array_t<T>(shape, data, owner);
-    owners_.push_back(std::move(owner));
     return data;
-  }
-
-  struct ObservationArray {
-    const char* key;
-    const py::array* array;
-  };
-  // In the order of docs/python.md's table.
-  std::array<ObservationArray, 9> ObservationArrays() const {
-    return {{{"uav", &uav_},
-             {"task", &task_},
-             {"global", &global_},
-             {"uav_mask", &uav_mask_},
-             {"task_mask", &task_mask_},
-             {"pair_mask", &pair_mask_},
-             {"added_distance_m", &added_},
-             {"distance_m", &distance_},
-             {"carrying", &carrying_}}};
   }
 
   // The per-environment values (reward, terminated, info) are new arrays at every call, so a
@@ -276,8 +255,16 @@ class PyVectorEnv {
   }
 
   py::dict Observation() const {
-    py::dict obs;
-    for (const ObservationArray& a : ObservationArrays()) obs[Key(a.key)] = *a.array;
+    py::dict obs;  // in the order of docs/python.md's table
+    obs[Key("uav")] = uav_;
+    obs[Key("task")] = task_;
+    obs[Key("global")] = global_;
+    obs[Key("uav_mask")] = uav_mask_;
+    obs[Key("task_mask")] = task_mask_;
+    obs[Key("pair_mask")] = pair_mask_;
+    obs[Key("added_distance_m")] = added_;
+    obs[Key("distance_m")] = distance_;
+    obs[Key("carrying")] = carrying_;
     return obs;
   }
 
@@ -448,7 +435,6 @@ class PyVectorEnv {
   py::array_t<double> reward_, timeout_, shape_, profit_, sensing_, delivery_, energy_, time_;
   py::array_t<int32_t> step_, day_;
   py::array_t<int64_t> seed_;
-  std::vector<py::array> owners_;  // the memory of the observation views (AllocateObservation)
   double step_seconds_ = 0;
   bool busy_ = false;
 };
@@ -706,8 +692,8 @@ PYBIND11_MODULE(_tsrl, m) {
       PyErr_SetString(PyExc_ValueError, e.what());
     } catch (const tsrl::RuntimeError& e) {
       PyErr_SetString(PyExc_RuntimeError, e.what());
-    } catch (
-        const Interrupted& e) {  // a signal tsrl's own handlers took (a host that installs them)
+    } catch (const Interrupted& e) {
+      // A signal tsrl's own handlers took (in a host that installs them).
       PyErr_SetString(PyExc_KeyboardInterrupt, e.what());
     }
   });
@@ -766,13 +752,6 @@ PYBIND11_MODULE(_tsrl, m) {
                        const std::string& tuned, int threads,
                        const std::vector<std::pair<std::string, int64_t>>& episodes) {
              if (seed < 0) throw UsageError("seed must be >= 0");
-             // About 60 kB an environment: a typo's 10**9 must not exhaust the machine.
-             if (num_envs > kMaxEnvs)
-               throw UsageError("num_envs must be at most " + std::to_string(kMaxEnvs) + ", not " +
-                                std::to_string(num_envs));
-             if (threads > 256)  // the CLI's --threads range
-               throw UsageError("threads: expected an integer in [1, 256], got " +
-                                std::to_string(threads));
              VectorEnvOptions o;
              o.split = ParseSplit(split);
              o.num_envs = num_envs;

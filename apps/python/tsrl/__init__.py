@@ -49,6 +49,11 @@ def _as_int(value, what, low=None, high=None):
 _SEED_MAX = 2**63 - 1  # seeds are unsigned 64-bit in C++; kept within int64 for numpy's sake
 
 
+def _as_c_int(value, what):
+    """An integer argument that C++ checks the range of: here only that it fits a C int."""
+    return _as_int(value, what, -2**31, 2**31 - 1)
+
+
 def _names(value, what):
     """A list of strings; a lone string is one name, not its characters."""
     if isinstance(value, (str, os.PathLike)):
@@ -127,11 +132,11 @@ class DispatchEnv:
         self.city = city
         self.config = _resolve_config(city, config, overrides)
         self._env = _tsrl.VectorEnv(city, self.config, str(split),
-                                    _as_int(num_envs, "num_envs", 1, 100_000),
+                                    _as_c_int(num_envs, "num_envs"),
                                     _as_int(seed, "seed", 0, _SEED_MAX), str(speed),
                                     os.fspath(low) if low else "",
                                     os.fspath(tuned) if tuned else "",
-                                    _as_int(threads, "threads", 1, 256), _episode_list(episodes))
+                                    _as_c_int(threads, "threads"), _episode_list(episodes))
         self.num_envs = self._env.num_envs
         self.num_uavs = self._env.num_uavs
         self.num_tasks = self._env.num_tasks

@@ -69,15 +69,22 @@ void CopyOut(const std::vector<T>& from, T* to, size_t e) {
   if (to) std::memcpy(to + e * from.size(), from.data(), from.size() * sizeof(T));
 }
 
+constexpr int kMaxEnvs = 100'000;
+constexpr int kMaxThreads = 256;
+
 }  // namespace
 
 VectorDispatchEnv::VectorDispatchEnv(std::shared_ptr<const ScenarioSource> source,
                                      const Config& config, VectorEnvOptions options)
     : source_(std::move(source)), config_(config), options_(std::move(options)) {
-  if (options_.num_envs < 1)
-    throw UsageError("num_envs must be at least 1, not " + std::to_string(options_.num_envs));
-  if (options_.threads < 1)
-    throw UsageError("threads must be at least 1, not " + std::to_string(options_.threads));
+  // An environment takes about 60 kB at 20 UAVs x 20 tasks: a typo's 10**9 must not exhaust
+  // the machine. Threads: the CLI's --threads range.
+  if (options_.num_envs < 1 || options_.num_envs > kMaxEnvs)
+    throw UsageError("num_envs must be in [1, " + std::to_string(kMaxEnvs) + "], not " +
+                     std::to_string(options_.num_envs));
+  if (options_.threads < 1 || options_.threads > kMaxThreads)
+    throw UsageError("threads must be in [1, " + std::to_string(kMaxThreads) + "], not " +
+                     std::to_string(options_.threads));
   if (config_.sensing.count < 1)
     throw UsageError("sensing.count is 0: a dispatch environment needs sensing tasks");
   const auto& city_days = source_->city().days;
