@@ -31,6 +31,8 @@
 # every table is over the runs; TSRL_TRAIN_SCRATCH=1 also trains each Table 2 method from scratch
 # (high.train.init=random, rows "TSRL (scratch)", ...; a later run may add it to a DIR). Unset:
 # one run each, cloned from SFG.
+# DIR is a new or empty folder or one paper.sh made (it holds paper.yaml); every option is checked
+# before anything is written.
 # Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage,
 # 130 / 143 / 129 stopped by SIGINT / SIGTERM / SIGHUP (passed on to the running tasks).
 set -euo pipefail
@@ -140,14 +142,18 @@ fi
 
 if [ "${1:-}" = "--run-task" ]; then
   [ $# -eq 3 ] || die_usage "--run-task takes OUT and a task id"
-  run_task "$2" "$3"
+  # The task runs from the source tree: OUT as seen from here.
+  out=$(cd -- "$2" 2>/dev/null && pwd) || die_usage "--run-task: '$2' is not a folder"
+  [[ $3 =~ ^[a-z0-9][a-z0-9_-]*$ ]] && [ -f "$out/tasks/$3.sh" ] || die_usage "--run-task: $out has no task '$3' (no tasks/$3.sh)"
+  run_task "$out" "$3"
   exit $?
 fi
 
 # ---------------------------------------------------------------------------------------------
-# Options.
+# Options. Every one is checked before anything is written: a refused run leaves no trace.
 
 OUT=
+OUT_GIVEN=0
 JOBS=$(nproc)
 BUILD=build
 CITIES="hangzhou shanghai"
@@ -156,15 +162,29 @@ STUDIES=${ALL_STUDIES// /,}
 SLURM=0
 DRY_RUN=0
 SBATCH_ARGS=()
-# The options the job scripts set themselves (docs/running.md §13).
-SBATCH_OWN="array output error chdir ntasks cpus-per-task dependency parsable wrap job-name"
+# The options the job scripts and the sbatch command line set themselves (docs/running.md §13).
+# sbatch takes any unique prefix of a long option (--arr for --array), so a prefix is refused too.
+SBATCH_OWN="array output error chdir ntasks cpus-per-task dependency parsable wrap job-name
+  kill-on-invalid-dep"
+# sbatch_own NAME: the option of the job scripts' own that NAME spells or abbreviates, if any.
+sbatch_own() {
+  local own
+  for own in $SBATCH_OWN; do
+    [[ $own != "$1"* ]] || { echo "$own" && return 0; }
+  done
+  return 1
+}
 while [ $# -gt 0 ]; do
   case $1 in
     --out | --jobs | --build | --cities | --studies | --partition | --time | --mem | --sbatch-arg)
       [ $# -ge 2 ] || die_usage "$1 needs a value"
       [[ $2 != -* ]] || [ "$1" = --sbatch-arg ] || die_usage "$1 needs a value, not '$2'"
+      [ -n "$2" ] || [ "$1" = --studies ] || die_usage "$1 needs a value, not ''"
+      # A line break would split a list or a Slurm script's line; no option holds one.
+      [[ $2 != *[[:cntrl:]]* ]] ||
+        die_usage "$1 holds a control character (a line break, a tab, ...): $(printf '%q' "$2")"
       ;;&
-    --out) OUT=$2; shift 2 ;;
+    --out) OUT=$2; OUT_GIVEN=1; shift 2 ;;
     --jobs) JOBS=$2; shift 2 ;;
     --build) BUILD=$2; shift 2 ;;
     --cities) CITIES=$2; shift 2 ;;
@@ -175,8 +195,12 @@ while [ $# -gt 0 ]; do
     --sbatch-arg)
       [[ $2 =~ ^--([a-z][a-z-]*)(=.*)?$ ]] ||
         die_usage "--sbatch-arg takes one sbatch option as --name=value, not '$2'"
-      [[ " $SBATCH_OWN " != *" ${BASH_REMATCH[1]} "* ]] ||
-        die_usage "--sbatch-arg $2: paper.sh's job scripts set --${BASH_REMATCH[1]} themselves"
+      if own=$(sbatch_own "${BASH_REMATCH[1]}"); then
+        [ "$own" = "${BASH_REMATCH[1]}" ] ||
+          die_usage "--sbatch-arg $2: sbatch may read --${BASH_REMATCH[1]} as --$own (it takes" \
+            "any unique prefix of an option), which paper.sh's job scripts set themselves"
+        die_usage "--sbatch-arg $2: paper.sh's job scripts set --$own themselves"
+      fi
       SBATCH_ARGS+=("$2")
       shift 2
       ;;
@@ -184,11 +208,10 @@ while [ $# -gt 0 ]; do
     *) die_usage "unknown argument '$1' (see --help)" ;;
   esac
 done
-[[ $JOBS =~ ^[1-9][0-9]*$ ]] || die_usage "--jobs must be a positive integer, not '$JOBS'"
+MAX_JOBS=1024
+[[ $JOBS =~ ^[1-9][0-9]{0,3}$ ]] && [ "$JOBS" -le $MAX_JOBS ] ||
+  die_usage "--jobs must be an integer from 1 to $MAX_JOBS, not '$JOBS'"
 [ $DRY_RUN -eq 0 ] || [ $SLURM -eq 1 ] || die_usage "--dry-run goes with --slurm"
-for value in "${SBATCH_ARGS[@]+"${SBATCH_ARGS[@]}"}"; do
-  [[ $value != *[$'\n\r']* ]] || die_usage "a Slurm option holds a line break: '$value'"
-done
 # Cities: preset names (they become task ids, folder names and words of the job scripts).
 read -r -a CITY_LIST <<<"$CITIES"
 [ ${#CITY_LIST[@]} -gt 0 ] || die_usage "--cities names no city"
@@ -199,7 +222,7 @@ done
 [ "$(printf '%s\n' "${CITY_LIST[@]}" | sort -u | wc -l)" -eq ${#CITY_LIST[@]} ] ||
   die_usage "--cities names a city twice: '$CITIES'"
 CITIES="${CITY_LIST[*]}"
-# Studies: a comma list of ALL_STUDIES, or none.
+# Studies: a comma list of ALL_STUDIES, each once, or none.
 [ -n "$STUDIES" ] || die_usage "--studies needs names (or none, for Table 2 alone)"
 [ "$STUDIES" != none ] || STUDIES=
 [[ $STUDIES =~ ^([a-z0-9_]+(,[a-z0-9_]+)*)?$ ]] ||
@@ -208,6 +231,8 @@ for study in ${STUDIES//,/ }; do
   [[ " $ALL_STUDIES " == *" $study "* ]] ||
     die_usage "--studies: no study '$study' (the studies are ${ALL_STUDIES// /, }, or none)"
 done
+[ "$(tr ',' '\n' <<<"$STUDIES" | sort -u | wc -l)" -eq "$(tr ',' '\n' <<<"$STUDIES" | wc -l)" ] ||
+  die_usage "--studies names a study twice: '$STUDIES'"
 # wants STUDY: whether --studies names it.
 wants() { [[ ",$STUDIES," == *",$1,"* ]]; }
 BUDGET=${TSRL_PAPER_BUDGET:-default}
@@ -216,11 +241,32 @@ case $BUDGET in
   smoke) OUT=${OUT:-out/paper-smoke} ;;
   *) die_usage "TSRL_PAPER_BUDGET must be default or smoke, not '$BUDGET'" ;;
 esac
+
+# Training seeds and scratch runs (unset: one cloned run per method, in runs/<method>). A seed
+# names a folder (seed-<s>) and is high.train.seed: written as tsrl writes it (no leading zero,
+# no sign), within its range, each once.
+MAX_SEED=9000000000000000  # high.train.seed's range (lib/core/config/schema_fields.h)
+TRAIN_SEEDS=${TSRL_TRAIN_SEEDS:-}
+SCRATCH=${TSRL_TRAIN_SCRATCH:-0}
+if [ -n "$TRAIN_SEEDS" ]; then
+  [[ $TRAIN_SEEDS =~ ^[0-9]+(,[0-9]+)*$ ]] ||
+    die_usage "TSRL_TRAIN_SEEDS must be seeds separated by commas (0,1,2), not" \
+      "$(printf '%q' "$TRAIN_SEEDS")"
+  for seed in ${TRAIN_SEEDS//,/ }; do
+    [[ $seed =~ ^(0|[1-9][0-9]{0,15})$ ]] && [ "$seed" -le $MAX_SEED ] ||
+      die_usage "TSRL_TRAIN_SEEDS: '$seed' is not a seed as tsrl writes one (an integer from 0" \
+        "to $MAX_SEED without leading zeros)"
+  done
+  [ "$(tr ',' '\n' <<<"$TRAIN_SEEDS" | sort -u | wc -l)" -eq "$(tr ',' '\n' <<<"$TRAIN_SEEDS" | wc -l)" ] ||
+    die_usage "TSRL_TRAIN_SEEDS lists a seed twice: '$TRAIN_SEEDS'"
+fi
+[[ $SCRATCH =~ ^[01]$ ]] || die_usage "TSRL_TRAIN_SCRATCH must be 0 or 1, not '$SCRATCH'"
+
 BUILD_DIR=$(cd -- "$BUILD" 2>/dev/null && pwd) || die_usage "--build '$BUILD' is not a folder"
 TSRL="$BUILD_DIR/tsrl"
 [ -x "$TSRL" ] || die_usage "no tsrl binary in --build '$BUILD' (run make build)"
 # tsrl refuses these in an --out (a Slurm script cannot hold them), so the sweeps would fail.
-case $OUT in *\\* | *$'\n'* | *$'\r'*) die_usage "--out holds a backslash or a line break: '$OUT'" ;; esac
+case $OUT in *\\*) die_usage "--out holds a backslash: '$OUT'" ;; esac
 if [ $SLURM -eq 1 ]; then
   # Slurm reads % in --output as a pattern; the job scripts hold these paths unquoted.
   for path in "$OUT" "$ROOT" "$TSRL"; do
@@ -228,7 +274,23 @@ if [ $SLURM -eq 1 ]; then
       die_usage "--slurm needs plain paths (letters, digits, . _ / + = @ , -): '$path'"
   done
 fi
-mkdir -p -- "$OUT"
+# --out is a new or empty folder, or one paper.sh made (it holds paper.yaml; .lock alone is left
+# by a run stopped before it wrote one): paper.sh never writes into a folder of someone else's.
+OUT_NAME=--out
+[ $OUT_GIVEN -eq 1 ] || OUT_NAME="the default --out"
+if [ -e "$OUT" ] || [ -L "$OUT" ]; then
+  [ -d "$OUT" ] || die_usage "$OUT_NAME '$OUT' is not a folder"
+  if [ ! -f "$OUT/paper.yaml" ]; then
+    [ -r "$OUT" ] && [ -x "$OUT" ] || die_usage "$OUT_NAME '$OUT' cannot be read"
+    foreign=$(find "$OUT" -mindepth 1 -maxdepth 1 ! -name .lock -printf "'%f' " | head -c 200) ||
+      true  # head may close the pipe early
+    [ -z "$foreign" ] ||
+      die_usage "$OUT_NAME '$OUT' is not empty and holds no paper.sh run (no paper.yaml; it" \
+        "holds $foreign): paper.sh writes only into a new or empty folder or one of its own" \
+        "runs; choose another --out"
+  fi
+fi
+mkdir -p -- "$OUT" 2>/dev/null || die_usage "$OUT_NAME '$OUT' cannot be made"
 OUT=$(cd -- "$OUT" && pwd)
 exec 9>"$OUT/.lock"
 flock -n 9 || die_usage "$OUT is in use by another paper.sh"
@@ -239,17 +301,6 @@ if [ -s "$OUT/slurm/jobs" ] && command -v squeue >/dev/null; then
     "wait for them or scancel them, then rerun"
 fi
 [ $DRY_RUN -eq 1 ] || rm -f "$OUT/slurm/jobs"
-
-# Training seeds and scratch runs (unset: one cloned run per method, in runs/<method>).
-TRAIN_SEEDS=${TSRL_TRAIN_SEEDS:-}
-SCRATCH=${TSRL_TRAIN_SCRATCH:-0}
-if [ -n "$TRAIN_SEEDS" ]; then
-  [[ $TRAIN_SEEDS =~ ^[0-9]+(,[0-9]+)*$ ]] ||
-    die_usage "TSRL_TRAIN_SEEDS must be seeds separated by commas (0,1,2), not '$TRAIN_SEEDS'"
-  [ "$(tr ',' '\n' <<<"$TRAIN_SEEDS" | sort -u | wc -l)" -eq "$(tr ',' '\n' <<<"$TRAIN_SEEDS" | wc -l)" ] ||
-    die_usage "TSRL_TRAIN_SEEDS lists a seed twice: '$TRAIN_SEEDS'"
-fi
-[[ $SCRATCH =~ ^[01]$ ]] || die_usage "TSRL_TRAIN_SCRATCH must be 0 or 1, not '$SCRATCH'"
 
 # One folder, one study: the budget and the training seeds it was started with. Its cities and
 # scratch runs are those of every run in it so far: a later run may add a city or
@@ -559,8 +610,31 @@ done
 task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figures.sh" "$OUT"
 task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT" \
   --studies "${STUDIES:-none}" --cities "${CITIES// /,}"
+# The task scripts are paper.sh's, written from its options; DIR/tasks/written.sha256 holds the
+# checksum of each as written. One edited since (by hand) is not overwritten: the run is refused.
+WRITTEN_SUMS="$OUT/tasks/written.sha256"
+for id in "${IDS[@]}"; do
+  script="$OUT/tasks/$id.sh"
+  [ -f "$script" ] && [ -f "$WRITTEN_SUMS" ] || continue
+  written=$(awk -v name="$id.sh" '$2 == name { print $1 }' "$WRITTEN_SUMS")
+  now=$(sha256sum <"$script" | cut -d' ' -f1)
+  if [ -n "$written" ] && [ "$now" != "$written" ] &&
+    [ "$now" != "$(sha256sum <"$script.tmp" | cut -d' ' -f1)" ]; then
+    for other in "${IDS[@]}"; do rm -f -- "$OUT/tasks/$other.sh.tmp"; done
+    die_usage "$script was edited since paper.sh wrote it; paper.sh writes its task scripts from" \
+      "its options and would replace the edit: move the file away (paper.sh then writes it" \
+      "again) or change paper.sh's options instead"
+  fi
+done
 # Each script complete before it replaces the last one (a running Slurm task may read it).
 for id in "${IDS[@]}"; do mv -f "$OUT/tasks/$id.sh.tmp" "$OUT/tasks/$id.sh"; done
+{
+  (cd "$OUT/tasks" && sha256sum -- "${IDS[@]/%/.sh}")
+  # The scripts of the folder's other cities, written by an earlier run, keep their record.
+  [ ! -f "$WRITTEN_SUMS" ] || printf '%s.sh\n' "${IDS[@]}" |
+    awk 'NR == FNR { ours[$1] = 1; next } !($2 in ours)' - "$WRITTEN_SUMS"
+} >"$WRITTEN_SUMS.tmp"
+mv -f "$WRITTEN_SUMS.tmp" "$WRITTEN_SUMS"
 # fresh ID: whether the task completed with the script it has now and so did every task it
 # needs, as in make: a task after one that runs again runs again too (the eval that flies a new
 # training run, the figures and paper.md after any new table).
@@ -622,6 +696,13 @@ record_killed_session() {
       -printf '%T@\n' 2>/dev/null | sort -n | tail -n 1)
     newest=${newest%.*}
     [[ $newest =~ ^[0-9]+$ ]] && [ "$newest" -gt "$last" ] && last=$newest
+    # Its tasks go on when only paper.sh itself is killed (each is a process group of its own,
+    # holding the folder's lock until it ends) and finish after its last marker: timing.tsv,
+    # which each task writes itself, counts them.
+    local finished
+    finished=$(awk -F'\t' -v start="$start" '$2 >= start { n++ } END { print n + 0 }' \
+      "$OUT/timing.tsv" 2>/dev/null || echo 0)
+    [ "$finished" -le "$ran" ] || ran=$finished
     printf '%s\t%s\t%s\t%s\n' "$start" "$((last > start ? last - start : 0))" "$ran" \
       "killed (no end recorded; timed to its last log line)" >>"$OUT/sessions.tsv"
   fi

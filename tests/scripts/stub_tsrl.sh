@@ -2,7 +2,7 @@
 # A stand-in for build/tsrl in the paper.sh tests: it records each command line in $STUB_LOG,
 # makes the cell folders a sweep or ablation's --emit slurm would (so paper.sh's cell count
 # check passes), prints a config unlike any other and writes one for a train-high, fails a command that matches $STUB_FAIL (an extended regex), and runs a
-# command matching $STUB_SLOW for $STUB_SLEEP seconds, recording a SIGTERM or SIGINT it gets.
+# command matching $STUB_SLOW for $STUB_SLEEP seconds, recording a SIGTERM, SIGINT or SIGHUP it gets.
 args="$*"
 echo "$$ $args" >>"$STUB_LOG"
 out=
@@ -29,6 +29,7 @@ fi
 if [ -n "${STUB_SLOW:-}" ] && [[ $args =~ $STUB_SLOW ]]; then
   trap 'echo "$$ got TERM" >>"$STUB_LOG"; exit 143' TERM
   trap 'echo "$$ got INT" >>"$STUB_LOG"; exit 130' INT
+  trap 'echo "$$ got HUP" >>"$STUB_LOG"; exit 129' HUP
   for ((i = 0; i < ${STUB_SLEEP:-30} * 10; i++)); do
     sleep 0.1
     # A progress line a second, as a training writes one every few seconds.

@@ -310,6 +310,20 @@ class PaperSlurmTest(StubTestCase):
         self.assertIn("every task is done", third.stderr)
         self.assertFalse(os.path.exists(self.calls))
 
+    def test_an_sbatch_option_the_scripts_set_is_refused_in_any_spelling(self):
+        # sbatch takes unique prefixes: --arr is --array.
+        for arg, own in (("--arr=0-999", "array"), ("--out=/etc/x", "output"),
+                         ("--dep=afterany:1", "dependency"), ("--kill-on=no", "kill-on-invalid-dep"),
+                         ("--array=0-1", "array"), ("--job=x", "job-name"), ("--c=4", None)):
+            result = self.paper("--out", self.out, "--slurm", "--sbatch-arg", arg, timeout=60)
+            self.assertEqual(result.returncode, 2, arg)
+            self.assertIn(f"--sbatch-arg {arg}", result.stderr)
+            if own:
+                self.assertIn(f"--{own}", result.stderr)
+        self.assertFalse(os.path.exists(self.calls))
+        self.assertEqual(self.paper("--out", self.out, "--slurm", "--dry-run", "--sbatch-arg",
+                                    "--account=lab").returncode, 0)
+
     def test_a_path_slurm_cannot_hold_is_refused(self):
         result = self.paper("--out", os.path.join(self.temporary.name, "50% done"), "--slurm")
         self.assertEqual(result.returncode, 2)
@@ -342,6 +356,13 @@ class PaperGraphTest(StubTestCase):
         self.assertEqual(self.done(), set(self.tasks()) - {"paper-md"})
 
     def test_sigterm_stops_the_running_tasks_and_says_so(self):
+        self.check_a_signal_stops_the_running_tasks(15, "TERM", 143)
+
+    def test_sighup_stops_the_running_tasks_as_sigterm_does(self):
+        # A closed terminal or ssh session: paper.sh passes SIGHUP on, as it does SIGTERM.
+        self.check_a_signal_stops_the_running_tasks(1, "HUP", 129)
+
+    def check_a_signal_stops_the_running_tasks(self, number, name, status):
         env = dict(self.env, STUB_SLOW="train-low", STUB_SLEEP="60")
         process = subprocess.Popen(["bash", PAPER_SH, "--build", self.build, "--out", self.out,
                                     "--jobs", "2"], stdout=subprocess.PIPE,
@@ -354,20 +375,20 @@ class PaperGraphTest(StubTestCase):
             time.sleep(0.1)
         time.sleep(0.5)
         started = time.monotonic()
-        process.send_signal(15)
+        process.send_signal(number)
         _, stderr = process.communicate(timeout=30)
         self.assertLess(time.monotonic() - started, 10)
-        self.assertEqual(process.returncode, 143, stderr)
-        self.assertIn("TERM: stopping the running tasks", stderr)
+        self.assertEqual(process.returncode, status, stderr)
+        self.assertIn(f"{name}: stopping the running tasks", stderr)
         with open(self.stub_log) as f:
-            self.assertEqual(f.read().count("got TERM"), 2)  # each tsrl once
+            self.assertEqual(f.read().count(f"got {name}"), 2)  # each tsrl once
         statuses = {line.split("\t")[0]: line.split("\t")[3]
                     for line in rows(os.path.join(self.out, "timing.tsv"))}
-        self.assertEqual(statuses["hangzhou-low"], "143")
+        self.assertEqual(statuses["hangzhou-low"], str(status))
         self.assertNotIn("hangzhou-low", self.done())
         session = rows(os.path.join(self.out, "sessions.tsv"))
         self.assertEqual(len(session), 1)
-        self.assertEqual(session[0].split("\t")[3], "stopped by SIGTERM")
+        self.assertEqual(session[0].split("\t")[3], f"stopped by SIG{name}")
 
     def test_an_invocation_killed_without_a_word_is_recorded_by_the_next(self):
         # SIGKILL (or a lost machine) gives paper.sh no chance to record itself; what it left
@@ -396,6 +417,7 @@ class PaperGraphTest(StubTestCase):
                and time.monotonic() < deadline):
             time.sleep(0.05)
         self.assertFalse(os.path.exists(os.path.join(self.out, "sessions.tsv")))
+        timing_before = rows(self.timing())
         # Read after the kill: tasks may have finished before it landed.
         start, ran, marked = rows(marker)[0].split("\t")
         logs = [os.path.join(folder, name) for folder, _, names in os.walk(self.out)
@@ -407,13 +429,51 @@ class PaperGraphTest(StubTestCase):
         sessions = [line.split("\t") for line in rows(os.path.join(self.out, "sessions.tsv"))]
         self.assertEqual(len(sessions), 2, again.stderr)
         self.assertEqual(sessions[0][0], start)
-        self.assertEqual(sessions[0][2], ran)
+        # A task may have finished (timing.tsv) just before the kill, before paper.sh counted it.
+        self.assertEqual(sessions[0][2], str(max(int(ran), len(timing_before))))
         self.assertEqual(int(sessions[0][1]), last_log - int(start))  # its last sign of life
         self.assertTrue(sessions[0][3].startswith("killed"), sessions[0])
         self.assertNotEqual(sessions[1][3][:6], "killed")
         self.assertFalse(os.path.exists(marker))
         with open(os.path.join(self.out, "paper.md")) as f:
             self.assertIn("in 2 invocations (1 killed and resumed): ", f.read())
+
+
+    def test_tasks_that_outlive_a_killed_paper_sh_are_counted_in_its_session(self):
+        # SIGKILL to paper.sh alone (the OOM killer, kill -9): its tasks are process groups of
+        # their own and finish; the next invocation counts them in the killed one's line.
+        env = dict(self.env, STUB_SLOW="train-low", STUB_SLEEP="3")
+        process = subprocess.Popen(["bash", PAPER_SH, "--build", self.build, "--out", self.out,
+                                    "--jobs", "2"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL, env=env, cwd=SOURCE,
+                                   start_new_session=True)
+        self.addCleanup(subprocess.run, ["pkill", "-KILL", "-s", str(process.pid)])
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if os.path.exists(self.stub_log) and "\n".join(rows(self.stub_log)).count(
+                    "train-low") == 2:
+                break
+            time.sleep(0.05)
+        process.kill()
+        process.wait(timeout=10)
+        marker = os.path.join(self.out, "session.running")
+        counted = int(rows(marker)[0].split("\t")[1])
+        # The two trainings finish, then release the folder's lock.
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and subprocess.run(
+                ["flock", "-n", os.path.join(self.out, ".lock"), "true"]).returncode != 0:
+            time.sleep(0.1)
+        finished = rows(self.timing())
+        self.assertEqual(sum(line.startswith(f"{c}-low\t") for line in finished
+                             for c in CITIES), 2, finished)
+        self.assertGreater(len(finished), counted)  # paper.sh never saw the last two end
+        again = self.paper("--out", self.out, "--jobs", "2")
+        sessions = [line.split("\t") for line in rows(os.path.join(self.out, "sessions.tsv"))]
+        self.assertTrue(sessions[0][3].startswith("killed"), sessions)
+        self.assertEqual(sessions[0][2], str(len(finished)), again.stderr)
+
+    def timing(self):
+        return os.path.join(self.out, "timing.tsv")
 
 
 class PaperStudiesTest(StubTestCase):
@@ -753,11 +813,23 @@ class PaperTrainSeedsTest(StubTestCase):
         self.assertNotIn("hangzhou-data", ran)
 
     def test_bad_training_seeds_exit_2(self):
-        for seeds, message in (("0,x", "seeds separated by commas"), ("1,1", "a seed twice")):
+        # Checked before anything is written: nothing trains into seed-007, no paper.yaml
+        # records the bad value, no empty --out is left holding a lock.
+        for seeds, message in (("0,x", "seeds separated by commas"), ("1,1", "a seed twice"),
+                               ("007", "'007' is not a seed as tsrl writes one"),
+                               ("00,0", "'00' is not a seed"),
+                               ("18446744073709551616", "'18446744073709551616' is not a seed"),
+                               ("9000000000000001", "is not a seed"),
+                               ("0,\n1", "seeds separated by commas")):
             env = dict(self.env, TSRL_TRAIN_SEEDS=seeds)
-            result = self.paper("--out", self.out, "--slurm", "--dry-run", env=env)
-            self.assertEqual(result.returncode, 2, seeds)
-            self.assertIn(message, result.stderr)
+            for args in (("--slurm", "--dry-run"), ()):
+                result = self.paper("--out", self.out, *args, env=env)
+                self.assertEqual(result.returncode, 2, seeds)
+                self.assertIn(message, result.stderr)
+                self.assertFalse(os.path.exists(self.out), seeds)
+        self.assertEqual(self.paper("--out", self.out, "--slurm", "--dry-run",
+                                    env=dict(self.env, TSRL_TRAIN_SEEDS="9000000000000000,0")
+                                    ).returncode, 0)
         result = self.paper("--out", self.out, env=dict(self.env, TSRL_TRAIN_SCRATCH="yes"))
         self.assertEqual(result.returncode, 2)
         self.assertIn("TSRL_TRAIN_SCRATCH must be 0 or 1", result.stderr)
@@ -766,7 +838,15 @@ class PaperTrainSeedsTest(StubTestCase):
 class PaperUsageTest(StubTestCase):
     def test_bad_arguments_exit_2_naming_them(self):
         for args, env, message in (
-                (["--jobs", "0"], None, "--jobs must be a positive integer"),
+                (["--jobs", "0"], None, "--jobs must be an integer from 1 to 1024, not '0'"),
+                (["--jobs", "99999999999999999999"], None, "--jobs must be an integer from 1"),
+                (["--jobs", "0x10"], None, "--jobs must be an integer from 1"),
+                (["--jobs", " 5"], None, "--jobs must be an integer from 1"),
+                (["--cities", "hangzhou\nshanghai"], None, "--cities holds a control character"),
+                (["--cities", "hangzhou\tshanghai"], None, "--cities holds a control character"),
+                (["--partition", ""], None, "--partition needs a value, not ''"),
+                (["--time", ""], None, "--time needs a value, not ''"),
+                (["--studies", "ablate,ablate"], None, "names a study twice"),
                 (["--cities", "paris"], None, "no city preset 'paris'"),
                 (["--cities", "../../x"], None, "no city preset '../../x'"),
                 (["--cities", "hangzhou hangzhou"], None, "names a city twice"),
@@ -781,9 +861,76 @@ class PaperUsageTest(StubTestCase):
             result = self.paper("--out", self.out, *args, env=env, timeout=60)
             self.assertEqual(result.returncode, 2, args)
             self.assertIn(message, result.stderr)
-        result = self.paper("--out", os.path.join(self.temporary.name, "a\\b"))
-        self.assertEqual(result.returncode, 2)
-        self.assertIn("holds a backslash or a line break", result.stderr)
+            self.assertFalse(os.path.exists(self.out), f"{args}: a refused run wrote --out")
+        for out, message in ((os.path.join(self.temporary.name, "a\\b"), "holds a backslash"),
+                             (os.path.join(self.temporary.name, "a\nb"), "control character"),
+                             ("", "--out needs a value, not ''")):
+            result = self.paper("--out", out)
+            self.assertEqual(result.returncode, 2, out)
+            self.assertIn(message, result.stderr)
+
+    def test_a_folder_paper_sh_did_not_make_is_refused(self):
+        # A city folder, a user's own report folder: nothing is written into them.
+        city = os.path.join(self.temporary.name, "city")
+        os.makedirs(os.path.join(city, "logs"))
+        for name, text in (("orders.csv", "order_id\n"), ("paper.md", "my notes\n"),
+                           ("logs/figures.log", "my log\n")):
+            with open(os.path.join(city, name), "w") as f:
+                f.write(text)
+        before = sorted(os.listdir(city))
+        result = self.paper("--out", city)
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn(f"--out '{city}' is not empty and holds no paper.sh run (no paper.yaml",
+                      result.stderr)
+        self.assertEqual(sorted(os.listdir(city)), before)
+        with open(os.path.join(city, "paper.md")) as f:
+            self.assertEqual(f.read(), "my notes\n")
+        with open(os.path.join(city, "logs", "figures.log")) as f:
+            self.assertEqual(f.read(), "my log\n")
+        # A file is not a folder.
+        result = self.paper("--out", os.path.join(city, "orders.csv"))
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn("--out '" + os.path.join(city, "orders.csv") + "' is not a folder",
+                      result.stderr)
+        result = self.paper("--out", os.path.join(city, "orders.csv", "x"))
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn("cannot be made", result.stderr)
+        # An empty folder, or one a refused run left its lock in, is paper.sh's to fill.
+        os.makedirs(self.out)
+        open(os.path.join(self.out, ".lock"), "w").close()
+        result = self.paper("--out", self.out, "--slurm", "--dry-run")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertTrue(os.path.isfile(os.path.join(self.out, "paper.yaml")))
+
+    def test_a_hand_edited_task_script_is_not_overwritten(self):
+        args = ("--out", self.out, "--slurm", "--dry-run")
+        self.assertEqual(self.paper(*args).returncode, 0)
+        script = os.path.join(self.out, "tasks", "hangzhou-tuned.sh")
+        with open(script, "a") as f:
+            f.write("echo my own step\n")
+        result = self.paper(*args)
+        self.assertEqual(result.returncode, 2, result.stderr)
+        self.assertIn(f"{script} was edited since paper.sh wrote it", result.stderr)
+        with open(script) as f:
+            self.assertTrue(f.read().endswith("echo my own step\n"))
+        self.assertFalse([n for n in os.listdir(os.path.dirname(script)) if n.endswith(".tmp")])
+        os.rename(script, script + ".mine")  # moved away: paper.sh writes it again
+        self.assertEqual(self.paper(*args).returncode, 0)
+        self.assertTrue(os.path.isfile(script))
+
+    def test_run_task_takes_a_relative_folder(self):
+        self.assertEqual(self.paper("--out", self.out, "--slurm", "--dry-run").returncode, 0)
+        parent, name = os.path.split(self.out)
+        result = subprocess.run(["bash", PAPER_SH, "--run-task", name, "hangzhou-data"],
+                                capture_output=True, text=True, env=self.env, cwd=parent,
+                                timeout=60)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("hangzhou-data", self.done())
+        for task, message in (("../../x", "has no task '../../x'"), ("nope", "no task 'nope'")):
+            result = subprocess.run(["bash", PAPER_SH, "--run-task", self.out, task],
+                                    capture_output=True, text=True, env=self.env, timeout=60)
+            self.assertEqual(result.returncode, 2, task)
+            self.assertIn(message, result.stderr)
 
     def test_another_study_on_the_same_folder_is_refused(self):
         self.assertEqual(self.paper("--out", self.out, "--slurm", "--dry-run").returncode, 0)
