@@ -76,21 +76,24 @@ if(TSRL_BUILD_PYTHON AND TSRL_SYSTEM_PYTHON)
 endif()
 
 # experiments/scripts/paper.sh at its smoke budget end to end (both cities, two cells at a time,
-# so it holds two of ctest's slots), its Slurm chain against a stand-in sbatch, and bad usage.
-# Every `class Paper...Test(` of test_paper.py is a test, read from the file so that a new class
+# so it holds two of ctest's slots), its Slurm chain against a stand-in sbatch, and bad usage
+# (test_paper.py); paper_md.py on folders made by hand (test_paper_md.py).
+# Every `class Paper...Test(` of each file is a test, read from the file so that a new class
 # is never left out of ctest (editing the file reconfigures).
 if(TSRL_SYSTEM_PYTHON)
-  set(paper_tests_py ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_paper.py)
-  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${paper_tests_py})
-  file(STRINGS ${paper_tests_py} paper_test_classes REGEX "^class Paper[A-Za-z]*Test\\(")
-  list(TRANSFORM paper_test_classes REPLACE "^class (Paper[A-Za-z]*Test)\\(.*$" "\\1")
-  foreach(test_class ${paper_test_classes})
-    add_test(NAME scripts.${test_class}
-             COMMAND ${TSRL_SYSTEM_PYTHON} -m unittest -v test_paper.${test_class}
-             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scripts)
-    set_tests_properties(scripts.${test_class} PROPERTIES TIMEOUT 600
-                         ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;TSRL_BUILD=${CMAKE_BINARY_DIR}"
-                         SKIP_REGULAR_EXPRESSION "OK \\(skipped=")
+  foreach(test_file test_paper test_paper_md)
+    set(paper_tests_py ${CMAKE_CURRENT_SOURCE_DIR}/scripts/${test_file}.py)
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${paper_tests_py})
+    file(STRINGS ${paper_tests_py} paper_test_classes REGEX "^class Paper[A-Za-z]*Test\\(")
+    list(TRANSFORM paper_test_classes REPLACE "^class (Paper[A-Za-z]*Test)\\(.*$" "\\1")
+    foreach(test_class ${paper_test_classes})
+      add_test(NAME scripts.${test_class}
+               COMMAND ${TSRL_SYSTEM_PYTHON} -m unittest -v ${test_file}.${test_class}
+               WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/scripts)
+      set_tests_properties(scripts.${test_class} PROPERTIES TIMEOUT 600
+                           ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;TSRL_BUILD=${CMAKE_BINARY_DIR}"
+                           SKIP_REGULAR_EXPRESSION "OK \\(skipped=")
+    endforeach()
   endforeach()
   set_tests_properties(scripts.PaperSmokeTest PROPERTIES PROCESSORS 2 COST 1000)  # start it first
 endif()

@@ -13,17 +13,27 @@ missing table is listed as missing, not left out silently; `--studies LIST` and 
 (paper.sh passes its own) mark the tables of the studies, or of the cities, that the run left out
 as not run instead. Profits are in 10^4 cents per day;
 every Δ carries its paired 95 % interval, and * marks one whose interval excludes 0.
+
+The files are read strictly (numbers finite, counts whole, no control character in any field):
+a table that breaks its format is listed as unreadable and named on stderr with its file and
+line. Text taken from a file (a method, a sweep key or value, a message quoting one) reaches
+paper.md and the README as literal text: no HTML, no Markdown link. Exit status: 0 with every
+table, 1 when some are missing (the README still gets the others), 2 when one is unreadable
+(the README is left as it was) or on bad usage.
 """
 
 import argparse
 import csv
 import glob
 import html
+import math
 import os
 import re
 import sys
 import tempfile
 import time
+import unicodedata
+import urllib.parse
 
 
 def readme_markers(block=None):
@@ -38,25 +48,131 @@ HEURISTICS = ("Random", "SFG", "DFG")
 
 
 class TableError(Exception):
-    """A table file that exists but cannot be read as its format says."""
+    """A table file that exists but cannot be read as its format says; `line` is the line of the
+    file the problem is on, where there is one."""
+
+    def __init__(self, message, line=None):
+        super().__init__(message)
+        self.line = line
+
+
+# A number as tsrl writes it (docs/formats.md §1: the shortest text that reads back, or fixed
+# decimals); not 'nan', 'inf' or '1_000', which Python's float() would also take.
+DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+WHOLE = re.compile(r"0|-?[1-9][0-9]*")  # a count as tsrl writes it: no '20.0', '020' or '+20'
+# The columns a table written by an older tsrl lacks (docs/formats.md §6.2, §12.1): read as empty.
+NEWER_COLUMNS = {"runs", "p_improve", "train_share", "delta_vs_base_cell", "base_cell_ci_low",
+                 "base_cell_ci_high", "base_cell_train_share"}
+
+
+def finite(text):
+    """text as a float when it is a decimal number with a finite value, else None."""
+    if not DECIMAL.fullmatch(text):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
+def whole(text):
+    """text as an int when it is a count as tsrl writes it, else None."""
+    return int(text) if WHOLE.fullmatch(text) else None
+
+
+def decimal(text):
+    """A field of a TSV file that must be a number."""
+    value = finite(text)
+    if value is None:
+        raise TableError(f"'{text}' is not a finite number")
+    return value
+
+
+class Row(dict):
+    """One line of a CSV file (column -> text) that knows its line number, for messages."""
+
+    def __init__(self, header, fields, line):
+        super().__init__(zip(header, fields))
+        self.line = line
+
+    def __missing__(self, key):
+        if key in NEWER_COLUMNS:
+            return ""
+        raise TableError(f"it has no column '{key}'")
+
+    def number(self, key):
+        return self.filled(key, self.optional_number(key))
+
+    def optional_number(self, key):
+        """The column as a float, None when it is empty."""
+        return self.parsed(key, finite, "finite number")
+
+    def count(self, key):
+        return self.filled(key, self.optional_count(key))
+
+    def optional_count(self, key):
+        """The column as an int, None when it is empty."""
+        return self.parsed(key, whole, "whole number")
+
+    def parsed(self, key, parse, kind):
+        text = self[key]
+        if text == "":
+            return None
+        value = parse(text)
+        if value is None:
+            raise TableError(f"column '{key}': '{text}' is not a {kind}", self.line)
+        return value
+
+    def filled(self, key, value):
+        if value is None:
+            raise TableError(f"column '{key}' is empty", self.line)
+        return value
+
+
+def control_character(text):
+    """The first character of text that would break a line of paper.md or hide what it shows
+    (a line break, an escape, a right-to-left override), or None."""
+    return next((c for c in text if unicodedata.category(c) in ("Cc", "Cf", "Zl", "Zp")), None)
+
+
+def refuse_control_characters(names, fields, line):
+    for name, field in zip(names, fields):
+        bad = control_character(field)
+        if bad is not None:
+            raise TableError(f"{name} holds a control character (U+{ord(bad):04X})", line)
 
 
 def read_csv(path):
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
+    """The Rows of a CSV file as tsrl writes them (docs/formats.md §1: a UTF-8 BOM and blank
+    lines are fine). A TableError for text that is not UTF-8, a column named twice, a line with
+    other fields than the header, a control character anywhere, or no rows."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            reader = csv.reader(f)
+            try:
+                lines = list(reader)
+            except csv.Error as e:  # a NUL byte, a quote left open
+                raise TableError(str(e), reader.line_num) from None
+    except UnicodeDecodeError:
+        raise TableError("it is not UTF-8 text") from None
+    except OSError as e:
+        raise TableError(f"it cannot be read: {e.strerror}") from None
+    header = lines[0] if lines else []
+    refuse_control_characters(["its header"] * len(header), header, 1)
+    twice = next((name for name in header if header.count(name) > 1), None)
+    if twice is not None:
+        raise TableError(f"its header names column '{twice}' twice", 1)
+    rows = []
+    # A quoted field may not span lines (§1): the first row that does is refused for its line
+    # break, so every row before it is one line and the index is the line number.
+    for line, fields in enumerate(lines[1:], 2):
+        if not fields:
+            continue  # a blank line
+        if len(fields) != len(header):
+            raise TableError(f"{len(fields)} fields, the header has {len(header)}", line)
+        refuse_control_characters([f"column '{name}'" for name in header], fields, line)
+        rows.append(Row(header, fields, line))
     if not rows:
         raise TableError("it has no rows")
     return rows
-
-
-def column(row, key):
-    if key not in row:
-        raise TableError(f"it has no column '{key}'")
-    return row[key]
-
-
-def number(text):
-    return float(text) if text not in ("", None) else None
 
 
 def percent(value):
@@ -70,11 +186,11 @@ def percent(value):
 def delta_text(row, key):
     """'+1.2 % [−0.3, +2.7]*' from a row's Δ and interval columns; '(reference)' for the row
     they are measured against (its Δ columns are empty)."""
-    delta, low, high = (number(column(row, k)) for k in (key, "delta_ci_low", "delta_ci_high"))
+    delta, low, high = (row.optional_number(k) for k in (key, "delta_ci_low", "delta_ci_high"))
     if delta is None:
         return "(reference)"  # the row the others are compared with
     if (low is None) != (high is None):
-        raise TableError(f"a row has only one end of its interval ({row})")
+        raise TableError("its Δ has only one end of its interval", row.line)
     significant = low is not None and (low > 0 or high < 0)
     interval = f" [{percent(low)}, {percent(high)}]" if low is not None else ""
     return f"{percent(delta)} %{interval}{'*' if significant else ''}{runs_note(row)}"
@@ -90,11 +206,11 @@ def base_cell_text(row):
     where the row has no Δ (the base lacks its method or episodes)."""
     if row.get("base_cell") == row["cell"]:
         return "(itself)"
-    delta, low, high = (number(row.get(k)) for k in
+    delta, low, high = (row.optional_number(k) for k in
                         ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
     if None in (delta, low, high):
         return ""
-    share = number(row.get("base_cell_train_share"))
+    share = row.optional_number("base_cell_train_share")
     return f"{percent(delta)} % [{percent(low)}, {percent(high)}]" + \
         ("*" if low > TIE or high < -TIE else "") + \
         (f" (seed {100 * share:.0f} %)" if share is not None else "")
@@ -104,42 +220,63 @@ def runs_note(row):
     """' (3 runs, P↑ 0.83, seed 40 %)' for a row over several training runs (the interval is
     the two-level bootstrap's, docs/methods.md §16; "seed" is the training seed's share of the
     Δ's variance, what more runs would narrow); '' for one run or a table without the column."""
-    runs = number(row.get("runs"))
+    runs = row.optional_count("runs")
     if runs is None or runs < 2:
         return ""
-    p_improve = number(row.get("p_improve"))
+    p_improve = row.optional_number("p_improve")
     chance = f", P↑ {p_improve:.2f}" if p_improve is not None else ""
-    share = number(row.get("train_share"))
+    share = row.optional_number("train_share")
     seed = f", seed {100 * share:.0f} %" if share is not None else ""
-    return f" ({int(runs)} runs{chance}{seed})"
+    return f" ({runs} runs{chance}{seed})"
 
 
 def profit_text(row):
-    return f"{float(column(row, 'profit_mean')) / 1e4:.2f}"
+    return f"{row.number('profit_mean') / 1e4:.2f}"
+
+
+# What Markdown (CommonMark and GitHub's, which renders the README) reads as markup inside a
+# line, each kept literal by a backslash: code spans, emphasis, links and images (a link needs
+# its '['), table columns, strike-through, maths. '<', '>' and '&' become entities: no HTML, no
+# autolink. md's text never starts a line, where '#', '-' or '1.' would be markup too.
+MARKUP = re.compile(r"([\\`*_\[\]|~$])")
+# Characters that a code span shows as they are, and that cannot end it or a table column.
+PLAIN_IN_CODE = re.compile(r"[\w .,:=@/+-]+")
 
 
 def md(text):
-    """Text from a file or a path, safe in a Markdown table: no HTML, no column breaks."""
-    return html.escape(str(text), quote=False).replace("|", "\\|").replace("`", "'")
+    """Text from a file or a path as literal Markdown inside a line or a table cell: no HTML, no
+    link, no emphasis, no column break. A control character (one in a path; the readers refuse
+    them in tables) is shown as its escape, '\\n'."""
+    visible = "".join(c if control_character(c) is None else
+                      c.encode("unicode_escape").decode("ascii") for c in str(text))
+    return MARKUP.sub(r"\\\1", html.escape(visible, quote=False))
+
+
+def code(text):
+    """text in a code span when it is plain enough to stand there as it is (a table's path);
+    else escaped as md() does, without the span (backslashes do not escape inside one)."""
+    return f"`{text}`" if PLAIN_IN_CODE.fullmatch(text) else md(text)
 
 
 def markdown_table(header, rows):
+    """A table of cells that are Markdown already: a file's text in them has been through md()."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(md(cell) for cell in cells) + " |" for cells in rows]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
     return "\n".join(lines)
 
 
 def pivot(rows, row_key, cell):
-    """One line per row_key value (first-appearance order), one column per fleet size."""
-    fleets = sorted({int(column(r, "uavs")) for r in rows})
+    """One line per row_key value (first-appearance order, the value from the file escaped),
+    one column per fleet size."""
+    fleets = sorted({r.count("uavs") for r in rows})
     order, cells = [], {}
     for r in rows:
         key = row_key(r)
         if key not in cells:
             order.append(key)
             cells[key] = {}
-        cells[key][int(r["uavs"])] = cell(r)
-    body = [[key] + [cells[key].get(u, "") for u in fleets] for key in order]
+        cells[key][r.count("uavs")] = cell(r)
+    body = [[md(key)] + [cells[key].get(u, "") for u in fleets] for key in order]
     return fleets, body
 
 
@@ -175,6 +312,20 @@ def table_city(relative):
     return None
 
 
+def problem_text(line, message):
+    return f"line {line}: {message}" if line else message
+
+
+def located(path, line, message):
+    """A problem as a message on stderr names it: 'path:line: message'."""
+    return f"{path}:{line}: {message}" if line else f"{path}: {message}"
+
+
+# What a table's text can raise in the code that renders it besides TableError (a check this
+# script lacks): the table is reported as unreadable, not with a traceback.
+READ_ERRORS = (TableError, KeyError, ValueError, TypeError, IndexError, ArithmeticError)
+
+
 class Paper:
     def __init__(self, out, studies=STUDIES, asked_cities=None):
         self.out = out
@@ -184,7 +335,7 @@ class Paper:
         self.asked_cities = asked_cities
         self.parts = []
         self.missing = []
-        self.unreadable = []
+        self.unreadable = []  # (path, line or None, message), each once
 
     def left_out(self, relative):
         """Why a missing table was not asked for: the paper.sh option that left it out
@@ -200,24 +351,32 @@ class Paper:
     def add(self, text):
         self.parts.append(text)
 
+    def unreadable_table(self, path, error):
+        """Records what makes the file at path unreadable (once, however many parts of paper.md
+        read it) and returns it as paper.md shows it, escaped: 'line 3: column ...'."""
+        line = getattr(error, "line", None)
+        problem = (path, line, str(error))
+        if problem not in self.unreadable:
+            self.unreadable.append(problem)
+        return md(problem_text(line, str(error)))
+
     def table_or_missing(self, path, render):
         relative = os.path.relpath(path, self.out)
         why_not_run = self.left_out(relative)
         if not os.path.isfile(path) and why_not_run:
-            self.add(f"*not run: `{relative}` (paper.sh {why_not_run})*\n")
+            self.add(f"*not run: {code(relative)} (paper.sh {why_not_run})*\n")
             return
         if not os.path.isfile(path):
             self.missing.append(relative)
-            self.add(f"*missing: `{relative}`*\n")
+            self.add(f"*missing: {code(relative)}*\n")
             return
         try:
             text = render(read_csv(path))
-        except (TableError, KeyError, ValueError, TypeError, IndexError) as e:
-            self.unreadable.append(f"{path}: {e}")
-            self.add(f"*unreadable: `{relative}` ({e})*\n")
+        except READ_ERRORS as e:
+            self.add(f"*unreadable: {code(relative)} ({self.unreadable_table(path, e)})*\n")
             return
         self.add(text + "\n")
-        self.add(f"<sub>from `{relative}`</sub>\n")
+        self.add(f"<sub>from {code(relative)}</sub>\n")
 
     # -- Table 2 ---------------------------------------------------------------------------
     def table2(self, city):
@@ -232,7 +391,7 @@ class Paper:
                 fleets, body = pivot(chosen, lambda r: speed_of(r["method"], labels)[0],
                                      lambda r: f"{profit_text(r)} {delta_text(r, 'delta_vs_best_baseline')}".strip())
                 _, times = pivot(chosen, lambda r: speed_of(r["method"], labels)[0],
-                                 lambda r: f"{float(column(r, 'decision_ms')):.2f}")
+                                 lambda r: f"{r.number('decision_ms'):.2f}")
                 body = [line + [" / ".join(t or "–" for t in times_line[1:])]
                         for line, times_line in zip(body, times)]
                 header = ["method"] + [f"{u} UAVs: profit, Δ vs the best" for u in fleets]
@@ -260,7 +419,7 @@ class Paper:
             return markdown_table(["variant"] + [f"{u} UAVs: profit, Δ vs TSRL" for u in fleets], body)
 
         def runtime(rows):
-            fleets, body = pivot(rows, lambda r: r["method"], lambda r: f"{float(r['decision_ms']):.3f}")
+            fleets, body = pivot(rows, lambda r: r["method"], lambda r: f"{r.number('decision_ms'):.3f}")
             return markdown_table(["method"] + [f"{u} UAVs (ms)" for u in fleets], body)
 
         self.table_or_missing(os.path.join(folder, "ablation.csv"), render)
@@ -277,17 +436,20 @@ class Paper:
                 raise TableError("it has no 'cell' or no 'city' column (a sweep without an eval "
                                  "stage has no table)")
             keys = header[header.index("cell") + 1:header.index("city")]
-            body = [[r[k] for k in keys] + [r["method"], r["uavs"], profit_text(r),
-                                            delta_text(r, "delta_vs_best_baseline")]
+            body = [[md(r[k]) for k in keys] + [md(r["method"]), str(r.count("uavs")),
+                                                profit_text(r),
+                                                delta_text(r, "delta_vs_best_baseline")]
                     for r in rows]
-            columns = keys + ["method", "UAVs", "profit", "Δ vs the best baseline"]
+            columns = [md(k) for k in keys] + ["method", "UAVs", "profit",
+                                               "Δ vs the best baseline"]
             # The same method in the cell with the config's own values (tsrl sweep --collect,
             # docs/formats.md §12.1): what moving a key away from its default does.
             if any(r.get("base_cell") for r in rows):
                 for line, r in zip(body, rows):
                     line.append(base_cell_text(r))
-                base = next(r for r in rows if r.get("base_cell") == r["cell"])
-                # The values come from sweep.csv: escaped like every table cell.
+                base = next((r for r in rows if r.get("base_cell") == r["cell"]), None)
+                if base is None:
+                    raise TableError("no row is of the base cell its base_cell column names")
                 columns.append("Δ vs " + ", ".join(md(f"{k} = {base[k]}") for k in keys) +
                                " (paired)")
             return markdown_table(columns, body)
@@ -300,7 +462,8 @@ class Paper:
         if not os.path.isfile(path):
             self.add("*missing: `timing.tsv`*\n")
             return
-        lines = self.read_tsv(path, lambda f: (f[0], float(f[1]), float(f[2]), f[3]))
+        lines = self.read_tsv(path, lambda f: (task_id(f[0]), decimal(f[1]), decimal(f[2]),
+                                                f[3]))
         if lines is None:
             return
         # A task's last successful run (a rerun after a failure replaces the earlier line).
@@ -314,8 +477,8 @@ class Paper:
         body = []
         for group, items in sorted(groups.items(), key=lambda g: -sum(s for s, _ in g[1])):
             longest = max(items)
-            body.append([group, str(len(items)), f"{sum(s for s, _ in items) / 60:.1f}",
-                         f"{longest[1]} ({longest[0] / 60:.1f})"])
+            body.append([md(group), str(len(items)), f"{sum(s for s, _ in items) / 60:.1f}",
+                         f"{md(longest[1])} ({longest[0] / 60:.1f})"])
         total = sum(seconds for _, seconds in last.values()) / 60
         span = (max(a + s for a, s in last.values()) - min(a for a, _ in last.values())) / 60
         self.add(f"{len(last)} tasks, {total:.1f} task-minutes (a resumed task counts its last "
@@ -326,20 +489,33 @@ class Paper:
 
     def read_tsv(self, path, parse):
         """parse(fields) of every line of a four-column TSV file, or None after reporting the
-        first line that has other columns or that parse rejects (ValueError)."""
+        first line that has other columns, a control character or a field parse rejects
+        (TableError)."""
+        try:
+            with open(path, encoding="utf-8") as f:
+                lines = f.read().split("\n")
+        except UnicodeDecodeError:
+            return self.unreadable_tsv(path, TableError("it is not UTF-8 text"))
+        except OSError as e:
+            return self.unreadable_tsv(path, TableError(f"it cannot be read: {e.strerror}"))
+        if lines[-1] == "":
+            lines.pop()  # the last line's end
         values = []
-        with open(path) as f:
-            for number_, line in enumerate(f, 1):
-                fields = line.rstrip("\n").split("\t")
-                try:
-                    if len(fields) != 4:
-                        raise ValueError(f"{len(fields)} fields, not 4")
-                    values.append(parse(fields))
-                except ValueError as e:
-                    self.unreadable.append(f"{path}:{number_}: {e}")
-                    self.add(f"*unreadable: `{os.path.basename(path)}` line {number_} ({e})*\n")
-                    return None
+        for line, text in enumerate(lines, 1):
+            fields = text.split("\t")
+            try:
+                if len(fields) != 4:
+                    raise TableError(f"{len(fields)} fields, not 4")
+                refuse_control_characters([f"field {i}" for i in range(1, 5)], fields, line)
+                values.append(parse(fields))
+            except TableError as e:
+                return self.unreadable_tsv(path, TableError(str(e), line))
         return values
+
+    def unreadable_tsv(self, path, error):
+        self.add(f"*unreadable: {code(os.path.basename(path))} "
+                 f"({self.unreadable_table(path, error)})*\n")
+        return None
 
     def sessions(self):
         """The wall time of paper.sh itself: its invocations in sessions.tsv (start, wall
@@ -348,12 +524,12 @@ class Paper:
         path = os.path.join(self.out, "sessions.tsv")
         walls, endings = [], []
         if os.path.isfile(path):
-            lines = self.read_tsv(path, lambda f: (float(f[1]), f[3]))
+            lines = self.read_tsv(path, lambda f: (decimal(f[1]), f[3]))
             if lines is None:
                 return
             walls, endings = [w for w, _ in lines], [e for _, e in lines]
         start = os.environ.get("TSRL_PAPER_SESSION_START", "")
-        if start.isdigit():
+        if re.fullmatch(r"[0-9]+", start):
             walls.append(max(0.0, time.time() - int(start)))
             endings.append("running (it wrote this paper.md)")
         if not walls:
@@ -371,11 +547,22 @@ class Paper:
 
     def group_of(self, task):
         try:
-            with open(os.path.join(self.out, "tasks", task + ".sh")) as f:
+            with open(os.path.join(self.out, "tasks", task + ".sh"), errors="replace") as f:
                 match = re.search(r"\(group ([^;]+);", f.read(400))
                 return match.group(1) if match else "?"
         except OSError:
             return "?"
+
+
+# A paper.sh task id (hangzhou-eval-full, paper-md) as paper.sh --run-task checks it: a file name
+# in DIR/tasks, never a path.
+TASK_ID = re.compile(r"[a-z0-9][a-z0-9_-]*")
+
+
+def task_id(text):
+    if not TASK_ID.fullmatch(text):
+        raise TableError(f"'{text}' is not a paper.sh task id")
+    return text
 
 
 # -- the paper's claims ----------------------------------------------------------------------
@@ -387,7 +574,7 @@ PAPER_GAINS = {"hangzhou": (0.17, 0.25), "shanghai": (0.37, 0.51)}  # TSRL over 
 
 
 def interval_of(row, key):
-    values = [number(column(row, k)) for k in (key, "delta_ci_low", "delta_ci_high")]
+    values = [row.optional_number(k) for k in (key, "delta_ci_low", "delta_ci_high")]
     return None if None in values else values
 
 
@@ -399,16 +586,18 @@ def t975(dof):
     return table[dof - 1] if 1 <= dof <= 30 else 1.96
 
 
-def paired_difference(path, a, b, key, uavs):
+def paired_difference(rows, a, b, key, uavs):
     """b − a in `key` over the (date, seed) episodes both played at `uavs`, with its paired
-    t interval, as fractions of a's mean, from a results.csv."""
+    t interval, as fractions of a's mean, from a results.csv's rows."""
     values = {}
-    for r in read_csv(path):
-        if r["uavs"] == uavs and r["method"] in (a, b):
-            values.setdefault(r["method"], {})[(r["date"], r["seed"])] = float(column(r, key))
+    for r in rows:
+        if r["method"] in (a, b) and r.count("uavs") == uavs:
+            values.setdefault(r["method"], {})[(r["date"], r.count("seed"))] = r.number(key)
     if a not in values or b not in values:
         raise TableError(f"it has no {a if a not in values else b} rows at {uavs} UAVs")
     shared = sorted(set(values[a]) & set(values[b]))
+    if not shared:
+        raise TableError(f"{a} and {b} share no episode (date, seed) at {uavs} UAVs")
     d = [values[b][e] - values[a][e] for e in shared]
     reference = sum(values[a][e] for e in shared) / len(shared)
     mean = sum(d) / len(d)
@@ -430,8 +619,7 @@ def verdict(all_hold, any_excluded, runs, trained=True):
     return "not decided at this many runs" if runs > 1 else "not decided (one training run)"
 
 
-def claim_tsrl_gain(paper, city):
-    path = os.path.join(paper.out, "table2", city, "eval", "full", "summary.csv")
+def claim_tsrl_gain(path, city):
     low, high = PAPER_GAINS[city]
     rows = [r for r in read_csv(path) if r["method"] == "TSRL"]
     if not rows:
@@ -441,60 +629,62 @@ def claim_tsrl_gain(paper, city):
         d = interval_of(r, "delta_vs_best_baseline")
         if d is None:  # TSRL is itself the best baseline's reference: no Δ
             hold = False
-            texts.append(f"{r['uavs']} UAVs: TSRL is the reference")
+            texts.append(f"{r.count('uavs')} UAVs: TSRL is the reference")
             continue
-        runs = max(runs, int(number(r.get("runs")) or 1))
+        runs = max(runs, r.optional_count("runs") or 1)
         hold &= d[1] > 0 and d[2] >= low and d[1] <= high
         excluded |= d[2] < low
-        texts.append(f"{r['uavs']} UAVs: {delta_text(r, 'delta_vs_best_baseline')}")
+        texts.append(f"{r.count('uavs')} UAVs: {delta_text(r, 'delta_vs_best_baseline')}")
     return (f"TSRL beats every baseline in {city.capitalize()} by {low:.0%}–{high:.0%}",
-            "; ".join(texts), verdict(hold, excluded, runs), path)
+            "; ".join(texts), verdict(hold, excluded, runs))
 
 
-def claim_wo_vs_worst(paper, city):
-    path = os.path.join(paper.out, "ablate", city, "ablation.csv")
+def claim_wo_vs_worst(path, city):
     rows = read_csv(path)
     hold, excluded, texts, runs = True, False, [], 1
-    for uavs in sorted({r["uavs"] for r in rows}, key=int):
-        here = {r["variant"]: r for r in rows if r["uavs"] == uavs}
+    for uavs in sorted({r.count("uavs") for r in rows}):
+        here = {r["variant"]: r for r in rows if r.count("uavs") == uavs}
+        if "w/o VS" not in here:
+            raise TableError(f"it has no w/o VS row at {uavs} UAVs")
         vs = interval_of(here["w/o VS"], "delta_vs_tsrl")
         others = [interval_of(r, "delta_vs_tsrl") for v, r in here.items() if v not in ("TSRL", "w/o VS")]
-        runs = max(runs, int(number(here["w/o VS"].get("runs")) or 1))
+        if vs is None or None in others:
+            raise TableError(f"a variant other than TSRL has no Δ interval at {uavs} UAVs")
+        runs = max(runs, here["w/o VS"].optional_count("runs") or 1)
         # Worst: below TSRL and below every other variant, each by its interval.
         hold &= vs[2] < 0 and all(vs[2] < o[1] for o in others)
         excluded |= vs[1] >= 0 or any(o[2] < vs[1] for o in others)
         texts.append(f"{uavs} UAVs: {delta_text(here['w/o VS'], 'delta_vs_tsrl')}")
     return (f"w/o VS is the worst ablation in {city.capitalize()}", "; ".join(texts),
-            verdict(hold, excluded, runs), path)
+            verdict(hold, excluded, runs))
 
 
-def claim_wo_sd_slower(paper, city):
-    path = os.path.join(paper.out, "ablate", city, "runtime.csv")
-    rows = read_csv(path)
-    ms = {(r["method"], r["uavs"]): float(r["decision_ms"]) for r in rows}
-    fleets = sorted({u for _, u in ms}, key=int)
+def claim_wo_sd_slower(path, city):
+    ms = {(r["method"], r.count("uavs")): r.number("decision_ms") for r in read_csv(path)}
+    fleets = sorted({u for _, u in ms})
+    for method in ("TSRL", "w/o SD"):
+        absent = [u for u in fleets if (method, u) not in ms]
+        if absent:
+            raise TableError(f"it has no {method} row at {absent[0]} UAVs")
     slower = [ms[("w/o SD", u)] > ms[("TSRL", u)] for u in fleets]
     texts = [f"{u} UAVs: {ms[('w/o SD', u)]:.3f} vs {ms[('TSRL', u)]:.3f} ms" for u in fleets]
     return (f"w/o SD takes longer per decision than TSRL ({city.capitalize()}; medians, no "
             "interval)", "; ".join(texts),
-            "reproduced" if all(slower) else "contradicted" if not any(slower) else "not decided",
-            path)
+            "reproduced" if all(slower) else "contradicted" if not any(slower) else "not decided")
 
 
-def claim_best_value(paper, city, study, key, claimed):
+def claim_best_value(path, city, key, claimed):
     """The paper's claim that TSRL earns its best profit at `claimed`: each other value's TSRL
     profit against it, paired over the shared episodes (sweep.csv's Δ against its base cell,
     the cell with the config's own values; docs/formats.md §12.1)."""
-    folder = os.path.join(paper.out, "sweeps", f"{study}-{city}")
-    path = os.path.join(folder, "sweep.csv")
     rows = [r for r in read_csv(path) if r["method"] == "TSRL"]
     # Judged on every value of the study or not at all (sweep.csv leaves out unfinished cells).
-    cells = sorted(e for e in os.listdir(folder) if re.fullmatch(r"cell-\d{4}", e))
+    cells = sorted(e for e in os.listdir(os.path.dirname(path)) if re.fullmatch(r"cell-\d{4}", e))
     if sorted({r["cell"] for r in rows}) != cells:
         raise TableError(f"it has TSRL rows from {len({r['cell'] for r in rows})} of the "
                          f"{len(cells)} cells")
-    mine = [r for r in rows if r["cell"] == column(r, "base_cell")]
-    if not mine or float(mine[0][key]) != float(claimed):
+    mine = [r for r in rows if r["cell"] == r["base_cell"]]
+    if not mine or mine[0].number(key) != float(claimed):
         base = f"{key} = {mine[0][key]}" if mine else "none"
         raise TableError(f"its base cell (the config's own value) is {base}, not {key} = "
                          f"{claimed}")
@@ -502,84 +692,100 @@ def claim_best_value(paper, city, study, key, claimed):
     for r in rows:
         if r["cell"] == mine[0]["cell"]:
             continue
-        delta, low, high = (number(column(r, k)) for k in
+        delta, low, high = (r.optional_number(k) for k in
                             ("delta_vs_base_cell", "base_cell_ci_low", "base_cell_ci_high"))
         if None in (delta, low, high):
-            raise TableError(f"the TSRL row at {key} = {r[key]} has no Δ against the base cell")
+            raise TableError(f"the TSRL row at {key} = {r[key]} has no Δ against the base cell",
+                             r.line)
         hold &= high < -TIE       # every other value significantly below the claimed one
         excluded |= low > TIE     # some other value significantly above it
-        texts.append(f"{key} = {r[key]}: {base_cell_text(r)}")
-    runs = max(int(number(r.get("runs")) or 1) for r in rows)
-    uavs = "/".join(sorted({r["uavs"] for r in rows}, key=int))
+        texts.append(f"{key} = {md(r[key])}: {base_cell_text(r)}")
+    runs = max(r.optional_count("runs") or 1 for r in rows)
+    uavs = "/".join(str(u) for u in sorted({r.count("uavs") for r in rows}))
     return (f"{key} = {claimed} gives TSRL its best profit ({city.capitalize()}, {uavs} UAVs; "
             f"each other value's TSRL profit against it, paired)", "; ".join(texts),
-            verdict(hold, excluded, runs), path)
+            verdict(hold, excluded, runs))
 
 
-def claim_paired(paper, city, folder, a, b, key, what, trained):
+def claim_paired(path, city, a, b, key, what, trained):
     """The claim that b is lower than a in `key` (fewer deliveries, less energy)."""
-    path = os.path.join(paper.out, "table2", city, "eval", folder, "results.csv")
-    fleets = sorted({r["uavs"] for r in read_csv(path)}, key=int)
+    rows = read_csv(path)
     hold, excluded, texts = True, False, []
-    for uavs in fleets:
-        mean, low, high = paired_difference(path, a, b, key, uavs)
+    for uavs in sorted({r.count("uavs") for r in rows}):
+        mean, low, high = paired_difference(rows, a, b, key, uavs)
         hold &= high < -TIE
         excluded |= low >= -TIE
         texts.append(f"{uavs} UAVs: {percent(mean)} % [{percent(low)}, {percent(high)}]")
     return (f"{what} ({city.capitalize()}; {b} against {a} in {key}, paired over the episodes)",
-            "; ".join(texts), verdict(hold, excluded, 1, trained), path)
+            "; ".join(texts), verdict(hold, excluded, 1, trained))
+
+
+def city_claims(out, city):
+    """(the claim as named when its table is missing, its table, its check(path)) for a city."""
+    name = city.capitalize()
+    evals = os.path.join(out, "table2", city, "eval")
+    checks = []
+    if city in PAPER_GAINS:
+        low, high = PAPER_GAINS[city]
+        checks.append((f"TSRL beats every baseline in {name} by {low:.0%}–{high:.0%}",
+                       os.path.join(evals, "full", "summary.csv"),
+                       lambda path: claim_tsrl_gain(path, city)))
+    return checks + [
+        (f"w/o VS is the worst ablation in {name}",
+         os.path.join(out, "ablate", city, "ablation.csv"),
+         lambda path: claim_wo_vs_worst(path, city)),
+        (f"w/o SD takes longer per decision than TSRL ({name})",
+         os.path.join(out, "ablate", city, "runtime.csv"),
+         lambda path: claim_wo_sd_slower(path, city)),
+        (f"sim.K = 5 gives TSRL its best profit ({name})",
+         os.path.join(out, "sweeps", f"k-{city}", "sweep.csv"),
+         lambda path: claim_best_value(path, city, "sim.K", "5")),
+        (f"reward.lambda_shape = 2.0e-4 gives TSRL its best profit ({name})",
+         os.path.join(out, "sweeps", f"lambda_shape-{city}", "sweep.csv"),
+         lambda path: claim_best_value(path, city, "reward.lambda_shape", "2.0e-4")),
+        (f"SFG sacrifices deliveries ({name})",
+         os.path.join(evals, "table2", "results.csv"),
+         lambda path: claim_paired(path, city, "DFG", "SFG", "orders_done",
+                                   "SFG sacrifices deliveries", False)),
+        (f"The learned controller saves energy ({name})",
+         os.path.join(evals, "speed", "results.csv"),
+         lambda path: claim_paired(path, city, "SFG", "SFG+learned", "energy_kj",
+                                   "The learned controller saves energy", True))]
 
 
 def claims(paper, cities):
     body = []
     for city in cities:
-        name = city.capitalize()
-        # (the claim, as named when its table is missing; its check)
-        checks = []
-        if city in PAPER_GAINS:
-            low, high = PAPER_GAINS[city]
-            checks.append((f"TSRL beats every baseline in {name} by {low:.0%}–{high:.0%}",
-                           lambda: claim_tsrl_gain(paper, city)))
-        checks += [(f"w/o VS is the worst ablation in {name}",
-                    lambda: claim_wo_vs_worst(paper, city)),
-                   (f"w/o SD takes longer per decision than TSRL ({name})",
-                    lambda: claim_wo_sd_slower(paper, city)),
-                   (f"sim.K = 5 gives TSRL its best profit ({name})",
-                    lambda: claim_best_value(paper, city, "k", "sim.K", "5")),
-                   (f"reward.lambda_shape = 2.0e-4 gives TSRL its best profit ({name})",
-                    lambda: claim_best_value(paper, city, "lambda_shape", "reward.lambda_shape",
-                                             "2.0e-4")),
-                   (f"SFG sacrifices deliveries ({name})",
-                    lambda: claim_paired(paper, city, "table2", "DFG", "SFG", "orders_done",
-                                         "SFG sacrifices deliveries", False)),
-                   (f"The learned controller saves energy ({name})",
-                    lambda: claim_paired(paper, city, "speed", "SFG", "SFG+learned", "energy_kj",
-                                         "The learned controller saves energy", True))]
-        for claim, check in checks:
-            try:
-                result = check()
-            except FileNotFoundError as e:
-                relative = os.path.relpath(e.filename, paper.out)
+        for claim, path, check in city_claims(paper.out, city):
+            # Built from the city's name (checked) and fixed names: no escaping needed.
+            relative = os.path.relpath(path, paper.out)
+            if not os.path.isfile(path):
                 option = paper.left_out(relative)
                 why = f"not run ({option.split()[0]})" if option else "its table is missing"
-                body.append([claim, "", f"not decided: {why}", md(relative)])
+                body.append([claim, "", f"not decided: {why}", relative])
                 continue
-            except (TableError, KeyError, ValueError, TypeError, IndexError) as e:
-                body.append([claim, md(str(e)), "not decided: its table is unreadable", ""])
+            try:
+                text, evidence, outcome = check(path)
+            except READ_ERRORS as e:
+                body.append([claim, paper.unreadable_table(path, e),
+                             "not decided: its table is unreadable", relative])
                 continue
-            if result:
-                text, evidence, outcome, path = result
-                body.append([text, evidence, outcome, os.path.relpath(path, paper.out)])
+            body.append([text, evidence, outcome, relative])
     paper.add(markdown_table(["claim", "our numbers (95 % intervals)", "verdict", "from"], body)
               + "\n")
 
 
 def settings(out):
+    path = os.path.join(out, "paper.yaml")
+    try:
+        with open(path, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except UnicodeDecodeError:
+        raise TableError(f"{path}: it is not UTF-8 text") from None
     values = {}
-    with open(os.path.join(out, "paper.yaml")) as f:
-        for line in f:
-            key, _, value = line.partition(":")
-            values[key.strip()] = value.strip()
+    for line in lines:
+        key, _, value = line.partition(":")
+        values[key.strip()] = value.strip()
     return values
 
 
@@ -588,11 +794,17 @@ def provenance(out):
     commits = set()
     pattern = os.path.join(glob.escape(out), "table2", "*", "eval", "*", "manifest.yaml")
     for manifest in glob.glob(pattern):
-        with open(manifest) as f:
+        with open(manifest, errors="replace") as f:  # a damaged byte stays visible as U+FFFD
             for line in f:
                 if line.startswith("git_commit:") or line.startswith("tsrl_version:"):
                     commits.add(line.strip())
     return sorted(commits)
+
+
+def figure_link(name):
+    """A figure's line in paper.md: its name, escaped, linked to its file, whose name is
+    percent-encoded (a link target ends at a space or a parenthesis)."""
+    return f"- [{md(name[:-len('.png')])}](figures/{urllib.parse.quote(name)})"
 
 
 def build(out, studies=STUDIES, asked_cities=None):
@@ -610,14 +822,15 @@ def build(out, studies=STUDIES, asked_cities=None):
     paper = Paper(out, studies, asked_cities)
     paper.add("# The paper's study, regenerated\n")
     seeds = run.get("train_seeds")
-    runs_text = (f"training seeds {seeds}: each learned row is over those runs, its interval a "
+    runs_text = (f"training seeds {md(seeds)}: each learned row is over those runs, its interval a "
                  "two-level bootstrap over runs and episodes, P↑ the chance a random run beats "
                  "the reference on a random episode" if seeds else
                  "one training run per learned method: the intervals cover the episodes, not "
                  "the training seed")
     scratch = ", every learned method also from scratch" if run.get("scratch") == "true" else ""
-    paper.add(f"Written by `experiments/scripts/paper.sh` (budget `{run.get('budget')}`, cities "
-              f"{', '.join(cities)}, {runs_text}{scratch}) from the CSVs under {md(os.path.relpath(out))}; every "
+    paper.add(f"Written by `experiments/scripts/paper.sh` (budget {code(str(run.get('budget')))}, "
+              f"cities {', '.join(cities)}, {runs_text}{scratch}) from the CSVs under "
+              f"{md(os.path.relpath(out))}; every "
               "profit is J in 10⁴ cents per day (mean over test days × episode seeds), every Δ "
               "is paired over the same episodes with its 95 % interval against the row marked "
               "(reference) — the best of the methods compared in that table and fleet size, or "
@@ -646,17 +859,18 @@ def build(out, studies=STUDIES, asked_cities=None):
     claims(paper, cities)
     figures = sorted(glob.glob(os.path.join(glob.escape(out), "figures", "*.png")))
     paper.add("## Figures\n")
-    paper.add("\n".join(f"- [{os.path.basename(f)[:-4]}](figures/{os.path.basename(f)})"
-                        for f in figures) or "*no figures*")
+    paper.add("\n".join(figure_link(os.path.basename(f)) for f in figures) or "*no figures*")
     paper.add("")
     paper.add("## Where the time went\n")
     paper.timing()
     if paper.missing:
         paper.add("## Missing\n")
-        paper.add("\n".join(f"- `{m}`" for m in paper.missing) + "\n")
+        paper.add("\n".join(f"- {code(m)}" for m in paper.missing) + "\n")
     if paper.unreadable:
         paper.add("## Unreadable\n")
-        paper.add("\n".join(f"- `{u}`" for u in paper.unreadable) + "\n")
+        paper.add("\n".join(f"- {code(os.path.relpath(path, out))}: "
+                            f"{md(problem_text(line, message))}"
+                            for path, line, message in paper.unreadable) + "\n")
     return "\n".join(paper.parts), paper.missing, paper.unreadable
 
 
@@ -664,7 +878,7 @@ def write_atomically(path, text):
     directory = os.path.dirname(os.path.abspath(path))
     handle, temporary = tempfile.mkstemp(dir=directory, prefix=".paper_md-")
     try:
-        with os.fdopen(handle, "w") as f:
+        with os.fdopen(handle, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
@@ -704,31 +918,32 @@ def readme_sections(text):
     return kept
 
 
-def splice_readme(readme, text, block=None):
-    """Replaces the README's generated block (or its block named BLOCK) with paper.md's tables
-    (its headings one level down, so they sit under the README's own section). Returns an error
-    message or None."""
+def spliced_readme(readme, text, block=None):
+    """The README with its generated block (or its block named BLOCK) replaced by paper.md's
+    tables (its headings one level down, so they sit under the README's own section), and
+    None; or None and an error message."""
     begin_marker, end_marker = readme_markers(block)
     try:
-        with open(readme) as f:
+        with open(readme, encoding="utf-8") as f:
             old = f.read()
     except OSError as e:
-        return f"cannot read --readme {readme}: {e.strerror}"
+        return None, f"cannot read --readme {readme}: {e.strerror}"
+    except UnicodeDecodeError:
+        return None, f"cannot read --readme {readme}: it is not UTF-8 text"
     begin, end = old.find(begin_marker), old.find(end_marker)
     if begin < 0 or end < 0:
-        return (f"{readme} has no generated block: one line '{begin_marker}' followed by one "
-                f"'{end_marker}'")
+        return None, (f"{readme} has no generated block: one line '{begin_marker}' followed by "
+                      f"one '{end_marker}'")
     if old.count(begin_marker) != 1 or old.count(end_marker) != 1:
-        return (f"{readme} has {old.count(begin_marker)} lines '{begin_marker}' and "
-                f"{old.count(end_marker)} '{end_marker}': a block is one of each")
+        return None, (f"{readme} has {old.count(begin_marker)} lines '{begin_marker}' and "
+                      f"{old.count(end_marker)} '{end_marker}': a block is one of each")
     if end < begin:
-        return f"{readme}: its line '{end_marker}' comes before '{begin_marker}'"
+        return None, f"{readme}: its line '{end_marker}' comes before '{begin_marker}'"
     body = "\n".join(readme_sections(text))
     body = re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", body, flags=re.M)
     before, rest = old.split(begin_marker, 1)
     _, after = rest.split(end_marker, 1)
-    write_atomically(readme, before + begin_marker + "\n" + body + "\n" + end_marker + after)
-    return None
+    return before + begin_marker + "\n" + body + "\n" + end_marker + after, None
 
 
 def main():
@@ -777,12 +992,19 @@ def main():
     print(f"wrote {os.path.join(args.out, 'paper.md')}" +
           (f" ({len(missing)} tables missing)" if missing else ""))
     for problem in unreadable:
-        print(f"paper_md.py: error: {problem}", file=sys.stderr)
+        print(f"paper_md.py: error: {located(*problem)}", file=sys.stderr)
     if args.readme:
-        error = splice_readme(args.readme, text, args.block)
+        readme, error = spliced_readme(args.readme, text, args.block)
         if error:
             print(f"paper_md.py: error: {error}", file=sys.stderr)
             return 2
+        # A README is what others read: it gets a paper.md with missing tables (a run still
+        # going, or one of fewer studies, says so), never one with tables it could not read.
+        if unreadable:
+            print(f"paper_md.py: error: {args.readme} left as it was: paper.md has unreadable "
+                  "tables", file=sys.stderr)
+            return 2
+        write_atomically(args.readme, readme)
         print(f"replaced the generated block of {args.readme}")
     return 2 if unreadable else 1 if missing else 0
 
