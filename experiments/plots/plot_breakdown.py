@@ -20,7 +20,7 @@ def episode_values(rows):
     values = {}
     for row in rows:
         for column, _ in COMPONENTS:
-            key = (row["city"], int(row.num("uavs")), row["method"], column)
+            key = (row["city"], row.count("uavs"), row["method"], column)
             values.setdefault(key, []).append(row.num(column) / tp.PROFIT_SCALE)
     return values
 

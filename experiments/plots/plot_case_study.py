@@ -44,10 +44,10 @@ class Episode:
         self.deliveries = {}  # UAV -> [(lng, lat)]
 
     def add(self, row):
-        uav, event = int(row.num("uav")), row["event"]
+        uav, event = row.count("uav"), row["event"]
         where = (row.num("lng"), row.num("lat"))
         if row["task_id"].strip():
-            task = int(row.num("task_id"))
+            task = row.count("task_id")
             self.task_positions.setdefault(task, where)
             if event == "sensing_done":
                 self.done_by[task] = uav
@@ -76,7 +76,7 @@ class MethodTrace:
 
     def read_events(self):
         for row in tp.open_rows(self.events_path, EVENT_COLUMNS)[1]:
-            key = (row["date"], int(row.num("seed")))
+            key = (row["date"], row.count("seed"))
             self.episodes.setdefault(key, Episode()).add(row)
 
     def read_path(self, date, seed, uav):
@@ -86,7 +86,7 @@ class MethodTrace:
         for row in tp.open_rows(self.steps_path, STEP_COLUMNS)[1]:
             if depot is None and row.num("x_m") == 0 and row.num("y_m") == 0:
                 depot = (row.num("lng"), row.num("lat"))  # x, y are metres from the depot
-            if (row["date"], int(row.num("seed")), int(row.num("uav"))) == (date, seed, uav):
+            if (row["date"], row.count("seed"), row.count("uav")) == (date, seed, uav):
                 path.append((row.num("t_min"), row.num("lng"), row.num("lat")))
         if depot is None:
             raise tp.InputError(f"{self.steps_path}: no row at the depot (x_m = y_m = 0)")

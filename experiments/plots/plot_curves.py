@@ -41,7 +41,8 @@ class Curve:
     """The panels one curve.csv has, as (steps, values) per column."""
 
     def __init__(self, path, label):
-        table = tp.read_table(path, ["step"])
+        # empty_ok: a run that has not logged its first update yet is an empty figure
+        table = tp.read_table(path, ["step"], empty_ok=True)
         self.path, self.label = path, label
         self.stage_two = "profit" in table.columns  # only train-high writes profit
         self.panels = [panel for panel in PANELS if panel.column in table.columns]

@@ -11,7 +11,7 @@ COLUMNS = ["city", "method", "uavs", "decision_ms"]
 def method_lines(rows, methods):
     lines = []
     for method in methods:
-        points = sorted((int(row.num("uavs")), row.num("decision_ms"))
+        points = sorted((row.count("uavs"), row.num("decision_ms"))
                         for row in rows if row["method"] == method)
         if points:
             xs, ys = zip(*points)

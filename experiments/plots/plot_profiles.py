@@ -23,7 +23,7 @@ def cell_runs(rows):
     that column is one run."""
     cells = {}
     for row in rows:
-        runs = cells.setdefault((row["city"], int(row.num("uavs"))), {}).setdefault(
+        runs = cells.setdefault((row["city"], row.count("uavs")), {}).setdefault(
             row["method"], {})
         runs.setdefault(row.get("train_seed", "").strip(), []).append(
             row.num("profit") / tp.PROFIT_SCALE)

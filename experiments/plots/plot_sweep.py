@@ -34,10 +34,10 @@ def x_positions(rows, key):
     """value text -> x position: the number when every value is one, else the value's place in
     first-appearance order (categories)."""
     texts = tp.first_appearance(row[key] for row in rows)
-    try:
-        return {text: float(text) for text in texts}
-    except ValueError:
+    numbers = [tp.finite_number(text.strip()) for text in texts]
+    if None in numbers:
         return {text: index for index, text in enumerate(texts)}
+    return dict(zip(texts, numbers))
 
 
 def grid_ticks(ax, positions):
@@ -55,7 +55,7 @@ def y_value(row, measure):
     if measure == "profit":
         mean = row.num("profit_mean") / tp.PROFIT_SCALE
         half = tp.mean_interval_halfwidth(row.num("profit_std") / tp.PROFIT_SCALE,
-                                          int(row.num("days") * row.num("seeds")))
+                                          row.count("days") * row.count("seeds"))
         return (mean, mean, mean) if half is None else (mean, mean - half, mean + half)
     delta = row.optional_num("delta_vs_best_baseline")
     if delta is None:
@@ -64,7 +64,7 @@ def y_value(row, measure):
 
 
 def line_label(row, other_keys):
-    parts = [row["method"], f"{int(row.num('uavs'))} UAVs"]
+    parts = [row["method"], f"{row.count('uavs')} UAVs"]
     parts += [f"{key.split('.')[-1]}={row[key]}" for key in other_keys]
     return ", ".join(parts)
 

@@ -5,6 +5,7 @@ import argparse
 import csv
 import math
 import os
+import re
 import sys
 
 import matplotlib
@@ -42,6 +43,25 @@ class InputError(Exception):
     """A problem with an input file; reported as `prog: error: ...` with exit code 2."""
 
 
+# A number as tsrl writes it (docs/formats.md §1); float() would also take 'nan', 'inf' and
+# '1_000', none of which a bar or a line can be drawn from.
+DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+WHOLE = re.compile(r"0|-?[1-9][0-9]*")  # a count as tsrl writes it: not '20.0', '20.5' or '020'
+
+
+def finite_number(text):
+    """text as a float when it is a decimal number with a finite value, else None."""
+    if not DECIMAL.fullmatch(text):
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
+def whole_number(text):
+    """text as an int when it is a count as tsrl writes it, else None."""
+    return int(text) if WHOLE.fullmatch(text) else None
+
+
 class Row(dict):
     """One CSV row (column -> text) that remembers where it came from, for error messages."""
 
@@ -51,21 +71,34 @@ class Row(dict):
         self.line = line
 
     def num(self, column):
-        value = self.optional_num(column)
-        if value is None:
-            raise InputError(f"{self.path}:{self.line}: column '{column}' is empty")
-        return value
+        return self.filled(column, self.optional_num(column))
 
     def optional_num(self, column):
-        """The column as a float, or None when the field is empty."""
+        """The column as a finite float, or None when the field is empty."""
+        return self.parsed(column, finite_number, "finite number")
+
+    def count(self, column):
+        return self.filled(column, self.optional_count(column))
+
+    def optional_count(self, column):
+        """The column as an int (a fleet size, a seed, a UAV), or None when the field is
+        empty."""
+        return self.parsed(column, whole_number, "whole number")
+
+    def parsed(self, column, parse, kind):
         text = self[column].strip()
         if text == "":
             return None
-        try:
-            return float(text)
-        except ValueError:
-            raise InputError(
-                f"{self.path}:{self.line}: column '{column}': not a number: '{text}'") from None
+        value = parse(text)
+        if value is None:
+            raise InputError(f"{self.path}:{self.line}: column '{column}': not a {kind}: "
+                             f"'{text}'")
+        return value
+
+    def filled(self, column, value):
+        if value is None:
+            raise InputError(f"{self.path}:{self.line}: column '{column}' is empty")
+        return value
 
 
 class Table:
@@ -77,10 +110,14 @@ class Table:
         self.rows = rows
 
 
-def read_table(path, required):
-    """Reads path whole, checking that every column in `required` is in its header."""
+def read_table(path, required, empty_ok=False):
+    """Reads path whole, checking that every column in `required` is in its header and, unless
+    empty_ok, that it has a row (there is no figure of none)."""
     columns, rows = open_rows(path, required)
-    return Table(path, columns, list(rows))
+    table = Table(path, columns, list(rows))
+    if not table.rows and not empty_ok:
+        raise InputError(f"{path}: no rows, only a header")
+    return table
 
 
 def open_rows(path, required):
@@ -90,27 +127,49 @@ def open_rows(path, required):
         raise InputError(f"{path}: no such file")
     # utf-8-sig drops a BOM; newline="" lets the csv module handle CRLF and quoting.
     handle = open(path, newline="", encoding="utf-8-sig")
-    reader = csv.reader(handle)
-    header = [name.strip() for name in next(reader, [])]
-    if not header:
+    try:
+        lines = csv_lines(handle, path)
+        header = [name.strip() for name in next(lines, (0, []))[1]]
+        check_header(path, header, required)
+    except InputError:
         handle.close()
+        raise
+    return header, rows_of(lines, handle, header, path)
+
+
+def csv_lines(handle, path):
+    """(line number, fields) for each record of an open CSV file; text that is not UTF-8 and
+    what the csv module cannot parse (a NUL byte) as InputErrors naming the file."""
+    reader = csv.reader(handle)
+    try:
+        for fields in reader:
+            yield reader.line_num, fields
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not UTF-8 text") from None
+    except csv.Error as error:
+        raise InputError(f"{path}:{reader.line_num}: {error}") from None
+
+
+def check_header(path, header, required):
+    if not header:
         raise InputError(f"{path}: empty file (no header line)")
     for column in required:
         if column not in header:
-            handle.close()
             raise InputError(f"{path}: missing column '{column}'")
-    return header, rows_of(reader, handle, header, path)
+    twice = next((column for column in header if header.count(column) > 1), None)
+    if twice is not None:
+        raise InputError(f"{path}: the header names column '{twice}' twice")
 
 
-def rows_of(reader, handle, header, path):
+def rows_of(lines, handle, header, path):
     with handle:
-        for fields in reader:
+        for line, fields in lines:
             if not any(field.strip() for field in fields):
                 continue
             if len(fields) != len(header):
-                raise InputError(f"{path}:{reader.line_num}: {len(fields)} fields, the header "
+                raise InputError(f"{path}:{line}: {len(fields)} fields, the header "
                                  f"has {len(header)}")
-            yield Row(zip(header, fields), path, reader.line_num)
+            yield Row(zip(header, fields), path, line)
 
 
 def read_tables(paths, required):
@@ -258,7 +317,7 @@ def grouped_bars(ax, groups, series, value, error=None, note=None, spread=None):
 
 
 def fleet_sizes(rows):
-    return sorted({int(row.num("uavs")) for row in rows})
+    return sorted({row.count("uavs") for row in rows})
 
 
 def delta_note(row, delta_column, with_value):
@@ -275,7 +334,7 @@ def delta_note(row, delta_column, with_value):
 def run_count(row):
     """The training runs a summary row aggregates (docs/formats.md §6.2 `runs`); 1 for a file
     written before that column, which was always one run per method."""
-    return int(row.optional_num("runs") or 1) if "runs" in row else 1
+    return (row.optional_count("runs") or 1) if "runs" in row else 1
 
 
 def runs_label(name, counts):
@@ -317,7 +376,7 @@ def profit_bars(rows, series_column, delta_column, reference):
                            rows=len(cities) if many else 1)
     handles = {}
     for ax, city in zip(axes.flat, cities):
-        cell = {(int(row.num("uavs")), row[series_column]): row
+        cell = {(row.count("uavs"), row[series_column]): row
                 for row in rows if row["city"] == city}
         groups = fleet_sizes(cell.values())
 

@@ -382,6 +382,54 @@ class PlotScriptsTest(InputsTestCase):
         self.assert_usage_error(run_script("plot_case_study.py", trace),
                                 f"plot_case_study.py: error: {events}: missing column 'task_id'")
 
+    def assert_one_line_error(self, result, script, message):
+        """Exit 2 with one line on stderr, `script: error: message`, and no traceback."""
+        self.assert_usage_error(result, f"{script}: error: {message}")
+        self.assertEqual(result.stderr.count("\n"), 1, result.stderr)
+
+    def test_bad_values_are_one_line_errors_naming_the_file(self):
+        folder = os.path.join(self.root, "bad_values")
+        one_summary_row = summary_rows("hangzhou")[0]  # SFG at 20 UAVs
+        runs_row = runs_summary_rows("hangzhou")[1]  # TSRL over three runs
+        summary = os.path.join(folder, "summary.csv")
+        for script, header, rows, message in (
+                ("plot_table2.py", SUMMARY_HEADER, [], f"{summary}: no rows, only a header"),
+                ("plot_table2.py", RUNS_SUMMARY_HEADER, [runs_row.replace(",3,900,", ",inf,900,")],
+                 f"{summary}:2: column 'runs': not a whole number: 'inf'"),
+                ("plot_table2.py", SUMMARY_HEADER, [one_summary_row.replace(",20,", ",20.5,")],
+                 f"{summary}:2: column 'uavs': not a whole number: '20.5'"),
+                ("plot_table2.py", SUMMARY_HEADER, [one_summary_row.replace(",1400,", ",nan,")],
+                 f"{summary}:2: column 'profit_std': not a finite number: 'nan'"),
+                ("plot_ablation.py", "city,variant,uavs,profit_mean,profit_std,delta_vs_tsrl,"
+                 "delta_ci_low,delta_ci_high", [], f"{summary}: no rows, only a header"),
+                ("plot_latency.py", "city,method,uavs,decision_ms", ["hangzhou,TSRL,20,inf"],
+                 f"{summary}:2: column 'decision_ms': not a finite number: 'inf'"),
+                ("plot_breakdown.py", RESULTS_HEADER, [], f"{summary}: no rows, only a header"),
+                ("plot_profiles.py", RESULTS_HEADER,
+                 [results_rows("hangzhou")[0].replace(",58000,", ",1e999,")],
+                 f"{summary}:2: column 'profit': not a finite number: '1e999'"),
+                ("plot_sweep.py", "cell,high.k," + SWEEP_TAIL, [],
+                 f"{summary}: no rows, only a header"),
+                ("plot_sweep.py", "cell,high.k," + SWEEP_TAIL,
+                 [sweep_rows(["5"])[0].replace(",10,3", ",10,3.5")],
+                 f"{summary}:2: column 'seeds': not a whole number: '3.5'"),
+                ("plot_curves.py", CURVE_HEADER, [curve_rows(False)[0].replace("256,", "nan,", 1)],
+                 f"{summary}:2: column 'step': not a finite number: 'nan'")):
+            with self.subTest(script=script, message=message):
+                write(summary, header, rows)
+                self.assert_one_line_error(run_script(script, summary), script, message)
+        with open(summary, "wb") as handle:
+            handle.write(SUMMARY_HEADER.encode() + b"\nhangzhou,true,SFG\xff,20\n")
+        self.assert_one_line_error(run_script("plot_table2.py", summary), "plot_table2.py",
+                                   f"{summary}: not UTF-8 text")
+        trace = os.path.join(folder, "trace")
+        events = os.path.join(trace, "A_u3", "events.csv")
+        write(events, EVENTS_HEADER, [row.replace(",0,", ",1.5,", 1)
+                                      for row in trace_events(TASKS_DONE["A"])])
+        write(os.path.join(trace, "A_u3", "steps.csv"), STEPS_HEADER, trace_steps())
+        self.assert_one_line_error(run_script("plot_case_study.py", trace), "plot_case_study.py",
+                                   f"{events}:2: column 'seed': not a whole number: '1.5'")
+
     def test_missing_file_is_named(self):
         path = os.path.join(self.root, "nowhere", "ablation.csv")
         self.assert_usage_error(run_script("plot_ablation.py", path),
