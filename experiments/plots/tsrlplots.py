@@ -36,6 +36,9 @@ plt.rcParams.update({
     "hatch.linewidth": 0.6,
     "savefig.dpi": 150,
     "pdf.fonttype": 42,  # embed TrueType so the PDF text stays editable and searchable
+    # Names come from the files ('$\frac{$' as a method was a mathtext traceback): every text is
+    # drawn as it is, and the figures write their symbols in Unicode (τ, ×10⁴).
+    "text.parse_math": False,
 })
 
 

@@ -430,6 +430,14 @@ class PlotScriptsTest(InputsTestCase):
         self.assert_one_line_error(run_script("plot_case_study.py", trace), "plot_case_study.py",
                                    f"{events}:2: column 'seed': not a whole number: '1.5'")
 
+    def test_a_name_is_drawn_as_the_text_it_is(self):
+        summary = os.path.join(self.root, "dollar", "summary.csv")
+        write(summary, SUMMARY_HEADER, [row.replace(",TSRL,", ",$\\frac{$,")
+                                        for row in summary_rows("hangzhou")])
+        result = run_script("plot_table2.py", summary)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assert_figure(os.path.join(os.path.dirname(summary), "table2_profit"))
+
     def test_missing_file_is_named(self):
         path = os.path.join(self.root, "nowhere", "ablation.csv")
         self.assert_usage_error(run_script("plot_ablation.py", path),
