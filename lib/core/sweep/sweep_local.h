@@ -16,7 +16,7 @@ struct SweepRunResult {
 
 // Runs every cell that is not complete, a line per finished cell on stderr. A failing cell does
 // not stop the others; the result lists it. One such process drives a folder at a time. A
-// SIGINT or SIGTERM is forwarded to the running cells, which mark themselves interrupted;
+// SIGINT, SIGTERM or SIGHUP is forwarded to the running cells, which mark themselves interrupted;
 // then Interrupted is thrown, with the command that resumes the sweep as advice.
 SweepRunResult RunSweepLocally(const SweepOptions& options, int jobs);
 

@@ -70,7 +70,7 @@ struct SweepSpec {
 // value its subcommand would refuse (core/sweep/stage_flags.h), a grid key the config schema
 // lacks, a value it rejects, a flag the sweep sets itself (--out, --data, ...), more cells than
 // `overrides.max_cells` all throw UsageError naming the file, the line and the key. Checking
-// every point takes a while for a large grid; a SIGINT or SIGTERM stops it (Interrupted).
+// every point takes a while for a large grid; a SIGINT, SIGTERM or SIGHUP stops it (Interrupted).
 SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides = {});
 
 // The config cell `point` runs with (spec configs, spec sets, then the point's values), over

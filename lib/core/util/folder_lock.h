@@ -20,8 +20,8 @@ class FolderLock {
   // it. `command` is what the holder is doing, for the message the next one gets.
   FolderLock(const std::string& dir, const std::string& command);
   // Waits until this process holds the lock file `path` (created if needed). Polls, so a
-  // SIGINT or SIGTERM is seen within 0.1 s (CheckInterrupt throws Interrupted). Logs once,
-  // naming the holder, when it has to wait.
+  // SIGINT, SIGTERM or SIGHUP is seen within 0.1 s (CheckInterrupt throws Interrupted). Logs
+  // once, naming the holder, when it has to wait.
   static FolderLock Await(const std::string& path, const std::string& command);
   // Waits, as Await does, for a lock on the directory `dir` itself (created if needed): a turn
   // that puts no file into the folder, for the processes that may be making a new folder their

@@ -19,6 +19,10 @@ std::string g_advice = "nothing was left half-written";
 // the same interrupt; a later one ends the process.
 constexpr int64_t kSameInterruptNs = 1'000'000'000;
 
+// SIGHUP as SIGTERM: without a handler it would end the process at once, leaving its run folders
+// `status: running`.
+constexpr int kInterruptSignals[] = {SIGINT, SIGTERM, SIGHUP};
+
 int64_t MonotonicNs() {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);  // async-signal-safe
@@ -47,8 +51,7 @@ void InstallInterruptHandlers() {
   action.sa_handler = OnSignal;
   sigemptyset(&action.sa_mask);
   action.sa_flags = SA_RESTART;
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
+  for (int signal : kInterruptSignals) sigaction(signal, &action, nullptr);
 }
 
 int InterruptSignal() { return g_signal.load(std::memory_order_relaxed); }
@@ -68,6 +71,8 @@ const char* SignalName(int signal) {
       return "SIGINT";
     case SIGTERM:
       return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
     default:
       return "a signal";
   }

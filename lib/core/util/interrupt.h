@@ -1,8 +1,9 @@
 #pragma once
-// SIGINT and SIGTERM end a run cleanly (docs/running.md §4): the first signal only raises a flag
-// that long loops poll with CheckInterrupt(), which throws Interrupted at a point where nothing
-// is half-written; the run folder then says `status: interrupted` and tsrl exits 130 (SIGINT) or
-// 143 (SIGTERM). A second signal ends the process at once.
+// SIGINT, SIGTERM and SIGHUP end a run cleanly (docs/running.md §4): the first signal only raises
+// a flag that long loops poll with CheckInterrupt(), which throws Interrupted at a point where
+// nothing is half-written; the run folder then says `status: interrupted` and tsrl exits 130
+// (SIGINT), 143 (SIGTERM) or 129 (SIGHUP: a closed terminal, or a runner such as paper.sh passing
+// on its own). A second signal ends the process at once.
 
 #include <stdexcept>
 #include <string>
@@ -20,7 +21,7 @@ class Interrupted : public std::runtime_error {
 };
 
 void InstallInterruptHandlers();
-// The signal received (SIGINT or SIGTERM), or 0.
+// The signal received (SIGINT, SIGTERM or SIGHUP), or 0.
 int InterruptSignal();
 inline bool InterruptRequested() { return InterruptSignal() != 0; }
 // Throws Interrupted when a signal has arrived.

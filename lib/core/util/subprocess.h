@@ -44,9 +44,9 @@ class ChildProcesses {
   // Throws RuntimeError when it cannot be started.
   pid_t Start(const std::vector<std::string>& argv, const ChildOutput& output = {});
 
-  // Waits until one child ends and returns it. When SIGINT or SIGTERM reaches this process
-  // (polled every 50 ms), it is forwarded to every running child, they are waited for, and
-  // Interrupted is thrown; so it is when a child ends after the signal.
+  // Waits until one child ends and returns it. When SIGINT, SIGTERM or SIGHUP reaches this
+  // process (polled every 50 ms), the same signal is forwarded to every running child, they are
+  // waited for, and Interrupted is thrown; so it is when a child ends after the signal.
   ChildExit WaitAny();
 
   size_t running() const { return children_.size(); }

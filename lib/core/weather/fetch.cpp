@@ -29,7 +29,7 @@ std::string ReasonFromBody(const std::string& body) {
   return text.empty() ? "no reason given" : text;
 }
 
-// Sleeps `seconds`, waking early (and throwing Interrupted) on SIGINT/SIGTERM.
+// Sleeps `seconds`, waking early (and throwing Interrupted) on SIGINT/SIGTERM/SIGHUP.
 void InterruptibleSleep(double seconds) {
   auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (std::chrono::steady_clock::now() < until) {

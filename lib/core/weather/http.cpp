@@ -17,7 +17,7 @@ size_t Collect(char* data, size_t size, size_t n, void* user) {
   return size * n;
 }
 
-// Aborts the transfer when the user interrupts (SIGINT/SIGTERM).
+// Aborts the transfer when the user interrupts (SIGINT/SIGTERM/SIGHUP).
 int AbortOnInterrupt(void*, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
   return InterruptRequested() ? 1 : 0;
 }

@@ -44,6 +44,18 @@ class CliRobustness : public ::testing::Test {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   }
+  // An eval into `out` slow enough to be signalled while it plays (26 seeds, each episode made
+  // 50 ms longer), sent `signals` at once when it has started.
+  static testing::CommandResult SignalSlowEval(const testing::TempDir& out,
+                                               const std::vector<int>& signals) {
+    testing::BackgroundTsrl run(Eval(out.path(), {"--seeds",
+                                                  "0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,"
+                                                  "15,16,17,18,19,20,21,22,23,24,25"}),
+                                {"TSRL_FAULT_INJECT=stall-episodes:50"});
+    EXPECT_TRUE(testing::WaitFor(20, [&] { return FileExists(out.File(".staging/log.txt")); }));
+    for (int signal : signals) run.Signal(signal);
+    return run.Wait();
+  }
   static testing::TempDir* city_;
 };
 testing::TempDir* CliRobustness::city_ = nullptr;
@@ -110,13 +122,7 @@ TEST_F(CliRobustness, AFailedPreprocessLeavesTheCityFolderAsItWas) {
 
 TEST_F(CliRobustness, SigtermStopsEvalCleanlyAndSaysSo) {
   testing::TempDir out;
-  testing::BackgroundTsrl run(Eval(out.path(), {"--seeds",
-                                                "0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,"
-                                                "15,16,17,18,19,20,21,22,23,24,25"}),
-                              {"TSRL_FAULT_INJECT=stall-episodes:50"});
-  ASSERT_TRUE(testing::WaitFor(20, [&] { return FileExists(out.File(".staging/log.txt")); }));
-  run.Signal(SIGTERM);
-  auto r = run.Wait();
+  auto r = SignalSlowEval(out, {SIGTERM});
   EXPECT_EQ(r.exit_code, 143) << r.err;
   EXPECT_THAT(r.err, HasSubstr("interrupted by SIGTERM"));
   EXPECT_THAT(r.err, HasSubstr("is unchanged"));
@@ -125,18 +131,22 @@ TEST_F(CliRobustness, SigtermStopsEvalCleanlyAndSaysSo) {
               HasSubstr("status: interrupted"));
 }
 
+// A closed terminal, or a runner passing its own SIGHUP on (paper.sh), stops a run as SIGTERM
+// does: without a handler tsrl died at once and its manifest stayed `status: running`.
+TEST_F(CliRobustness, SighupStopsEvalCleanlyAsSigtermDoes) {
+  testing::TempDir out;
+  auto r = SignalSlowEval(out, {SIGHUP});
+  EXPECT_EQ(r.exit_code, 129) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("interrupted by SIGHUP"));
+  EXPECT_THAT(r.err, HasSubstr("is unchanged"));
+  EXPECT_EQ(RunStatus(out.File("last-failed-run")), "interrupted");
+}
+
 // Slurm signals every process of a job step and a sweep cell forwards the signal too: the same
 // interrupt arriving twice at once still stops the run cleanly.
 TEST_F(CliRobustness, TheSameSigtermDeliveredTwiceStillStopsCleanly) {
   testing::TempDir out;
-  testing::BackgroundTsrl run(Eval(out.path(), {"--seeds",
-                                                "0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,"
-                                                "15,16,17,18,19,20,21,22,23,24,25"}),
-                              {"TSRL_FAULT_INJECT=stall-episodes:50"});
-  ASSERT_TRUE(testing::WaitFor(20, [&] { return FileExists(out.File(".staging/log.txt")); }));
-  run.Signal(SIGTERM);
-  run.Signal(SIGTERM);
-  auto r = run.Wait();
+  auto r = SignalSlowEval(out, {SIGTERM, SIGTERM});
   EXPECT_EQ(r.exit_code, 143) << r.err;
   EXPECT_THAT(r.err, HasSubstr("interrupted by SIGTERM"));
   EXPECT_THAT(testing::ReadText(out.File("last-failed-run/manifest.yaml")),

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "core/config/run_folder.h"
 #include "core/eval/paired.h"
 #include "core/util/atomic_file.h"
 #include "core/util/strings.h"
@@ -363,6 +364,27 @@ TEST_F(CliSweep, AnInterruptedCellsAdviceIsACommandThatResumesIt) {
   const ChildExit resumed = RunCapturing({"/bin/sh", "-c", advice});
   ASSERT_EQ(resumed.code, 0) << advice << "\n" << resumed.err;
   EXPECT_THAT(testing::ReadText(out_ + "/cell-0001/manifest.yaml"), HasSubstr("status: complete"));
+}
+
+// A SIGHUP to a local sweep (its terminal closed) reaches each running cell and its stage as
+// SIGHUP, once, and every one of them stops cleanly, as on SIGINT.
+TEST_F(CliSweep, ASighupIsForwardedToTheRunningCellsWhichMarkThemselvesInterrupted) {
+  testing::BackgroundTsrl sweep({"sweep", "--spec", spec_, "--out", out_, "--jobs", "2"},
+                                {"TSRL_FAULT_INJECT=stall-episodes:1000"});
+  ASSERT_TRUE(testing::WaitFor(20, [&] {
+    return FileExists(out_ + "/cell-0000/eval/.staging/log.txt") &&
+           FileExists(out_ + "/cell-0001/eval/.staging/log.txt");
+  }));
+  sweep.Signal(SIGHUP);
+  const auto r = sweep.Wait();
+  EXPECT_EQ(r.exit_code, 129) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("interrupted by SIGHUP; the running cells are marked interrupted"));
+  for (const char* cell : {"cell-0000", "cell-0001"}) {
+    const std::string dir = out_ + "/" + cell;
+    EXPECT_THAT(testing::ReadText(dir + "/cell.log"), HasSubstr("interrupted by SIGHUP")) << cell;
+    EXPECT_EQ(RunStatus(dir), "interrupted") << cell;
+    EXPECT_EQ(RunStatus(dir + "/eval/last-failed-run"), "interrupted") << cell;
+  }
 }
 
 // The non-comment lines of a shell script.
