@@ -12,7 +12,7 @@ void AddSweep(CLI::App& root, RunFn* run) {
   struct State {
     CommonOptions common;
     std::string spec, data, low;
-    size_t max_cells = kDefaultMaxCells;
+    std::string max_cells = std::to_string(kDefaultMaxCells);  // checked as --days is
     SweepDriveFlags flags;
   };
   auto s = std::make_shared<State>();
@@ -22,16 +22,17 @@ void AddSweep(CLI::App& root, RunFn* run) {
   app->add_option("--data", s->data, "city folder (replaces the spec's `data`)");
   app->add_option("--low", s->low, "trained velocity controller (replaces the spec's `low`)");
   app->add_option("--max-cells", s->max_cells,
-                  "refuse a spec with more cells than this (default " +
-                      std::to_string(kDefaultMaxCells) + ")")
-      ->check(CLI::Range(size_t(1), size_t(100000000)));
+                  "refuse a spec with more cells than this, counting each cell once per "
+                  "training seed (default " +
+                      std::to_string(kDefaultMaxCells) + ")");
   AddSweepDriveFlags(app, &s->flags);
   AddCommonOptions(app, &s->common, "sweep folder");
   app->get_option("--out")->required();
   app->callback([run, s] {
     *run = [s] {
       StartCommand("sweep", s->common);
-      SweepOverrides overrides{s->data, s->low, s->common.configs, s->common.sets, s->max_cells};
+      const auto max_cells = size_t(ParseIntegerIn(s->max_cells, 1, 100000000, "--max-cells"));
+      SweepOverrides overrides{s->data, s->low, s->common.configs, s->common.sets, max_cells};
       DriveSweep(s->flags, MakeSweepOptions(LoadSweepSpec(s->spec, overrides), s->common, "sweep"));
     };
   });

@@ -291,7 +291,8 @@ std::string ConfigValueText(const Config& config, const std::string& key);
 // Checks `text` as a value of config key `key` would be checked in a file (type and range) and
 // returns the integer; throws UsageError naming `origin` (e.g. "--uavs") and the allowed values.
 int64_t ParseIntegerAs(const std::string& key, const std::string& text, const std::string& origin);
-// The same for an integer option with no config key behind it.
+// The same for an integer option with no config key behind it: decimal digits alone ("0x10",
+// "1e3" and " 5" are refused).
 int64_t ParseIntegerIn(const std::string& text, int64_t lo, int64_t hi, const std::string& origin);
 
 // km/h -> m/min.

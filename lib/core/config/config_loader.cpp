@@ -248,7 +248,9 @@ int64_t ParseIntegerAs(const std::string& key, const std::string& text, const st
 int64_t ParseIntegerIn(const std::string& text, int64_t lo, int64_t hi, const std::string& origin) {
   std::string exp = schema::RangeText("integer", double(lo), double(hi), false);
   try {
-    return schema::ParseInteger(YAML::Node(std::string(Trim(text))), double(lo), double(hi), exp);
+    // One option's value is the integer alone: " 5" is refused as "0x10" is.
+    if (Trim(text) != text) schema::Bad(exp, YAML::Node(text));
+    return schema::ParseInteger(YAML::Node(text), double(lo), double(hi), exp);
   } catch (const FieldError& e) {
     throw UsageError(origin + ": " + e.message);
   }

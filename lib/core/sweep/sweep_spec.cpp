@@ -181,13 +181,34 @@ void CheckPoint(const SpecReader& reader, const YAML::Node& where, const SweepSp
   reader.At(where, [&] { (void)CellConfig(spec, point); });
 }
 
-// `cells` is the count, "1000000 cells (10 x 10 x 10 x 10 x 10 x 10)".
-[[noreturn]] void RefuseTooManyCells(const SpecReader& reader, const YAML::Node& where,
-                                     const std::string& cells, size_t max_cells) {
-  reader.Fail(where, fmt::format("the spec has {}, more than --max-cells {} allows (each cell is "
-                                 "a whole run of its stages); give a larger --max-cells if that "
-                                 "many are meant",
-                                 cells, max_cells));
+// The cells a spec makes, counted before they are made: "9 cells (3 x 3)", "9 points".
+struct CellCount {
+  size_t cells = 1;
+  bool overflow = false;  // more than 2^64
+  std::string unit = "cells";
+  std::string factors;  // "3 x 3", or ""
+};
+
+// Refuses more cells than --max-cells allows, a cell counted once per training seed: the limit
+// guards the runs a sweep starts and the Slurm arrays it submits, and with train_seeds each
+// training run is an array task of its own (sweep-train.sbatch).
+void CheckSweepSize(const SpecReader& reader, const YAML::Node& where, const SweepSpec& spec,
+                    const CellCount& count) {
+  const size_t max = spec.overrides.max_cells, seeds = spec.train_seeds.size();
+  size_t runs = count.cells;
+  const bool overflow =
+      count.overflow || (seeds > 0 && __builtin_mul_overflow(count.cells, seeds, &runs));
+  if (!overflow && runs <= max) return;
+  auto number = [](bool over, size_t n) { return over ? "more than 2^64" : std::to_string(n); };
+  std::string cells = number(count.overflow, count.cells) + " " + count.unit;
+  if (!count.factors.empty()) cells += " (" + count.factors + ")";
+  const std::string limit = ", more than --max-cells " + std::to_string(max) + " allows (";
+  const std::string what =
+      seeds == 0 ? cells + limit + "each cell is a whole run of its stages)"
+                 : number(overflow, runs) + " training runs (" + cells + " x " +
+                       std::to_string(seeds) + " train_seeds)" + limit +
+                       "each is a whole train-high run, and an array task of its own on Slurm)";
+  reader.Fail(where, "the spec has " + what + "; give a larger --max-cells if that many are meant");
 }
 
 void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec) {
@@ -195,8 +216,7 @@ void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec
   reader.RequireUniqueKeys(grid, "grid key");
   std::vector<std::vector<std::string>> values;
   std::vector<std::string> sizes;
-  size_t cells = 1;
-  bool overflow = false;
+  CellCount count;
   for (const auto& entry : grid) {
     const std::string key = entry.first.Scalar();
     spec->keys.push_back(key);
@@ -207,14 +227,11 @@ void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec
     for (const auto& v : entry.second) texts.push_back(PointValue(reader, v, key));
     values.push_back(texts);
     sizes.push_back(std::to_string(texts.size()));
-    overflow |= __builtin_mul_overflow(cells, texts.size(), &cells);
+    count.overflow |= __builtin_mul_overflow(count.cells, texts.size(), &count.cells);
   }
   // Counted before the product is made: a huge grid is refused at once, not after minutes.
-  if (overflow || cells > spec->overrides.max_cells)
-    RefuseTooManyCells(reader, grid,
-                       (overflow ? "more than 2^64" : std::to_string(cells)) + " cells (" +
-                           Join(sizes, " x ") + ")",
-                       spec->overrides.max_cells);
+  if (sizes.size() > 1) count.factors = Join(sizes, " x ");
+  CheckSweepSize(reader, grid, *spec, count);
   std::vector<size_t> index(values.size(), 0);
   while (true) {  // the full product, last key fastest
     if (spec->points.size() % 1024 == 0) CheckInterrupt();
@@ -230,9 +247,7 @@ void ParseGrid(const SpecReader& reader, const YAML::Node& grid, SweepSpec* spec
 
 void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* spec) {
   if (!list.IsSequence()) reader.Fail(list, "'points' must be a list of {key: value} mappings");
-  if (list.size() > spec->overrides.max_cells)
-    RefuseTooManyCells(reader, list, std::to_string(list.size()) + " points",
-                       spec->overrides.max_cells);
+  CheckSweepSize(reader, list, *spec, {list.size(), false, "points", ""});
   for (const auto& item : list) {
     if (!item.IsMap()) reader.Fail(item, "every point is a mapping of config keys to values");
     reader.RequireUniqueKeys(item, "point key");
@@ -259,6 +274,11 @@ void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* sp
 void ParseTrainSeeds(const SpecReader& reader, const YAML::Node& list, SweepSpec* spec) {
   if (!spec->Has(StageKind::kTrainHigh))
     reader.Fail(list, "'train_seeds' needs a train-high stage (the seeds are its runs)");
+  // `train_seeds: 3` reads as three runs but would be one, with the seed 3.
+  if (list.IsScalar())
+    reader.Fail(list, "'train_seeds: " + list.Scalar() +
+                          "' is one value, not a list of seeds: write the seeds as a list, e.g. "
+                          "'train_seeds: [0, 1, 2]' for three training runs");
   std::set<uint64_t> seen;
   for (const auto& s : reader.StringList(list, "train_seeds")) {
     int64_t seed = 0;
@@ -372,7 +392,10 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
     if (root["grid"]) reader.Fail(root["points"], "give either 'grid' or 'points', not both");
     ParsePoints(reader, root["points"], &spec);
   }
-  if (spec.points.empty()) spec.points.push_back({});  // no grid: one cell
+  if (spec.points.empty()) {  // no grid: one cell
+    CheckSweepSize(reader, root["train_seeds"], spec, {1, false, "cell", ""});
+    spec.points.push_back({});
+  }
   CheckLowKeys(reader, root, spec);
   if (!spec.train_seeds.empty()) {
     // Every other way to give train-high a seed would override the runs' own.

@@ -311,6 +311,18 @@ TEST_F(CliSweep, RefusesAGridAboveTheCellCapAtOnceAndStaysInterruptible) {
   EXPECT_THAT(large.err, HasSubstr("interrupted by SIGINT"));
 }
 
+// --max-cells is checked as --days is: decimal digits alone, in its range, said by tsrl itself.
+TEST_F(CliSweep, MaxCellsIsParsedStrictly) {
+  for (const std::string bad : {"abc", "0x10", " 5", "5 ", "0", "1e3", "100000001"}) {
+    auto r = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--max-cells", bad});
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_THAT(r.err, HasSubstr("tsrl sweep: error: --max-cells: expected an integer in [1, "
+                                 "100000000], got '" +
+                                 bad + "'"));
+    EXPECT_FALSE(FileExists(out_)) << bad;
+  }
+}
+
 TEST_F(CliSweep, CollectRefusesAnotherSpecOrOtherInputs) {
   auto run = testing::RunTsrl({"sweep", "--spec", spec_, "--out", out_, "--set", "uav.count=2"});
   ASSERT_EQ(run.exit_code, 0) << run.err;

@@ -136,14 +136,19 @@ TEST(SweepSpec, RejectsWhatCannotRunNamingTheFileAndKey) {
   EXPECT_THAT(e, HasSubstr("point lacks"));
 }
 
+// The start of a spec that trains: a velocity controller (a low.yaml in `dir`), a city, a
+// train-high and an eval stage, on lines 1 to 5.
+std::string TrainingStages(const testing::TempDir& dir) {
+  testing::WriteText(dir.File("low.yaml"), "hidden: 32\n");
+  return "low: " + dir.path() +
+         "\nstages:\n  city: {preset: shanghai}\n  train-high: {}\n  eval: {baseline: SFG}\n";
+}
+
 // train_seeds: each cell trains once per seed; it needs a train-high stage and does not mix with
 // a grid over the seed (docs/running.md §10.1).
 TEST(SweepSpec, TrainSeedsAreDistinctAndNeedATrainHighStage) {
   testing::TempDir dir;
-  testing::WriteText(dir.File("low.yaml"), "hidden: 32\n");
-  const std::string stages = "low: " + dir.path() +
-                             "\nstages:\n  city: {preset: shanghai}\n  train-high: {}\n"
-                             "  eval: {baseline: SFG}\n";
+  const std::string stages = TrainingStages(dir);
   SweepSpec spec = Load(dir, stages + "train_seeds: [0, 2, 5]\ngrid:\n  sim.K: [3, 5]\n");
   EXPECT_THAT(spec.train_seeds, ElementsAre(0u, 2u, 5u));
   EXPECT_EQ(spec.points.size(), 2u);  // the seeds are within each cell, not more cells
@@ -163,6 +168,34 @@ TEST(SweepSpec, TrainSeedsAreDistinctAndNeedATrainHighStage) {
   with_flag.replace(with_flag.find("train-high: {}"), 14, "train-high: {seed: 3}");
   e = LoadError(dir, with_flag + "train_seeds: [0, 1]\n");
   EXPECT_THAT(e, HasSubstr("the train-high flag 'seed'"));
+}
+
+// `train_seeds: 3` reads as three runs; taken as a list of one it trained one run, of seed 3.
+TEST(SweepSpec, TrainSeedsIsAListNotACount) {
+  testing::TempDir dir;
+  EXPECT_THAT(LoadError(dir, TrainingStages(dir) + "train_seeds: 3\n"),
+              HasSubstr(dir.File("spec.yaml") + ":6: 'train_seeds: 3' is one value, not a list "
+                                                "of seeds: write the seeds as a list, e.g. "
+                                                "'train_seeds: [0, 1, 2]'"));
+}
+
+// --max-cells counts every training run: with train_seeds each one is a process and an array
+// task of its own, so 2 cells x 2000 seeds are 4000 of them.
+TEST(SweepSpec, MaxCellsCountsEachCellOncePerTrainingSeed) {
+  testing::TempDir dir;
+  std::string stages = TrainingStages(dir) + "train_seeds: [";
+  for (int s = 0; s < 2000; ++s) stages += (s > 0 ? ", " : "") + std::to_string(s);
+  stages += "]\n";
+  EXPECT_THAT(LoadError(dir, stages + "grid:\n  sim.K: [3, 5]\n"),
+              HasSubstr("the spec has 4000 training runs (2 cells x 2000 train_seeds), more than "
+                        "--max-cells 1000 allows"));
+  EXPECT_THAT(LoadError(dir, stages + "points:\n  - {sim.K: 3}\n  - {sim.K: 5}\n"),
+              HasSubstr("the spec has 4000 training runs (2 points x 2000 train_seeds)"));
+  EXPECT_THAT(LoadError(dir, stages), HasSubstr("the spec has 2000 training runs (1 cell x 2000 "
+                                                "train_seeds)"));
+  SweepOverrides large;
+  large.max_cells = 4000;
+  EXPECT_EQ(Load(dir, stages + "grid:\n  sim.K: [3, 5]\n", large).points.size(), 2u);
 }
 
 TEST(SweepSpec, CommandLineDataAndSetsComeAfterTheSpec) {
