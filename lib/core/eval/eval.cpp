@@ -58,6 +58,35 @@ std::string FolderName(const std::string& method) {
   return out;
 }
 
+// high.train.seed of a trained folder, from the config it was trained with.
+uint64_t TrainSeedOf(const std::string& dir) {
+  const std::string path = JoinPath(dir, "config.yaml");
+  if (!FileExists(path))
+    throw UsageError(dir +
+                     " has no config.yaml: its training seed is unknown (train-high writes "
+                     "it)");
+  return LoadConfigOver(path, {}, {}).high.train.seed;
+}
+
+// A run folder seed-<s> under --models: a folder (or a link to one) holding the run trained with
+// seed s. Anything else is refused naming it: skipped, it would silently leave a run out of the
+// method's; another seed's run would be counted under the wrong seed.
+void CheckSeedFolder(const std::filesystem::path& path, uint64_t seed) {
+  const std::string where = path.string();
+  const std::string layout = "a training run folder seed-<s> holds the train-high run of seed s";
+  std::error_code ec;
+  const std::filesystem::file_type type = std::filesystem::status(path, ec).type();
+  if (type == std::filesystem::file_type::not_found)
+    throw UsageError(where + " is a symbolic link to nothing; " + layout);
+  if (ec) throw UsageError(where + " cannot be read (" + ec.message() + "); " + layout);
+  if (type != std::filesystem::file_type::directory)
+    throw UsageError(where + " is not a folder; " + layout);
+  const uint64_t trained = TrainSeedOf(where);
+  if (trained != seed)
+    throw UsageError(where + " holds the run of high.train.seed " + std::to_string(trained) +
+                     " (its config.yaml), not " + std::to_string(seed) + "; " + layout);
+}
+
 // The training runs in <models_dir>/<train-high --method>: the folder itself when it holds a
 // model.yaml, else its seed-<s> folders (docs/running.md §14), in seed order.
 std::vector<std::string> TrainedRunsIn(const std::string& dir) {
@@ -67,7 +96,7 @@ std::vector<std::string> TrainedRunsIn(const std::string& dir) {
   if (std::filesystem::is_directory(dir, ec))
     for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
       const std::string name = entry.path().filename().string();
-      if (!entry.is_directory() || name.rfind("seed-", 0) != 0) continue;
+      if (name.rfind("seed-", 0) != 0) continue;
       const auto seed = ParseInt(name.substr(5));
       if (!seed || *seed < 0 || std::to_string(*seed) != name.substr(5))
         throw UsageError(entry.path().string() + ": a training run folder is seed-<integer>");
@@ -78,7 +107,10 @@ std::vector<std::string> TrainedRunsIn(const std::string& dir) {
   if (single) return {dir};
   std::sort(seeded.begin(), seeded.end());
   std::vector<std::string> dirs;
-  for (const auto& [seed, path] : seeded) dirs.push_back(path);
+  for (const auto& [seed, path] : seeded) {
+    CheckSeedFolder(path, seed);
+    dirs.push_back(path);
+  }
   return dirs;
 }
 
@@ -105,16 +137,6 @@ std::vector<std::string> FindTrainedModels(const MethodSpec& spec, const std::st
                        " model, not " + spec.model + "; " + how);
   }
   return dirs;
-}
-
-// high.train.seed of a trained folder, from the config it was trained with.
-uint64_t TrainSeedOf(const std::string& dir) {
-  const std::string path = JoinPath(dir, "config.yaml");
-  if (!FileExists(path))
-    throw UsageError(dir +
-                     " has no config.yaml: its training seed is unknown (train-high writes "
-                     "it)");
-  return LoadConfigOver(path, {}, {}).high.train.seed;
 }
 
 // A dispatcher trained without cloning SFG first (high.train.init = random, the paper's own
@@ -260,17 +282,25 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   return methods;
 }
 
+// The option that named a trained folder, for messages: --model, or --models that found it.
+std::string ModelOption(const EvalOptions& opt, const std::string& model_dir) {
+  const bool given =
+      std::find(opt.model_dirs.begin(), opt.model_dirs.end(), model_dir) != opt.model_dirs.end();
+  return given ? "--model" : "--models";
+}
+
 // The methods RunEval plays, each checked: its folders complete, its speed controller given, its
 // dispatcher built once (so a method that cannot be built fails before any episode is played).
-// With `warn`, a folder trained on another city is logged.
-std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models, bool warn) {
+// A folder trained in another city than `data_city`, the --data folder's own (which --config
+// and --set do not change), is logged; "" logs nothing.
+std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models,
+                                      const std::string& data_city) {
   for (const auto& speed : opt.speeds) {
     auto names = SpeedControllerNames();
     if (std::find(names.begin(), names.end(), speed) == names.end())
       throw UsageError("--speed '" + speed + "' is not a registered speed controller (" +
                        Join(names, ", ") + ")");
   }
-  const Config& base = opt.config;
   std::vector<MethodRun> methods = MethodsToRun(opt);
   if (!opt.speeds.empty()) {
     std::vector<MethodRun> flown;
@@ -297,16 +327,18 @@ std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models
       throw UsageError("method " + m.name +
                        " flies the tuned constant speed: give --tuned DIR (from tsrl tune-speed)");
   }
+  const bool warn = !data_city.empty();
   std::set<std::string> warned;  // each folder's city is checked once
   for (const auto& m : methods) {
     if (!m.context.model_dir.empty()) {
-      RequireCompleteRun(m.context.model_dir, "--model", opt.allow_incomplete);
+      RequireCompleteRun(m.context.model_dir, ModelOption(opt, m.context.model_dir),
+                         opt.allow_incomplete);
       if (warn && warned.insert(m.context.model_dir).second)
-        WarnIfOtherCity(ReadModelCard(m.context.model_dir).city, base.city.name,
+        WarnIfOtherCity(ReadModelCard(m.context.model_dir).city, data_city,
                         m.name + " (" + m.context.model_dir + ")");
     }
     if (warn && m.speed == "learned" && warned.insert(m.context.low_dir).second)
-      WarnIfOtherCity(ReadLowModelCard(m.context.low_dir).city, base.city.name,
+      WarnIfOtherCity(ReadLowModelCard(m.context.low_dir).city, data_city,
                       "the velocity controller " + m.context.low_dir);
   }
   for (auto& m : methods) {
@@ -324,7 +356,7 @@ std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models
 
 void CheckEvalMethods(const EvalOptions& options) {
   ModelStore models;
-  (void)CheckedMethods(options, &models, /*warn=*/false);
+  (void)CheckedMethods(options, &models, /*data_city=*/"");
 }
 
 EvalResult RunEval(const EvalOptions& opt) {
@@ -334,10 +366,10 @@ EvalResult RunEval(const EvalOptions& opt) {
   if (opt.baselines.empty() && opt.model_dirs.empty() && opt.extra_rows.empty())
     throw UsageError("eval needs --baseline NAMES and/or --model DIR");
   const Config& base = opt.config;
+  const ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
   ModelStore models;
-  std::vector<MethodRun> methods = CheckedMethods(opt, &models, /*warn=*/true);
+  std::vector<MethodRun> methods = CheckedMethods(opt, &models, source.city().meta.city);
 
-  ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
   std::vector<Date> days = source.Days(opt.split, opt.days);
   if (days.empty()) throw UsageError(opt.data_dir + " has no " + SplitName(opt.split) + " days");
   std::vector<int> fleets = opt.uavs.empty() ? std::vector<int>{base.uav.count} : opt.uavs;

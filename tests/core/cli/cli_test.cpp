@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <utility>
 
 #include "core/data/city.h"
 #include "core/util/atomic_file.h"
@@ -195,6 +197,54 @@ TEST(CliEval, TrainingRunsUnderSeedFoldersAreOneMethod) {
   EXPECT_THAT(named.err, HasSubstr("seed-x: a training run folder is seed-<integer>"));
 }
 
+// A seed-<s> entry under --models that is not the run of seed s is refused naming it, exit 2:
+// before, a link looping to itself gave exit 1 with a raw filesystem error, a dangling link or a
+// file was skipped without a word (a run silently missing) and another seed's run was counted.
+TEST(CliEval, ASeedEntryThatIsNotThatSeedsRunIsRefusedNamingIt) {
+  testing::TempDir city, low, models, out;
+  testing::MakeSyntheticCity(city.path(), 3, "shanghai", {"uav.count=3", "sensing.count=4"});
+  if (!testing::CopyUntrainedModel("low", low.path()))
+    GTEST_SKIP() << "tsrl built without libtorch";
+  const std::string deco = models.path() + "/deco";
+  for (const char* seed : {"0", "1"}) {
+    auto made =
+        testing::RunTsrl({"init-model", "--method", "deco", "--data", city.path(), "--set",
+                          std::string("high.train.seed=") + seed, "--out", deco + "/seed-" + seed});
+    ASSERT_EQ(made.exit_code, 0) << made.err;
+  }
+  auto eval = [&] {
+    return testing::RunTsrl({"eval", "--data", city.path(), "--baseline", "SFG,DECO", "--models",
+                             models.path(), "--low", low.path(), "--uavs", "3", "--out",
+                             out.path()});
+  };
+  namespace fs = std::filesystem;
+  const std::string entry = deco + "/seed-2";
+  const std::vector<std::pair<std::function<void()>, std::string>> cases = {
+      {[&] { fs::create_symlink("seed-2", entry); }, entry + " cannot be read (Too many levels"},
+      {[&] { fs::create_symlink("nowhere", entry); }, entry + " is a symbolic link to nothing"},
+      {[&] { testing::WriteText(entry, "notes\n"); }, entry + " is not a folder"},
+      {[&] { fs::rename(deco + "/seed-1", entry); },
+       entry + " holds the run of high.train.seed 1 (its config.yaml), not 2"},
+  };
+  for (const auto& [make, message] : cases) {
+    make();
+    auto r = eval();
+    EXPECT_EQ(r.exit_code, 2) << message << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr(message));
+    if (!fs::exists(deco + "/seed-1")) fs::rename(entry, deco + "/seed-1");
+    fs::remove_all(entry);
+  }
+  // An incomplete run --models found is named as --models's, not as a --model.
+  std::string manifest = testing::ReadText(deco + "/seed-1/manifest.yaml");
+  manifest.replace(manifest.find("status: complete"), 16, "status: failed");
+  testing::WriteText(deco + "/seed-1/manifest.yaml", manifest);
+  auto incomplete = eval();
+  EXPECT_EQ(incomplete.exit_code, 2);
+  const std::string run = "'" + deco + "/seed-1'";
+  EXPECT_THAT(incomplete.err,
+              HasSubstr(run + " (--models) holds a run that did not complete (status: failed)"));
+}
+
 }  // namespace
 }  // namespace tsrl
 
@@ -283,6 +333,13 @@ TEST(CliEval, AModelFromAnotherCityIsFlownWithAWarning) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("was trained in hangzhou, not shanghai"));
   EXPECT_THAT(r.err, HasSubstr("the velocity controller " + low.path()));
+  // --config hangzhou names the model's city in the config, but --data is still Shanghai's.
+  auto configured = testing::RunTsrl({"eval", "--data", city.path(), "--config", "hangzhou",
+                                      "--model", model.path(), "--low", low.path(), "--uavs", "3",
+                                      "--split", "val", "--out", out.path() + "/configured"});
+  ASSERT_EQ(configured.exit_code, 0) << configured.err;
+  EXPECT_THAT(configured.err,
+              HasSubstr("TSRL (" + model.path() + ") was trained in hangzhou, not shanghai"));
 }
 
 // A fleet size or a seed listed twice is one: its episodes are played once, so the summary's
