@@ -337,6 +337,20 @@ class PyVectorEnv {
     return py::hasattr(dtype, "kind") && dtype.attr("kind").cast<std::string>() == "b";
   }
 
+  // numpy.ma.MaskedArray: read as an array, its masked entries would be taken as actions.
+  static bool IsMaskedArray(const py::handle& h) {
+    static const py::handle masked =  // kept for the process's life, as numpy.ma itself is
+        py::object(py::module_::import("numpy.ma").attr("MaskedArray")).release();
+    return py::isinstance(h, masked);
+  }
+
+  static InvalidAction MaskedActionError(const std::string& what) {
+    return InvalidAction(what +
+                         " is a masked array (numpy.ma), whose mask would be ignored; give a "
+                         "plain integer array or list, with the action meant for every entry; "
+                         "no environment was changed");
+  }
+
   // An entry of a pair: not itself a sequence of entries (a string and a 0-d array are one).
   static bool IsScalarEntry(const py::handle& h) {
     if (!py::isinstance<py::sequence>(h) || IsText(h)) return true;
@@ -349,6 +363,7 @@ class PyVectorEnv {
     const size_t n = env_->num_envs();
     for (auto& list : actions_) list.clear();
     if (py::isinstance<py::array>(actions)) {
+      if (IsMaskedArray(actions)) throw MaskedActionError("actions");
       auto array = py::reinterpret_borrow<py::array>(actions);
       const char kind = array.dtype().kind();
       if (kind != 'i' && kind != 'u')
@@ -392,6 +407,8 @@ class PyVectorEnv {
                           " environments, " + std::to_string(seq.size()) + " actions");
     for (size_t e = 0; e < n; ++e) {
       py::object item = seq[e];
+      if (py::isinstance<py::array>(item) && IsMaskedArray(item))
+        throw MaskedActionError("env " + std::to_string(e) + ": action");
       if (IsPair(item)) {
         actions_[e].push_back(ParsePair(item, e));
       } else if (py::isinstance<py::sequence>(item) && !IsText(item)) {
@@ -592,18 +609,28 @@ ResultRow PolicyRow(const PyCity& city, const std::string& method, int uavs,
   return r;
 }
 
-// `tsrl eval` over the named methods, with the Python policy's episodes (`policy_rows`: dicts
-// of uavs, date, seed, metrics, decision_ms) summarised among them.
+// tsrl.evaluate's command in its out folder's manifest.
+constexpr const char* kEvaluateCommand = "python: tsrl.evaluate";
+
+// What tsrl.evaluate's methods are checked and played with, as `tsrl eval` would be called.
 EvalOptions EvalOptionsOf(const PyCity& city, const Config& config,
                           const std::vector<std::string>& baselines, const std::string& models,
-                          const std::string& low, const std::string& tuned) {
+                          const std::string& low, const std::string& tuned,
+                          const std::string& out) {
   EvalOptions opt;
   opt.data_dir = city.path;
+  // The city the policy played, not the folder read again: the methods' episodes must be the
+  // same days and wind as the policy's, whatever happened to the folder in between.
+  opt.city = city.city;
+  opt.weather = city.weather;
   opt.baselines = baselines;
   opt.models_dir = models;
   opt.low_dir = low;
   opt.tuned_dir = tuned;
   opt.config = config;
+  opt.out_dir = out;
+  opt.out_option = "out=";
+  opt.run.command = kEvaluateCommand;
   return opt;
 }
 
@@ -635,11 +662,12 @@ EvalResult RunEvalInterruptibly(const EvalOptions& opt) {
   throw py::error_already_set();
 }
 
-// What the evaluation will check of its methods, before the Python policy plays its episodes.
+// What the evaluation will check of its methods and of `out` ("": none given), before the
+// Python policy plays its episodes.
 void CheckEvaluate(const PyCity& city, const Config& config,
                    const std::vector<std::string>& baselines, const std::string& models,
-                   const std::string& low, const std::string& tuned) {
-  CheckEvalMethods(EvalOptionsOf(city, config, baselines, models, low, tuned));
+                   const std::string& low, const std::string& tuned, const std::string& out) {
+  CheckEvalInputs(EvalOptionsOf(city, config, baselines, models, low, tuned, out));
 }
 
 // `tsrl eval` over the named methods, with the Python policy's episodes (`policy_rows`: dicts
@@ -649,15 +677,13 @@ py::list Evaluate(const PyCity& city, const Config& config, const std::string& p
                   const std::string& models, const std::string& low, const std::string& tuned,
                   const std::vector<int>& uavs, const std::vector<int64_t>& seeds,
                   const std::string& split, int days, const std::string& out, int threads) {
-  EvalOptions opt = EvalOptionsOf(city, config, baselines, models, low, tuned);
+  EvalOptions opt = EvalOptionsOf(city, config, baselines, models, low, tuned, out);
   opt.uavs = uavs;
   opt.split = ParseSplit(split);
   opt.days = days;
   opt.seeds.clear();
   for (int64_t s : seeds) opt.seeds.push_back(static_cast<uint64_t>(s));
-  opt.out_dir = out;
   opt.threads = threads;
-  opt.run.command = "python: tsrl.evaluate";
   for (py::handle item : policy_rows) {
     auto d = py::reinterpret_borrow<py::dict>(item);
     opt.extra_rows.push_back(PolicyRow(city, policy_name, d["uavs"].cast<int>(),
@@ -783,7 +809,7 @@ PYBIND11_MODULE(_tsrl, m) {
         py::arg("tuned"), py::arg("uavs"), py::arg("seeds"), py::arg("split"), py::arg("days"),
         py::arg("out"), py::arg("threads"));
   m.def("check_evaluate", &CheckEvaluate, py::arg("city"), py::arg("config"), py::arg("baselines"),
-        py::arg("models"), py::arg("low"), py::arg("tuned"));
+        py::arg("models"), py::arg("low"), py::arg("tuned"), py::arg("out"));
   m.def("is_method_name", [](const std::string& name) {
     try {  // the registry's own matching: case, spaces, '-', '_', '/' and aliases
       (void)FindMethod(name);

@@ -3,7 +3,9 @@ city made by the built `tsrl`. Run by ctest (python.*) with PYTHONPATH=build/pyt
 TSRL_BUILD=build; by hand: PYTHONPATH=build/python TSRL_BUILD=build python3 -m pytest tests/python
 """
 
+import copy
 import os
+import shutil
 import sys
 
 import numpy as np
@@ -11,7 +13,7 @@ import pytest
 
 import tsrl
 
-from tsrl_testing import TASKS, UAVS, read_csv, run_tsrl, untrained_deco
+from tsrl_testing import TASKS, UAVS, make_city, read_csv, run_tsrl, untrained_deco
 
 
 def play_day(env, policy):
@@ -435,12 +437,20 @@ def test_a_heuristic_names_the_observation_key_it_cannot_read(city):
     assert tsrl.random_valid_actions(empty, np.random.default_rng(0)).shape == (0, 2)
 
 
-def test_evaluate_checks_its_methods_before_the_policy_plays(city, tmp_path):
+def counted_sfg():
+    """SFG as a policy that counts its calls: (policy, calls), a list of one entry per call."""
     calls = []
+    sfg = tsrl.heuristic("SFG")
 
     def policy(obs):
         calls.append(1)
-        return tsrl.heuristic("SFG")(obs)
+        return sfg(obs)
+
+    return policy, calls
+
+
+def test_evaluate_checks_its_methods_before_the_policy_plays(city, tmp_path):
+    policy, calls = counted_sfg()
 
     with pytest.raises(ValueError, match="unknown method 'nope'"):
         tsrl.evaluate(policy, city, baselines=["nope"], days=1)
@@ -501,6 +511,96 @@ def test_ctrl_c_stops_evaluate_while_tsrl_evaluates_its_methods(city, tmp_path, 
     monkeypatch.setattr(tsrl._tsrl, "evaluate", evaluate)
     rows = tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG"], days=1)
     assert [r["method"] for r in rows] == ["SFG", "policy"]
+
+
+def test_evaluate_refuses_a_name_with_a_control_character_before_the_policy_plays(city):
+    policy, calls = counted_sfg()
+
+    for name in ("my\npolicy", "my\rpolicy", "tab\there", "\x1b[31mred", "next\x85line",
+                 "para\u2029graph"):
+        with pytest.raises(ValueError, match="name .* has a control character"):
+            tsrl.evaluate(policy, city, days=1, name=name)
+    assert calls == []
+
+
+def test_evaluate_plays_the_methods_on_the_city_its_policy_played(city_dir, tmp_path):
+    # The folder is replaced by another valid city (other orders, the same days) while the
+    # policy plays: SFG from Python and SFG must still play the same episodes (Δ exactly 0),
+    # where the methods used to read the folder again and play the new city.
+    folder, other = str(tmp_path / "city"), str(tmp_path / "other")
+    shutil.copytree(city_dir, folder)
+    make_city(other, ["data.orders_per_day=120", "data.seed=7"])
+    sfg = tsrl.heuristic("SFG")
+
+    def policy(obs):
+        if os.path.isdir(other):
+            shutil.rmtree(folder)
+            shutil.move(other, folder)
+        return sfg(obs)
+
+    rows = tsrl.evaluate(policy, folder, baselines=["SFG"], seeds=[0, 1], days=2,
+                         name="SFG from Python")
+    assert not os.path.isdir(other)  # the policy did replace the folder
+    by_name = {r["method"]: r for r in rows}
+    assert by_name["SFG from Python"]["profit_mean"] == by_name["SFG"]["profit_mean"]
+    assert by_name["SFG from Python"]["delta_vs_best_baseline"] == 0
+
+
+def test_a_seed_entry_under_models_that_is_no_run_raises_value_error_naming_it(city, tmp_path):
+    deco = tmp_path / "models" / "deco"
+    deco.mkdir(parents=True)
+    os.symlink("seed-2", deco / "seed-2")  # a link to itself
+    with pytest.raises(ValueError, match="seed-2 cannot be read .*symbolic links"):
+        tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG", "DECO"],
+                      models=tmp_path / "models", days=1)
+    os.remove(deco / "seed-2")
+    (deco / "seed-2").write_text("notes\n")
+    with pytest.raises(ValueError, match="seed-2 is not a folder"):
+        tsrl.evaluate(tsrl.heuristic("SFG"), city, baselines=["SFG", "DECO"],
+                      models=tmp_path / "models", days=1)
+
+
+def test_an_out_folder_of_another_command_or_a_user_is_refused_naming_out_early(
+        city, city_dir, tmp_path):
+    policy, calls = counted_sfg()
+
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "notes.txt").write_text("mine\n")
+    for out in (user, city_dir):
+        with pytest.raises(ValueError, match="choose another out=$"):
+            tsrl.evaluate(policy, city, days=1, out=out)
+    assert calls == []
+    assert os.listdir(user) == ["notes.txt"]
+
+
+def test_a_dispatch_env_is_not_copied_into_an_alias(city):
+    env = tsrl.DispatchEnv(city, num_envs=2, seed=0)
+    for make_copy in (copy.copy, copy.deepcopy):
+        with pytest.raises(TypeError, match="cannot be copied: the copy would step the same "
+                                            "environments"):
+            make_copy(env)
+
+
+def test_masked_actions_are_refused_naming_the_env_and_change_nothing(city):
+    env = tsrl.DispatchEnv(city, num_envs=2, seed=0)
+    obs, _ = env.reset()
+    before = snapshot(obs)
+    actions = tsrl.heuristic("SFG")(obs)
+    with pytest.raises(ValueError, match="actions is a masked array .* mask would be ignored"):
+        env.step(np.ma.array(actions, mask=[[False, False], [True, True]]))
+    with pytest.raises(ValueError, match="env 1: action is a masked array"):
+        env.step([actions[0], np.ma.array(actions[1], mask=[False, False])])
+    for key, value in snapshot(obs).items():
+        assert np.array_equal(value, before[key]), key
+    env.step(actions)  # the plain array is taken
+
+
+def test_an_empty_episode_list_is_refused_not_read_as_none(city):
+    with pytest.raises(ValueError, match="episodes is empty"):
+        tsrl.DispatchEnv(city, episodes=[])
+    with pytest.raises(ValueError, match="episodes is empty"):
+        tsrl.DispatchEnv(city, episodes=iter(()))
 
 
 def test_evaluate_refuses_a_name_taken_empty_seeds_and_negative_days(city):

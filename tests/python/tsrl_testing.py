@@ -26,13 +26,14 @@ def run_tsrl(*args, check=True):
     return proc
 
 
-def make_city(path):
-    """A synthetic Hangzhou of UAVS UAVs and TASKS tasks a day over 15 days, at `path`."""
+def make_city(path, extra_sets=()):
+    """A synthetic Hangzhou of UAVS UAVs and TASKS tasks a day over 15 days, at `path`;
+    `extra_sets` (key=value) make another one over the same days."""
     base = tsrl.config("hangzhou")
     start = base["city.start_date"].strip("'\"")
     year, month, day = (int(x) for x in start.split("-"))
     end = datetime.date(year, month, day) + datetime.timedelta(days=14)
-    sets = SETS + ["city.end_date=%s" % end.isoformat()]
+    sets = SETS + ["city.end_date=%s" % end.isoformat()] + list(extra_sets)
     set_args = [a for s in sets for a in ("--set", s)]
     run_tsrl("preprocess", "--synthetic", "--config", "hangzhou", *set_args, "--out", path)
     run_tsrl("fetch-weather", "--synthetic", "--out", path)

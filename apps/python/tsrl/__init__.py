@@ -17,6 +17,7 @@ import os
 import sys
 import tempfile
 import time
+import unicodedata
 
 import numpy as np
 
@@ -64,6 +65,16 @@ def _names(value, what):
         raise ValueError("%s must be a list of strings, not %r" % (what, value)) from None
 
 
+def _one_line(text, what):
+    """`text` as a name in tables and CSV rows: refused with a control character (a line break
+    would split its row, a tab or an escape garble the table)."""
+    for k, c in enumerate(text):
+        if unicodedata.category(c) in ("Cc", "Zl", "Zp"):
+            raise ValueError("%s %r has a control character at position %d (%r): give a name on "
+                             "one line without control characters" % (what, text, k + 1, c))
+    return text
+
+
 def _unique(values, what):
     """`values` without repeats, in order; repeats are warned about, as the CLI does."""
     out = []
@@ -101,8 +112,13 @@ def _resolve_config(city, cfg, overrides=()):
 
 
 def _episode_list(episodes):
+    """(date, seed) pairs, checked; None is [], which the environments read as 'draw days'."""
     if episodes is None:
         return []
+    episodes = list(episodes)
+    if not episodes:
+        raise ValueError("episodes is empty: give at least one (date, seed) pair, or "
+                         "episodes=None to draw days from the split")
     out = []
     for k, item in enumerate(episodes):
         try:
@@ -152,6 +168,16 @@ class DispatchEnv:
 
     def close(self):
         self._env = None
+
+    # A copy would share the C++ environments and their observation buffers with the original
+    # (stepping one steps both): refused rather than handed out as an alias.
+    def __copy__(self):
+        raise TypeError("a tsrl.DispatchEnv cannot be copied: the copy would step the same "
+                        "environments; make another tsrl.DispatchEnv with the same arguments "
+                        "(the same seed or episodes play the same days)")
+
+    def __deepcopy__(self, memo):
+        return self.__copy__()
 
     def _open(self):
         if self._env is None:
@@ -255,7 +281,7 @@ def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,
     threads = _as_int(threads, "threads", 1, 256)
     batch = _as_int(batch, "batch", 1, 100_000)
     baselines = _names(baselines, "baselines")
-    name = str(name)
+    name = _one_line(str(name), "name")
     # Method names are matched as the registry matches them (case, spaces, "-", "_", "/" and
     # aliases ignored), so "SFG " or "wo-sd" would be a method's row too.
     if not _tsrl.name_key(name):
@@ -268,7 +294,8 @@ def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,
     tuned_dir = os.fspath(tuned) if tuned else ""
     models_dir = os.fspath(models) if models else ""
     # The methods are checked now, not after the policy has played every episode.
-    _tsrl.check_evaluate(city, cfg, baselines, models_dir, low_dir, tuned_dir)
+    _tsrl.check_evaluate(city, cfg, baselines, models_dir, low_dir, tuned_dir,
+                         "" if out is None else os.fspath(out))
     dates = city.days(split)
     if days:
         dates = dates[:days]

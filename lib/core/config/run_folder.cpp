@@ -115,7 +115,7 @@ void RequireOwnFolder(const std::string& dir, const std::string& command,
       return;
     throw UsageError("'" + dir + "' holds the output of `tsrl " + own + "` (" + options.prefix +
                      "manifest.yaml): " + command + " does not write into another command's " +
-                     "folder; choose another --out");
+                     "folder; choose another " + options.out_option);
   }
   if (!options.prefix.empty()) {
     const std::string host = ManifestValue(dir, "", "command");
@@ -136,7 +136,7 @@ void RequireOwnFolder(const std::string& dir, const std::string& command,
         !IsHousekeeping(dir, name, options.prefix) && !expected(name))
       throw UsageError("'" + dir + "' is not empty and holds no tsrl " + command + " run (no " +
                        options.prefix + "manifest.yaml): tsrl writes only into a new or empty " +
-                       "folder or one of its own runs; choose another --out");
+                       "folder or one of its own runs; choose another " + options.out_option);
   if (ec) throw UsageError("cannot read '" + dir + "': " + ec.message());
 }
 
@@ -150,7 +150,7 @@ RunFolder::RunFolder(std::string dir, const Config& config, RunInfo info, RunFol
       // once the lock is held.
       lock_(lock.held() ? std::move(lock)
                         : (RequireOwnFolder(dir_, info_.command, options_),
-                           FolderLock(dir_, info_.command))) {
+                           FolderLock(dir_, info_.command, options_.out_option))) {
   RequireOwnFolder(dir_, info_.command, options_);
   work_dir_ = dir_;
   if (options_.mode == RunMode::kTransactional) {

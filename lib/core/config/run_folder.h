@@ -53,6 +53,9 @@ struct RunFolderOptions {
   // Other commands whose runs in this folder this command continues as its own (a sweep cell,
   // run by `tsrl sweep` or by `tsrl ablate`).
   std::vector<std::string> same_as;
+  // What the user named the folder with, for the messages that ask for another one: "--out",
+  // or tsrl.evaluate's "out=".
+  std::string out_option = "--out";
 
   static RunFolderOptions Staged(std::string prefix = "", std::vector<std::string> joins = {}) {
     RunFolderOptions o;

@@ -352,11 +352,20 @@ std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models
   return methods;
 }
 
+// The out folder is staged: a run that fails or is interrupted leaves it as it was.
+RunFolderOptions OutFolderOptions(const EvalOptions& opt) {
+  RunFolderOptions options = RunFolderOptions::Staged();
+  options.out_option = opt.out_option;
+  return options;
+}
+
 }  // namespace
 
-void CheckEvalMethods(const EvalOptions& options) {
+void CheckEvalInputs(const EvalOptions& options) {
   ModelStore models;
   (void)CheckedMethods(options, &models, /*data_city=*/"");
+  if (!options.out_dir.empty())
+    RequireOwnFolder(options.out_dir, options.run.command, OutFolderOptions(options));
 }
 
 EvalResult RunEval(const EvalOptions& opt) {
@@ -366,7 +375,8 @@ EvalResult RunEval(const EvalOptions& opt) {
   if (opt.baselines.empty() && opt.model_dirs.empty() && opt.extra_rows.empty())
     throw UsageError("eval needs --baseline NAMES and/or --model DIR");
   const Config& base = opt.config;
-  const ScenarioSource source = ScenarioSource::FromCityFolder(base, opt.data_dir);
+  const ScenarioSource source = opt.city ? ScenarioSource(base, opt.city, opt.weather)
+                                         : ScenarioSource::FromCityFolder(base, opt.data_dir);
   ModelStore models;
   std::vector<MethodRun> methods = CheckedMethods(opt, &models, source.city().meta.city);
 
@@ -381,7 +391,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   for (auto s : seeds) seed_text.push_back(std::to_string(s));
   run.seeds["episode_seeds"] = "[" + Join(seed_text, ", ") + "]";
   if (!opt.trace_dir.empty()) RequireTraceFolder(opt.trace_dir);
-  RunFolder folder(opt.out_dir, base, run, RunFolderOptions::Staged());
+  RunFolder folder(opt.out_dir, base, run, OutFolderOptions(opt));
 
   std::vector<Job> jobs;
   for (size_t m = 0; m < methods.size(); ++m)
@@ -399,7 +409,7 @@ EvalResult RunEval(const EvalOptions& opt) {
   std::unique_ptr<TraceWriter> traces;
   FolderLock trace_lock;
   if (!opt.trace_dir.empty()) {
-    trace_lock = FolderLock(opt.trace_dir, "eval --trace");
+    trace_lock = FolderLock(opt.trace_dir, "eval --trace", "--trace");
     std::vector<std::string> folder_of_job;
     for (const Job& job : jobs) {
       const MethodRun& m = methods[job.method];

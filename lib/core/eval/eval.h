@@ -4,6 +4,7 @@
 // over --threads workers; the tables are identical for any worker count (apart from the
 // measured decision times).
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,11 +12,17 @@
 #include "core/config/run_folder.h"
 #include "core/data/city.h"
 #include "core/eval/tables.h"
+#include "core/weather/weather.h"
 
 namespace tsrl {
 
 struct EvalOptions {
   std::string data_dir;
+  // data_dir as the caller has read it already (tsrl.evaluate: the city its Python policy
+  // played), so that the methods play the same days and wind however the folder changes
+  // meanwhile: both given, or both null for RunEval to read data_dir.
+  std::shared_ptr<const City> city;
+  std::shared_ptr<const WeatherSeries> weather;
   // Trained dispatcher folders (--model, repeatable); each one's method comes from its
   // model.yaml and is evaluated, and a learned method named in `baselines` flies the one whose
   // model.yaml names it.
@@ -37,6 +44,9 @@ struct EvalOptions {
   // Accept --model / --low folders whose training did not complete (with a warning).
   bool allow_incomplete = false;
   std::string out_dir, trace_dir;
+  // What the caller named out_dir with, for the messages that ask for another (tsrl.evaluate:
+  // "out=").
+  std::string out_option = "--out";
   int threads = 1;
   // Episodes of a method played outside eval (tsrl.evaluate's Python policy) on the same
   // (fleet, day, seed) episodes: summarised and written with the others, after them.
@@ -53,9 +63,10 @@ struct EvalResult {
 };
 
 EvalResult RunEval(const EvalOptions& options);
-// What RunEval checks of its methods before it plays an episode (names, --model/--models/--low/
-// --tuned folders, every dispatcher built once), throwing the same UsageError: tsrl.evaluate
-// calls it before the Python policy plays, so a typo does not cost the policy's episodes.
-void CheckEvalMethods(const EvalOptions& options);
+// What RunEval checks before it plays an episode, throwing the same UsageError: its methods
+// (names, --model/--models/--low/--tuned folders, every dispatcher built once) and, when given,
+// that out_dir is a folder it may write into. tsrl.evaluate calls it before the Python policy
+// plays, so a typo does not cost the policy's episodes.
+void CheckEvalInputs(const EvalOptions& options);
 
 }  // namespace tsrl

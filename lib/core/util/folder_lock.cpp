@@ -59,7 +59,8 @@ int FolderLock::Open(const std::string& path) {
   return fd;
 }
 
-FolderLock::FolderLock(const std::string& dir, const std::string& command) {
+FolderLock::FolderLock(const std::string& dir, const std::string& command,
+                       const std::string& option) {
   EnsureDirectory(dir);
   const std::string path = JoinPath(dir, ".lock");
   fd_ = Open(path);
@@ -68,7 +69,7 @@ FolderLock::FolderLock(const std::string& dir, const std::string& command) {
       const std::string holder = ReadHolder(fd_);
       throw UsageError("'" + dir + "' is in use by another tsrl process" +
                        (holder.empty() ? "" : " (" + holder + ")") +
-                       "; wait for it to finish or choose another --out");
+                       "; wait for it to finish or choose another " + option);
     }
   } catch (...) {
     Release();

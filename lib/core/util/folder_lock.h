@@ -17,8 +17,10 @@ class FolderLock {
  public:
   FolderLock() = default;
   // Creates `dir` if needed and takes DIR/.lock; throws UsageError when another process holds
-  // it. `command` is what the holder is doing, for the message the next one gets.
-  FolderLock(const std::string& dir, const std::string& command);
+  // it, asking for another `option` (what the user named `dir` with: --out, --trace, out=).
+  // `command` is what the holder is doing, for the message the next one gets.
+  FolderLock(const std::string& dir, const std::string& command,
+             const std::string& option = "--out");
   // Waits until this process holds the lock file `path` (created if needed). Polls, so a
   // SIGINT, SIGTERM or SIGHUP is seen within 0.1 s (CheckInterrupt throws Interrupted). Logs
   // once, naming the holder, when it has to wait.
