@@ -610,9 +610,9 @@ done
 task figures report "${REPORT_DEPS[*]}" -- bash "$ROOT/experiments/scripts/figures.sh" "$OUT"
 task paper-md report "figures" -- /usr/bin/python3 "$ROOT/experiments/scripts/paper_md.py" "$OUT" \
   --studies "${STUDIES:-none}" --cities "${CITIES// /,}"
-# The task scripts are paper.sh's, written from its options; DIR/tasks/written.sha256 holds the
+# The task scripts are paper.sh's, written from its options; DIR/tasks.sha256 holds the
 # checksum of each as written. One edited since (by hand) is not overwritten: the run is refused.
-WRITTEN_SUMS="$OUT/tasks/written.sha256"
+WRITTEN_SUMS="$OUT/tasks.sha256"
 for id in "${IDS[@]}"; do
   script="$OUT/tasks/$id.sh"
   [ -f "$script" ] && [ -f "$WRITTEN_SUMS" ] || continue

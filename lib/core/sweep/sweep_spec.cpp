@@ -270,15 +270,21 @@ void ParsePoints(const SpecReader& reader, const YAML::Node& list, SweepSpec* sp
   }
 }
 
+// `seeds: 3` or `train_seeds: 3` reads as three but would be one, the seed 3.
+void RequireSeedList(const SpecReader& reader, const YAML::Node& list, const std::string& field,
+                     const std::string& what) {
+  if (list.IsScalar())
+    reader.Fail(list, "'" + field + ": " + list.Scalar() +
+                          "' is one value, not a list of seeds: write the seeds as a list, e.g. "
+                          "'" +
+                          field + ": [0, 1, 2]' for three " + what);
+}
+
 // `train_seeds: [0, 1, 2]`: distinct seeds, and a train-high stage to train with them.
 void ParseTrainSeeds(const SpecReader& reader, const YAML::Node& list, SweepSpec* spec) {
   if (!spec->Has(StageKind::kTrainHigh))
     reader.Fail(list, "'train_seeds' needs a train-high stage (the seeds are its runs)");
-  // `train_seeds: 3` reads as three runs but would be one, with the seed 3.
-  if (list.IsScalar())
-    reader.Fail(list, "'train_seeds: " + list.Scalar() +
-                          "' is one value, not a list of seeds: write the seeds as a list, e.g. "
-                          "'train_seeds: [0, 1, 2]' for three training runs");
+  RequireSeedList(reader, list, "train_seeds", "training runs");
   std::set<uint64_t> seen;
   for (const auto& s : reader.StringList(list, "train_seeds")) {
     int64_t seed = 0;
@@ -382,6 +388,7 @@ SweepSpec LoadSweepSpec(const std::string& path, const SweepOverrides& overrides
   spec.sets.insert(spec.sets.end(), overrides.sets.begin(), overrides.sets.end());
   spec.seeds = {0};
   if (root["seeds"]) {
+    RequireSeedList(reader, root["seeds"], "seeds", "episode seeds");
     spec.seeds.clear();
     for (const auto& s : reader.StringList(root["seeds"], "seeds"))
       spec.seeds.push_back(ParseIntegerAs("data.seed", s, path + ": seeds"));

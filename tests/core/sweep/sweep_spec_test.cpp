@@ -177,6 +177,11 @@ TEST(SweepSpec, TrainSeedsIsAListNotACount) {
               HasSubstr(dir.File("spec.yaml") + ":6: 'train_seeds: 3' is one value, not a list "
                                                 "of seeds: write the seeds as a list, e.g. "
                                                 "'train_seeds: [0, 1, 2]'"));
+  // Episode seeds alike: `seeds: 3` would be the one seed 3.
+  EXPECT_THAT(LoadError(dir, TrainingStages(dir) + "seeds: 3\n"),
+              HasSubstr(dir.File("spec.yaml") + ":6: 'seeds: 3' is one value, not a list of "
+                                                "seeds: write the seeds as a list, e.g. 'seeds: "
+                                                "[0, 1, 2]' for three episode seeds"));
 }
 
 // --max-cells counts every training run: with train_seeds each one is a process and an array
