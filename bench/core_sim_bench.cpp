@@ -2,11 +2,15 @@
 //   sim_uav_steps_per_s  UAV micro-steps per second, one core: 30 UAVs, SFG, max speed, full days
 //   obs_build_us         dispatcher observation + masks at 30 UAVs with all 20 tasks active
 //   eval_heuristics_s    `eval` of Random, SFG, DFG x 20/25/30 UAVs x 10 test days x 3 seeds
+//   fork_copy_us         a planner's fork: a 30-UAV episode's state copied at 12:00
+//   rollout_*            Rollout's decisions per second and seconds per episode, its defaults
 // on synthetic Hangzhou (built once into build/bench/hangzhou).
 
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <filesystem>
+#include <memory>
 
 #include "bench_results.h"
 #include "core/config/config.h"
@@ -58,32 +62,57 @@ void BM_FullDaySfg30(benchmark::State& state) {
 }
 BENCHMARK(BM_FullDaySfg30)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
+// Snapshots at 12:00 of days played without sensing: mixed UAV states, all 20 tasks active.
+std::vector<std::unique_ptr<SensingEnv>> NoonSnapshots(const Config& config,
+                                                       const std::vector<DayScenario>& days) {
+  std::vector<std::unique_ptr<SensingEnv>> snapshots;
+  std::vector<double> airspeed(config.uav.count, KmhToMpm(config.uav.max_speed_kmh));
+  for (const auto& day : days) {
+    auto env = std::make_unique<SensingEnv>(config);
+    env->Reset(day);
+    while (env->now() < 12 * 60) env->MicroStep(airspeed);
+    snapshots.push_back(std::move(env));
+  }
+  return snapshots;
+}
+
 void BM_ObsBuild30x20(benchmark::State& state) {
   Config config = Source().config();
   config.uav.count = 30;
   std::vector<DayScenario> days;
   for (Date d : Source().Days(DaySplit::kTrain, 8)) days.push_back(Source().Make(d, 1));
   // Snapshots at 12:00 of days played without sensing: mixed UAV states, all 20 tasks active.
-  std::vector<SensingEnv> snapshots;
-  std::vector<double> airspeed(30, KmhToMpm(config.uav.max_speed_kmh));
-  for (const auto& day : days) {
-    SensingEnv env(config);
-    env.Reset(day);
-    while (env.now() < 12 * 60) env.MicroStep(airspeed);
-    snapshots.push_back(env);
-  }
+  std::vector<std::unique_ptr<SensingEnv>> snapshots = NoonSnapshots(config, days);
   DispatchObservation obs;
   int active = 0;
-  snapshots[0].BuildDispatchObservation(&obs);
+  snapshots[0]->BuildDispatchObservation(&obs);
   for (auto m : obs.task_mask) active += m;
   size_t k = 0;
   for (auto _ : state) {
-    snapshots[k++ % snapshots.size()].BuildDispatchObservation(&obs);
+    snapshots[k++ % snapshots.size()]->BuildDispatchObservation(&obs);
     benchmark::DoNotOptimize(obs.any_valid);
   }
   state.counters["active_tasks"] = active;
 }
 BENCHMARK(BM_ObsBuild30x20)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+
+// A planner's fork: the state of a 30-UAV episode at 12:00 copied into a scratch environment
+// (the episode's own day, so only the copy is timed).
+void BM_ForkCopy30(benchmark::State& state) {
+  Config config = Source().config();
+  config.uav.count = 30;
+  std::vector<DayScenario> days;
+  for (Date d : Source().Days(DaySplit::kTrain, 8)) days.push_back(Source().Make(d, 1));
+  std::vector<std::unique_ptr<SensingEnv>> snapshots = NoonSnapshots(config, days);
+  SensingEnv fork(config);
+  size_t k = 0;
+  for (auto _ : state) {
+    const size_t i = k++ % snapshots.size();
+    fork.CopyStateFrom(*snapshots[i], days[i]);
+    benchmark::DoNotOptimize(fork.profit());
+  }
+}
+BENCHMARK(BM_ForkCopy30)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
 
 class Recorder : public benchmark::ConsoleReporter {
  public:
@@ -95,6 +124,8 @@ class Recorder : public benchmark::ConsoleReporter {
                             "steps/s");
       if (r.benchmark_name().find("BM_ObsBuild30x20") == 0)
         bench::RecordResult("obs_build_us", r.GetAdjustedRealTime(), "us");
+      if (r.benchmark_name().find("BM_ForkCopy30") == 0)
+        bench::RecordResult("fork_copy_us", r.GetAdjustedRealTime(), "us");
     }
   }
 };
@@ -116,6 +147,33 @@ void MeasureEval() {
   bench::RecordResult("eval_heuristics_s", r.seconds, "s");
 }
 
+// Rollout at its defaults (docs/methods.md §17) on one core: decisions per second and seconds
+// per episode over test days at 20, 25 and 30 UAVs, SFG's base at v_max.
+void MeasureRollout() {
+  for (int uavs : {20, 25, 30}) {
+    Config config = Source().config();
+    config.uav.count = uavs;
+    ComponentContext context;
+    context.config = &config;
+    auto rollout = MakeDispatcher("rollout", context);
+    MaxSpeedController max;
+    SensingEnv env(config);
+    EpisodeRunner runner(&env, rollout.get(), &max);
+    runner.EnablePlanning({&Source(), [] { return std::make_unique<MaxSpeedController>(); }});
+    const std::vector<Date> days = Source().Days(DaySplit::kTest, 3);
+    size_t decisions = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (Date d : days) decisions += runner.Run(Source().Make(d, 0)).decision_us.size();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const std::string u = std::to_string(uavs);
+    std::printf("rollout: %d UAVs, %zu decisions in %.2f s (%zu episodes)\n", uavs, decisions,
+                seconds, days.size());
+    bench::RecordResult("rollout_decisions_per_s_u" + u, double(decisions) / seconds, "1/s");
+    bench::RecordResult("rollout_episode_s_u" + u, seconds / double(days.size()), "s");
+  }
+}
+
 }  // namespace
 }  // namespace tsrl
 
@@ -124,5 +182,6 @@ int main(int argc, char** argv) {
   tsrl::Recorder recorder;
   benchmark::RunSpecifiedBenchmarks(&recorder);
   tsrl::MeasureEval();
+  tsrl::MeasureRollout();
   return 0;
 }

@@ -573,18 +573,24 @@ py::dict SummaryDict(const SummaryRow& r) {
                                                     : py::str("paired-t");
   d[Key("days")] = r.days;
   d[Key("seeds")] = r.seeds;
+  d[Key("speed")] = r.speed;
+  d[Key("reference")] = r.reference;
+  d[Key("delta_vs_reference")] = r.has_reference_delta ? py::float_(r.delta_vs_reference) : none;
+  d[Key("reference_ci_low")] = r.has_reference_delta ? py::float_(r.reference_ci_low) : none;
+  d[Key("reference_ci_high")] = r.has_reference_delta ? py::float_(r.reference_ci_high) : none;
   return d;
 }
 
 // One episode a Python policy played, as results.csv's row.
-ResultRow PolicyRow(const PyCity& city, const std::string& method, int uavs,
-                    const std::string& date, uint64_t seed, const py::dict& m,
+ResultRow PolicyRow(const PyCity& city, const std::string& method, const std::string& speed,
+                    int uavs, const std::string& date, uint64_t seed, const py::dict& m,
                     const std::vector<double>& decision_ms) {
   ResultRow r;
   r.city = city.city->meta.city;
   r.synthetic = city.city->meta.synthetic;
   r.method = method;
   r.baseline = false;
+  r.speed = speed;
   r.uavs = uavs;
   r.date = date;
   r.seed = seed;
@@ -686,9 +692,9 @@ py::list Evaluate(const PyCity& city, const Config& config, const std::string& p
   opt.threads = threads;
   for (py::handle item : policy_rows) {
     auto d = py::reinterpret_borrow<py::dict>(item);
-    opt.extra_rows.push_back(PolicyRow(city, policy_name, d["uavs"].cast<int>(),
-                                       d["date"].cast<std::string>(), d["seed"].cast<uint64_t>(),
-                                       d["metrics"].cast<py::dict>(),
+    opt.extra_rows.push_back(PolicyRow(city, policy_name, d["speed"].cast<std::string>(),
+                                       d["uavs"].cast<int>(), d["date"].cast<std::string>(),
+                                       d["seed"].cast<uint64_t>(), d["metrics"].cast<py::dict>(),
                                        d["decision_ms"].cast<std::vector<double>>()));
   }
   EvalResult result = RunEvalInterruptibly(opt);

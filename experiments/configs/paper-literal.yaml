@@ -175,6 +175,16 @@ high:                        # Stage II: the TSRL sensing dispatcher
     max_grad_norm: 0.5
     clip_value: false
     normalize_rewards: true
+rollout:                     # the Rollout planner (docs/methods.md §17), beyond the paper
+  base: "SFG"                # the method whose dispatcher plays on in every fork
+  candidates: 6              # first decisions tried: the base's best-ranked pairs, its own choice
+                             # and holding (0 = every valid pair)
+  samples: 8                 # futures per candidate (sampled; the same for every candidate)
+  future: sampled            # sampled: train days' orders and wind after now (fair);
+                             # clairvoyant: the episode's own (a reference, never a baseline)
+  horizon_min: 0             # how far each fork is played (0 = to the day's end)
+  forecast_tau_min: 120      # the sampled wind: what blows now fading into the day's, min
 stats:                       # the tables' intervals over training runs (docs/methods.md §16)
   bootstrap_reps: 2000       # two-level bootstrap repetitions (runs, then the shared episodes)
   bootstrap_seed: 0
+  reference: "SFG"           # every row's Δ against SFG too (summary.csv's delta_vs_reference)

@@ -306,6 +306,8 @@ def evaluate(policy, city, baselines=("SFG",), models=None, uavs=None, seeds=(0,
     for n in fleets:
         rows += _play_policy(policy, name, city, cfg, n, episodes, speed, low, tuned,
                              min(batch, len(episodes)), threads)
+    for row in rows:
+        row["speed"] = speed  # its Δ against the reference flown the same way
     args = (city, cfg, name, rows, baselines, models_dir, low_dir, tuned_dir, fleets, seeds,
             split, days)
     if out is not None:

@@ -236,10 +236,22 @@ struct HighConfig {
   PpoConfig ppo;
 };
 
+// The Rollout planner (docs/methods.md §17).
+enum class RolloutFuture { kSampled, kClairvoyant };
+struct RolloutConfig {
+  std::string base;    // a method name (its dispatcher plays on in the forks)
+  int candidates = 0;  // best-ranked pairs tried besides the base's choice and holding; 0 = all
+  int samples = 0;
+  RolloutFuture future = RolloutFuture::kSampled;
+  double horizon_min = 0;  // 0 = the day's end
+  double forecast_tau_min = 0;
+};
+
 // The tables' statistics over training runs (docs/methods.md §16).
 struct StatsConfig {
   int bootstrap_reps = 2000;
   uint64_t bootstrap_seed = 0;
+  std::string reference;  // summary.csv's second reference (a method name; "none": no second)
 };
 
 struct Config {
@@ -257,6 +269,7 @@ struct Config {
   WeatherConfig weather;
   LowConfig low;
   HighConfig high;
+  RolloutConfig rollout;
   StatsConfig stats;
 };
 

@@ -270,10 +270,31 @@ const std::vector<Field>& Schema() {
        PpoFieldList(
            "high.ppo", [](auto& c) -> auto& { return c.high.ppo; }),
        {
+           // the Rollout planner (docs/methods.md §17)
+           Text(TSRL_KEY(rollout.base), "the method whose dispatcher plays on in every fork"),
+           Int(TSRL_KEY(rollout.candidates), 0, 100000,
+               "first decisions tried besides the base's own choice and holding: the base's "
+               "best-ranked pairs (0 = every valid pair)"),
+           Int(TSRL_KEY(rollout.samples), 1, 10000,
+               "sampled futures per candidate, the same for every candidate"),
+           Choice<RolloutFuture>(
+               TSRL_KEY(rollout.future),
+               {{"sampled", RolloutFuture::kSampled}, {"clairvoyant", RolloutFuture::kClairvoyant}},
+               "sampled: train days' orders and wind after now (fair); "
+               "clairvoyant: the episode's own (a reference, never a baseline)"),
+           Real(TSRL_KEY(rollout.horizon_min), 0, 1440,
+                "how far each fork is played, minutes (0 = to the day's end)"),
+           Positive(TSRL_KEY(rollout.forecast_tau_min), 1e6,
+                    "time constant of the sampled wind's persistence, minutes"),
+       },
+       {
            // the tables' statistics over training runs (docs/methods.md §16)
            Int(TSRL_KEY(stats.bootstrap_reps), 1, 1e7,
                "repetitions of the two-level bootstrap over training runs and episodes"),
            Seed(TSRL_KEY(stats.bootstrap_seed), "seed of the bootstrap's draws"),
+           Text(TSRL_KEY(stats.reference),
+                "summary.csv's second reference: every row's Δ against this method flown by "
+                "the same speed controller (none: no second reference)"),
        }});
   return fields;
 }

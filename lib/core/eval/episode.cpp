@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <mutex>
+#include <stdexcept>
 #include <thread>
 
 #include "core/policy/dispatch_step.h"
@@ -17,11 +18,30 @@ EpisodeRunner::EpisodeRunner(SensingEnv* env, Dispatcher* dispatcher, SpeedContr
   airspeeds_.resize(env->num_uavs());
 }
 
+EpisodeRunner::~EpisodeRunner() = default;
+
+void EpisodeRunner::EnablePlanning(PlanningResources resources) {
+  planning_ = std::move(resources);
+  lookahead_.reset();
+}
+
+void EpisodeRunner::StartLookahead(const DayScenario& day) {
+  const PlanSpec* spec = dispatcher_->plan_spec();
+  if (!spec) return;
+  if (!planning_)
+    throw std::logic_error("a planner's episode needs EpisodeRunner::EnablePlanning first");
+  if (!lookahead_)
+    lookahead_ = std::make_unique<ForkingLookahead>(env_->config(), env_, *spec, *planning_);
+  dispatcher_->SetLookahead(lookahead_.get());
+  lookahead_->Start(day.seed);
+}
+
 EpisodeOutcome EpisodeRunner::Run(const DayScenario& day, EventSink* sink) {
   EpisodeOutcome out;
   env_->set_planning_airspeed(speed_->planning_fraction() * env_->max_airspeed_mpm());
   env_->set_event_sink(sink);
   env_->Reset(day);
+  StartLookahead(day);
   dispatcher_->Reset(day.seed);
   speed_->Reset(day.seed);
   while (!env_->done()) {
@@ -34,16 +54,6 @@ EpisodeOutcome EpisodeRunner::Run(const DayScenario& day, EventSink* sink) {
   env_->set_event_sink(nullptr);
   out.metrics = env_->metrics();
   return out;
-}
-
-void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
-                  std::vector<double>* fractions, std::vector<double>* airspeeds) {
-  env.BuildSpeedObservation(obs);
-  speed.Act(*obs, std::span<double>(fractions->data(), obs->rows));
-  std::fill(airspeeds->begin(), airspeeds->end(), 0.0);
-  const double v_max = env.max_airspeed_mpm();
-  for (int r = 0; r < obs->rows; ++r) (*airspeeds)[obs->uav[r]] = (*fractions)[r] * v_max;
-  env.MicroStep(*airspeeds);
 }
 
 std::vector<EpisodeKey> EpisodeGrid(const std::vector<Date>& days, int seeds) {

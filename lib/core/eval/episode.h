@@ -3,8 +3,11 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
+#include "core/plan/fork_lookahead.h"
+#include "core/policy/dispatch_step.h"
 #include "core/policy/policy.h"
 #include "core/sim/env.h"
 #include "core/sim/scenario.h"
@@ -16,26 +19,28 @@ struct EpisodeOutcome {
   std::vector<double> decision_us;  // observation build + decision, per dispatcher decision
 };
 
-// One micro step of `env` under `speed`: its airspeed for every UAV away from the depot, 0 for
-// the others (landed UAVs ignore it). `obs`, `fractions` and `airspeeds` are the caller's
-// scratch (fractions and airspeeds num_uavs long), so a step allocates nothing.
-void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
-                  std::vector<double>* fractions, std::vector<double>* airspeeds);
-
 // Owns the observation buffers so that running many episodes allocates nothing per step.
 class EpisodeRunner {
  public:
   EpisodeRunner(SensingEnv* env, Dispatcher* dispatcher, SpeedController* speed);
-  // Plays `day` to the end. `sink` (optional) receives events and step ends.
+  ~EpisodeRunner();
+  // Where a planner's forks come from (docs/methods.md §17): a planner dispatcher plays only
+  // after this (Run throws otherwise); for any other it changes nothing.
+  void EnablePlanning(PlanningResources resources);
+  // Plays `day` to the end. `sink` (optional) receives events and step ends; forks never do.
   EpisodeOutcome Run(const DayScenario& day, EventSink* sink = nullptr);
 
  private:
+  void StartLookahead(const DayScenario& day);
+
   SensingEnv* env_;
   Dispatcher* dispatcher_;
   SpeedController* speed_;
   DispatchObservation obs_;
   SpeedObservation speed_obs_;
   std::vector<double> fractions_, airspeeds_;
+  std::optional<PlanningResources> planning_;
+  std::unique_ptr<ForkingLookahead> lookahead_;
 };
 
 // One episode to play: a day and the seed of its sensing tasks and random choices.

@@ -21,6 +21,7 @@
 #include "core/policy/model_card.h"
 #include "core/policy/model_store.h"
 #include "core/policy/registry.h"
+#include "core/policy/rollout.h"
 #include "core/sim/scenario.h"
 #include "core/util/atomic_file.h"
 #include "core/util/error.h"
@@ -30,6 +31,7 @@
 #include "core/util/log.h"
 #include "core/util/progress.h"
 #include "core/util/strings.h"
+#include "core/util/worker_pool.h"
 
 namespace tsrl {
 
@@ -42,6 +44,7 @@ struct MethodRun {
   ComponentContext context;
   std::optional<uint64_t> train_seed;  // the training run flown (learned methods)
   int runs = 1;                        // training runs of this method in the eval
+  bool plans = false;  // a planner (methods.md §17): its episodes play one at a time, forking
 };
 
 struct Job {
@@ -293,6 +296,17 @@ std::string ModelOption(const EvalOptions& opt, const std::string& model_dir) {
 // dispatcher built once (so a method that cannot be built fails before any episode is played).
 // A folder trained in another city than `data_city`, the --data folder's own (which --config
 // and --set do not change), is logged; "" logs nothing.
+// A planner's row: played one episode at a time, and, when its forks see the episode's own
+// future, labelled "(clairvoyant)" (before any +speed) and never a baseline, whatever its name.
+void LabelPlanner(const PlanSpec& plan, MethodRun* m) {
+  m->plans = true;
+  if (plan.future != FutureKind::kClairvoyant) return;
+  m->baseline = false;
+  if (m->name.find(kClairvoyantSuffix) != std::string::npos) return;
+  const size_t speed = m->name.find('+');
+  m->name.insert(speed == std::string::npos ? m->name.size() : speed, kClairvoyantSuffix);
+}
+
 std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models,
                                       const std::string& data_city) {
   for (const auto& speed : opt.speeds) {
@@ -344,12 +358,71 @@ std::vector<MethodRun> CheckedMethods(const EvalOptions& opt, ModelStore* models
   for (auto& m : methods) {
     m.context.models = models;
     try {  // a method that cannot be built fails now, not after the others' episodes
-      (void)MakeDispatcher(m.dispatcher, m.context);
+      Config config = opt.config;
+      m.context.config = &config;
+      const std::unique_ptr<Dispatcher> dispatcher = MakeDispatcher(m.dispatcher, m.context);
+      m.context.config = nullptr;
+      if (const PlanSpec* plan = dispatcher->plan_spec()) LabelPlanner(*plan, &m);
     } catch (const UsageError& e) {
       throw UsageError("method " + m.name + ": " + e.what());
     }
   }
+  for (size_t a = 0; a < methods.size(); ++a)
+    for (size_t b = a + 1; b < methods.size(); ++b)
+      if (methods[a].name == methods[b].name && methods[a].train_seed == methods[b].train_seed)
+        throw UsageError("two methods would both be " + methods[a].name +
+                         " (rollout.future = clairvoyant makes Rollout the clairvoyant "
+                         "reference): evaluate one of them");
   return methods;
+}
+
+// stats.reference as the tables spell it ("sfg" is SFG), "" for none.
+std::string ReferenceMethod(const Config& config) {
+  if (ToLower(config.stats.reference) == "none") return "";
+  try {
+    return FindMethod(config.stats.reference).name;
+  } catch (const UsageError& e) {
+    throw UsageError(std::string("stats.reference: ") + e.what());
+  }
+}
+
+// results.csv's row of one episode.
+void FillResultRow(const City& city, const MethodRun& method, const Job& job,
+                   const EpisodeOutcome& outcome, ResultRow* row) {
+  const EpisodeMetrics& m = outcome.metrics;
+  ResultRow& r = *row;
+  r.city = city.meta.city;
+  r.synthetic = city.meta.synthetic;
+  r.method = method.name;
+  r.baseline = method.baseline;
+  r.speed = method.speed;
+  r.uavs = job.uavs;
+  r.date = FormatIsoDate(job.date);
+  r.seed = job.seed;
+  r.train_seed = method.train_seed;
+  r.profit = m.profit;
+  r.sensing_profit = m.sensing_profit;
+  r.delivery_profit = m.delivery_profit;
+  r.energy_cost = m.energy_cost;
+  r.orders_total = m.orders_total;
+  r.orders_done = m.orders_done;
+  r.orders_late = m.orders_late;
+  r.orders_unserved = m.orders_unserved();
+  r.sensing_total = m.sensing_total;
+  r.sensing_done = m.sensing_done;
+  r.sensing_expired = m.sensing_expired();
+  r.energy_kj = m.energy_j / 1000;
+  r.upper_bound = m.upper_bound;
+  r.forced_returns = m.forced_returns;
+  r.uavs_stranded = m.uavs_stranded;
+  for (double us : outcome.decision_us) r.decision_ms.push_back(us / 1000);
+  r.decision_ms_p50 = Percentile(r.decision_ms, 50);
+  r.decision_ms_p99 = Percentile(r.decision_ms, 99);
+  log::Debug(
+      "{} u{} {} seed {}: profit {:.0f}, orders {}/{}, sensing {}/{}, {} forced "
+      "return(s), {} UAV(s) stranded",
+      method.name, job.uavs, r.date, job.seed, m.profit, m.orders_done, m.orders_total,
+      m.sensing_done, m.sensing_total, m.forced_returns, m.uavs_stranded);
 }
 
 // The out folder is staged: a run that fails or is interrupted leaves it as it was.
@@ -379,6 +452,7 @@ EvalResult RunEval(const EvalOptions& opt) {
                                          : ScenarioSource::FromCityFolder(base, opt.data_dir);
   ModelStore models;
   std::vector<MethodRun> methods = CheckedMethods(opt, &models, source.city().meta.city);
+  (void)ReferenceMethod(base);  // an unknown name fails before any episode
 
   std::vector<Date> days = source.Days(opt.split, opt.days);
   if (days.empty()) throw UsageError(opt.data_dir + " has no " + SplitName(opt.split) + " days");
@@ -401,6 +475,7 @@ EvalResult RunEval(const EvalOptions& opt) {
 
   std::vector<ResultRow> rows(jobs.size());
   std::atomic<size_t> next{0};
+  std::atomic<bool> stop{false};
   std::mutex error_mutex;
   std::string first_error;
   bool usage_error = false;
@@ -426,81 +501,61 @@ EvalResult RunEval(const EvalOptions& opt) {
   const auto stall = InjectedFault("stall-episodes");
   std::atomic<int> finished{0};
 
-  auto worker = [&] {
-    while (true) {
-      size_t k = next++;
-      if (k >= jobs.size()) return;
-      const Job& job = jobs[k];
-      const MethodRun& method = methods[job.method];
-      try {
-        CheckInterrupt();
-        Config config = base;
-        config.uav.count = job.uavs;
-        ComponentContext context = method.context;
-        context.config = &config;
-        auto dispatcher = MakeDispatcher(method.dispatcher, context);
-        auto speed = MakeSpeedController(method.speed, context);
-        SensingEnv env(config);
-        EpisodeRunner runner(&env, dispatcher.get(), speed.get());
-        DayScenario day = source.Make(job.date, job.seed);
-        std::unique_ptr<TraceRecorder> trace;
-        if (traces) trace = std::make_unique<TraceRecorder>(day);
-        EpisodeOutcome outcome = runner.Run(day, trace.get());
-        if (trace) traces->Add(k, trace->steps(), trace->events());
-        const EpisodeMetrics& m = outcome.metrics;
-        ResultRow& r = rows[k];
-        r.city = city.meta.city;
-        r.synthetic = city.meta.synthetic;
-        r.method = method.name;
-        r.baseline = method.baseline;
-        r.uavs = job.uavs;
-        r.date = FormatIsoDate(job.date);
-        r.seed = job.seed;
-        r.train_seed = method.train_seed;
-        r.profit = m.profit;
-        r.sensing_profit = m.sensing_profit;
-        r.delivery_profit = m.delivery_profit;
-        r.energy_cost = m.energy_cost;
-        r.orders_total = m.orders_total;
-        r.orders_done = m.orders_done;
-        r.orders_late = m.orders_late;
-        r.orders_unserved = m.orders_unserved();
-        r.sensing_total = m.sensing_total;
-        r.sensing_done = m.sensing_done;
-        r.sensing_expired = m.sensing_expired();
-        r.energy_kj = m.energy_j / 1000;
-        r.upper_bound = m.upper_bound;
-        r.forced_returns = m.forced_returns;
-        r.uavs_stranded = m.uavs_stranded;
-        for (double us : outcome.decision_us) r.decision_ms.push_back(us / 1000);
-        r.decision_ms_p50 = Percentile(r.decision_ms, 50);
-        r.decision_ms_p99 = Percentile(r.decision_ms, 99);
-        log::Debug(
-            "{} u{} {} seed {}: profit {:.0f}, orders {}/{}, sensing {}/{}, {} forced "
-            "return(s), {} UAV(s) stranded",
-            method.name, job.uavs, r.date, job.seed, m.profit, m.orders_done, m.orders_total,
-            m.sensing_done, m.sensing_total, m.forced_returns, m.uavs_stranded);
-      } catch (const Interrupted&) {
-        next = jobs.size();  // the signal is raised again once the workers are done
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (first_error.empty()) {
-          first_error = method.name + " on " + FormatIsoDate(job.date) + " seed " +
-                        std::to_string(job.seed) + ": " + e.what();
-          usage_error = dynamic_cast<const UsageError*>(&e) != nullptr;
-        }
-        next = jobs.size();  // stop handing out work
+  // One episode, k of `jobs`; a planner's forks run on `fork_pool`.
+  auto play_job = [&](size_t k, WorkerPool* fork_pool) {
+    const Job& job = jobs[k];
+    const MethodRun& method = methods[job.method];
+    try {
+      CheckInterrupt();
+      Config config = base;
+      config.uav.count = job.uavs;
+      ComponentContext context = method.context;
+      context.config = &config;
+      auto dispatcher = MakeDispatcher(method.dispatcher, context);
+      auto speed = MakeSpeedController(method.speed, context);
+      SensingEnv env(config);
+      EpisodeRunner runner(&env, dispatcher.get(), speed.get());
+      if (method.plans)
+        runner.EnablePlanning(
+            {&source, [&] { return MakeSpeedController(method.speed, context); }, fork_pool});
+      DayScenario day = source.Make(job.date, job.seed);
+      std::unique_ptr<TraceRecorder> trace;
+      if (traces) trace = std::make_unique<TraceRecorder>(day);
+      EpisodeOutcome outcome = runner.Run(day, trace.get());
+      if (trace) traces->Add(k, trace->steps(), trace->events());
+      FillResultRow(city, method, job, outcome, &rows[k]);
+    } catch (const Interrupted&) {
+      stop = true;  // the signal is raised again once the workers are done
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (first_error.empty()) {
+        first_error = method.name + " on " + FormatIsoDate(job.date) + " seed " +
+                      std::to_string(job.seed) + ": " + e.what();
+        usage_error = dynamic_cast<const UsageError*>(&e) != nullptr;
       }
-      if (interrupt_after && ++finished == std::stoi(*interrupt_after))
-        SetInterruptForTesting(SIGINT);
-      if (stall) std::this_thread::sleep_for(std::chrono::milliseconds(std::stoi(*stall)));
-      progress.Advance();
+      stop = true;  // stop handing out work
     }
+    if (interrupt_after && ++finished == std::stoi(*interrupt_after))
+      SetInterruptForTesting(SIGINT);
+    if (stall) std::this_thread::sleep_for(std::chrono::milliseconds(std::stoi(*stall)));
+    progress.Advance();
+  };
+  // The planners' episodes one after another, each forking on every thread; the other
+  // methods' episodes side by side, one per thread.
+  std::vector<size_t> planned, played;
+  for (size_t k = 0; k < jobs.size(); ++k)
+    (methods[jobs[k].method].plans ? planned : played).push_back(k);
+  auto worker = [&] {
+    for (size_t i = next++; i < played.size() && !stop; i = next++) play_job(played[i], nullptr);
   };
   std::vector<std::thread> pool;
-  int threads = std::max(1, std::min<int>(opt.threads, static_cast<int>(jobs.size())));
-  for (int t = 0; t < threads; ++t) pool.emplace_back(worker);
+  int threads = std::max(1, std::min<int>(opt.threads, static_cast<int>(played.size())));
+  for (int t = 0; t < threads && !played.empty(); ++t) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
+  if (!planned.empty()) {
+    WorkerPool forks(opt.threads);
+    for (size_t i = 0; i < planned.size() && !stop; ++i) play_job(planned[i], &forks);
+  }
   progress.Finish();
   if (!first_error.empty()) {
     if (usage_error) throw UsageError(first_error);
@@ -522,7 +577,8 @@ EvalResult RunEval(const EvalOptions& opt) {
   rows.insert(rows.end(), opt.extra_rows.begin(), opt.extra_rows.end());
   EvalResult result;
   result.results = rows;
-  result.summary = Summarise(rows, {base.stats.bootstrap_reps, base.stats.bootstrap_seed});
+  result.summary = Summarise(rows, {base.stats.bootstrap_reps, base.stats.bootstrap_seed},
+                             ReferenceMethod(base));
   result.table = FormatSummaryTable(result.summary);
   WriteFileAtomically(folder.Path("results.csv"), ResultsCsv(result.results));
   WriteFileAtomically(folder.Path("summary.csv"), SummaryCsv(result.summary));

@@ -100,6 +100,7 @@ Groups Group(const std::vector<ResultRow>& rows, bool by_run) {
       s.synthetic = r.synthetic;
       s.method = r.method;
       s.baseline = r.baseline;
+      s.speed = r.speed;
       s.uavs = r.uavs;
       s.train_seed = run;
       out.rows.push_back(s);
@@ -155,18 +156,41 @@ size_t BestBaseline(const Groups& pooled, const SummaryRow& s) {
 }
 
 // s's Δ against the reference group, paired episode by episode (over the episodes every run
-// of both played), its runs as the same models when both are one method's (DECO+max, DECO).
-void Compare(const SummaryRow& ref, const GroupRuns& ref_runs, const GroupRuns& runs,
-             const BootstrapOptions& bootstrap, SummaryRow* s) {
+// of both played), its runs as the same models when both are one method's (DECO+max, DECO);
+// none when they share no episode or the reference's mean is 0.
+std::optional<RunsComparison> CompareGroups(const SummaryRow& ref, const GroupRuns& ref_runs,
+                                            const SummaryRow& s, const GroupRuns& runs,
+                                            const BootstrapOptions& bootstrap) {
   const std::vector<Episode> shared = SharedEpisodes(ref_runs, runs);
-  if (shared.empty()) return;
+  if (shared.empty()) return std::nullopt;
   const RunPairing pairing =
-      BaseLabel(ref.method) == BaseLabel(s->method) && ref_runs.seeds == runs.seeds
+      BaseLabel(ref.method) == BaseLabel(s.method) && ref_runs.seeds == runs.seeds
           ? RunPairing::kSameRuns
           : RunPairing::kIndependent;
   const RunsComparison c =
       CompareRuns(OnEpisodes(ref_runs, shared), OnEpisodes(runs, shared), bootstrap, pairing);
-  if (c.delta.mean_a == 0) return;
+  if (c.delta.mean_a == 0) return std::nullopt;
+  return c;
+}
+
+// The fixed reference's group for s: `reference` flown by s's speed controller, same city and
+// fleet size; none for the reference's own rows.
+size_t FixedReference(const Groups& pooled, const SummaryRow& s, const std::string& reference) {
+  if (reference.empty() || BaseLabel(s.method) == reference) return pooled.rows.size();
+  for (size_t o = 0; o < pooled.rows.size(); ++o) {
+    const SummaryRow& r = pooled.rows[o];
+    if (BaseLabel(r.method) == reference && r.speed == s.speed && r.city == s.city &&
+        r.uavs == s.uavs)
+      return o;
+  }
+  return pooled.rows.size();
+}
+
+void Compare(const SummaryRow& ref, const GroupRuns& ref_runs, const GroupRuns& runs,
+             const BootstrapOptions& bootstrap, SummaryRow* s) {
+  const std::optional<RunsComparison> compared = CompareGroups(ref, ref_runs, *s, runs, bootstrap);
+  if (!compared) return;
+  const RunsComparison& c = *compared;
   s->has_delta = true;
   s->delta_vs_best_baseline = c.delta.relative();
   s->delta_ci_low = c.delta.relative_low();
@@ -182,12 +206,23 @@ void Compare(const SummaryRow& ref, const GroupRuns& ref_runs, const GroupRuns& 
 }  // namespace
 
 std::vector<SummaryRow> Summarise(const std::vector<ResultRow>& rows,
-                                  const BootstrapOptions& bootstrap) {
+                                  const BootstrapOptions& bootstrap, const std::string& reference) {
   Groups pooled = Group(rows, /*by_run=*/false);
   for (size_t g = 0; g < pooled.rows.size(); ++g) {
-    const size_t best = BestBaseline(pooled, pooled.rows[g]);
+    SummaryRow& s = pooled.rows[g];
+    s.reference = reference;
+    const size_t fixed = FixedReference(pooled, s, reference);
+    if (fixed != pooled.rows.size())
+      if (auto c =
+              CompareGroups(pooled.rows[fixed], pooled.runs[fixed], s, pooled.runs[g], bootstrap)) {
+        s.has_reference_delta = true;
+        s.delta_vs_reference = c->delta.relative();
+        s.reference_ci_low = c->delta.relative_low();
+        s.reference_ci_high = c->delta.relative_high();
+      }
+    const size_t best = BestBaseline(pooled, s);
     if (best == pooled.rows.size() || best == g) continue;
-    Compare(pooled.rows[best], pooled.runs[best], pooled.runs[g], bootstrap, &pooled.rows[g]);
+    Compare(pooled.rows[best], pooled.runs[best], pooled.runs[g], bootstrap, &s);
   }
   return pooled.rows;
 }
@@ -231,7 +266,8 @@ std::string ResultsCsv(const std::vector<ResultRow>& rows) {
                                "energy_kj",
                                "upper_bound",
                                "decision_ms_p50",
-                               "decision_ms_p99"});
+                               "decision_ms_p99",
+                               "speed"});
   for (const auto& r : rows)
     out += CsvLine()
                .Add(r.city)
@@ -256,6 +292,7 @@ std::string ResultsCsv(const std::vector<ResultRow>& rows) {
                .AddFixed(r.upper_bound, 4)
                .AddFixed(r.decision_ms_p50, 5)
                .AddFixed(r.decision_ms_p99, 5)
+               .Add(r.speed)
                .Finish();
   return out;
 }
@@ -295,7 +332,12 @@ std::string SummaryCsv(const std::vector<SummaryRow>& rows) {
                                "p_improve_low",
                                "p_improve_high",
                                "delta_interval",
-                               "train_share"});
+                               "train_share",
+                               "speed",
+                               "reference",
+                               "delta_vs_reference",
+                               "reference_ci_low",
+                               "reference_ci_high"});
   for (const auto& s : rows) {
     CsvLine line;
     line.Add(s.city).Add(s.synthetic ? "true" : "false").Add(s.method).Add(s.uavs);
@@ -312,6 +354,13 @@ std::string SummaryCsv(const std::vector<SummaryRow>& rows) {
     } else {
       line.Add("").Add("").Add("").Add("").Add("");
     }
+    line.Add(s.speed).Add(s.reference);
+    if (s.has_reference_delta)
+      line.AddFixed(s.delta_vs_reference, 6)
+          .AddFixed(s.reference_ci_low, 6)
+          .AddFixed(s.reference_ci_high, 6);
+    else
+      line.Add("").Add("").Add("");
     out += line.Finish();
   }
   return out;
@@ -402,14 +451,16 @@ std::string FormatSummaryTable(const std::vector<SummaryRow>& rows) {
         methods.push_back(r.method);
     }
     std::sort(fleets.begin(), fleets.end());
+    size_t width = 14;  // the method column fits the longest label ("Rollout (clairvoyant)")
+    for (const auto& m : methods) width = std::max(width, m.size());
     out += city + (synthetic ? " (synthetic)" : "") +
            ": profit (x10^4 cents/day, mean +- std), Δ vs best baseline (paired over the same "
            "days and seeds; * = its 95 % interval excludes 0), T = decision ms\n";
-    out += fmt::format("  {:<14}", "method");
+    out += fmt::format("  {:<{}}", "method", width);
     for (int n : fleets) out += fmt::format(" | {:<28}", "uavs=" + std::to_string(n));
     out += "\n";
     for (const auto& m : methods) {
-      out += fmt::format("  {:<14}", m);
+      out += fmt::format("  {:<{}}", m, width);
       for (int n : fleets) {
         const SummaryRow* s = nullptr;
         for (const auto& r : rows)

@@ -18,6 +18,7 @@ struct ResultRow {
   bool synthetic = false;
   std::string method;
   bool baseline = true;
+  std::string speed;  // the registered speed controller it flew
   int uavs = 0;
   std::string date;
   uint64_t seed = 0;
@@ -52,6 +53,12 @@ struct SummaryRow {
   int runs = 1;                        // training runs (distinct train_seed); 1 for a heuristic
   double train_std = std::numeric_limits<double>::quiet_NaN();  // between runs; NaN for one
   double profit_iqm = 0;  // interquartile mean over runs x episodes
+  std::string speed;
+  // Against the fixed reference (stats.reference, SFG by default) flown by the same speed
+  // controller, paired as Δ is; false for the reference's own rows and where it is absent.
+  std::string reference;
+  bool has_reference_delta = false;
+  double delta_vs_reference = 0, reference_ci_low = 0, reference_ci_high = 0;
 };
 
 // Groups results by (city, method, uavs) in first-appearance order; a group's rows may come from
@@ -60,8 +67,11 @@ struct SummaryRow {
 // baseline (highest mean) over the episodes every run of both played, as fractions of that
 // baseline's mean, with its 95 % interval: paired t with one run a side, else the two-level
 // bootstrap of over_runs.h with `bootstrap`.
+// Every row is also compared with `reference` (a method label without its +speed, e.g. "SFG";
+// empty: none) flown by the same speed controller, the same way.
 std::vector<SummaryRow> Summarise(const std::vector<ResultRow>& rows,
-                                  const BootstrapOptions& bootstrap = {});
+                                  const BootstrapOptions& bootstrap = {},
+                                  const std::string& reference = "");
 // One row per training run of every trained method (city, method, uavs, train_seed), each
 // against the best baseline of Summarise (over all its runs): runs.csv.
 std::vector<SummaryRow> SummariseRuns(const std::vector<ResultRow>& rows,

@@ -1,5 +1,6 @@
 #include "core/policy/dispatch_step.h"
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 
@@ -33,6 +34,35 @@ int PlayDispatchStep(SensingEnv& env, Dispatcher& dispatcher, DispatchObservatio
   }
   if (decision_us) *decision_us = spent_us;
   return decisions;
+}
+
+int ContinueDispatchStep(SensingEnv& env, Dispatcher& dispatcher, DispatchObservation* obs,
+                         int made) {
+  env.BuildDispatchObservation(obs);
+  obs->decision = made;
+  const int cap = obs->num_uavs + obs->num_tasks;
+  int applied = 0;
+  while (obs->any_valid && made < cap) {
+    const MacroAction action = dispatcher.Decide(*obs);
+    if (action.is_stop()) break;
+    env.ApplyDispatch(action, obs);
+    ++made;
+    ++applied;
+    if (!dispatcher.WantsAnother()) break;
+    if (action.task != MacroAction::kNoTask) env.BuildDispatchObservation(obs);
+    obs->decision = made;
+  }
+  return applied;
+}
+
+void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
+                  std::vector<double>* fractions, std::vector<double>* airspeeds) {
+  env.BuildSpeedObservation(obs);
+  speed.Act(*obs, std::span<double>(fractions->data(), obs->rows));
+  std::fill(airspeeds->begin(), airspeeds->end(), 0.0);
+  const double v_max = env.max_airspeed_mpm();
+  for (int r = 0; r < obs->rows; ++r) (*airspeeds)[obs->uav[r]] = (*fractions)[r] * v_max;
+  env.MicroStep(*airspeeds);
 }
 
 }  // namespace tsrl

@@ -4,6 +4,8 @@
 // (D2SN) or decide per UAV (DECO's events) make several, each checked against the masks of the
 // observation rebuilt after the previous one was applied.
 
+#include <vector>
+
 #include "core/policy/policy.h"
 
 namespace tsrl {
@@ -18,5 +20,18 @@ class SensingEnv;
 // receives the time spent building observations and deciding (not applying).
 int PlayDispatchStep(SensingEnv& env, Dispatcher& dispatcher, DispatchObservation* obs,
                      double* decision_us = nullptr);
+
+// The rest of a macro step's list once `made` decisions were applied by someone else (a fork's
+// base after a planner's first decision): rebuilds the observation, sets obs->decision = made
+// and asks `dispatcher` as PlayDispatchStep does, under the same cap. Stop() is fine at once.
+// Returns the decisions it applied.
+int ContinueDispatchStep(SensingEnv& env, Dispatcher& dispatcher, DispatchObservation* obs,
+                         int made);
+
+// One micro step of `env` under `speed`: its airspeed for every UAV away from the depot, 0 for
+// the others (landed UAVs ignore it). `obs`, `fractions` and `airspeeds` are the caller's
+// scratch (fractions and airspeeds num_uavs long), so a step allocates nothing.
+void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
+                  std::vector<double>* fractions, std::vector<double>* airspeeds);
 
 }  // namespace tsrl

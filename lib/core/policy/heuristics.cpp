@@ -63,6 +63,25 @@ MacroAction DeliveryFirstGreedy::Decide(const DispatchObservation& obs) {
   return best;
 }
 
+// The order each greedy rule prefers, as a planner over it tries them: the least added distance
+// (SFG); the nearest task, UAVs carrying an order last (DFG never gives them one).
+bool SensingFirstGreedy::RankPairs(const DispatchObservation& obs, std::vector<float>* scores) {
+  scores->resize(obs.added_distance_m.size());
+  for (size_t k = 0; k < scores->size(); ++k) (*scores)[k] = -obs.added_distance_m[k];
+  return true;
+}
+
+bool DeliveryFirstGreedy::RankPairs(const DispatchObservation& obs, std::vector<float>* scores) {
+  scores->resize(obs.distance_m.size());
+  const float never = -std::numeric_limits<float>::max();
+  for (int i = 0; i < obs.num_uavs; ++i)
+    for (int j = 0; j < obs.num_tasks; ++j) {
+      const size_t k = size_t(i) * obs.num_tasks + j;
+      (*scores)[k] = obs.carrying[i] ? never : -obs.distance_m[k];
+    }
+  return true;
+}
+
 void ConstantSpeedController::Act(const SpeedObservation& obs, std::span<double> fraction) {
   for (int r = 0; r < obs.rows; ++r) fraction[r] = fraction_;
 }

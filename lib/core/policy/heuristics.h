@@ -31,11 +31,13 @@ class RandomDispatcher : public Dispatcher {
 class SensingFirstGreedy : public Dispatcher {
  public:
   MacroAction Decide(const DispatchObservation& obs) override;
+  bool RankPairs(const DispatchObservation& obs, std::vector<float>* scores) override;
 };
 
 class DeliveryFirstGreedy : public Dispatcher {
  public:
   MacroAction Decide(const DispatchObservation& obs) override;
+  bool RankPairs(const DispatchObservation& obs, std::vector<float>* scores) override;
 };
 
 // A constant airspeed fraction, planned at the same fraction: `max` is fraction 1, `fixed`

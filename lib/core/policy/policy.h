@@ -5,7 +5,9 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <vector>
 
+#include "core/policy/lookahead.h"
 #include "core/sim/observation.h"
 #include "core/sim/types.h"
 #include "core/util/byte_stream.h"
@@ -29,6 +31,18 @@ class Dispatcher {
   // in the middle of an episode. Stateless dispatchers keep the defaults.
   virtual void SaveState(ByteWriter* out) const {}
   virtual void LoadState(ByteReader* in) {}
+
+  // Optional: the dispatcher's preference over obs's pairs, higher first, written into `scores`
+  // (num_uavs x num_tasks, laid out as obs.added_distance_m; invalid pairs are ignored). A
+  // planner over this dispatcher tries its best-ranked pairs. False: it has no ranking.
+  virtual bool RankPairs(const DispatchObservation& obs, std::vector<float>* scores) {
+    return false;
+  }
+
+  // Planners only (docs/methods.md §17): what their lookahead must play. Whatever runs the
+  // episode builds a Lookahead for it and hands it over before Reset (SetLookahead).
+  virtual const PlanSpec* plan_spec() const { return nullptr; }
+  virtual void SetLookahead(Lookahead* lookahead) {}
 };
 
 class SpeedController {

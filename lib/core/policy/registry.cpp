@@ -5,6 +5,7 @@
 
 #include "core/policy/heuristics.h"
 #include "core/policy/learned_dispatch.h"
+#include "core/policy/rollout.h"
 #include "core/util/error.h"
 #include "core/util/strings.h"
 
@@ -24,6 +25,7 @@ Registry& Get() {
     auto* r = new Registry;
     RegisterHeuristics(&r->dispatchers, &r->speeds, &r->methods);
     RegisterLearnedDispatchers(&r->dispatchers, &r->methods);
+    RegisterPlanners(&r->dispatchers, &r->methods);
     return r;
   }();
   return *registry;

@@ -172,6 +172,57 @@ void SensingEnv::LoadState(const DayScenario& day, ByteReader* in) {
   state_version_ = NextStateVersion();
 }
 
+void SensingEnv::CopyStateFrom(const SensingEnv& live, const DayScenario& day) {
+  if (this == &live)
+    throw std::invalid_argument("CopyStateFrom: an environment is not its own fork");
+  const size_t known = live.next_release_;
+  if (day.tasks.size() != live.tasks_.size() || day.orders.size() < known ||
+      day.wind_mpm.size() < static_cast<size_t>(live.step_ + 1) ||
+      uavs_.size() != live.uavs_.size())
+    throw std::invalid_argument("CopyStateFrom: the fork's day does not extend the live one's");
+  day_ = &day;
+  sink_ = nullptr;
+  planner_.set_planning_airspeed(live.planner_.planning_airspeed_mpm());
+  step_ = live.step_;
+  now_ = live.now_;
+  uavs_ = live.uavs_;  // element-wise: the routes keep their capacity
+  tasks_ = live.tasks_;
+  pending_ = live.pending_;
+  coverage_ = live.coverage_;
+  metrics_ = live.metrics_;
+  metrics_.orders_total = static_cast<int>(day.orders.size());
+  // The released orders keep their state; this day's later ones are not released yet.
+  const size_t n_orders = day.orders.size();
+  orders_.assign(live.orders_.begin(), live.orders_.begin() + known);
+  orders_.resize(n_orders);
+  next_release_ = known;
+  trip_energy_.assign(n_orders, 0);
+  trip_energy_step_.assign(n_orders, -1);
+  // Deadlines in this day's order. FlagTimeouts has handled every deadline up to now (the last
+  // micro step's end, or the episode start), and no unreleased order's deadline is that early.
+  by_deadline_.resize(n_orders);
+  for (size_t o = 0; o < n_orders; ++o) by_deadline_[o] = static_cast<int>(o);
+  std::stable_sort(by_deadline_.begin(), by_deadline_.end(), [&](int a, int b) {
+    return day.orders[a].deadline_min < day.orders[b].deadline_min;
+  });
+  next_deadline_ = 0;
+  while (next_deadline_ < n_orders && day.orders[by_deadline_[next_deadline_]].deadline_min <= now_)
+    ++next_deadline_;
+  state_version_ = NextStateVersion();
+}
+
+void SensingEnv::KnownSoFar(DayScenario* out) const {
+  out->date = day_->date;
+  out->seed = day_->seed;
+  out->depot = day_->depot;
+  out->orders.assign(day_->orders.begin(), day_->orders.begin() + next_release_);
+  out->tasks.assign(day_->tasks.begin(), day_->tasks.end());
+  const size_t steps = std::min<size_t>(step_ + 1, day_->wind_mpm.size());
+  out->wind_mpm.assign(day_->wind_mpm.begin(), day_->wind_mpm.begin() + steps);
+  out->wind_ms.assign(day_->wind_ms.begin(),
+                      day_->wind_ms.begin() + std::min(steps, day_->wind_ms.size()));
+}
+
 Vec2 SensingEnv::wind_mpm() const {
   if (!day_ || day_->wind_mpm.empty()) return {};
   return day_->wind_mpm[std::min<size_t>(step_, day_->wind_mpm.size() - 1)];

@@ -89,6 +89,10 @@ struct EpisodeMetrics {
 class SensingEnv {
  public:
   explicit SensingEnv(const Config& config);
+  // Never copied whole: a copy would carry the event sink (writing into another episode's trace)
+  // and the day (its future). Forks of an episode go through CopyStateFrom.
+  SensingEnv(const SensingEnv&) = delete;
+  SensingEnv& operator=(const SensingEnv&) = delete;
 
   // Starts the episode of `day` (kept by pointer: it must outlive the episode).
   void Reset(const DayScenario& day);
@@ -120,6 +124,20 @@ class SensingEnv {
   // of `day` (the same scenario SaveState's episode played) exactly where it was saved.
   void SaveState(ByteWriter* out) const;
   void LoadState(const DayScenario& day, ByteReader* in);
+
+  // A fork (docs/methods.md §17): this environment continues `live`'s episode from where it is
+  // now, on `day`, which holds what is known now (live's released orders at the same indices,
+  // its tasks, its wind up to now: KnownSoFar) followed by some future, the episode's own or a
+  // sampled one. Reuses this environment's buffers (no allocation once they are large enough),
+  // plans at live's planning airspeed and never carries an event sink. Both environments must
+  // have the same config.
+  void CopyStateFrom(const SensingEnv& live, const DayScenario& day);
+  // What an operator knows of the day now, the start of every fork's day: the orders released
+  // so far (in release order, the indices the state uses), the sensing tasks (published for the
+  // whole day) and the wind up to the current micro step. `out`'s buffers are reused.
+  void KnownSoFar(DayScenario* out) const;
+  // The orders released so far (the first released_orders() of the day's).
+  int released_orders() const { return static_cast<int>(next_release_); }
 
   void BuildSpeedObservation(SpeedObservation* obs) const;
   // Advances one micro step. `airspeed_mpm` has one entry per UAV (clamped to [0, v_max];

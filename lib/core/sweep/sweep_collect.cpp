@@ -28,6 +28,11 @@ const std::vector<std::string> kSummaryColumns = {
 const std::vector<std::string> kRunColumns = {"runs",           "train_std",     "profit_iqm",
                                               "p_improve",      "p_improve_low", "p_improve_high",
                                               "delta_interval", "train_share"};
+// J over the upper bound, and each row against the fixed reference (SFG) at its own speed:
+// what the headroom map reads; empty in a cell evaluated by a tsrl older than them.
+const std::vector<std::string> kReferenceColumns = {
+    "profit_over_ub",     "speed",           "reference",
+    "delta_vs_reference", "reference_ci_low", "reference_ci_high"};
 // Each row against the same method and fleet size in the base cell (docs/formats.md §12.1).
 const std::vector<std::string> kBaseCellColumns = {"base_cell",           "delta_vs_base_cell",
                                                    "base_cell_ci_low",    "base_cell_ci_high",
@@ -132,6 +137,7 @@ CollectResult CollectSweep(const SweepOptions& o) {
   if (has_eval) {
     header.insert(header.end(), kSummaryColumns.begin(), kSummaryColumns.end());
     header.insert(header.end(), kRunColumns.begin(), kRunColumns.end());
+    header.insert(header.end(), kReferenceColumns.begin(), kReferenceColumns.end());
     header.insert(header.end(), kBaseCellColumns.begin(), kBaseCellColumns.end());
   }
   const auto complete = [&](size_t i) {
@@ -169,7 +175,9 @@ CollectResult CollectSweep(const SweepOptions& o) {
     MethodResults cell_results;
     if (has_base && i != base) ReadCellResults(o, i, &cell_results, &result.problems);
     CsvReader reader(EvalFile(o, i, "summary.csv"));
-    const std::vector<size_t> columns = ReadColumns(reader, kSummaryColumns, kRunColumns);
+    std::vector<std::string> optional = kRunColumns;
+    optional.insert(optional.end(), kReferenceColumns.begin(), kReferenceColumns.end());
+    const std::vector<size_t> columns = ReadColumns(reader, kSummaryColumns, optional);
     while (reader.Next()) {
       CsvLine row = prefix;
       for (size_t c : columns) row.Add(c == kNoColumn ? std::string_view() : reader.field(c));

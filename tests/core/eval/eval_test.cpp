@@ -73,7 +73,8 @@ TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCo
                                                  "energy_kj",
                                                  "upper_bound",
                                                  "decision_ms_p50",
-                                                 "decision_ms_p99"}));
+                                                 "decision_ms_p99",
+                                                 "speed"}));
   for (size_t r = 1; r < rows_a.size(); ++r)
     for (size_t c = 0; c < 20; ++c)
       EXPECT_EQ(rows_a[r][c], rows_b[r][c]) << "row " << r << " col " << c;
@@ -98,7 +99,12 @@ TEST_F(EvalOnSyntheticCity, WritesTheSpecTablesAndTheyAreIdenticalForAnyWorkerCo
                                                   "p_improve_low",
                                                   "p_improve_high",
                                                   "delta_interval",
-                                                  "train_share"}));
+                                                  "train_share",
+                                                  "speed",
+                                                  "reference",
+                                                  "delta_vs_reference",
+                                                  "reference_ci_low",
+                                                  "reference_ci_high"}));
   EXPECT_EQ(summary.size(), 1u + 3 * 2);
   EXPECT_EQ(summary[1][0], "hangzhou");
   EXPECT_EQ(summary[1][1], "true");
@@ -265,9 +271,9 @@ TEST(Summarise, TrainingRunsAreOneRowWithTheTwoLevelInterval) {
   // T's row: ... days 4, seeds 1, runs 2, train_std of the run means 21 and 42.25, the IQM, then
   // p_improve 11/12, its interval, the interval's kind and the training share 147/151.
   EXPECT_THAT(csv, HasSubstr(",4,1,2,15.0260,24.2000,0.916667,"));
-  EXPECT_THAT(csv, HasSubstr(",two-level-bootstrap,0.973510\n"));
+  EXPECT_THAT(csv, HasSubstr(",two-level-bootstrap,0.973510,,,,,\n"));
   // A has no Δ, no training runs: the new columns are empty but for runs and the IQM.
-  EXPECT_THAT(csv, HasSubstr(",1,,20.0000,,,,,\n"));
+  EXPECT_THAT(csv, HasSubstr(",1,,20.0000,,,,,,,,,,\n"));
   EXPECT_THAT(ResultsCsv(rows), HasSubstr(",d1,0,,10.0000,"));   // a heuristic: no train_seed
   EXPECT_THAT(ResultsCsv(rows), HasSubstr(",d1,0,1,13.0000,"));  // T's run 1
   EXPECT_THAT(FormatSummaryTable(s),
@@ -301,9 +307,51 @@ TEST(Summarise, OneTrainingRunSaysItsIntervalIsOverEpisodesOnly) {
   auto s = Summarise(rows);
   EXPECT_FALSE(s[1].delta_bootstrapped);
   EXPECT_TRUE(std::isnan(s[1].train_share));
-  EXPECT_THAT(SummaryCsv(s), HasSubstr(",paired-t,\n"));
+  EXPECT_THAT(SummaryCsv(s), HasSubstr(",paired-t,,,,,,\n"));
   EXPECT_THAT(FormatSummaryTable(s), HasSubstr("one training run of T: their Δ intervals cover "
                                                "the episodes, not the training seed"));
+}
+
+// The second reference: every row against SFG flown by its own speed controller, paired over
+// the episodes both played, whatever the best baseline is.
+TEST(Summarise, EveryRowIsAlsoComparedWithTheReferenceAtItsOwnSpeed) {
+  std::vector<ResultRow> rows;
+  auto add = [&](const std::string& method, const std::string& speed, bool baseline,
+                 std::vector<double> profits) {
+    for (size_t k = 0; k < profits.size(); ++k) {
+      ResultRow r;
+      r.city = "c";
+      r.uavs = 20;
+      r.date = "d" + std::to_string(k);
+      r.method = method;
+      r.speed = speed;
+      r.baseline = baseline;
+      r.profit = profits[k];
+      rows.push_back(r);
+    }
+  };
+  add("SFG", "max", true, {100, 110, 120});
+  add("DFG", "max", true, {130, 140, 150});  // the best baseline
+  add("SFG+learned", "learned", true, {90, 95, 100});
+  add("Rollout", "max", false, {102, 114, 126});           // +2, +4, +6 over SFG
+  add("Rollout+learned", "learned", false, {99, 95, 91});  // +9, 0, -9 over SFG+learned
+  const auto s = Summarise(rows, {}, "SFG");
+  ASSERT_EQ(s.size(), 5u);
+  EXPECT_FALSE(s[0].has_reference_delta);  // SFG itself
+  EXPECT_FALSE(s[2].has_reference_delta);  // SFG+learned: the reference at its speed
+  // Rollout: d = 2, 4, 6, mean 4 over SFG's mean 110, sd 2, t(2) = 4.303.
+  EXPECT_TRUE(s[3].has_reference_delta);
+  EXPECT_NEAR(s[3].delta_vs_reference, 4.0 / 110, 1e-12);
+  EXPECT_NEAR(s[3].reference_ci_low, (4 - 4.303 * 2 / std::sqrt(3.0)) / 110, 1e-12);
+  EXPECT_NEAR(s[3].reference_ci_high, (4 + 4.303 * 2 / std::sqrt(3.0)) / 110, 1e-12);
+  // ... while its Δ against the best baseline is against DFG.
+  EXPECT_NEAR(s[3].delta_vs_best_baseline, (114.0 - 140) / 140, 1e-12);
+  // Rollout+learned against SFG+learned (mean 95): d = 9, 0, -9, mean 0.
+  EXPECT_NEAR(s[4].delta_vs_reference, 0, 1e-12);
+  EXPECT_NEAR(s[4].reference_ci_high, 4.303 * 9 / std::sqrt(3.0) / 95, 1e-12);
+  EXPECT_THAT(SummaryCsv(s), HasSubstr(",max,SFG,0.036364,"));
+  // No reference: the columns stay empty.
+  EXPECT_FALSE(Summarise(rows, {}, "")[3].has_reference_delta);
 }
 
 TEST(PairedDelta, StudentsTGoesToTheNormalQuantile) {

@@ -83,6 +83,7 @@ Played Play(const std::string& method_name, const ScenarioSource& source, Date d
   const MethodSpec& m = FindMethod(method_name);
   Config config = source.config();
   config.uav.count = uavs;
+  config.rollout.samples = 2;  // the planners: quick, but forks of every kind
   ComponentContext context;
   context.config = &config;
   context.low_dir = models + "/low";
@@ -91,6 +92,7 @@ Played Play(const std::string& method_name, const ScenarioSource& source, Date d
   auto speed = MakeSpeedController(m.speed, context);
   SensingEnv env(config);
   EpisodeRunner runner(&env, dispatcher.get(), speed.get());
+  runner.EnablePlanning({&source, [&] { return MakeSpeedController(m.speed, context); }, nullptr});
   DayScenario day = source.Make(date, seed);
   InvariantChecker checker;
   EpisodeOutcome out = runner.Run(day, &checker);
