@@ -163,6 +163,8 @@ sweep_figures() {
   mapfile -t sweeps < <(existing "$root"/sweeps/*/sweep.csv)
   [ ${#sweeps[@]} -gt 0 ] || note "sweep curves: no $root/sweeps/<name>/sweep.csv"
   for sweep in "${sweeps[@]}"; do
+    # The headroom map is a table (paper.md): its 24 worlds over three keys make no curve.
+    case $(basename "$(dirname "$sweep")") in headroom-*) continue ;; esac
     # one figure per grid key, so a sweep over two keys shows both
     while read -r key; do
       for y in profit delta; do

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Every table and figure of the paper's study, both cities, from scratch, in one command:
 #   experiments/scripts/paper.sh [--out DIR] [--jobs N] [--build DIR] [--cities "hangzhou shanghai"]
-#                                [--studies ablate,lambda_shape,k,regime | none]
+#                                [--studies ablate,lambda_shape,k,regime,headroom | none]
 #                                [--slurm [--dry-run] [--partition P] [--time T] [--mem M]
 #                                 [--sbatch-arg --name=value]...]
 # For each city: the synthetic city (orders + wind), tune-speed, Stage I, TSRL and the four
 # learned baselines (Stage II), Table 2 (every method with the learned controller and at v_max),
-# the speed table, the ablation with Table 3, the λ_shape and K studies, the regime map; then
+# the speed table, the ablation with Table 3, the λ_shape and K studies, the regime map, the
+# headroom map (where a planner wins by dispatching: Rollout against SFG, no Stage II); then
 # every figure (figures.sh) and DIR/paper.md, which gathers every table (paper_md.py).
-# --studies names the studies to run after Table 2 (default: all four; `none`: Table 2 alone).
+# --studies names the studies to run after Table 2 (default: all five; `none`: Table 2 alone).
 # Table 2 always runs, since every study builds on its city, its Stage I and its TSRL; a folder
 # run with fewer studies can be rerun with more, and only the new ones run (then the figures and
 # paper.md, since a task after one that runs again runs again too).
@@ -157,7 +158,7 @@ OUT_GIVEN=0
 JOBS=$(nproc)
 BUILD=build
 CITIES="hangzhou shanghai"
-ALL_STUDIES="ablate lambda_shape k regime"
+ALL_STUDIES="ablate lambda_shape k regime headroom"
 STUDIES=${ALL_STUDIES// /,}
 SLURM=0
 DRY_RUN=0
@@ -348,10 +349,18 @@ if [ "$BUDGET" = smoke ]; then
   SET=(--set data.split=[4,1,2] --set data.orders_per_day=40 --set sensing.count=8
     --set low.train.total_steps=2000 --set low.train.val_seeds=1 --set low.train.eval_every=4
     --set high.train.total_steps=300 --set high.train.bc_decisions=200
-    --set high.train.bc_epochs=1 --set high.train.val_seeds=1 --set high.train.eval_every=1)
+    --set high.train.bc_epochs=1 --set high.train.val_seeds=1 --set high.train.eval_every=1
+    --set rollout.candidates=2 --set rollout.samples=2)
   FLEETS=20,25
   SEEDS=0
   TUNE=(--seeds 1)
+fi
+# The headroom map's spec and its cell count (the smoke budget's is two cells of it).
+HEADROOM_SPEC=$ROOT/experiments/sweeps/headroom.yaml
+HEADROOM_CELLS=24
+if [ "$BUDGET" = smoke ]; then
+  HEADROOM_SPEC=$ROOT/experiments/sweeps/headroom-smoke.yaml
+  HEADROOM_CELLS=2
 fi
 # city_set CITY: the smoke city's dates (a week inside the preset's range).
 city_set() {
@@ -576,7 +585,7 @@ for city in $CITIES; do
     --tuned "$runs/tuned" "${EPISODES[@]}" --out "$base/eval/table2"
   task "$city-eval-full" eval "${ALL_TRAIN_IDS[*]}" -- \
     "${eval[@]}" --models "$runs" ${SCRATCH_MODELS[@]+"${SCRATCH_MODELS[@]}"} \
-    --baseline Random,SFG,DFG,SMORE,D2SN,DECO,DyPS,TSRL \
+    --baseline Random,SFG,DFG,SMORE,D2SN,DECO,DyPS,TSRL,Rollout,Rollout-clairvoyant \
     --speed learned,max "${EPISODES[@]}" --out "$base/eval/full"
   task "$city-eval-traced" eval "$TSRL_IDS" -- "${eval[@]}" "${TSRL_MODELS[@]:0:2}" \
     --baseline SFG,DFG --uavs 20 --days 2 --seeds 0 --trace "$base/eval/trace" \
@@ -604,6 +613,12 @@ for city in $CITIES; do
     sweep_tasks "$city-regime" 4 "" --spec "$ROOT/experiments/sweeps/regime.yaml" \
       --config "$city" "${C[@]}" "${T[@]}" --out "$OUT/sweeps/regime-$city"
     REPORT_DEPS+=("$city-regime-collect")
+  fi
+  # The headroom map: worlds of their own (a city and a Stage I per cell), no Stage II.
+  if wants headroom; then
+    sweep_tasks "$city-headroom" "$HEADROOM_CELLS" "" --spec "$HEADROOM_SPEC" --config "$city" \
+      "${C[@]}" "${T[@]}" --out "$OUT/sweeps/headroom-$city"
+    REPORT_DEPS+=("$city-headroom-collect")
   fi
 done
 # Every figure, then paper.md (which lists the figures and the time each part took).

@@ -62,7 +62,8 @@ DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?
 WHOLE = re.compile(r"0|-?[1-9][0-9]*")  # a count as tsrl writes it: no '20.0', '020' or '+20'
 # The columns a table written by an older tsrl lacks (docs/formats.md §6.2, §12.1): read as empty.
 NEWER_COLUMNS = {"runs", "p_improve", "train_share", "delta_vs_base_cell", "base_cell_ci_low",
-                 "base_cell_ci_high", "base_cell_train_share"}
+                 "base_cell_ci_high", "base_cell_train_share", "speed", "reference",
+                 "delta_vs_reference", "reference_ci_low", "reference_ci_high"}
 
 
 def finite(text):
@@ -280,16 +281,36 @@ def pivot(rows, row_key, cell):
     return fleets, body
 
 
-def speed_of(label, labels):
-    """The speed controller a Table 2 label flies: its +suffix, else the method's own default
-    (v_max for the heuristics; the learned controller for the learned methods)."""
-    base, _, suffix = label.partition("+")
+def speed_of(row):
+    """(the method, the speed controller it flew) of a summary row: its `speed` column (tsrl
+    writes it); for a table from a tsrl older than it, the label's +suffix, else the method's
+    own default (v_max for the heuristics and planners; the learned controller for the learned
+    methods)."""
+    base, _, suffix = row["method"].partition("+")
+    if row.get("speed"):
+        return base, row["speed"]
     if suffix:
         return base, suffix
-    return base, "max" if base in HEURISTICS else "learned"
+    return base, "max" if base in HEURISTICS or base.startswith("Rollout") else "learned"
 
 
-STUDIES = ("ablate", "lambda_shape", "k", "regime")  # paper.sh --studies, in its order
+def reference_text(row):
+    """'+1.2 % [+0.3, +2.1]*' against the fixed reference (summary.csv's delta_vs_reference,
+    SFG under the row's own speed controller); '(reference)' on its own rows, '–' where it was
+    not flown that way."""
+    if speed_of(row)[0] == row.get("reference"):
+        return "(reference)"
+    delta, low, high = (row.optional_number(k) for k in
+                        ("delta_vs_reference", "reference_ci_low", "reference_ci_high"))
+    if delta is None:
+        return "–"
+    if low is None or high is None:
+        raise TableError("its Δ against the reference has only one end of its interval", row.line)
+    significant = low > TIE or high < -TIE
+    return f"{percent(delta)} % [{percent(low)}, {percent(high)}]{'*' if significant else ''}"
+
+
+STUDIES = ("ablate", "lambda_shape", "k", "regime", "headroom")  # paper.sh --studies, in order
 
 
 def study_of(relative):
@@ -383,20 +404,30 @@ class Paper:
         path = os.path.join(self.out, "table2", city, "eval", "full", "summary.csv")
 
         def render(rows):
-            labels = [r["method"] for r in rows]
             text = []
             for speed, title in (("learned", "with the learned velocity controller"),
                                  ("max", "at v_max")):
-                chosen = [r for r in rows if speed_of(r["method"], labels)[1] == speed]
-                fleets, body = pivot(chosen, lambda r: speed_of(r["method"], labels)[0],
+                chosen = [r for r in rows if speed_of(r)[1] == speed]
+                fleets, body = pivot(chosen, lambda r: speed_of(r)[0],
                                      lambda r: f"{profit_text(r)} {delta_text(r, 'delta_vs_best_baseline')}".strip())
-                _, times = pivot(chosen, lambda r: speed_of(r["method"], labels)[0],
+                _, times = pivot(chosen, lambda r: speed_of(r)[0],
                                  lambda r: f"{r.number('decision_ms'):.2f}")
                 body = [line + [" / ".join(t or "–" for t in times_line[1:])]
                         for line, times_line in zip(body, times)]
                 header = ["method"] + [f"{u} UAVs: profit, Δ vs the best" for u in fleets]
                 header.append("T ms " + " / ".join(str(u) for u in fleets))
                 text.append(f"**{title}**\n\n" + markdown_table(header, body))
+            # Every row against SFG under its own speed controller (a table from a tsrl older
+            # than the reference columns has none).
+            compared = [r for r in rows if r.get("delta_vs_reference")]
+            if compared:
+                reference = md(compared[0]["reference"])
+                fleets, body = pivot([r for r in rows if speed_of(r)[0] != r.get("reference")],
+                                     lambda r: r["method"], reference_text)
+                text.append(f"**against {reference} under the same speed controller** (paired)"
+                            "\n\n" + markdown_table(
+                                ["method"] + [f"{u} UAVs: Δ vs {reference}" for u in fleets],
+                                body))
             return "\n\n".join(text)
 
         self.table_or_missing(path, render)
@@ -453,6 +484,38 @@ class Paper:
                 columns.append("Δ vs " + ", ".join(md(f"{k} = {base[k]}") for k in keys) +
                                " (paired)")
             return markdown_table(columns, body)
+
+        self.table_or_missing(path, render)
+
+    # -- the headroom map ----------------------------------------------------------------------
+    HEADROOM_KEYS = (("uav.count", "UAVs"), ("sensing.count", "tasks"),
+                     ("weather.synthetic.mean_speed_ms", "wind m/s"))
+    HEADROOM_METHODS = ("Rollout", "Rollout (clairvoyant)", "DFG", "Random")
+
+    def headroom(self, city):
+        """One line per world (cell): each dispatcher's Δ against SFG there, under the cell's
+        learned controller, and J/UB of SFG and Rollout."""
+        path = os.path.join(self.out, "sweeps", f"headroom-{city}", "sweep.csv")
+
+        def render(rows):
+            cells = {}
+            for r in rows:
+                cells.setdefault(r["cell"], {})[speed_of(r)[0]] = r
+            body = []
+            for cell in sorted(cells):
+                methods = cells[cell]
+                if "SFG" not in methods:
+                    raise TableError(f"{cell} has no SFG row")
+                first = methods["SFG"]
+                line = [md(first[key]) for key, _ in self.HEADROOM_KEYS]
+                line += [reference_text(methods[m]) if m in methods else "–"
+                         for m in self.HEADROOM_METHODS]
+                line += [f"{methods[m].number('profit_over_ub'):.2f}" if m in methods else "–"
+                         for m in ("SFG", "Rollout")]
+                body.append(line)
+            header = [name for _, name in self.HEADROOM_KEYS] + \
+                [f"{m}: Δ vs SFG" for m in self.HEADROOM_METHODS] + ["SFG J/UB", "Rollout J/UB"]
+            return markdown_table(header, body)
 
         self.table_or_missing(path, render)
 
@@ -720,6 +783,26 @@ def claim_paired(path, city, a, b, key, what, trained):
             "; ".join(texts), verdict(hold, excluded, 1, trained))
 
 
+def claim_dispatch_gains(path, city, method, what):
+    """`method` (a planner) beats SFG under the learned controller at the paper's fleet sizes:
+    Table 2's Δ against SFG (summary.csv's delta_vs_reference) at every fleet size."""
+    claim = (f"{what} ({city.capitalize()}; {method} against SFG, both with the learned "
+             "controller, paired)")
+    rows = [r for r in read_csv(path) if speed_of(r) == (method, "learned")]
+    if not rows:  # a Table 2 from before the planner, or an eval without it
+        return claim, "", f"not decided: the table has no {method}+learned row"
+    hold, excluded, texts = True, False, []
+    for r in sorted(rows, key=lambda r: r.count("uavs")):
+        low, high = (r.optional_number(k) for k in ("reference_ci_low", "reference_ci_high"))
+        if low is None or high is None or r.get("reference") != "SFG":
+            raise TableError(f"its {method} row at {r.count('uavs')} UAVs has no Δ against SFG",
+                             r.line)
+        hold &= low > TIE
+        excluded |= high < -TIE
+        texts.append(f"{r.count('uavs')} UAVs: {reference_text(r)}")
+    return claim, "; ".join(texts), verdict(hold, excluded, 1, trained=False)
+
+
 def city_claims(out, city):
     """(the claim as named when its table is missing, its table, its check(path)) for a city."""
     name = city.capitalize()
@@ -750,7 +833,16 @@ def city_claims(out, city):
         (f"The learned controller saves energy ({name})",
          os.path.join(evals, "speed", "results.csv"),
          lambda path: claim_paired(path, city, "SFG", "SFG+learned", "energy_kj",
-                                   "The learned controller saves energy", True))]
+                                   "The learned controller saves energy", True)),
+        # Beyond the paper (docs/methods.md §17): is there anything to win by dispatching?
+        (f"Dispatch can gain over SFG at the paper's settings ({name})",
+         os.path.join(evals, "full", "summary.csv"),
+         lambda path: claim_dispatch_gains(path, city, "Rollout",
+                                           "Dispatch can gain over SFG at the paper's settings")),
+        (f"Knowing the day's future gains over SFG ({name})",
+         os.path.join(evals, "full", "summary.csv"),
+         lambda path: claim_dispatch_gains(path, city, "Rollout (clairvoyant)",
+                                           "Knowing the day's future gains over SFG"))]
 
 
 def claims(paper, cities):
@@ -853,6 +945,9 @@ def build(out, studies=STUDIES, asked_cities=None):
         paper.sweep(f"k-{city}")
         paper.add(f"### Regime map ({city} preset: sensing tasks × mean wind)\n")
         paper.sweep(f"regime-{city}")
+        paper.add(f"### Headroom map ({city} preset: where dispatching can win; each cell its "
+                  "own city and Stage I, every method under the cell's learned controller)\n")
+        paper.headroom(city)
     paper.add("## The paper's claims\n")
     paper.add("Each claim against the tables above: *reproduced* when the 95 % intervals say so at "
               "every fleet size, *contradicted* when they exclude it, otherwise *not decided*.\n")
@@ -889,7 +984,7 @@ def write_atomically(path, text):
 
 
 README_SECTIONS = ("Table 2", "The velocity controllers", "Ablation", "λ_shape study", "K study",
-                   "Regime map")
+                   "Regime map", "Headroom map")
 
 
 def readme_sections(text):

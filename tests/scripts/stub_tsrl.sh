@@ -19,7 +19,13 @@ case ${args%% *} in
   train-high) mkdir -p "$out" && echo "trained: $args" >"$out/config.yaml" ;;
 esac
 if [[ $args == *"--emit slurm"* ]]; then
-  case $spec in lambda_shape | regime) cells=4 ;; k) cells=5 ;; *) cells=3 ;; esac
+  case $spec in
+    lambda_shape | regime) cells=4 ;;
+    k) cells=5 ;;
+    headroom) cells=24 ;;
+    headroom-smoke) cells=2 ;;
+    *) cells=3 ;;
+  esac
   for ((i = 0; i < cells; i++)); do mkdir -p "$out/cell-$(printf %04d $i)"; done
 fi
 if [ -n "${STUB_FAIL:-}" ] && [[ $args =~ $STUB_FAIL ]]; then

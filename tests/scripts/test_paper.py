@@ -27,7 +27,7 @@ CITY_TABLES = ["table2/{c}/eval/full/summary.csv", "table2/{c}/eval/speed/summar
                "table2/{c}/eval/table2/summary.csv", "table2/{c}/eval/traced/summary.csv",
                "ablate/{c}/ablation.csv", "ablate/{c}/runtime.csv",
                "sweeps/lambda_shape-{c}/sweep.csv", "sweeps/k-{c}/sweep.csv",
-               "sweeps/regime-{c}/sweep.csv"]
+               "sweeps/regime-{c}/sweep.csv", "sweeps/headroom-{c}/sweep.csv"]
 FIGURES = ["table2_profit", "table2_latency", "speed_profit", "ablation", "table3_runtime",
            "low_curve_overlay", "tsrl_curve_overlay", "{c}_table2_breakdown",
            "{c}_speed_breakdown", "sweep_lambda_shape-{c}_reward-lambda_shape_profit",

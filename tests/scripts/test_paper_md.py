@@ -306,5 +306,79 @@ class PaperMdNumbersTest(PaperMdTestCase):
         self.assertIn("- `table2/hangzhou/eval/table2/results.csv`: line 2: column 'orders\\_done'"
                       ": 'many' is not a finite number", unreadable)
 
+class PaperMdPlannerTest(PaperMdTestCase):
+    """The planner's tables (docs/methods.md §17): every row against SFG under its own speed
+    controller, the headroom map, and the claims judged from them."""
+
+    REFERENCE_HEADER = (SUMMARY_HEADER + ",speed,reference,delta_vs_reference,reference_ci_low,"
+                        "reference_ci_high,profit_over_ub")
+
+    def table2(self, rollout_low, rollout_high):
+        """Table 2 with SFG, SFG+learned, Rollout and its clairvoyant twin at 20 UAVs."""
+        rows = ["hangzhou,SFG,20,100000,,,,0.1,1,,,max,SFG,,,,0.7",
+                "hangzhou,SFG+learned,20,101000,0.01,0.0,0.02,0.1,1,,,learned,SFG,,,,0.7",
+                "hangzhou,Rollout,20,101000,0.01,0.0,0.02,9.1,1,,,max,SFG,0.01,0.002,0.018,0.7",
+                f"hangzhou,Rollout+learned,20,102000,0.02,0.01,0.03,9.2,1,,,learned,SFG,"
+                f"{(rollout_low + rollout_high) / 2},{rollout_low},{rollout_high},0.7",
+                "hangzhou,Rollout (clairvoyant)+learned,20,104000,0.04,0.03,0.05,3.0,1,,,"
+                "learned,SFG,0.03,0.02,0.04,0.72"]
+        write(self.summary, self.REFERENCE_HEADER + "\n" + "\n".join(rows) + "\n")
+
+    def claim(self, text, name):
+        line = next(l for l in text.splitlines() if l.startswith(f"| {name}"))
+        return line
+
+    def test_table2_rows_are_compared_with_sfg_under_their_own_speed(self):
+        self.table2(0.01, 0.03)
+        _, text = self.paper_md()
+        self.assertIn("**against SFG under the same speed controller** (paired)", text)
+        self.assertIn("| Rollout+learned | +2.0 % [+1.0, +3.0]* |", text)
+        self.assertIn("| Rollout | +1.0 % [+0.2, +1.8]* |", text)
+        # Rollout flies v_max by default: it is in the v_max table, not the learned one.
+        at_max = text.split("**at v_max**")[1].split("**against")[0]
+        self.assertIn("| Rollout | 10.10", at_max)
+        self.assertIn("| Rollout (clairvoyant) | 10.40", text.split("**at v_max**")[0])
+
+    def test_the_planner_claims_are_judged_from_the_delta_against_sfg(self):
+        self.table2(0.01, 0.03)
+        _, text = self.paper_md()
+        fair = self.claim(text, "Dispatch can gain over SFG at the paper's settings (Hangzhou;")
+        self.assertIn("20 UAVs: +2.0 % [+1.0, +3.0]*", fair)
+        self.assertIn("| reproduced |", fair)
+        self.assertIn("| reproduced |", self.claim(text, "Knowing the day's future gains"))
+        self.table2(-0.01, 0.03)
+        _, text = self.paper_md()
+        self.assertIn("| not decided |", self.claim(text, "Dispatch can gain over SFG at"))
+        self.table2(-0.03, -0.01)
+        _, text = self.paper_md()
+        self.assertIn("| contradicted |", self.claim(text, "Dispatch can gain over SFG at"))
+
+    def test_the_headroom_map_has_a_line_per_world(self):
+        write(self.path("paper.yaml"), "budget: smoke\ncities: hangzhou\n")
+        sweep = self.path("sweeps/headroom-hangzhou/sweep.csv")
+        header = ("cell,uav.count,sensing.count,weather.synthetic.mean_speed_ms,city,method,uavs,"
+                  "profit_mean,profit_std,delta_vs_best_baseline,delta_ci_low,delta_ci_high,"
+                  "decision_ms,days,seeds,profit_over_ub,speed,reference,delta_vs_reference,"
+                  "reference_ci_low,reference_ci_high")
+        lines = []
+        for cell, uavs, gain in (("cell-0000", 5, 0.012), ("cell-0001", 30, -0.001)):
+            for method, delta in (("SFG+learned", None), ("Rollout+learned", gain),
+                                  ("Rollout (clairvoyant)+learned", 0.04),
+                                  ("DFG+learned", -0.005), ("Random+learned", -0.006)):
+                d = "" if delta is None else f"{delta},{delta - 0.004},{delta + 0.004}"
+                lines.append(f"{cell},{uavs},150,5.5,hangzhou,{method},{uavs},50000,1,,,,1.0,10,"
+                             f"3,0.61,learned,SFG,{d if d else ',,'}")
+        write(sweep, header + "\n" + "\n".join(lines) + "\n")
+        _, text = self.paper_md("--studies", "headroom")
+        section = text.split("### Headroom map (hangzhou")[1].split("\n### ")[0]
+        self.assertIn("| UAVs | tasks | wind m/s | Rollout: Δ vs SFG | Rollout (clairvoyant): Δ "
+                      "vs SFG | DFG: Δ vs SFG | Random: Δ vs SFG | SFG J/UB | Rollout J/UB |",
+                      section)
+        self.assertIn("| 5 | 150 | 5.5 | +1.2 % [+0.8, +1.6]* | +4.0 % [+3.6, +4.4]* | "
+                      "−0.5 % [−0.9, −0.1]* | −0.6 % [−1.0, −0.2]* | 0.61 | 0.61 |", section)
+        self.assertIn("| 30 | 150 | 5.5 | −0.1 % [−0.5, +0.3] |", section)
+        self.assertIn("<sub>from `sweeps/headroom-hangzhou/sweep.csv`</sub>", section)
+
+
 if __name__ == "__main__":
     unittest.main()
