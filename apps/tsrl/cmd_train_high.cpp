@@ -35,6 +35,9 @@ void AddTrainHigh(CLI::App& root, RunFn* run) {
   app->add_option("--variant", s->variant, "deprecated alias of --method");
   app->add_flag("--allow-incomplete", o.allow_incomplete,
                 "accept a --low folder whose training did not complete");
+  app->add_option("--teacher-memo", o.teacher_memo,
+                  "a folder where the Rollout teacher's labels are kept and shared with other "
+                  "runs (high.train.teacher = rollout)");
   s->flags.Add(app, "high", "dispatcher decisions", &o.resume);
   AddCommonOptions(app, &s->common,
                    "output folder (policy.bin, model.yaml, curve.csv, checkpoint.pt)");

@@ -160,6 +160,9 @@ high:                        # Stage II: the TSRL sensing dispatcher
     select: significant
     bc_decisions: 20000
     bc_epochs: 12            # ~94 % of SFG's decisions reproduced (4 epochs: 85 %)
+    teacher: sfg             # whose decisions are cloned: sfg | rollout (the planner, rollout.*)
+    dagger_rounds: 0         # then rounds of the clone's own states relabelled by the teacher
+    dagger_decisions: 5000   # decisions per round
     day_end: terminal        # the critic's target at the day's end (bootstrap: a time limit)
   ppo:
     gamma: 0.99              # per macro step

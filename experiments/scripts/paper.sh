@@ -30,8 +30,10 @@
 # Training runs (docs/running.md §14): TSRL_TRAIN_SEEDS=0,1,2 trains every learned dispatcher of
 # Table 2, the ablation and the λ_shape and K studies once per seed (runs/<method>/seed-<s>) and
 # every table is over the runs; TSRL_TRAIN_SCRATCH=1 also trains each Table 2 method from scratch
-# (high.train.init=random, rows "TSRL (scratch)", ...; a later run may add it to a DIR). Unset:
-# one run each, cloned from SFG.
+# (high.train.init=random, rows "TSRL (scratch)", ...; a later run may add it to a DIR);
+# TSRL_TRAIN_TEACHER=tsrl,dyps also clones those methods from the Rollout planner with two
+# DAgger rounds (rows "TSRL (rollout teacher)", ...; a later run may add methods). Unset: one
+# run each, cloned from SFG.
 # DIR is a new or empty folder or one paper.sh made (it holds paper.yaml); every option is checked
 # before anything is written.
 # Exit codes: 0 all done (or submitted), 1 a task failed (its log is named), 2 bad usage,
@@ -262,6 +264,20 @@ if [ -n "$TRAIN_SEEDS" ]; then
     die_usage "TSRL_TRAIN_SEEDS lists a seed twice: '$TRAIN_SEEDS'"
 fi
 [[ $SCRATCH =~ ^[01]$ ]] || die_usage "TSRL_TRAIN_SCRATCH must be 0 or 1, not '$SCRATCH'"
+# Learned methods of Table 2 also cloned from the Rollout planner (docs/methods.md §14, §17):
+# "TSRL (rollout teacher)", ... beside each method's SFG clone.
+LEARNED_METHODS="tsrl smore d2sn deco dyps"
+TEACHER=${TSRL_TRAIN_TEACHER:-}
+[[ $TEACHER =~ ^([a-z0-9]+(,[a-z0-9]+)*)?$ ]] ||
+  die_usage "TSRL_TRAIN_TEACHER takes learned methods separated by commas (tsrl,dyps), not" \
+    "$(printf '%q' "$TEACHER")"
+for method in ${TEACHER//,/ }; do
+  [[ " $LEARNED_METHODS " == *" $method "* ]] ||
+    die_usage "TSRL_TRAIN_TEACHER: no learned method '$method' (${LEARNED_METHODS// /, })"
+done
+[ "$(tr ',' '\n' <<<"$TEACHER" | sort -u | wc -l)" -eq "$(tr ',' '\n' <<<"$TEACHER" | wc -l)" ] ||
+  die_usage "TSRL_TRAIN_TEACHER names a method twice: '$TEACHER'"
+TEACHER=${TEACHER//,/ }
 
 BUILD_DIR=$(cd -- "$BUILD" 2>/dev/null && pwd) || die_usage "--build '$BUILD' is not a folder"
 TSRL="$BUILD_DIR/tsrl"
@@ -311,7 +327,7 @@ STUDY="budget: $BUDGET"
 train_seeds: $TRAIN_SEEDS"
 FOLDER_CITIES=$CITIES
 if [ -f "$OUT/paper.yaml" ]; then
-  [ "$(grep -v -e '^cities: ' -e '^scratch: ' "$OUT/paper.yaml")" = "$STUDY" ] ||
+  [ "$(grep -v -e '^cities: ' -e '^scratch: ' -e '^teacher: ' "$OUT/paper.yaml")" = "$STUDY" ] ||
     die_usage "$OUT holds a paper run with other settings ($OUT/paper.yaml:" \
       "$(tr '\n' ' ' <"$OUT/paper.yaml")); choose another --out"
   FOLDER_CITIES=$(sed -n 's/^cities: //p' "$OUT/paper.yaml")
@@ -327,9 +343,18 @@ if [ -f "$OUT/paper.yaml" ]; then
     SCRATCH=1
     echo "paper.sh: $OUT has scratch runs: every city of this run gets them too" >&2
   fi
+  # The folder's Rollout-taught methods, and this run's: every city gets them all.
+  for method in $(sed -n 's/^teacher: //p' "$OUT/paper.yaml"); do
+    [[ " $LEARNED_METHODS " == *" $method "* ]] ||
+      die_usage "$OUT/paper.yaml: 'teacher' holds '$method', not a learned method"
+    [[ " $TEACHER " == *" $method "* ]] || TEACHER+=" $method"
+  done
+  TEACHER=$(xargs <<<"$TEACHER")
 fi
 [ "$SCRATCH" = 0 ] || STUDY+="
 scratch: true"
+[ -z "$TEACHER" ] || STUDY+="
+teacher: $TEACHER"
 # Budget first, then cities, as paper_md.py reads them; a --dry-run leaves a record alone.
 if [ $DRY_RUN -eq 0 ] || [ ! -f "$OUT/paper.yaml" ]; then
   { head -n 1 <<<"$STUDY"; echo "cities: $FOLDER_CITIES"; tail -n +2 <<<"$STUDY"; } \
@@ -540,7 +565,7 @@ for city in $CITIES; do
   # run), and with TSRL_TRAIN_SCRATCH each from scratch too.
   ALL_TRAIN_IDS=()
   SCRATCH_MODELS=()
-  for method in tsrl smore d2sn deco dyps; do
+  for method in $LEARNED_METHODS; do
     train_tasks "$city" "$method" "$runs/$method" --method "$method"
     ALL_TRAIN_IDS+=("${RUN_IDS[@]}")
     if [ "$method" = tsrl ]; then
@@ -550,6 +575,15 @@ for city in $CITIES; do
     if [ "$SCRATCH" = 1 ]; then
       train_tasks "$city" "$method-scratch" "$runs/scratch/$method" --method "$method" \
         --set high.train.init=random
+      ALL_TRAIN_IDS+=("${RUN_IDS[@]}")
+      SCRATCH_MODELS+=("${RUN_MODELS[@]}")
+    fi
+    # Cloned from Rollout instead of SFG, with DAgger rounds; the planner's labels are shared
+    # by the city's runs that ask the same questions (every method's first round, every seed).
+    if [[ " $TEACHER " == *" $method "* ]]; then
+      train_tasks "$city" "$method-teacher" "$runs/teacher/$method" --method "$method" \
+        --set high.train.teacher=rollout --set high.train.dagger_rounds=2 \
+        --teacher-memo "$OUT/cache/teacher-$city"
       ALL_TRAIN_IDS+=("${RUN_IDS[@]}")
       SCRATCH_MODELS+=("${RUN_MODELS[@]}")
     fi

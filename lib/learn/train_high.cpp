@@ -32,6 +32,7 @@
 #include "learn/dispatch_learner.h"
 #include "learn/learners.h"
 #include "learn/ppo_run.h"
+#include "learn/teacher.h"
 
 namespace tsrl {
 
@@ -87,15 +88,15 @@ class RecordingDispatcher : public Dispatcher {
   PhaseClock* clock_;
 };
 
-// Behaviour cloning's dispatcher: SFG decides on each observation, the policy says which
-// decision of its own that demonstrates (DispatchPolicy::Imitate), and that is recorded. SFG
-// has no inner decisions to demonstrate.
+// Behaviour cloning's dispatcher: the teacher (SFG or Rollout) decides on each observation,
+// the policy says which decision of its own that demonstrates (DispatchPolicy::Imitate), and
+// that is recorded and played. The teachers have no inner decisions to demonstrate.
 class ImitatingDispatcher : public Dispatcher {
  public:
-  ImitatingDispatcher(DispatchPolicy* policy, Record record)
-      : policy_(policy), record_(std::move(record)) {}
+  ImitatingDispatcher(DispatchPolicy* policy, DemonstrationTeacher* teacher, Record record)
+      : policy_(policy), teacher_(teacher), record_(std::move(record)) {}
   MacroAction Decide(const DispatchObservation& obs) override {
-    MacroAction a = policy_->Imitate(obs, sfg_.Decide(obs));
+    MacroAction a = policy_->Imitate(obs, teacher_->Label(obs));
     policy_->TakeInnerDecisions();
     if (!a.is_stop()) record_(obs, a.uav, KeyOf(a), ContextOf(*policy_, a));
     return a;
@@ -104,7 +105,39 @@ class ImitatingDispatcher : public Dispatcher {
 
  private:
   DispatchPolicy* policy_;
-  SensingFirstGreedy sfg_;
+  DemonstrationTeacher* teacher_;
+  Record record_;
+};
+
+// A DAgger round's dispatcher: the policy plays (sampling, as PPO's rollouts do) and the
+// teacher labels the states it reaches. Only a macro step's first decision is labelled: that
+// is where the teachers decide, and between macro steps a policy's episode state can be saved
+// and restored around the Imitate call that says what the teacher's decision demonstrates.
+class RelabellingDispatcher : public Dispatcher {
+ public:
+  RelabellingDispatcher(DispatchPolicy* policy, DemonstrationTeacher* teacher, Rng* rng,
+                        Record record)
+      : policy_(policy), teacher_(teacher), rng_(rng), record_(std::move(record)) {}
+  MacroAction Decide(const DispatchObservation& obs) override {
+    if (obs.decision == 0) {
+      ByteWriter state;
+      policy_->SaveState(&state);
+      const MacroAction label = policy_->Imitate(obs, teacher_->Label(obs));
+      policy_->TakeInnerDecisions();
+      if (!label.is_stop()) record_(obs, label.uav, KeyOf(label), ContextOf(*policy_, label));
+      ByteReader back(state.bytes(), "the policy's episode state");
+      policy_->LoadState(&back);
+    }
+    const MacroAction a = policy_->Decide(obs, /*greedy=*/false, rng_);
+    policy_->TakeInnerDecisions();
+    return a;
+  }
+  bool WantsAnother() const override { return policy_->WantsAnother(); }
+
+ private:
+  DispatchPolicy* policy_;
+  DemonstrationTeacher* teacher_;
+  Rng* rng_;
   Record record_;
 };
 
@@ -124,7 +157,7 @@ class PolicyEpisodeState : public Dispatcher {
   DispatchPolicy* policy_;
 };
 
-// SFG's decisions for behaviour cloning, each as the method would make it, with the
+// The teacher's decisions for behaviour cloning, each as the method would make it, with the
 // observation it was made on and its row context.
 struct Demonstrations {
   std::vector<DispatchObservation> observations;
@@ -180,6 +213,8 @@ class HighTrainer : public PpoRun {
       : PpoRun(opt.config, HighSpec(opt.config), {opt.data_dir, opt.out_dir, opt.resume, opt.run}),
         method_(method),
         low_dir_(opt.low_dir),
+        data_dir_(opt.data_dir),
+        teacher_memo_(opt.teacher_memo),
         low_(LowModel::Load(opt.low_dir)),
         learner_(MakeSeededLearner(opt.config, method_)),
         norm_uav_(kFu),
@@ -194,7 +229,7 @@ class HighTrainer : public PpoRun {
   torch::nn::Module& network() override { return learner_->module(); }
   std::string network_key() const override { return "net"; }
   void Start() override {
-    if (config_.high.train.init == HighInit::kSfg) CloneSfg();
+    if (config_.high.train.init == HighInit::kSfg) CloneTeacher();
   }
   void Restore(CheckpointReader& ck) override;
   void Save(CheckpointWriter* ck) const override;
@@ -227,15 +262,19 @@ class HighTrainer : public PpoRun {
   // Stores a decision of environment e (its observation before the decision is applied).
   void RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
                       const std::vector<float>& context);
-  // Behaviour cloning of the sensing-first greedy dispatcher (high.train.init = sfg): the
-  // network learns SFG's decisions before PPO starts from it.
-  void CloneSfg();
-  Demonstrations Demonstrate(Rng* rng);
+  // Behaviour cloning (high.train.init = sfg): the network learns the teacher's decisions
+  // (high.train.teacher: SFG's, or the Rollout planner's), then, for high.train.dagger_rounds,
+  // the teacher's decisions in the states the clone itself reaches, before PPO starts from it.
+  void CloneTeacher();
+  std::unique_ptr<DemonstrationTeacher> MakeTeacher();
+  Demonstrations Demonstrate(DemonstrationTeacher* teacher, Rng* rng);
+  // The teacher's labels of `decisions` more states the current clone reaches (DAgger).
+  void Relabel(DemonstrationTeacher* teacher, int64_t decisions, Rng* rng, Demonstrations* demos);
   double FitDemonstrations(const Demonstrations& demos, Rng* rng);
   double Agreement(const Demonstrations& demos);
 
   const LearnedMethod& method_;
-  std::string low_dir_;
+  std::string low_dir_, data_dir_, teacher_memo_;
   LowModel low_;
   std::unique_ptr<DispatchLearner> learner_;
   RunningMeanStd norm_uav_, norm_task_, norm_global_;  // live statistics
@@ -447,22 +486,35 @@ void HighTrainer::SetUpEnvs(CheckpointReader* restore_from) {
   }
 }
 
-// Plays SFG's episodes until there are enough demonstrations, each decision as this method
-// would make it.
-Demonstrations HighTrainer::Demonstrate(Rng* rng) {
+// Stores a demonstrated decision in `demos`.
+Record DemonstrationRecord(Demonstrations* demos) {
+  return [demos](const DispatchObservation& obs, int uav, int64_t key,
+                 const std::vector<float>& context) {
+    demos->observations.push_back(obs);
+    demos->decisions.push_back({uav, static_cast<int>(key) - 1});
+    demos->contexts.push_back(context);
+  };
+}
+
+std::unique_ptr<DemonstrationTeacher> HighTrainer::MakeTeacher() {
+  const bool rollout = config_.high.train.teacher == Teacher::kRollout;
+  return std::make_unique<DemonstrationTeacher>(
+      config_, &source_, low_, rollout ? LowFingerprint(low_dir_) : "",
+      rollout ? CityDigest(data_dir_) : "", teacher_memo_, /*pool=*/nullptr);
+}
+
+// Plays the teacher's episodes until there are enough demonstrations, each decision as this
+// method would make it.
+Demonstrations HighTrainer::Demonstrate(DemonstrationTeacher* teacher, Rng* rng) {
   Demonstrations demos;
-  ImitatingDispatcher demo(model_.get(), [&](const DispatchObservation& obs, int uav, int64_t key,
-                                             const std::vector<float>& context) {
-    demos.observations.push_back(obs);
-    demos.decisions.push_back({uav, static_cast<int>(key) - 1});
-    demos.contexts.push_back(context);
-  });
+  ImitatingDispatcher demo(model_.get(), teacher, DemonstrationRecord(&demos));
   const int64_t wanted = config_.high.train.bc_decisions;
   HighEnv h;
   InitEnv(&h);
   while (demos.size() < wanted) {
     h.day = DrawTrainDay(rng);
     h.env->Reset(*h.day);
+    teacher->StartDay(h.env.get(), h.day->seed);
     model_->Reset(h.day->seed);
     while (!h.env->done() && demos.size() < wanted) {
       CheckInterrupt();
@@ -471,6 +523,26 @@ Demonstrations HighTrainer::Demonstrate(Rng* rng) {
     }
   }
   return demos;
+}
+
+void HighTrainer::Relabel(DemonstrationTeacher* teacher, int64_t decisions, Rng* rng,
+                          Demonstrations* demos) {
+  const int64_t wanted = demos->size() + decisions;
+  std::unique_ptr<DispatchPolicy> policy = model_->Clone();
+  RelabellingDispatcher play(policy.get(), teacher, rng, DemonstrationRecord(demos));
+  HighEnv h;
+  InitEnv(&h);
+  while (demos->size() < wanted) {
+    h.day = DrawTrainDay(rng);
+    h.env->Reset(*h.day);
+    teacher->StartDay(h.env.get(), h.day->seed);
+    policy->Reset(h.day->seed);
+    while (!h.env->done() && demos->size() < wanted) {
+      CheckInterrupt();
+      PlayDispatchStep(*h.env, play, &h.obs);
+      RunMacroStep(h, config_.sim.K);
+    }
+  }
 }
 
 // Minimises the cross-entropy of the demonstrated decisions; returns the last epoch's.
@@ -510,7 +582,7 @@ double HighTrainer::FitDemonstrations(const Demonstrations& demos, Rng* rng) {
       ++batches;
     }
     last_loss = loss_sum / std::max(1, batches);
-    log::Debug("cloning SFG: epoch {} of {}, cross-entropy {:.4f}", epoch + 1,
+    log::Debug("cloning: epoch {} of {}, cross-entropy {:.4f}", epoch + 1,
                config_.high.train.bc_epochs, last_loss);
   }
   // PPO starts with fresh optimiser moments: the cloning's are not its gradients.
@@ -533,28 +605,46 @@ double HighTrainer::Agreement(const Demonstrations& demos) {
   return double(agree) / std::max<int64_t>(1, demos.size());
 }
 
-void HighTrainer::CloneSfg() {
+void HighTrainer::CloneTeacher() {
   clock().Mark("start");
   const auto t0 = std::chrono::steady_clock::now();
+  // The SFG teacher keeps the stream its clones were drawn from before there was a choice.
   Rng rng(DeriveSeed(config_.high.train.seed, {HashString("clone-sfg")}));
+  const std::unique_ptr<DemonstrationTeacher> teacher = MakeTeacher();
   Sync();  // the policy that says how this method would make each demonstrated decision
-  const Demonstrations demos = Demonstrate(&rng);
-  clock().Mark("start: SFG demonstrations");
-  // The observation statistics start from SFG's states, as PPO's rollouts would have them.
+  Demonstrations demos = Demonstrate(teacher.get(), &rng);
+  const int64_t own = demos.size();
+  clock().Mark("start: demonstrations");
+  // The observation statistics start from the teacher's states, as PPO's rollouts would have them.
   for (const auto& o : demos.observations) {
     norm_uav_.Update(o.uav.data(), o.num_uavs);
     norm_task_.Update(o.task.data(), o.num_tasks);
     norm_global_.Update(o.global.data(), 1);
   }
   Sync();
-  const double loss = FitDemonstrations(demos, &rng);
+  double loss = FitDemonstrations(demos, &rng);
   Sync();
   clock().Mark("start: cloning");
+  for (int round = 1; round <= config_.high.train.dagger_rounds; ++round) {
+    Relabel(teacher.get(), config_.high.train.dagger_decisions, &rng, &demos);
+    clock().Mark("start: demonstrations");
+    loss = FitDemonstrations(demos, &rng);
+    Sync();
+    clock().Mark("start: cloning");
+    log::Info("DAgger round {} of {}: {} decisions in all, cross-entropy {:.3f}", round,
+              config_.high.train.dagger_rounds, demos.size(), loss);
+  }
+  const std::string memo = teacher->memo_path().empty()
+                               ? ""
+                               : fmt::format(" ({} of {} labels from {})", teacher->memo_hits(),
+                                             teacher->labels(), teacher->memo_path());
   log::Info(
-      "cloned SFG from {} decisions in {:.0f} s: cross-entropy {:.3f}, the greedy policy "
-      "takes the demonstrated decision {:.1f} % of the time",
-      demos.size(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-      loss, 100.0 * Agreement(demos));
+      "cloned {} from {} decisions{} in {:.0f} s{}: cross-entropy {:.3f}, the greedy policy "
+      "takes the teacher's decision {:.1f} % of the time in its own demonstrations",
+      teacher->name(), own,
+      demos.size() > own ? fmt::format(" and {} of its own states", demos.size() - own) : "",
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), memo, loss,
+      100.0 * Agreement(demos));
   clock().Mark("start: cloning agreement");  // replaying the demonstrations greedily
 }
 

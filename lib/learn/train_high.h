@@ -30,6 +30,8 @@ struct TrainHighOptions {
   std::string method = "tsrl";
   bool resume = false;
   bool allow_incomplete = false;  // accept a --low folder whose training did not complete
+  // Where a Rollout teacher's labels are shared with other runs (--teacher-memo; "": none).
+  std::string teacher_memo;
   Config config;
   RunInfo run;
 };

@@ -32,7 +32,7 @@ TEST(CliTrain, TrainLowThenTrainHighThenEvalTheModel) {
               HasSubstr("max_speed_kmh: 36"));  // the city's preset
   const std::string timing = testing::ReadText(high.File("timing.csv"));
   for (const char* phase :
-       {"start: SFG demonstrations,", "start: cloning,", "collect: observation,",
+       {"start: demonstrations,", "start: cloning,", "collect: observation,",
         "collect: policy,", "collect: recording,", "collect: flight,", "update: backward,"})
     EXPECT_THAT(timing, HasSubstr(phase));
   auto e = testing::RunTsrl({"eval", "--data", city.path(), "--model", high.path(), "--baseline",

@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "core/eval/eval.h"
 #include "core/policy/model_card.h"
 #include "core/util/atomic_file.h"
@@ -157,6 +159,56 @@ INSTANTIATE_TEST_SUITE_P(Registered, EveryLearnerInATinyWorld,
                            for (char c : std::string(info.param)) n += std::isalnum(c) ? c : '_';
                            return n;
                          });
+
+// high.train.teacher = rollout: the clone learns the planner's decisions, then DAgger rounds
+// of its own states; a second run that asks the same questions (only the reward differs, which
+// cloning never reads) takes every label from the memo, and eval tabulates the runs apart.
+TEST_F(TinyWorld, ARolloutTeacherIsClonedAndItsLabelsAreSharedThroughTheMemo) {
+  testing::TempDir memo, first, second, eval_dir;
+  const std::vector<std::string> teacher = {"high.train.teacher=rollout",
+                                            "high.train.dagger_rounds=1",
+                                            "high.train.dagger_decisions=150",
+                                            "high.train.bc_decisions=300",
+                                            "rollout.samples=2",
+                                            "rollout.candidates=2"};
+  TrainHighOptions a = Options(first.path(), 300, teacher);
+  a.teacher_memo = memo.path();
+  RunTrainHigh(a);
+  const std::string log_a = testing::ReadText(first.File("log.txt"));
+  EXPECT_THAT(log_a, ::testing::HasSubstr("DAgger round 1 of 1: 450 decisions in all"));
+  EXPECT_THAT(log_a, ::testing::HasSubstr("cloned Rollout from 300 decisions and 150 of its own "
+                                          "states"));
+  EXPECT_THAT(log_a, ::testing::HasSubstr("(0 of 450 labels from " + memo.path() + "/labels-"));
+  std::vector<std::string> reward = teacher;
+  reward.push_back("reward.lambda_shape=1.0e-4");
+  TrainHighOptions b = Options(second.path(), 300, reward);
+  b.teacher_memo = memo.path();
+  RunTrainHigh(b);
+  EXPECT_THAT(testing::ReadText(second.File("log.txt")),
+              ::testing::HasSubstr("(450 of 450 labels from " + memo.path() + "/labels-"));
+  // Another world (a planner setting) asks other questions: a memo file of its own.
+  std::vector<std::string> other = teacher;
+  other.push_back("rollout.samples=3");
+  testing::TempDir third;
+  TrainHighOptions c = Options(third.path(), 300, other);
+  c.teacher_memo = memo.path();
+  RunTrainHigh(c);
+  EXPECT_THAT(testing::ReadText(third.File("log.txt")), ::testing::HasSubstr("(0 of 450 labels"));
+  // eval: a Rollout-taught TSRL is a method of its own beside the SFG-taught one.
+  testing::TempDir sfg_taught;
+  RunTrainHigh(Options(sfg_taught.path(), 300));
+  EvalOptions e;
+  e.data_dir = city_->path();
+  e.low_dir = low_->path();
+  e.model_dirs = {first.path(), sfg_taught.path()};
+  e.out_dir = eval_dir.path();
+  e.config = LoadConfigOver(city_->File("config.yaml"), {}, {});
+  e.run.command = "eval";
+  e.days = 1;
+  std::set<std::string> labels;
+  for (const auto& row : RunEval(e).summary) labels.insert(row.method);
+  EXPECT_EQ(labels, (std::set<std::string>{"TSRL", "TSRL (rollout teacher)"}));
+}
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
   testing::TempDir out;

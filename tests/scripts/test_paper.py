@@ -796,6 +796,35 @@ class PaperTrainSeedsTest(StubTestCase):
                          {"figures"}, third.stderr)  # only the report, which failed before
         self.assertTrue(cloned - {"figures"} < self.done())
 
+    def test_rollout_taught_runs_are_trained_and_flown_by_table2(self):
+        env = dict(self.env, TSRL_TRAIN_SEEDS="0,1", TSRL_TRAIN_TEACHER="tsrl,dyps")
+        args = ("--out", self.out, "--cities", "hangzhou", "--studies", "none")
+        result = self.paper(*args, "--slurm", "--dry-run", env=env)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        runs = os.path.join(self.out, "table2", "hangzhou", "runs")
+        for method in ("tsrl", "dyps"):
+            for seed in (0, 1):
+                script = self.script(f"hangzhou-train-{method}-teacher-seed{seed}")
+                self.assertIn("--set high.train.teacher=rollout --set high.train.dagger_rounds=2",
+                              script)
+                self.assertIn("--teacher-memo " + os.path.join(self.out, "cache",
+                                                               "teacher-hangzhou"), script)
+                self.assertIn(f"--out {os.path.join(runs, 'teacher', method, f'seed-{seed}')}",
+                              script)
+                self.assertIn("--model " + os.path.join(runs, "teacher", method, f"seed-{seed}"),
+                              self.script("hangzhou-eval-full"))
+        self.assertNotIn("hangzhou-train-smore-teacher-seed0", self.tasks())
+        with open(os.path.join(self.out, "paper.yaml")) as f:
+            self.assertEqual(f.read(), "budget: smoke\ncities: hangzhou\ntrain_seeds: 0,1\n"
+                                       "teacher: tsrl dyps\n")
+        for teacher, message in (("tsrl,nope", "no learned method 'nope'"),
+                                 ("tsrl,tsrl", "names a method twice"),
+                                 ("tsrl dyps", "separated by commas")):
+            bad = self.paper("--out", self.out + "-bad", env=dict(self.env,
+                                                                  TSRL_TRAIN_TEACHER=teacher))
+            self.assertEqual(bad.returncode, 2, teacher)
+            self.assertIn(message, bad.stderr)
+
     def test_a_task_whose_command_changed_runs_again(self):
         args = ("--out", self.out, "--cities", "hangzhou", "--studies", "none")
         self.paper(*args)

@@ -210,6 +210,9 @@ struct LowConfig {
 // PPO (behaviour cloning, so training starts from the rule it could imitate and model selection
 // keeps it unless training beats it); `random` is plain PPO from random weights.
 enum class HighInit { kSfg, kRandom };
+// Whose decisions the clone learns (docs/methods.md §14): SFG's, or the Rollout planner's over it
+// on fair futures (§17), then refined by DAgger rounds.
+enum class Teacher { kSfg, kRollout };
 
 // What the critic sees at the end of the day (docs/methods.md §14): `terminal`, the value 0,
 // since nothing after the day counts in J and the day always ends at the same time; `bootstrap`
@@ -223,6 +226,9 @@ struct HighTrainConfig {
   uint64_t seed = 0;
   int eval_every = 0, val_days = 0, val_seeds = 0, checkpoint_every = 0;
   HighInit init = HighInit::kSfg;
+  Teacher teacher = Teacher::kSfg;
+  int dagger_rounds = 0;           // rounds of the clone's own states relabelled by the teacher
+  int64_t dagger_decisions = 0;    // decisions per round
   SelectRule select = SelectRule::kSignificant;
   int64_t bc_decisions = 0;  // decisions of the cloned dispatcher to learn from
   int bc_epochs = 0;

@@ -261,6 +261,15 @@ const std::vector<Field>& Schema() {
                "above the kept policy (significant) or its mean is (mean)"),
            Int(TSRL_KEY(high.train.bc_decisions), 1, 1e9,
                "decisions of the cloned dispatcher to learn from (init = sfg)"),
+           Choice<Teacher>(TSRL_KEY(high.train.teacher),
+                           {{"sfg", Teacher::kSfg}, {"rollout", Teacher::kRollout}},
+                           "whose decisions the clone learns (init = sfg): SFG's, or the "
+                           "Rollout planner's over SFG (rollout.*)"),
+           Int(TSRL_KEY(high.train.dagger_rounds), 0, 100,
+               "after cloning: rounds of the clone's own states relabelled by the teacher, "
+               "added to the demonstrations and refitted (DAgger)"),
+           Int(TSRL_KEY(high.train.dagger_decisions), 1, 1e9,
+               "decisions the clone plays per DAgger round"),
            Int(TSRL_KEY(high.train.bc_epochs), 1, 1000, "passes over them"),
            Choice<DayEnd>(TSRL_KEY(high.train.day_end),
                           {{"terminal", DayEnd::kTerminal}, {"bootstrap", DayEnd::kBootstrap}},

@@ -142,15 +142,17 @@ std::vector<std::string> FindTrainedModels(const MethodSpec& spec, const std::st
   return dirs;
 }
 
-// A dispatcher trained without cloning SFG first (high.train.init = random, the paper's own
-// protocol) is tabulated apart from the cloned default: "TSRL (scratch)".
-bool TrainedFromScratch(const std::string& dir) {
+// How a trained folder started, as its label says it: "" for the default (a clone of SFG), or
+// " (scratch)" for one trained without cloning (high.train.init = random, the paper's own
+// protocol), " (rollout teacher)" for a clone of the Rollout planner (high.train.teacher =
+// rollout). Each is tabulated apart: "TSRL (scratch)", "TSRL (rollout teacher)".
+std::string TrainingSuffix(const std::string& dir) {
   const std::string path = JoinPath(dir, "config.yaml");
-  return FileExists(path) && LoadConfigOver(path, {}, {}).high.train.init == HighInit::kRandom;
-}
-
-std::string ScratchLabel(const std::string& method, bool scratch) {
-  return scratch ? method + std::string(kScratchSuffix) : method;
+  if (!FileExists(path)) return "";
+  const HighTrainConfig train = LoadConfigOver(path, {}, {}).high.train;
+  if (train.init == HighInit::kRandom) return std::string(kScratchSuffix);
+  if (train.teacher == Teacher::kRollout) return std::string(kRolloutTeacherSuffix);
+  return "";
 }
 
 // Keys that do not change what a run learns: how tables are computed, how weather is fetched.
@@ -224,11 +226,13 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   auto add_runs = [&](const std::string& name, const std::string& dispatcher,
                       const std::string& speed, bool baseline,
                       const std::vector<std::string>& dirs) {
-    for (bool scratch : {false, true}) {
+    for (const std::string suffix :
+         {std::string(), std::string(kScratchSuffix), std::string(kRolloutTeacherSuffix)}) {
       std::vector<std::string> group;
       for (const auto& dir : dirs)
-        if (TrainedFromScratch(dir) == scratch) group.push_back(dir);
-      const std::string label = ScratchLabel(name, scratch);
+        if (TrainingSuffix(dir) == suffix) group.push_back(dir);
+      if (group.empty()) continue;
+      const std::string label = name + suffix;
       CheckTrainingRuns(label, group);
       for (const auto& dir : group) {
         const ModelCard card = ReadCheckedModelCard(dir);
@@ -254,10 +258,10 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
       dirs.push_back(f.dir);
       f.taken = f.taken || spec.name == f.card.method;
     }
-    // --models supplies the runs no --model gave (a --model trained from scratch is another
-    // method's run: "DECO (scratch)" beside DECO).
-    const bool cloned_given =
-        std::any_of(dirs.begin(), dirs.end(), [](const auto& d) { return !TrainedFromScratch(d); });
+    // --models supplies the runs no --model gave (a --model trained from scratch, or taught by
+    // Rollout, is another method's run: "DECO (scratch)" beside DECO).
+    const bool cloned_given = std::any_of(dirs.begin(), dirs.end(),
+                                          [](const auto& d) { return TrainingSuffix(d).empty(); });
     if (dirs.empty() || (!cloned_given && !opt.models_dir.empty())) {
       for (const auto& dir : FindTrainedModels(spec, opt.models_dir, opt.data_dir))
         if (!seen_dirs.count(std::filesystem::weakly_canonical(dir).string()))
@@ -269,7 +273,7 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   std::map<std::string, std::vector<const TrainedFolder*>> untaken;
   for (const auto& f : folders)
     if (!f.taken) {
-      const std::string label = ScratchLabel(f.card.method, TrainedFromScratch(f.dir));
+      const std::string label = f.card.method + TrainingSuffix(f.dir);
       if (!untaken.count(label)) order.push_back(label);
       untaken[label].push_back(&f);
     }

@@ -79,6 +79,8 @@ std::vector<SummaryRow> SummariseRuns(const std::vector<ResultRow>& rows,
 
 // What eval appends to the label of a method trained from scratch (high.train.init = random).
 inline constexpr std::string_view kScratchSuffix = " (scratch)";
+// ... and of one cloned from the Rollout planner (high.train.teacher = rollout).
+inline constexpr std::string_view kRolloutTeacherSuffix = " (rollout teacher)";
 
 std::string ResultsCsv(const std::vector<ResultRow>& rows);
 std::string SummaryCsv(const std::vector<SummaryRow>& rows);

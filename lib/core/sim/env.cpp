@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 
 namespace tsrl {
 
@@ -209,6 +210,76 @@ void SensingEnv::CopyStateFrom(const SensingEnv& live, const DayScenario& day) {
   while (next_deadline_ < n_orders && day.orders[by_deadline_[next_deadline_]].deadline_min <= now_)
     ++next_deadline_;
   state_version_ = NextStateVersion();
+}
+
+namespace {
+
+// FNV-1a over values, each by its bytes (no padding: scalars only).
+class Digest {
+ public:
+  template <class T>
+  void Add(T value) {
+    static_assert(std::is_arithmetic_v<T> || std::is_enum_v<T>);
+    const auto* p = reinterpret_cast<const unsigned char*>(&value);
+    for (size_t i = 0; i < sizeof(T); ++i) h_ = (h_ ^ p[i]) * 0x100000001b3ull;
+  }
+  void Add(Vec2 v) {
+    Add(v.x);
+    Add(v.y);
+  }
+  uint64_t value() const { return h_; }
+
+ private:
+  uint64_t h_ = 0xcbf29ce484222325ull;
+};
+
+}  // namespace
+
+uint64_t SensingEnv::StateDigest() const {
+  Digest d;
+  d.Add(step_);
+  d.Add(now_);
+  for (const UavState& u : uavs_) {
+    d.Add(u.pos);
+    d.Add(u.battery_j);
+    d.Add(u.status);
+    d.Add(u.carried);
+    d.Add(u.route.size());
+    for (const Waypoint& w : u.route) {
+      d.Add(w.pos);
+      d.Add(w.kind);
+      d.Add(w.id);
+    }
+    d.Add(u.hover_left);
+    d.Add(u.charging);
+    d.Add(u.stranded);
+    const UavStepStats& st = u.step;
+    for (double x : {st.airspeed_mpm, st.groundspeed_mpm, st.flight_min, st.energy_j, st.distance_m,
+                     st.coverage_gain})
+      d.Add(x);
+    for (int x : {st.delivered, st.delivered_late, st.sensed, st.expired}) d.Add(x);
+    d.Add(st.forced_return);
+  }
+  d.Add(orders_.size());
+  for (const OrderInfo& o : orders_) {
+    d.Add(o.state);
+    d.Add(o.delivered_at);
+    d.Add(o.uav);
+    d.Add(o.timed_out);
+  }
+  for (const TaskInfo& t : tasks_) {
+    d.Add(t.state);
+    d.Add(t.uav);
+  }
+  for (int o : pending_) d.Add(o);
+  d.Add(next_release_);
+  d.Add(next_deadline_);
+  d.Add(metrics_.profit);
+  d.Add(metrics_.energy_j);
+  d.Add(metrics_.orders_done);
+  d.Add(metrics_.sensing_done);
+  d.Add(coverage_.Phi());
+  return d.value();
 }
 
 void SensingEnv::KnownSoFar(DayScenario* out) const {

@@ -136,6 +136,9 @@ class SensingEnv {
   // so far (in release order, the indices the state uses), the sensing tasks (published for the
   // whole day) and the wind up to the current micro step. `out`'s buffers are reused.
   void KnownSoFar(DayScenario* out) const;
+  // A digest of the episode's state, field by field (SaveState's bytes hold struct padding):
+  // equal for equal states of the same day, whatever process computed it.
+  uint64_t StateDigest() const;
   // The orders released so far (the first released_orders() of the day's).
   int released_orders() const { return static_cast<int>(next_release_); }
 

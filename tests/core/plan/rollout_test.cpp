@@ -113,6 +113,9 @@ TEST_F(RolloutTest, AForkPlaysOnExactlyAsTheLiveEpisodeAndWritesNoEvents) {
   const size_t events_before = live_events.assigned.size();
   fork.CopyStateFrom(live, day);  // the episode's own future: the same episode
   EXPECT_EQ(fork.profit(), live.profit());
+  EXPECT_EQ(fork.StateDigest(), live.StateDigest());
+  play_to(fork, fork.step() + 1);
+  EXPECT_NE(fork.StateDigest(), live.StateDigest());  // a micro step later
   play_to(fork, fork.num_steps());
   EXPECT_EQ(live_events.assigned.size(), events_before) << "the fork wrote into the live sink";
   play_to(live, live.num_steps());
