@@ -57,7 +57,7 @@ int ContinueDispatchStep(SensingEnv& env, Dispatcher& dispatcher, DispatchObserv
 
 void FlyMicroStep(SensingEnv& env, SpeedController& speed, SpeedObservation* obs,
                   std::vector<double>* fractions, std::vector<double>* airspeeds) {
-  env.BuildSpeedObservation(obs);
+  env.BuildSpeedObservation(obs, speed.reads_features());
   speed.Act(*obs, std::span<double>(fractions->data(), obs->rows));
   std::fill(airspeeds->begin(), airspeeds->end(), 0.0);
   const double v_max = env.max_airspeed_mpm();

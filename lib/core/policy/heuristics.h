@@ -46,6 +46,7 @@ class ConstantSpeedController : public SpeedController {
  public:
   explicit ConstantSpeedController(double fraction) : fraction_(fraction) {}
   double planning_fraction() const override { return fraction_; }
+  bool reads_features() const override { return false; }
   void Act(const SpeedObservation& obs, std::span<double> fraction) override;
 
  private:

@@ -51,6 +51,9 @@ class SpeedController {
   // The airspeed (fraction of v_max) the feasibility estimator plans with for this controller.
   virtual double planning_fraction() const = 0;
   virtual void Reset(uint64_t episode_seed) {}
+  // Whether Act reads the rows' features: a constant speed only needs to know which UAVs fly,
+  // and building the features (each UAV's planned margins) is most of a v_max micro step.
+  virtual bool reads_features() const { return true; }
   // Writes one airspeed, as a fraction of v_max, per row of `obs`.
   virtual void Act(const SpeedObservation& obs, std::span<double> fraction) = 0;
 };

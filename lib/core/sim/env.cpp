@@ -853,10 +853,18 @@ void SensingEnv::UpdateProfit() {
 // ---------------------------------------------------------------------------------------------
 // Velocity-controller observation.
 
-void SensingEnv::BuildSpeedObservation(SpeedObservation* obs) const {
+void SensingEnv::BuildSpeedObservation(SpeedObservation* obs, bool features) const {
   obs->rows = 0;
   obs->uav.clear();
   obs->features.clear();
+  if (!features) {
+    for (int i = 0; i < num_uavs(); ++i)
+      if (!uavs_[i].route.empty() && !uavs_[i].stranded) {
+        obs->uav.push_back(i);
+        ++obs->rows;
+      }
+    return;
+  }
   SpeedRowInputs in;
   in.now = now_;
   in.wind_mpm = wind_mpm();

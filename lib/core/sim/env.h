@@ -142,7 +142,9 @@ class SensingEnv {
   // The orders released so far (the first released_orders() of the day's).
   int released_orders() const { return static_cast<int>(next_release_); }
 
-  void BuildSpeedObservation(SpeedObservation* obs) const;
+  // Without `features`, only the rows' UAVs (who flies), for a controller that reads nothing
+  // else; the features are then left empty.
+  void BuildSpeedObservation(SpeedObservation* obs, bool features = true) const;
   // Advances one micro step. `airspeed_mpm` has one entry per UAV (clamped to [0, v_max];
   // ignored for landed UAVs).
   void MicroStep(std::span<const double> airspeed_mpm);
