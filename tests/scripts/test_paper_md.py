@@ -380,5 +380,58 @@ class PaperMdPlannerTest(PaperMdTestCase):
         self.assertIn("<sub>from `sweeps/headroom-hangzhou/sweep.csv`</sub>", section)
 
 
+class PaperContendedPresetTest(unittest.TestCase):
+    """experiments/scripts/contended_preset.py: the contended world of a headroom map, chosen
+    by a rule that looks at no learned method, written as a preset."""
+
+    SCRIPT = os.path.join(SOURCE, "experiments", "scripts", "contended_preset.py")
+    HEADER = ("cell,uav.count,sensing.count,weather.synthetic.mean_speed_ms,city,method,uavs,"
+              "delta_vs_reference,reference_ci_low,reference_ci_high,reference")
+
+    def run_script(self, lines, base="hangzhou"):
+        with tempfile.TemporaryDirectory() as folder:
+            sweep = os.path.join(folder, "sweep.csv")
+            write(sweep, self.HEADER + "\n" + "\n".join(lines) + "\n")
+            out = os.path.join(folder, "preset.yaml")
+            result = subprocess.run(["/usr/bin/python3", self.SCRIPT, sweep, "--base", base,
+                                     "--out", out], capture_output=True, text=True, timeout=60)
+            text = open(out).read() if os.path.exists(out) else ""
+        return result, text
+
+    def test_the_cell_with_the_surest_gain_becomes_the_preset(self):
+        result, text = self.run_script([
+            "cell-0000,5,150,3.5,hangzhou,SFG+learned,5,,,,SFG",
+            "cell-0000,5,150,3.5,hangzhou,Rollout+learned,5,0.012,0.004,0.02,SFG",
+            # a larger Δ, a less sure one: not chosen
+            "cell-0001,10,60,5.5,hangzhou,Rollout+learned,10,0.03,0.001,0.06,SFG",
+            # the clairvoyant planner gains most, but it is not the rule
+            "cell-0002,30,20,5.5,hangzhou,Rollout (clairvoyant)+learned,30,0.09,0.08,0.1,SFG"])
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("cell-0000 uav.count = 5, sensing.count = 150, "
+                      "weather.synthetic.mean_speed_ms = 3.5: +1.20 % [+0.40, +2.00]  <- chosen",
+                      text)
+        self.assertNotIn("cell-0002", text)
+        self.assertIn("\nuav:\n  count: 5\n", text)
+        self.assertIn("\nsensing:\n  count: 150\n", text)
+        self.assertIn("    mean_speed_ms: 3.5       # at 100 m\n", text)
+        self.assertIn('  name: "hangzhou"', text)  # the same city otherwise
+
+    def test_what_is_no_headroom_map_is_refused(self):
+        for lines, message in (
+                (["cell-0000,5,150,3.5,hangzhou,SFG+learned,5,,,,SFG"], "no Rollout row"),
+                (["cell-0000,5,150,3.5,hangzhou,Rollout+learned,5,nan,0,0,SFG"], "not finite"),
+                (["cell-0000,5,150,3.5,hangzhou,Rollout+learned,5,0.1,0,0.2,DFG"], "not SFG"),
+                (["cell-0000,5;rm,150,3.5,hangzhou,Rollout+learned,5,0.1,0,0.2,SFG"],
+                 "is not a plain number")):
+            result, text = self.run_script(lines)
+            self.assertEqual(result.returncode, 2, lines)
+            self.assertIn(message, result.stderr)
+            self.assertNotIn("Traceback", result.stderr)
+            self.assertEqual(text, "")
+        result, _ = self.run_script(["x"], base="../etc")
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("is not a preset", result.stderr)
+
+
 if __name__ == "__main__":
     unittest.main()
