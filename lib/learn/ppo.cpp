@@ -70,6 +70,14 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
   Mark("update: advantages");
   auto adv_all = torch::tensor(adv), ret_all = torch::tensor(ret);
   auto old_logp_all = torch::tensor(old_logp), old_v_all = torch::tensor(old_values);
+  auto mean_std = [&](const torch::Tensor& t, double* mean, double* std) {
+    *mean = t.mean().item<double>();
+    *std = t.numel() > 1 ? t.std().item<double>() : 0;
+  };
+  mean_std(adv_all, &stats.adv_mean, &stats.adv_std);
+  mean_std(ret_all, &stats.return_mean, &stats.return_std);
+  mean_std(old_v_all, &stats.value_mean, &stats.value_std);
+  double sum_norm = 0;
 
   double sum_pg = 0, sum_v = 0, sum_ent = 0, sum_kl = 0, sum_clip = 0;
   int steps = 0;
@@ -107,7 +115,7 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
       optimizer_.ZeroGrad();
       loss.backward();
       Mark("update: backward");
-      optimizer_.Step(config_.max_grad_norm);
+      sum_norm += optimizer_.Step(config_.max_grad_norm);
       Mark("update: optimiser");
       {
         torch::NoGradGuard no_grad;
@@ -126,6 +134,7 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
     }
   }
   stats.gradient_steps = steps;
+  stats.grad_norm = sum_norm / steps;
   stats.policy_loss = sum_pg / steps;
   stats.value_loss = sum_v / steps;
   stats.entropy = sum_ent / steps;

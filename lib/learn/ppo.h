@@ -38,6 +38,11 @@ struct PpoStats {
   double first_ratio_max_deviation = 0;  // max |ratio - 1| on the first minibatch (0 by design)
   double lr = 0;
   int gradient_steps = 0;
+  // The diagnostics PPO users expect (docs/formats.md §10): the gradient's norm before clipping
+  // (mean over the steps), the raw advantages before their per-minibatch normalisation, and the
+  // returns and old values the critic is fitted to.
+  double grad_norm = 0;
+  double adv_mean = 0, adv_std = 0, return_mean = 0, return_std = 0, value_mean = 0, value_std = 0;
 };
 
 class Ppo {

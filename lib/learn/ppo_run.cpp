@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <csignal>
 
 #include "core/eval/paired.h"
@@ -101,6 +102,9 @@ void PpoRun::AppendCurveRow(const PpoStats& stats, double samples_per_s, Progres
   CsvLine row = CurveRow(progress_.steps, w.episode_return, stats, w.energy_per_km, w.late_rate,
                          samples_per_s);
   for (const auto& [value, decimals] : w.columns) row.AddFixed(value, decimals);
+  // The std the rewards were divided by (1 when they are not scaled).
+  const double reward_var = scaler_.stats().var().empty() ? 1 : scaler_.stats().var()[0];
+  AddDiagnostics(stats, spec_.ppo.normalize_rewards ? std::sqrt(reward_var) : 1.0, &row);
   curve_.Append(row.Finish());
   bar->Set(progress_.steps);
   if (!w.note.empty())

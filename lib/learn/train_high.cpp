@@ -192,7 +192,9 @@ StageSpec HighSpec(const Config& c) {
   StageSpec s = SpecOf(c.high.train, c.high.ppo, "train-high", "decisions", "high.train.seed");
   s.agents = c.high.train.num_envs;  // one decision stream per environment
   s.discounted = true;  // a decision's transition spans the macro steps until the next one
-  s.curve_columns = {"macro_reward", "profit"};
+  // Per update: the mean macro reward, the day's J, and of the rollout's decisions the share
+  // that hold (the null action) and the share SFG would have made on the same observation.
+  s.curve_columns = {"macro_reward", "profit", "null_rate", "sfg_agreement"};
   s.val_columns = {
       {"orders_done", 2, [](const EpisodeMetrics& m) { return double(m.orders_done); }},
       {"sensing_done", 2, [](const EpisodeMetrics& m) { return double(m.sensing_done); }},
@@ -294,6 +296,8 @@ class HighTrainer : public PpoRun {
   int reward_n_ = 0;
   double day_return_sum_ = 0, day_profit_sum_ = 0, day_energy_ = 0, day_km_ = 0;
   int days_done_ = 0, day_orders_ = 0, day_late_ = 0;
+  int window_decisions_ = 0, window_nulls_ = 0, window_sfg_agree_ = 0;
+  SensingFirstGreedy sfg_;  // what SFG would decide on each rollout observation
 };
 
 void HighTrainer::ResetEnv(int e) {
@@ -335,6 +339,10 @@ void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav,
   raw_global_.insert(raw_global_.end(), obs.global.begin(), obs.global.end());
   act_uav_.push_back(uav);
   act_key_.push_back(key);
+  ++window_decisions_;
+  window_nulls_ += key == 0;
+  const MacroAction sfg = sfg_.Decide(obs);
+  window_sfg_agree_ += sfg.uav == uav && KeyOf(sfg) == key;
 }
 
 void HighTrainer::EndDay(int e) {
@@ -672,7 +680,12 @@ CurveWindow HighTrainer::TakeCurveWindow() {
   w.episode_return = days_done_ ? day_return_sum_ / days_done_ : 0;
   w.energy_per_km = day_km_ > 0 ? day_energy_ / day_km_ : 0;
   w.late_rate = day_orders_ ? double(day_late_) / day_orders_ : 0;
-  w.columns = {{reward_n_ ? reward_sum_ / reward_n_ : 0, 3}, {day_profit, 2}};
+  const double decisions = std::max(1, window_decisions_);
+  w.columns = {{reward_n_ ? reward_sum_ / reward_n_ : 0, 3},
+               {day_profit, 2},
+               {window_nulls_ / decisions, 4},
+               {window_sfg_agree_ / decisions, 4}};
+  window_decisions_ = window_nulls_ = window_sfg_agree_ = 0;
   if (day_profit != 0) w.note = fmt::format("day profit {:.0f}", day_profit);
   // A window without a finished day keeps collecting toward the next one.
   if (days_done_) {

@@ -255,7 +255,22 @@ std::vector<std::string> CurveColumns(const std::vector<std::string>& extra) {
       "step",     "episode_return", "policy_loss",   "value_loss", "entropy", "approx_kl",
       "clipfrac", "explained_var",  "energy_per_km", "late_rate",  "sps"};
   columns.insert(columns.end(), extra.begin(), extra.end());
+  columns.insert(columns.end(), {"grad_norm", "adv_mean", "adv_std", "return_mean", "return_std",
+                                 "value_mean", "value_std", "reward_std", "lr", "ratio_dev0"});
   return columns;
+}
+
+void AddDiagnostics(const PpoStats& st, double reward_std, CsvLine* row) {
+  row->AddFixed(st.grad_norm, 5)
+      .AddFixed(st.adv_mean, 5)
+      .AddFixed(st.adv_std, 5)
+      .AddFixed(st.return_mean, 5)
+      .AddFixed(st.return_std, 5)
+      .AddFixed(st.value_mean, 5)
+      .AddFixed(st.value_std, 5)
+      .AddFixed(reward_std, 5)
+      .AddFixed(st.lr, 8)
+      .AddFixed(st.first_ratio_max_deviation, 7);
 }
 
 CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double energy_per_km,

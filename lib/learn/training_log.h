@@ -113,9 +113,12 @@ CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& vs_be
 // curve.csv: the columns both stages write, then the stage's `extra` ones.
 std::vector<std::string> CurveColumns(const std::vector<std::string>& extra = {});
 
-// A curve.csv row with the common columns filled; the caller adds its extra ones and Finish()es.
+// A curve.csv row with the common columns filled; the caller adds its extra ones, then
+// AddDiagnostics, and Finish()es.
 CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double energy_per_km,
                  double late_rate, double samples_per_s);
+// The last columns of a curve.csv row: the update's diagnostics and the reward scaler's std.
+void AddDiagnostics(const PpoStats& st, double reward_std, CsvLine* row);
 
 // The counters of a finished run; `first_step` is where this invocation started (after a resume).
 TrainingResult FinishedRun(const TrainingProgress& p, int64_t first_step,

@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 
 #include "core/eval/eval.h"
@@ -80,6 +81,23 @@ TEST_F(TinyWorld, AShortTrainingRunBeatsTheRandomDispatcher) {
   ASSERT_GE(curve[0].size(), 13u);
   EXPECT_EQ(curve[0][11], "macro_reward");
   EXPECT_EQ(curve[0][12], "profit");
+  // The diagnostics: the first update starts from the SFG clone, which mostly decides as SFG
+  // does and seldom holds; the first minibatch's ratio is 1; the gradient and critic are live.
+  auto column = [&](const std::string& name) {
+    const auto it = std::find(curve[0].begin(), curve[0].end(), name);
+    EXPECT_NE(it, curve[0].end()) << name;
+    return std::stod(curve[1][it - curve[0].begin()]);
+  };
+  EXPECT_GT(column("sfg_agreement"), 0.6);
+  EXPECT_LE(column("sfg_agreement"), 1.0);
+  EXPECT_GE(column("null_rate"), 0.0);
+  EXPECT_LT(column("null_rate"), 0.4);
+  EXPECT_LT(column("ratio_dev0"), 1e-4);
+  EXPECT_GT(column("grad_norm"), 0.0);
+  EXPECT_GT(column("return_std"), 0.0);
+  EXPECT_GT(column("adv_std"), 0.0);
+  EXPECT_GT(column("reward_std"), 0.0);
+  EXPECT_NEAR(column("lr"), 3e-4, 3e-4);
 
   // Random with the same learned speed, against the trained model, on the test days.
   EvalOptions e;
