@@ -49,7 +49,10 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
   EXPECT_EQ(curve[0],
             (std::vector<std::string>{"step", "episode_return", "policy_loss", "value_loss",
                                       "entropy", "approx_kl", "clipfrac", "explained_var",
-                                      "energy_per_km", "late_rate", "sps"}));
+                                      "energy_per_km", "late_rate", "sps", "grad_norm",
+                                      "adv_mean", "adv_std", "return_mean", "return_std",
+                                      "value_mean", "value_std", "reward_std", "lr",
+                                      "ratio_dev0"}));
   EXPECT_EQ(static_cast<int>(curve.size()) - 1, first.updates);
 
   // The exported controller is what `eval --speed learned` flies.
@@ -92,8 +95,9 @@ TEST_F(TrainLowSmall, IsDeterministicForASeed) {
        cb = testing::ReadCsvRows(b.File("curve.csv"));
   ASSERT_EQ(ca.size(), cb.size());
   for (size_t r = 1; r < ca.size(); ++r)
-    for (size_t c = 0; c < 10; ++c)
-      EXPECT_EQ(ca[r][c], cb[r][c]) << "row " << r << " col " << c;  // not sps
+    for (size_t c = 0; c < ca[0].size(); ++c)
+      if (ca[0][c] != "sps")  // the only column that measures the machine
+        EXPECT_EQ(ca[r][c], cb[r][c]) << "row " << r << " column " << ca[0][c];
   EXPECT_EQ(testing::ReadText(a.File("policy.bin")), testing::ReadText(b.File("policy.bin")));
 }
 

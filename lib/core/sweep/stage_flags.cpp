@@ -46,6 +46,7 @@ const FlagSpec kFlags[] = {
     {StageKind::kTrainHigh, "method", Takes::kTrainingMethod},
     {StageKind::kTrainHigh, "variant", Takes::kTrainingMethod},
     {StageKind::kTrainHigh, "allow-incomplete", Takes::kSwitch},
+    {StageKind::kTrainHigh, "teacher-memo", Takes::kText},
     {StageKind::kTrainHigh, "steps", Takes::kIntegerAs, "high.train.total_steps"},
     {StageKind::kTrainHigh, "seed", Takes::kIntegerAs, "high.train.seed"},
     {StageKind::kEval, "models", Takes::kText},
