@@ -143,6 +143,7 @@ low:
     max_grad_norm: 0.5
     clip_value: false
     normalize_rewards: true
+    measure_snr: false       # grad_cosine: the policy gradients of two halves of a rollout
 high:                        # Stage II: the TSRL sensing dispatcher
   embed: 128
   hidden: 256
@@ -164,6 +165,10 @@ high:                        # Stage II: the TSRL sensing dispatcher
     dagger_rounds: 0         # then rounds of the clone's own states relabelled by the teacher
     dagger_decisions: 5000   # decisions per round
     day_end: terminal        # the critic's target at the day's end (bootstrap: a time limit)
+    advantage: gae           # the policy's credit: gae | branch (the sampled action's branch of
+                             # the episode against the policy's other draws, same day and wind)
+    branch_draws: 2          # branch: the other draws
+    branch_horizon_min: 0    # branch: how far each branch is played (0 = to the day's end)
   ppo:
     gamma: 0.99              # per macro step
     gae_lambda: 0.95
@@ -178,6 +183,7 @@ high:                        # Stage II: the TSRL sensing dispatcher
     max_grad_norm: 0.5
     clip_value: false
     normalize_rewards: true
+    measure_snr: false       # grad_cosine: the policy gradients of two halves of a rollout
 rollout:                     # the Rollout planner (docs/methods.md §17), beyond the paper
   base: "SFG"                # the method whose dispatcher plays on in every fork
   candidates: 6              # first decisions tried: the base's best-ranked pairs, its own choice

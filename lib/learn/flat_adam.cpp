@@ -53,9 +53,7 @@ void FlatAdam::ZeroGrad() {
   }
 }
 
-double FlatAdam::Step(double max_norm) {
-  EnsureBound();
-  torch::NoGradGuard no_grad;
+void FlatAdam::GatherGradients() {
   // Gather any gradient autograd put elsewhere (it accumulates in place into defined grads).
   int64_t offset = 0;
   for (auto& p : params_) {
@@ -65,6 +63,19 @@ double FlatAdam::Step(double max_norm) {
       slot.copy_(p.grad().reshape({n}));
     offset += n;
   }
+}
+
+torch::Tensor FlatAdam::GradientCopy() {
+  EnsureBound();
+  torch::NoGradGuard no_grad;
+  GatherGradients();
+  return grad_.clone();
+}
+
+double FlatAdam::Step(double max_norm) {
+  EnsureBound();
+  torch::NoGradGuard no_grad;
+  GatherGradients();
   const double norm = grad_.norm().item<double>();
   if (max_norm > 0 && norm > max_norm) grad_.mul_(max_norm / (norm + 1e-6));
   ++t_;

@@ -19,6 +19,8 @@ class FlatAdam {
            double beta2 = 0.999);
 
   void ZeroGrad();
+  // A copy of the current gradient of every parameter, flat (zeros where there is none).
+  torch::Tensor GradientCopy();
   // Clips the global gradient norm to `max_norm` (if > 0) and takes one Adam step.
   // Returns the gradient norm before clipping.
   double Step(double max_norm);
@@ -36,6 +38,7 @@ class FlatAdam {
   // Re-points any parameter whose storage was replaced (e.g. by Module::load) at the flat buffer,
   // keeping its current values.
   void EnsureBound();
+  void GatherGradients();
 
   std::vector<torch::Tensor> params_;
   torch::Tensor flat_, grad_, m_, v_;

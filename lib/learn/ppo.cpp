@@ -35,6 +35,22 @@ std::vector<std::vector<int64_t>> Ppo::Minibatches(int n) {
   return out;
 }
 
+torch::Tensor Ppo::PolicyGradient(const torch::Tensor& index, const EvaluateFn& evaluate,
+                                  const torch::Tensor& adv_all, const torch::Tensor& old_logp_all) {
+  PolicyEval e = evaluate(index);
+  auto adv = adv_all.index_select(0, index);
+  if (adv.size(0) > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+  auto ratio = (e.logp - old_logp_all.index_select(0, index)).exp();
+  auto pg_loss =
+      torch::max(-adv * ratio, -adv * torch::clamp(ratio, 1 - config_.clip, 1 + config_.clip))
+          .mean();
+  optimizer_.ZeroGrad();
+  pg_loss.backward();
+  torch::Tensor gradient = optimizer_.GradientCopy();
+  optimizer_.ZeroGrad();
+  return gradient;
+}
+
 void Ppo::Mark(std::string_view part) {
   if (clock_) clock_->Mark(part);
 }
@@ -77,6 +93,22 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
   mean_std(adv_all, &stats.adv_mean, &stats.adv_std);
   mean_std(ret_all, &stats.return_mean, &stats.return_std);
   mean_std(old_v_all, &stats.value_mean, &stats.value_std);
+  if (config_.measure_snr && n >= 4) {
+    // Two random halves of the rollout (the first epoch's order), each's own gradient at the
+    // update's start.
+    std::vector<int64_t> order;
+    for (const auto& mb : first_epoch) order.insert(order.end(), mb.begin(), mb.end());
+    const size_t half = order.size() / 2;
+    const std::vector<int64_t> a(order.begin(), order.begin() + half);
+    const std::vector<int64_t> b(order.begin() + half, order.end());
+    const torch::Tensor ga =
+        PolicyGradient(torch::tensor(a, torch::kInt64), evaluate, adv_all, old_logp_all);
+    const torch::Tensor gb =
+        PolicyGradient(torch::tensor(b, torch::kInt64), evaluate, adv_all, old_logp_all);
+    const double norms = ga.norm().item<double>() * gb.norm().item<double>();
+    stats.grad_cosine = norms > 0 ? (ga * gb).sum().item<double>() / norms : 0;
+    Mark("update: gradient cosine");
+  }
   double sum_norm = 0;
 
   double sum_pg = 0, sum_v = 0, sum_ent = 0, sum_kl = 0, sum_clip = 0;

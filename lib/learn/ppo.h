@@ -9,6 +9,7 @@
 #include <torch/torch.h>
 
 #include <functional>
+#include <limits>
 #include <string_view>
 #include <vector>
 
@@ -38,11 +39,15 @@ struct PpoStats {
   double first_ratio_max_deviation = 0;  // max |ratio - 1| on the first minibatch (0 by design)
   double lr = 0;
   int gradient_steps = 0;
-  // The diagnostics PPO users expect (docs/formats.md §10): the gradient's norm before clipping
+  // The diagnostics PPO users expect (docs/formats.md §8.3): the gradient's norm before clipping
   // (mean over the steps), the raw advantages before their per-minibatch normalisation, and the
   // returns and old values the critic is fitted to.
   double grad_norm = 0;
   double adv_mean = 0, adv_std = 0, return_mean = 0, return_std = 0, value_mean = 0, value_std = 0;
+  // With ppo.measure_snr: the cosine between the policy-loss gradients of two random halves of
+  // the rollout at the update's start (near 1: the advantages agree on a direction; near 0:
+  // noise); NaN when not measured.
+  double grad_cosine = std::numeric_limits<double>::quiet_NaN();
 };
 
 class Ppo {
@@ -62,6 +67,9 @@ class Ppo {
 
  private:
   std::vector<std::vector<int64_t>> Minibatches(int n);
+  // The flat policy-loss gradient of rows `index` with their advantages normalised among them.
+  torch::Tensor PolicyGradient(const torch::Tensor& index, const EvaluateFn& evaluate,
+                               const torch::Tensor& adv_all, const torch::Tensor& old_logp_all);
   void Mark(std::string_view part);
 
   PpoConfig config_;

@@ -59,6 +59,7 @@ PpoStats PpoRun::Update(int rows) {
     std::vector<float> boot;
     if (transitions_.bootstraps() > 0) boot = BootstrapValues();
     ComputeGae(transitions_.ForGae(values, boot), spec_.ppo.gamma, spec_.ppo.gae_lambda, adv, ret);
+    ReplaceAdvantages(adv);
   };
   return ppo_->Update(rows, evaluate, advantages,
                       double(progress_.steps) / double(spec_.total_steps));

@@ -131,6 +131,9 @@ class PpoRun {
   virtual EvaluateFn Evaluator(int rows) = 0;
   // The critic at the bootstrap states, in TransitionStore order (at least one).
   virtual std::vector<float> BootstrapValues() = 0;
+  // The policy gradient's credit of each row, given GAE's (the critic still fits GAE's
+  // returns): train-high's branch advantages replace it; by default it stays.
+  virtual void ReplaceAdvantages(std::vector<float>* advantages) {}
   // Plays the validation episodes with the greedy acting copy.
   virtual std::vector<EpisodeMetrics> PlayValidation() = 0;
   // The candidate just validated replaces the kept policy: write policy.bin and its card.

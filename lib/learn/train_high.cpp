@@ -13,6 +13,7 @@
 #include "core/infer/low_model.h"
 #include "core/infer/tsrl_model.h"
 #include "core/infer/weights.h"
+#include "core/plan/fork_lookahead.h"
 #include "core/policy/dispatch_step.h"
 #include "core/policy/heuristics.h"
 #include "core/policy/learned_dispatch.h"
@@ -177,6 +178,8 @@ struct HighEnv {
   std::vector<double> fractions, airspeed;
   double episode_return = 0;
   double km = 0;  // ground distance flown, for the curve's energy per km
+  // high.train.advantage = branch: forks of this environment's episode, on its own day.
+  std::unique_ptr<ForkingLookahead> branches;
 };
 
 // Plays K micro steps (fewer at the day's end) with the velocity controller.
@@ -222,9 +225,14 @@ class HighTrainer : public PpoRun {
         norm_uav_(kFu),
         norm_task_(kFz),
         norm_global_(kFg),
-        card_(CardFor(method_, config_)) {
+        card_(CardFor(method_, config_)),
+        branch_rng_(DeriveSeed(opt.config.high.train.seed, {HashString("branch-draws")})) {
     card_.low_dir = std::filesystem::absolute(opt.low_dir).string();
     card_.architecture = learner_->Architecture();
+    if (branching() && !method_.one_decision_per_step)
+      throw UsageError("high.train.advantage = branch credits the one decision of a macro step; " +
+                       method_.label +
+                       " makes several per step: use high.train.advantage = gae");
   }
 
  private:
@@ -232,6 +240,13 @@ class HighTrainer : public PpoRun {
   std::string network_key() const override { return "net"; }
   void Start() override {
     if (config_.high.train.init == HighInit::kSfg) CloneTeacher();
+    if (branching())
+      log::Info("advantages by branching: each decision against {} other draws of the policy, "
+                "every branch played by the greedy policy to {} on the episode's own day",
+                config_.high.train.branch_draws,
+                config_.high.train.branch_horizon_min > 0
+                    ? FormatDouble(config_.high.train.branch_horizon_min) + " min"
+                    : std::string("the day's end"));
   }
   void Restore(CheckpointReader& ck) override;
   void Save(CheckpointWriter* ck) const override;
@@ -298,14 +313,62 @@ class HighTrainer : public PpoRun {
   int days_done_ = 0, day_orders_ = 0, day_late_ = 0;
   int window_decisions_ = 0, window_nulls_ = 0, window_sfg_agree_ = 0;
   SensingFirstGreedy sfg_;  // what SFG would decide on each rollout observation
+
+  // high.train.advantage = branch: each stored row's credit, and the stream of the other draws.
+  bool branching() const { return config_.high.train.advantage == Advantage::kBranch; }
+  // The rollout's sampled decision on obs of environment e against branch_draws other draws
+  // of the policy, each branch played on by the greedy policy: the sampled one's J minus the
+  // others' mean (a leave-one-out baseline, so the estimate is unbiased).
+  float BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled);
+  void ReplaceAdvantages(std::vector<float>* advantages) override;
+  std::vector<float> branch_adv_;
+  Rng branch_rng_;
+  std::vector<MacroAction> branch_firsts_;
+  std::vector<double> branch_values_;
+  int64_t branch_forks_ = 0, branch_all_same_ = 0;  // since the last update, for the log
 };
 
 void HighTrainer::ResetEnv(int e) {
   HighEnv& h = envs_[e];
   h.day = DrawTrainDay(&rng());
   h.env->Reset(*h.day);
+  if (h.branches) h.branches->Start(h.day->seed);
   if (h.policy) h.policy->Reset(h.day->seed);
   h.episode_return = 0;
+}
+
+float HighTrainer::BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled) {
+  HighEnv& h = envs_[e];
+  if (obs.decision != 0) throw std::logic_error("branch advantages: a second decision in a step");
+  branch_firsts_.assign(1, sampled);
+  for (int k = 0; k < config_.high.train.branch_draws; ++k)
+    branch_firsts_.push_back(h.policy->Decide(obs, /*greedy=*/false, &branch_rng_));
+  h.policy->TakeInnerDecisions();
+  branch_values_.resize(branch_firsts_.size());
+  LookaheadQuery query;
+  query.firsts = branch_firsts_;
+  h.branches->Evaluate(query, branch_values_);
+  double others = 0;
+  bool all_same = true;
+  for (size_t k = 1; k < branch_values_.size(); ++k) {
+    others += branch_values_[k];
+    all_same = all_same && branch_firsts_[k].uav == sampled.uav &&
+               branch_firsts_[k].task == sampled.task;
+  }
+  branch_all_same_ += all_same;
+  branch_forks_ += static_cast<int64_t>(branch_firsts_.size());
+  return static_cast<float>(branch_values_[0] - others / double(branch_values_.size() - 1));
+}
+
+void HighTrainer::ReplaceAdvantages(std::vector<float>* advantages) {
+  if (!branching()) return;
+  if (branch_adv_.size() != advantages->size())
+    throw std::logic_error("branch advantages: one per stored row");
+  *advantages = branch_adv_;
+  log::Debug("branch advantages: {} decisions, {} branches played, {} with every draw the "
+             "sampled action (advantage 0)",
+             branch_adv_.size(), branch_forks_, branch_all_same_);
+  branch_forks_ = branch_all_same_ = 0;
 }
 
 void HighTrainer::Sync() {
@@ -320,6 +383,7 @@ void HighTrainer::Sync() {
     std::unique_ptr<DispatchPolicy> next = model_->Clone();
     if (h.policy) next->TakeEpisodeStateFrom(*h.policy);
     h.policy = std::move(next);
+    if (h.branches) h.branches->DropBases();  // the branches play the new policy
   }
 }
 
@@ -332,6 +396,7 @@ void HighTrainer::ExportPolicy(const std::string& path) {
 
 void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
                                  const std::vector<float>& context) {
+  if (branching()) branch_adv_.push_back(BranchAdvantage(e, obs, {uav, int(key) - 1}));
   transitions().Open(e);
   obs_.Add(obs, snap_uav_, snap_task_, snap_global_, context);
   raw_uav_.insert(raw_uav_.end(), obs.uav.begin(), obs.uav.end());
@@ -402,6 +467,7 @@ int HighTrainer::Collect() {
   boot_.Clear();
   act_uav_.clear();
   act_key_.clear();
+  branch_adv_.clear();
   raw_uav_.clear();
   raw_task_.clear();
   raw_global_.clear();
@@ -444,6 +510,7 @@ void HighTrainer::Save(CheckpointWriter* ck) const {
     returns.push_back(envs_[e].episode_return);
     km.push_back(envs_[e].km);
   }
+  if (branching()) ck->RngState("branch_rng", branch_rng_);
   SaveDoubles(ck, "episode_returns", returns);
   SaveDoubles(ck, "episode_km", km);
   SaveDoubles(ck, "day_sums",
@@ -455,6 +522,7 @@ void HighTrainer::Restore(CheckpointReader& ck) {
   ck.Normalizer("norm_uav", &norm_uav_);
   ck.Normalizer("norm_task", &norm_task_);
   ck.Normalizer("norm_global", &norm_global_);
+  if (branching()) ck.RngState("branch_rng", &branch_rng_);
   std::vector<double> sums = RestoreDoubles(&ck, "day_sums", 5);
   day_return_sum_ = sums[0];
   day_profit_sum_ = sums[1];
@@ -478,12 +546,29 @@ void HighTrainer::SetUpEnvs(CheckpointReader* restore_from) {
     HighEnv& h = envs_[e];
     InitEnv(&h);
     h.policy = model_->Clone();
+    if (branching()) {
+      // Branches see the episode's own day (training may; the policy still decides from its
+      // observation), each played on by the greedy current policy under the frozen controller.
+      PlanSpec spec;
+      spec.future = FutureKind::kClairvoyant;
+      spec.horizon_min = config_.high.train.branch_horizon_min;
+      spec.make_base = [this] {
+        return std::make_unique<LearnedDispatcher>(model_->Clone(), /*sample=*/false);
+      };
+      h.branches = std::make_unique<ForkingLookahead>(
+          config_, h.env.get(), std::move(spec),
+          PlanningResources{&source_,
+                            [this] { return std::make_unique<LearnedSpeedController>(low_); },
+                            nullptr});
+    }
     PolicyEpisodeState policy(h.policy.get());
-    if (restore_from)
+    if (restore_from) {
       RestoreEpisode(restore_from, "env" + std::to_string(e), source_, h.env.get(), &policy,
                      &h.day);
-    else
+      if (h.branches) h.branches->Start(h.day->seed);
+    } else {
       ResetEnv(static_cast<int>(e));
+    }
   }
   if (!restore_from) return;
   std::vector<double> returns = RestoreDoubles(restore_from, "episode_returns", envs_.size());

@@ -256,7 +256,8 @@ std::vector<std::string> CurveColumns(const std::vector<std::string>& extra) {
       "clipfrac", "explained_var",  "energy_per_km", "late_rate",  "sps"};
   columns.insert(columns.end(), extra.begin(), extra.end());
   columns.insert(columns.end(), {"grad_norm", "adv_mean", "adv_std", "return_mean", "return_std",
-                                 "value_mean", "value_std", "reward_std", "lr", "ratio_dev0"});
+                                 "value_mean", "value_std", "reward_std", "lr", "ratio_dev0",
+                                 "grad_cosine"});
   return columns;
 }
 
@@ -270,7 +271,8 @@ void AddDiagnostics(const PpoStats& st, double reward_std, CsvLine* row) {
       .AddFixed(st.value_std, 5)
       .AddFixed(reward_std, 5)
       .AddFixed(st.lr, 8)
-      .AddFixed(st.first_ratio_max_deviation, 7);
+      .AddFixed(st.first_ratio_max_deviation, 7)
+      .AddFixedOrEmpty(st.grad_cosine, 5);
 }
 
 CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double energy_per_km,

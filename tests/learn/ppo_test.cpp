@@ -154,5 +154,89 @@ TEST(Ppo, AnnealsTheLearningRate) {
   EXPECT_DOUBLE_EQ(ppo.Update(8, evaluate, adv, 0.25).lr, 0.75e-3);
 }
 
+// ppo.measure_snr: the cosine between the policy gradients of two halves of the rollout.
+// Every row on one observation, its action a step of c above or below the policy's mean and
+// its advantage the step's sign: each row's gradient points the same way (towards moving the
+// mean to the rewarded side; the log-std part cancels, the normalised advantages summing to 0),
+// so the halves agree exactly. With random actions and advantages they share no direction.
+TEST(Ppo, GradientCosineIsOneWhenEveryRowAgreesAndNearZeroForNoise) {
+  const int n = 512;
+  PpoConfig config;
+  config.clip = 0.2;
+  config.lr = 1e-3;
+  config.minibatches = 4;
+  config.epochs = 1;
+  config.measure_snr = true;
+  auto cosine_with = [&](bool agree) {
+    torch::manual_seed(3);
+    LowPolicy policy(4, 16, -0.5);
+    Ppo ppo(config, policy->parameters(), 11);
+    torch::Tensor obs, act;
+    std::vector<float> signs(n);
+    if (agree) {
+      obs = torch::randn({1, 4}).expand({n, 4}).contiguous();
+      const float mean = policy->Mean(obs.slice(0, 0, 1)).item<float>();
+      std::vector<float> a(n);
+      for (int i = 0; i < n; ++i) {
+        signs[i] = i % 3 == 0 ? 1.f : -1.f;
+        a[i] = mean + 0.4f * signs[i];
+      }
+      act = torch::tensor(a).reshape({n, 1});
+    } else {
+      obs = torch::randn({n, 4});
+      act = torch::randn({n, 1});
+      for (int i = 0; i < n; ++i) signs[i] = torch::randn({1}).item<float>();
+    }
+    EvaluateFn evaluate = [&](const torch::Tensor& index) {
+      return policy->Evaluate(obs.index_select(0, index), act.index_select(0, index));
+    };
+    AdvantageFn advantages = [&](const std::vector<float>& v, std::vector<float>* a,
+                                 std::vector<float>* r) {
+      *a = signs;
+      *r = v;
+    };
+    return ppo.Update(n, evaluate, advantages, 0.0).grad_cosine;
+  };
+  EXPECT_NEAR(cosine_with(true), 1.0, 1e-4);
+  EXPECT_LT(std::abs(cosine_with(false)), 0.3);
+}
+
+// Measuring it changes nothing the update does: the same weights after it as without.
+TEST(Ppo, MeasuringTheGradientCosineLeavesTheUpdateAsItWas) {
+  auto weights_after = [](bool measure) {
+    torch::manual_seed(5);
+    LowPolicy policy(3, 8, -0.5);
+    PpoConfig config;
+    config.clip = 0.2;
+    config.lr = 1e-2;
+    config.minibatches = 2;
+    config.epochs = 2;
+    config.vf_coef = 0.5;
+    config.measure_snr = measure;
+    Ppo ppo(config, policy->parameters(), 9);
+    auto obs = torch::randn({64, 3}), act = torch::randn({64, 1}), r = torch::randn({64});
+    EvaluateFn evaluate = [&](const torch::Tensor& i) {
+      return policy->Evaluate(obs.index_select(0, i), act.index_select(0, i));
+    };
+    AdvantageFn adv = [&](const std::vector<float>& v, std::vector<float>* a,
+                          std::vector<float>* ret) {
+      a->resize(v.size());
+      ret->resize(v.size());
+      for (size_t k = 0; k < v.size(); ++k) {
+        (*ret)[k] = r[k].item<float>();
+        (*a)[k] = (*ret)[k] - v[k];
+      }
+    };
+    PpoStats stats = ppo.Update(64, evaluate, adv, 0.0);
+    EXPECT_EQ(std::isnan(stats.grad_cosine), !measure);
+    std::vector<torch::Tensor> out;
+    for (const auto& p : policy->parameters()) out.push_back(p.detach().clone());
+    return out;
+  };
+  const auto with = weights_after(true), without = weights_after(false);
+  ASSERT_EQ(with.size(), without.size());
+  for (size_t k = 0; k < with.size(); ++k) EXPECT_TRUE(torch::equal(with[k], without[k])) << k;
+}
+
 }  // namespace
 }  // namespace tsrl

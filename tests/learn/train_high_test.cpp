@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <set>
+#include <sstream>
+#include <cstdio>
 
 #include "core/eval/eval.h"
 #include "core/policy/model_card.h"
@@ -226,6 +228,59 @@ TEST_F(TinyWorld, ARolloutTeacherIsClonedAndItsLabelsAreSharedThroughTheMemo) {
   std::set<std::string> labels;
   for (const auto& row : RunEval(e).summary) labels.insert(row.method);
   EXPECT_EQ(labels, (std::set<std::string>{"TSRL", "TSRL (rollout teacher)"}));
+}
+
+// high.train.advantage = branch: every decision is branched into the sampled action and two
+// other draws of the policy, each branch played on to the day's end; the log counts them, the
+// run is reproducible, curve.csv measures the gradient's agreement between halves, and a method
+// deciding several times per macro step is refused before anything trains.
+TEST_F(TinyWorld, BranchAdvantagesPlayEachDecisionAgainstThePolicysOtherDraws) {
+  const std::vector<std::string> branch = {"high.train.advantage=branch",
+                                           "high.train.branch_draws=2", "high.ppo.measure_snr=true",
+                                           "high.train.bc_decisions=300"};
+  testing::TempDir first, second;
+  RunTrainHigh(Options(first.path(), 200, branch));
+  RunTrainHigh(Options(second.path(), 200, branch));
+  EXPECT_EQ(testing::ReadText(first.File("policy.bin")), testing::ReadText(second.File("policy.bin")));
+  const std::string log = testing::ReadText(first.File("log.txt"));
+  EXPECT_THAT(log, ::testing::HasSubstr("advantages by branching: each decision against 2 other "
+                                        "draws of the policy"));
+  int64_t decisions = 0, lines = 0;
+  std::istringstream in(log);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t at = line.find("branch advantages: ");
+    if (at == std::string::npos) continue;
+    long long d = 0, b = 0, same = 0;
+    ASSERT_EQ(std::sscanf(line.c_str() + at,
+                          "branch advantages: %lld decisions, %lld branches played, %lld with",
+                          &d, &b, &same),
+              3)
+        << line;
+    EXPECT_EQ(b, 3 * d) << line;
+    EXPECT_LE(same, d) << line;
+    decisions += d;
+    ++lines;
+  }
+  const auto curve = testing::ReadCsvRows(first.File("curve.csv"));
+  EXPECT_EQ(lines, static_cast<int64_t>(curve.size()) - 1);  // one line per update
+  EXPECT_GE(decisions, 200);
+  const auto& header = curve[0];
+  const size_t cosine = std::find(header.begin(), header.end(), "grad_cosine") - header.begin();
+  ASSERT_LT(cosine, header.size());
+  for (size_t r = 1; r < curve.size(); ++r) {
+    const double c = std::stod(curve[r][cosine]);
+    EXPECT_TRUE(c >= -1 && c <= 1) << "row " << r << ": " << c;
+  }
+  testing::TempDir refused;
+  TrainHighOptions d2sn = Options(refused.path(), 200, branch);
+  d2sn.method = "d2sn";
+  try {
+    RunTrainHigh(d2sn);
+    ADD_FAILURE() << "D2SN trained with branch advantages";
+  } catch (const UsageError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("high.train.advantage = branch"));
+  }
 }
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {

@@ -52,7 +52,7 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
                                       "energy_per_km", "late_rate", "sps", "grad_norm",
                                       "adv_mean", "adv_std", "return_mean", "return_std",
                                       "value_mean", "value_std", "reward_std", "lr",
-                                      "ratio_dev0"}));
+                                      "ratio_dev0", "grad_cosine"}));
   EXPECT_EQ(static_cast<int>(curve.size()) - 1, first.updates);
 
   // The exported controller is what `eval --speed learned` flies.
@@ -95,9 +95,10 @@ TEST_F(TrainLowSmall, IsDeterministicForASeed) {
        cb = testing::ReadCsvRows(b.File("curve.csv"));
   ASSERT_EQ(ca.size(), cb.size());
   for (size_t r = 1; r < ca.size(); ++r)
-    for (size_t c = 0; c < ca[0].size(); ++c)
-      if (ca[0][c] != "sps")  // the only column that measures the machine
-        EXPECT_EQ(ca[r][c], cb[r][c]) << "row " << r << " column " << ca[0][c];
+    for (size_t c = 0; c < ca[0].size(); ++c) {
+      if (ca[0][c] == "sps") continue;  // the only column that measures the machine
+      EXPECT_EQ(ca[r][c], cb[r][c]) << "row " << r << " column " << ca[0][c];
+    }
   EXPECT_EQ(testing::ReadText(a.File("policy.bin")), testing::ReadText(b.File("policy.bin")));
 }
 

@@ -122,6 +122,9 @@ struct PpoConfig {
   int rollout = 0, minibatches = 0, epochs = 0;
   bool anneal_lr = false, clip_value = false, normalize_rewards = false;
   double ent_coef = 0, vf_coef = 0, max_grad_norm = 0;
+  // Measure the policy gradient's signal-to-noise each update: the cosine between the gradients
+  // of two random halves of the rollout (curve.csv's grad_cosine; one more pass of each).
+  bool measure_snr = false;
 };
 
 // The micro reward of the velocity controller, per UAV and micro step (docs/model.md §12.2),
@@ -220,6 +223,12 @@ enum class Teacher { kSfg, kRollout };
 // target ever anchors, which let the critic drift without bound (value loss ~1e14 in Hangzhou).
 enum class DayEnd { kTerminal, kBootstrap };
 
+// How Stage II's policy gradient credits a decision (docs/methods.md §14): GAE over the day's
+// rewards, or branches of the episode at the decision (the sampled action and other draws of
+// the policy, each played on by the greedy policy on the same day, seed and wind), the sampled
+// branch's J against the others' mean.
+enum class Advantage { kGae, kBranch };
+
 struct HighTrainConfig {
   int64_t total_steps = 0;  // macro decisions
   int num_envs = 0;
@@ -233,6 +242,9 @@ struct HighTrainConfig {
   int64_t bc_decisions = 0;  // decisions of the cloned dispatcher to learn from
   int bc_epochs = 0;
   DayEnd day_end = DayEnd::kTerminal;
+  Advantage advantage = Advantage::kGae;
+  int branch_draws = 0;          // the policy's other draws a branched decision is compared with
+  double branch_horizon_min = 0; // how far each branch is played; 0 = to the day's end
 };
 
 // Stage II: the TSRL dispatcher (docs/methods.md §5, §14).

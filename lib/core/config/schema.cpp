@@ -56,6 +56,10 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
   flag("clip_value", "clip the value loss like the policy", &PpoConfig::clip_value);
   flag("normalize_rewards", "scale rewards by the running std of returns",
        &PpoConfig::normalize_rewards);
+  flag("measure_snr",
+       "each update, the cosine between the policy gradients of two random halves of the "
+       "rollout (curve.csv's grad_cosine; costs one more pass)",
+       &PpoConfig::measure_snr);
   return f;
 }
 
@@ -271,6 +275,18 @@ const std::vector<Field>& Schema() {
            Int(TSRL_KEY(high.train.dagger_decisions), 1, 1e9,
                "decisions the clone plays per DAgger round"),
            Int(TSRL_KEY(high.train.bc_epochs), 1, 1000, "passes over them"),
+           Choice<Advantage>(TSRL_KEY(high.train.advantage),
+                             {{"gae", Advantage::kGae}, {"branch", Advantage::kBranch}},
+                             "the policy gradient's credit for a decision: GAE over the day's "
+                             "rewards, or branches of the episode at it (the sampled action "
+                             "against the policy's other draws, each played on by the greedy "
+                             "policy on the same day and wind)"),
+           Int(TSRL_KEY(high.train.branch_draws), 1, 64,
+               "advantage = branch: the policy's other draws the sampled action is compared "
+               "with"),
+           Real(TSRL_KEY(high.train.branch_horizon_min), 0, 1440,
+                "advantage = branch: how far each branch is played, minutes (0 = to the day's "
+                "end)"),
            Choice<DayEnd>(TSRL_KEY(high.train.day_end),
                           {{"terminal", DayEnd::kTerminal}, {"bootstrap", DayEnd::kBootstrap}},
                           "the critic's target at the day's end: 0 (terminal) or the critic "

@@ -226,7 +226,7 @@ std::vector<MethodRun> MethodsToRun(const EvalOptions& opt) {
   auto add_runs = [&](const std::string& name, const std::string& dispatcher,
                       const std::string& speed, bool baseline,
                       const std::vector<std::string>& dirs) {
-    for (const std::string suffix :
+    for (const std::string& suffix :
          {std::string(), std::string(kScratchSuffix), std::string(kRolloutTeacherSuffix)}) {
       std::vector<std::string> group;
       for (const auto& dir : dirs)

@@ -39,19 +39,25 @@ void ForkingLookahead::Start(uint64_t episode_seed) {
 
 ForkingLookahead::Worker* ForkingLookahead::Acquire() {
   std::lock_guard<std::mutex> lock(mutex_);
+  Worker* w = nullptr;
   if (!idle_.empty()) {
-    Worker* w = idle_.back();
+    w = idle_.back();
     idle_.pop_back();
-    return w;
+  } else {
+    workers_.push_back(std::make_unique<Worker>(config_));
+    w = workers_.back().get();
+    w->speed = resources_.make_speed();
+    w->speed_obs.Reserve(w->env.num_uavs());
+    w->fractions.resize(w->env.num_uavs());
+    w->airspeeds.resize(w->env.num_uavs());
   }
-  auto w = std::make_unique<Worker>(config_);
-  w->base = spec_.make_base();
-  w->speed = resources_.make_speed();
-  w->speed_obs.Reserve(w->env.num_uavs());
-  w->fractions.resize(w->env.num_uavs());
-  w->airspeeds.resize(w->env.num_uavs());
-  workers_.push_back(std::move(w));
-  return workers_.back().get();
+  if (!w->base) w->base = spec_.make_base();
+  return w;
+}
+
+void ForkingLookahead::DropBases() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto& w : workers_) w->base.reset();
 }
 
 void ForkingLookahead::Release(Worker* worker) {

@@ -41,6 +41,8 @@ class ForkingLookahead : public Lookahead {
   void Start(uint64_t episode_seed);
   void Evaluate(const LookaheadQuery& query, std::span<double> value) override;
 
+  // The base dispatcher changed (a trainer's policy after an update): forks build it again.
+  void DropBases();
   // Forks played so far (for the benchmarks and the logs).
   int64_t forks_played() const { return forks_played_; }
 

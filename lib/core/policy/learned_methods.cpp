@@ -66,6 +66,7 @@ LearnedMethod Method(std::string name, std::string label, std::string doc,
 // TSRL and its ablations: not baselines for Δ.
 LearnedMethod Ours(LearnedMethod m) {
   m.baseline = false;
+  m.one_decision_per_step = true;
   return m;
 }
 

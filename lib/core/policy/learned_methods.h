@@ -38,6 +38,9 @@ struct LearnedMethod {
   bool uav_equivariant = true;
   // It keeps state of its own across macro steps (DispatchPolicy::Reset, SaveState).
   bool stateful = false;
+  // It makes one decision per macro step (high.train.advantage = branch credits only such a
+  // method: its branches start at the step's one decision).
+  bool one_decision_per_step = false;
   // The config it trains under, "key=value" as --set takes them, applied after the user's
   // (train-high refuses a --set that contradicts them).
   std::vector<std::string> overrides;
