@@ -19,7 +19,8 @@ const std::vector<std::string>& Argv() { return g_argv; }
 
 void AddCommonOptions(CLI::App* app, CommonOptions* o, const std::string& out_help) {
   app->add_option("--config", o->configs,
-                  "YAML config (a file, or an embedded preset: hangzhou, shanghai, paper-literal); "
+                  "YAML config (a file, or an embedded preset: hangzhou, shanghai, paper-literal, "
+                  "hangzhou_contended); "
                   "repeatable, later wins");
   app->add_option("--set", o->sets,
                   "override one key: dotted.key=value (YAML scalar or flow value); "

@@ -1,6 +1,6 @@
 # The presets are embedded so `tsrl` runs without the source tree; experiments/configs stays
 # the one place the defaults are written down.
-set(TSRL_PRESETS hangzhou shanghai paper-literal)
+set(TSRL_PRESETS hangzhou shanghai paper-literal hangzhou_contended)
 set(TSRL_EMBEDDED_CPP ${CMAKE_BINARY_DIR}/generated/embedded_presets.cpp)
 set(TSRL_PRESET_FILES)
 foreach(preset ${TSRL_PRESETS})

@@ -79,6 +79,8 @@ TEST(Config, PresetsAreCompleteAndDifferOnlyWhereTheSpecSays) {
        {"city.name", "city.bbox", "city.start_date", "city.end_date", "data.orders_per_day",
         "data.avg_od_km", "uav.max_speed_kmh"}},
       {"paper-literal", {"energy.k1", "energy.k2"}},
+      // The headroom map's cell (experiments/scripts/contended_preset.py).
+      {"hangzhou_contended", {"uav.count", "sensing.count", "weather.synthetic.mean_speed_ms"}},
   };
   for (const auto& preset : EmbeddedPresets()) {
     SCOPED_TRACE(preset.name);
@@ -213,7 +215,7 @@ TEST(Config, RulesAcrossKeysAreChecked) {
 
 TEST(Config, MissingConfigFileListsThePresets) {
   EXPECT_THAT(ErrorOf([] { LoadConfig({"/nope/x.yaml"}, {}); }),
-              HasSubstr("embedded presets: hangzhou, shanghai, paper-literal"));
+              HasSubstr("embedded presets: hangzhou, shanghai, paper-literal, hangzhou_contended"));
 }
 
 }  // namespace
