@@ -144,6 +144,9 @@ low:
     clip_value: false
     normalize_rewards: true
     measure_snr: false       # grad_cosine: the policy gradients of two halves of a rollout
+    target_kl: 0             # stop an update's epochs past this approx-KL (0: never)
+    critic_warmup_updates: 0 # first updates fit only the critic (the policy as it started)
+    lr_warmup_updates: 0     # then the learning rate ramps up over this many updates
 high:                        # Stage II: the TSRL sensing dispatcher
   embed: 128
   hidden: 256
@@ -169,6 +172,8 @@ high:                        # Stage II: the TSRL sensing dispatcher
                              # the episode against the policy's other draws, same day and wind)
     branch_draws: 2          # branch: the other draws
     branch_horizon_min: 0    # branch: how far each branch is played (0 = to the day's end)
+    branch_baseline: draws   # branch: compared with the other draws | hold-and-sfg
+    kl_to_clone: 0           # weight of KL(policy || clone) in every update (0: none)
   ppo:
     gamma: 0.99              # per macro step
     gae_lambda: 0.95
@@ -184,6 +189,9 @@ high:                        # Stage II: the TSRL sensing dispatcher
     clip_value: false
     normalize_rewards: true
     measure_snr: false       # grad_cosine: the policy gradients of two halves of a rollout
+    target_kl: 0             # stop an update's epochs past this approx-KL (0: never)
+    critic_warmup_updates: 0 # first updates fit only the critic (the policy as it started)
+    lr_warmup_updates: 0     # then the learning rate ramps up over this many updates
 rollout:                     # the Rollout planner (docs/methods.md §17), beyond the paper
   base: "SFG"                # the method whose dispatcher plays on in every fork
   candidates: 6              # first decisions tried: the base's best-ranked pairs, its own choice

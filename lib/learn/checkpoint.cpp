@@ -49,6 +49,10 @@ void CheckpointWriter::Bytes(const std::string& key, const std::string& bytes) {
   archive_.write(key, t);
 }
 
+void CheckpointWriter::Tensor(const std::string& key, const torch::Tensor& tensor) {
+  archive_.write(key, tensor.detach().clone());
+}
+
 void CheckpointWriter::Save(const std::string& path) {
   // libtorch's own file writer aborts the process when a write fails inside its destructor;
   // in memory nothing can fail, and our writer reports a full disk as an error.
@@ -72,6 +76,12 @@ std::string CheckpointReader::Bytes(const std::string& key) {
   Read(key, &t);
   t = t.contiguous();
   return std::string(reinterpret_cast<const char*>(t.data_ptr<uint8_t>()), t.numel());
+}
+
+torch::Tensor CheckpointReader::Tensor(const std::string& key) {
+  torch::Tensor t;
+  Read(key, &t);
+  return t;
 }
 
 bool CheckpointReader::Has(const std::string& key) {

@@ -23,6 +23,7 @@ class CheckpointWriter {
   void Normalizer(const std::string& key, const RunningMeanStd& stats);
   void RngState(const std::string& key, const Rng& rng);
   void Bytes(const std::string& key, const std::string& bytes);
+  void Tensor(const std::string& key, const torch::Tensor& tensor);
   // Serialises in memory, then writes atomically: a full disk leaves the previous checkpoint
   // as it was and throws RuntimeError naming the file.
   void Save(const std::string& path);
@@ -43,6 +44,7 @@ class CheckpointReader {
   void Normalizer(const std::string& key, RunningMeanStd* stats);
   void RngState(const std::string& key, Rng* rng);
   std::string Bytes(const std::string& key);
+  torch::Tensor Tensor(const std::string& key);
   bool Has(const std::string& key);
 
  private:

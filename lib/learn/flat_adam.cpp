@@ -72,10 +72,22 @@ torch::Tensor FlatAdam::GradientCopy() {
   return grad_.clone();
 }
 
-double FlatAdam::Step(double max_norm) {
+torch::Tensor FlatAdam::FlatCopy() {
+  EnsureBound();
+  return flat_.detach().clone();
+}
+
+void FlatAdam::LoadFlat(const torch::Tensor& weights) {
+  EnsureBound();
+  torch::NoGradGuard no_grad;
+  flat_.copy_(weights);
+}
+
+double FlatAdam::Step(double max_norm, const torch::Tensor& keep) {
   EnsureBound();
   torch::NoGradGuard no_grad;
   GatherGradients();
+  if (keep.defined()) grad_.mul_(keep);
   const double norm = grad_.norm().item<double>();
   if (max_norm > 0 && norm > max_norm) grad_.mul_(max_norm / (norm + 1e-6));
   ++t_;

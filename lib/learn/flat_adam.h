@@ -21,9 +21,14 @@ class FlatAdam {
   void ZeroGrad();
   // A copy of the current gradient of every parameter, flat (zeros where there is none).
   torch::Tensor GradientCopy();
-  // Clips the global gradient norm to `max_norm` (if > 0) and takes one Adam step.
-  // Returns the gradient norm before clipping.
-  double Step(double max_norm);
+  // Clips the global gradient norm to `max_norm` (if > 0) and takes one Adam step. With
+  // `keep` (flat, 0/1), the gradient is first multiplied by it: weights where it is 0 stay as
+  // they are (their moments see a zero gradient). Returns the gradient norm before clipping.
+  double Step(double max_norm, const torch::Tensor& keep = {});
+  // A copy of every parameter's current value, flat, and the way back: a parameter whose storage
+  // was replaced (Module::load) is read from where it is now, not from the stale buffer.
+  torch::Tensor FlatCopy();
+  void LoadFlat(const torch::Tensor& weights);
   void set_lr(double lr) { lr_ = lr; }
   double lr() const { return lr_; }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
 
 #include "core/util/error.h"
 #include "learn/training_log.h"
@@ -55,13 +56,69 @@ void Ppo::Mark(std::string_view part) {
   if (clock_) clock_->Mark(part);
 }
 
+void Ppo::SetAnchor(double coef) {
+  anchor_ = optimizer_.FlatCopy();
+  anchor_coef_ = coef;
+}
+
+void Ppo::RestoreAnchor(const torch::Tensor& weights, double coef) {
+  if (weights.numel() != optimizer_.flat().numel())
+    throw std::invalid_argument("Ppo::RestoreAnchor: the anchor does not fit the network");
+  anchor_ = weights.clone();
+  anchor_coef_ = coef;
+}
+
+double Ppo::LearningRate(UpdateSchedule when) const {
+  double lr = config_.anneal_lr ? config_.lr * std::max(0.0, 1.0 - when.progress) : config_.lr;
+  // The warm-up starts with the first update that moves the policy.
+  const int policy_update = when.update - config_.critic_warmup_updates;
+  if (config_.lr_warmup_updates > 0 && policy_update >= 0 &&
+      policy_update < config_.lr_warmup_updates)
+    lr *= double(policy_update + 1) / double(config_.lr_warmup_updates);
+  return lr;
+}
+
+std::vector<float> Ppo::AnchorLogProbs(const std::vector<std::vector<int64_t>>& batches, int n,
+                                       const EvaluateFn& evaluate) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor current = optimizer_.FlatCopy();
+  optimizer_.LoadFlat(anchor_);
+  std::vector<float> out(n);
+  try {
+    for (const auto& mb : batches) {
+      auto lp = evaluate(torch::tensor(mb, torch::kInt64)).logp.contiguous();
+      const float* data = lp.data_ptr<float>();
+      for (size_t k = 0; k < mb.size(); ++k) out[mb[k]] = data[k];
+    }
+  } catch (...) {
+    optimizer_.LoadFlat(current);
+    throw;
+  }
+  optimizer_.LoadFlat(current);
+  return out;
+}
+
+torch::Tensor Ppo::CriticOnlyMask(const std::vector<std::vector<int64_t>>& batches,
+                                  const EvaluateFn& evaluate) {
+  // Over every row, so that a unit idle on some rows is not taken for the critic's.
+  optimizer_.ZeroGrad();
+  for (const auto& mb : batches) {
+    PolicyEval e = evaluate(torch::tensor(mb, torch::kInt64));
+    (e.logp.sum() + e.entropy.sum()).backward();
+  }
+  torch::Tensor moves_policy = optimizer_.GradientCopy().ne(0);
+  optimizer_.ZeroGrad();
+  return moves_policy.logical_not().to(torch::kFloat32);
+}
+
 PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages_fn,
-                     double progress) {
+                     UpdateSchedule when) {
   PpoStats stats;
   if (n <= 0) return stats;
-  const double lr = config_.anneal_lr ? config_.lr * std::max(0.0, 1.0 - progress) : config_.lr;
+  const double lr = LearningRate(when);
   optimizer_.set_lr(lr);
   stats.lr = lr;
+  stats.critic_only = when.update < config_.critic_warmup_updates;
 
   // Old log-probs and values with the current weights, in the first epoch's minibatches.
   auto first_epoch = Minibatches(n);
@@ -93,6 +150,20 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
   mean_std(adv_all, &stats.adv_mean, &stats.adv_std);
   mean_std(ret_all, &stats.return_mean, &stats.return_std);
   mean_std(old_v_all, &stats.value_mean, &stats.value_std);
+  // KL(policy || anchor) = E_policy[(rho - 1) - log rho], rho = anchor / policy (Schulman's
+  // k3: never negative, low variance), on the rollout's actions, which the policy drew.
+  torch::Tensor anchor_logp_all;
+  auto kl_to_anchor = [&](const torch::Tensor& logp, const torch::Tensor& anchor_logp) {
+    auto log_rho = torch::clamp(anchor_logp - logp, -20.0, 20.0);
+    return (log_rho.exp() - 1) - log_rho;
+  };
+  if (anchored()) {
+    anchor_logp_all = torch::tensor(AnchorLogProbs(first_epoch, n, evaluate));
+    stats.kl_anchor = kl_to_anchor(old_logp_all, anchor_logp_all).mean().item<double>();
+    Mark("update: anchor");
+  }
+  if (stats.critic_only && !critic_mask_.defined())
+    critic_mask_ = CriticOnlyMask(first_epoch, evaluate);
   if (config_.measure_snr && n >= 4) {
     // Two random halves of the rollout (the first epoch's order), each's own gradient at the
     // update's start.
@@ -115,6 +186,7 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
   int steps = 0;
   for (int epoch = 0; epoch < config_.epochs; ++epoch) {
     auto batches = epoch == 0 ? first_epoch : Minibatches(n);
+    double epoch_kl = 0;
     for (size_t b = 0; b < batches.size(); ++b) {
       auto index = torch::tensor(batches[b], torch::kInt64);
       PolicyEval e = evaluate(index);
@@ -137,8 +209,18 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
         v_loss = 0.5 * (e.value - mb_ret).pow(2).mean();
       }
       auto entropy = e.entropy.mean();
-      auto loss = pg_loss - config_.ent_coef * entropy + config_.vf_coef * v_loss;
-      if (e.aux_loss.defined()) loss = loss + e.aux_loss;
+      torch::Tensor loss;
+      if (stats.critic_only) {
+        loss = config_.vf_coef * v_loss;
+      } else {
+        loss = pg_loss - config_.ent_coef * entropy + config_.vf_coef * v_loss;
+        // The rows were drawn by the old policy: the ratio reweights them to the current one.
+        if (anchored() && anchor_coef_ > 0)
+          loss = loss + anchor_coef_ * (ratio * kl_to_anchor(e.logp, anchor_logp_all.index_select(
+                                                                         0, index)))
+                                           .mean();
+        if (e.aux_loss.defined()) loss = loss + e.aux_loss;
+      }
       if (!std::isfinite(loss.item<double>()))
         throw RuntimeError("PPO loss is not finite (epoch " + std::to_string(epoch) +
                            ", minibatch " + std::to_string(b) +
@@ -147,7 +229,8 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
       optimizer_.ZeroGrad();
       loss.backward();
       Mark("update: backward");
-      sum_norm += optimizer_.Step(config_.max_grad_norm);
+      sum_norm += optimizer_.Step(config_.max_grad_norm,
+                                  stats.critic_only ? critic_mask_ : torch::Tensor());
       Mark("update: optimiser");
       {
         torch::NoGradGuard no_grad;
@@ -161,9 +244,13 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
         sum_ent += a[2];
         sum_kl += a[3];
         sum_clip += a[4];
+        epoch_kl += a[3];
       }
       ++steps;
     }
+    stats.epochs_run = epoch + 1;
+    // CleanRL's early stop: the policy has moved as far as one update may.
+    if (config_.target_kl > 0 && epoch_kl / double(batches.size()) > config_.target_kl) break;
   }
   stats.gradient_steps = steps;
   stats.grad_norm = sum_norm / steps;

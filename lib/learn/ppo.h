@@ -48,15 +48,40 @@ struct PpoStats {
   // the rollout at the update's start (near 1: the advantages agree on a direction; near 0:
   // noise); NaN when not measured.
   double grad_cosine = std::numeric_limits<double>::quiet_NaN();
+  // The anchored warm start (docs/methods.md §14): epochs run (fewer than ppo.epochs when
+  // ppo.target_kl stopped the update), whether only the critic was fitted
+  // (ppo.critic_warmup_updates), and the estimated KL(policy || anchor) at the update's start
+  // (NaN without an anchor).
+  int epochs_run = 0;
+  bool critic_only = false;
+  double kl_anchor = std::numeric_limits<double>::quiet_NaN();
+};
+
+// Where an update stands in the run: `progress` in [0, 1] anneals the learning rate
+// (ppo.anneal_lr); `update` (0 for the run's first) schedules the critic's warm-up and the
+// learning rate's.
+struct UpdateSchedule {
+  double progress = 0;
+  int update = 0;
 };
 
 class Ppo {
  public:
   Ppo(const PpoConfig& config, std::vector<torch::Tensor> parameters, uint64_t seed);
 
-  // One update over rows 0..n-1. `progress` in [0, 1] anneals the learning rate when enabled.
+  // One update over rows 0..n-1.
   PpoStats Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages,
-                  double progress);
+                  UpdateSchedule when);
+
+  // The anchor of the warm start: the current weights, which every later update is pulled
+  // towards with weight `coef` (coef x KL(policy || anchor), estimated on the rollout's rows).
+  void SetAnchor(double coef);
+  void RestoreAnchor(const torch::Tensor& weights, double coef);
+  bool anchored() const { return anchor_.defined(); }
+  const torch::Tensor& anchor() const { return anchor_; }
+  // The learning rate of update `update` (0-based): ppo.lr, annealed and warmed up as
+  // configured.
+  double LearningRate(UpdateSchedule when) const;
 
   // Where Update's time goes, as "update: <part>" phases of `clock` (none when null).
   void set_phase_clock(PhaseClock* clock) { clock_ = clock; }
@@ -71,12 +96,22 @@ class Ppo {
   torch::Tensor PolicyGradient(const torch::Tensor& index, const EvaluateFn& evaluate,
                                const torch::Tensor& adv_all, const torch::Tensor& old_logp_all);
   void Mark(std::string_view part);
+  // The log-probabilities of the rows' actions under the anchor's weights.
+  std::vector<float> AnchorLogProbs(const std::vector<std::vector<int64_t>>& batches, int n,
+                                    const EvaluateFn& evaluate);
+  // 1 where a weight moves the policy's log-probabilities, 0 where only the critic reads it
+  // (the critic's warm-up fits the zeros' weights only).
+  torch::Tensor CriticOnlyMask(const std::vector<std::vector<int64_t>>& batches,
+                               const EvaluateFn& evaluate);
 
   PpoConfig config_;
   PhaseClock* clock_ = nullptr;
   std::vector<torch::Tensor> parameters_;
   FlatAdam optimizer_;
   Rng rng_;
+  torch::Tensor anchor_;  // flat weights; undefined without an anchor
+  double anchor_coef_ = 0;
+  torch::Tensor critic_mask_;
 };
 
 // Orthogonal initialisation of a linear layer (weight gain `gain`, bias 0).

@@ -29,11 +29,14 @@ PpoRun::PpoRun(const Config& config, StageSpec spec, RunPlace place)
       scaler_(spec_.agents, spec_.ppo.gamma),
       rng_(DeriveSeed(spec_.seed, {HashString(spec_.command)})),
       curve_(JoinPath(place_.out_dir, "curve.csv"), CurveColumns(spec_.curve_columns)),
-      val_(JoinPath(place_.out_dir, "val.csv"), ValColumns([&] {
-             std::vector<std::string> names;
-             for (const ValColumn& c : spec_.val_columns) names.push_back(c.name);
-             return names;
-           }())) {
+      val_(JoinPath(place_.out_dir, "val.csv"), ValColumns(
+                                                    [&] {
+                                                      std::vector<std::string> names;
+                                                      for (const ValColumn& c : spec_.val_columns)
+                                                        names.push_back(c.name);
+                                                      return names;
+                                                    }(),
+                                                    spec_.reference)) {
   train_days_ = source_.Days(DaySplit::kTrain);
   std::vector<Date> val_days = source_.Days(DaySplit::kVal, spec_.val_days);
   if (train_days_.empty()) throw UsageError(place_.data_dir + " has no train days");
@@ -62,7 +65,7 @@ PpoStats PpoRun::Update(int rows) {
     ReplaceAdvantages(adv);
   };
   return ppo_->Update(rows, evaluate, advantages,
-                      double(progress_.steps) / double(spec_.total_steps));
+                      {double(progress_.steps) / double(spec_.total_steps), progress_.updates});
 }
 
 Validation PpoRun::Summarise(const std::vector<EpisodeMetrics>& metrics) const {
@@ -95,6 +98,14 @@ void PpoRun::ValidateAndSelect() {
   if (selection.keep) KeepPolicy(v);
   for (size_t c = 0; c < v.columns.size(); ++c)
     row.AddFixed(v.columns[c], spec_.val_columns[c].decimals);
+  // Against the start and the reference too: the kept policy's Δ alone hides how far the
+  // chain of kept candidates has come, and whether it has passed the method it was cloned from.
+  if (start_profits_.empty()) start_profits_ = v.profits;
+  AddPairedDelta(ComparePaired(start_profits_, v.profits), &row);
+  if (!spec_.reference.empty()) {
+    if (reference_profits_.empty()) reference_profits_ = Profits(PlayReference());
+    AddPairedDelta(ComparePaired(reference_profits_, v.profits), &row);
+  }
   val_.Append(row.Add(selection.keep ? 1 : 0).Finish());
 }
 
@@ -119,6 +130,7 @@ void PpoRun::SaveCheckpoint() {
   SaveDoubles(&ck, "reward_returns", scaler_.returns());
   SaveTrainingState(&ck, *ppo_, rng_, progress_);
   SaveDoubles(&ck, "best_val_profits", best_profits_);
+  SaveDoubles(&ck, "start_val_profits", start_profits_);
   SaveIdentity(&ck, identity_);
   Save(&ck);
   ck.Save(CheckpointPath(place_.out_dir));
@@ -144,6 +156,7 @@ void PpoRun::RestoreCheckpoint(CheckpointReader& ck) {
   scaler_.set_returns(RestoreDoubles(&ck, "reward_returns", scaler_.returns().size()));
   LoadTrainingState(&ck, &*ppo_, &rng_, &progress_);
   best_profits_ = RestoreDoubles(&ck, "best_val_profits", val_episodes_.size());
+  start_profits_ = RestoreDoubles(&ck, "start_val_profits", val_episodes_.size());
   Restore(ck);
   Sync();
   SetUpEnvs(&ck);

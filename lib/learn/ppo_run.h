@@ -60,6 +60,9 @@ struct StageSpec {
   bool discounted = false;                 // rows carry their own discount (TransitionStore)
   std::vector<std::string> curve_columns;  // after the common ones
   std::vector<ValColumn> val_columns;
+  // A fixed method every candidate is also compared with on the validation episodes (val.csv's
+  // delta_vs_<name>), e.g. "sfg"; empty for none.
+  std::string reference;
 };
 
 // A stage's spec with what every *.train config names alike (budget, validation, seed) and the
@@ -136,6 +139,8 @@ class PpoRun {
   virtual void ReplaceAdvantages(std::vector<float>* advantages) {}
   // Plays the validation episodes with the greedy acting copy.
   virtual std::vector<EpisodeMetrics> PlayValidation() = 0;
+  // Plays them with StageSpec::reference (called once per process, when there is one).
+  virtual std::vector<EpisodeMetrics> PlayReference() { return {}; }
   // The candidate just validated replaces the kept policy: write policy.bin and its card.
   virtual void KeepPolicy(const Validation& validation) = 0;
   virtual void ExportPolicy(const std::string& path) = 0;
@@ -149,6 +154,7 @@ class PpoRun {
 
   // ---- what the stages share
   Ppo& ppo() { return *ppo_; }
+  const Ppo& ppo() const { return *ppo_; }
   TransitionStore& transitions() { return transitions_; }
   Rng& rng() { return rng_; }
   // Where the stage's own steps spend their time: Mark("collect: <part>") and the like.
@@ -189,6 +195,8 @@ class PpoRun {
   Rng rng_;
   TrainingProgress progress_;
   std::vector<double> best_profits_;  // the kept policy's validation profits, per episode
+  std::vector<double> start_profits_;  // the starting policy's
+  std::vector<double> reference_profits_;  // StageSpec::reference's (played, never saved)
   TrainingTable curve_, val_;
   PhaseClock clock_;
   RunIdentity identity_;

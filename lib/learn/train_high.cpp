@@ -203,6 +203,7 @@ StageSpec HighSpec(const Config& c) {
       {"sensing_done", 2, [](const EpisodeMetrics& m) { return double(m.sensing_done); }},
       {"energy_kwh", 3, [](const EpisodeMetrics& m) { return m.energy_j / 3.6e6; }},
   };
+  s.reference = "sfg";  // what every start clones, and the baseline to beat
   return s;
 }
 
@@ -229,6 +230,10 @@ class HighTrainer : public PpoRun {
         branch_rng_(DeriveSeed(opt.config.high.train.seed, {HashString("branch-draws")})) {
     card_.low_dir = std::filesystem::absolute(opt.low_dir).string();
     card_.architecture = learner_->Architecture();
+    if (opt.config.high.train.kl_to_clone > 0 && opt.config.high.train.init != HighInit::kSfg)
+      throw UsageError(
+          "high.train.kl_to_clone anchors the policy to its clone: it needs high.train.init = "
+          "sfg (or high.train.kl_to_clone = 0)");
     if (branching() && !method_.one_decision_per_step)
       throw UsageError("high.train.advantage = branch credits the one decision of a macro step; " +
                        method_.label +
@@ -240,10 +245,17 @@ class HighTrainer : public PpoRun {
   std::string network_key() const override { return "net"; }
   void Start() override {
     if (config_.high.train.init == HighInit::kSfg) CloneTeacher();
+    if (config_.high.train.kl_to_clone > 0) {
+      ppo().SetAnchor(config_.high.train.kl_to_clone);
+      log::Info("every update is pulled towards the clone: {} x KL(policy || clone)",
+                FormatDouble(config_.high.train.kl_to_clone));
+    }
     if (branching())
-      log::Info("advantages by branching: each decision against {} other draws of the policy, "
-                "every branch played by the greedy policy to {} on the episode's own day",
-                config_.high.train.branch_draws,
+      log::Info("advantages by branching: each decision against {}, every branch played by "
+                "the greedy policy to {} on the episode's own day",
+                hold_and_sfg() ? std::string("holding and SFG's choice")
+                               : std::to_string(config_.high.train.branch_draws) +
+                                     " other draws of the policy",
                 config_.high.train.branch_horizon_min > 0
                     ? FormatDouble(config_.high.train.branch_horizon_min) + " min"
                     : std::string("the day's end"));
@@ -256,6 +268,7 @@ class HighTrainer : public PpoRun {
   EvaluateFn Evaluator(int rows) override;
   std::vector<float> BootstrapValues() override;
   std::vector<EpisodeMetrics> PlayValidation() override;
+  std::vector<EpisodeMetrics> PlayReference() override;
   void KeepPolicy(const Validation& v) override;
   void ExportPolicy(const std::string& path) override;
   CurveWindow TakeCurveWindow() override;
@@ -316,16 +329,22 @@ class HighTrainer : public PpoRun {
 
   // high.train.advantage = branch: each stored row's credit, and the stream of the other draws.
   bool branching() const { return config_.high.train.advantage == Advantage::kBranch; }
+  bool hold_and_sfg() const {
+    return config_.high.train.branch_baseline == BranchBaseline::kHoldAndSfg;
+  }
   // The rollout's sampled decision on obs of environment e against branch_draws other draws
-  // of the policy, each branch played on by the greedy policy: the sampled one's J minus the
-  // others' mean (a leave-one-out baseline, so the estimate is unbiased).
+  // of the policy (a leave-one-out baseline) or against holding and SFG's choice, each branch
+  // played on by the greedy policy: the sampled one's J minus the others' mean. Neither
+  // baseline depends on the sampled action, so the estimate is unbiased.
   float BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled);
   void ReplaceAdvantages(std::vector<float>* advantages) override;
   std::vector<float> branch_adv_;
   Rng branch_rng_;
-  std::vector<MacroAction> branch_firsts_;
+  std::vector<MacroAction> branch_firsts_, unique_firsts_;
+  std::vector<size_t> branch_slot_;  // each of branch_firsts_ in unique_firsts_
   std::vector<double> branch_values_;
-  int64_t branch_forks_ = 0, branch_all_same_ = 0;  // since the last update, for the log
+  // Since the last update, for the log.
+  int64_t branch_compared_ = 0, branch_forks_ = 0, branch_all_same_ = 0;
 };
 
 void HighTrainer::ResetEnv(int e) {
@@ -341,23 +360,40 @@ float HighTrainer::BranchAdvantage(int e, const DispatchObservation& obs, MacroA
   HighEnv& h = envs_[e];
   if (obs.decision != 0) throw std::logic_error("branch advantages: a second decision in a step");
   branch_firsts_.assign(1, sampled);
-  for (int k = 0; k < config_.high.train.branch_draws; ++k)
-    branch_firsts_.push_back(h.policy->Decide(obs, /*greedy=*/false, &branch_rng_));
-  h.policy->TakeInnerDecisions();
-  branch_values_.resize(branch_firsts_.size());
-  LookaheadQuery query;
-  query.firsts = branch_firsts_;
-  h.branches->Evaluate(query, branch_values_);
-  double others = 0;
-  bool all_same = true;
-  for (size_t k = 1; k < branch_values_.size(); ++k) {
-    others += branch_values_[k];
-    all_same = all_same && branch_firsts_[k].uav == sampled.uav &&
-               branch_firsts_[k].task == sampled.task;
+  if (hold_and_sfg()) {
+    // Holding is the null action of any UAV (a no-op); SFG may hold too.
+    const MacroAction hold{sampled.uav, MacroAction::kNoTask};
+    MacroAction sfg = sfg_.Decide(obs);
+    if (sfg.uav < 0 || sfg.task == MacroAction::kNoTask) sfg = hold;
+    branch_firsts_.push_back(hold);
+    branch_firsts_.push_back(sfg);
+  } else {
+    for (int k = 0; k < config_.high.train.branch_draws; ++k)
+      branch_firsts_.push_back(h.policy->Decide(obs, /*greedy=*/false, &branch_rng_));
+    h.policy->TakeInnerDecisions();
   }
-  branch_all_same_ += all_same;
-  branch_forks_ += static_cast<int64_t>(branch_firsts_.size());
-  return static_cast<float>(branch_values_[0] - others / double(branch_values_.size() - 1));
+  // Equal decisions are played once (the simulator is deterministic given the day and seed).
+  auto same = [](MacroAction a, MacroAction b) {
+    return a.task == b.task && (a.uav == b.uav || a.task == MacroAction::kNoTask);
+  };
+  unique_firsts_.clear();
+  branch_slot_.resize(branch_firsts_.size());
+  for (size_t k = 0; k < branch_firsts_.size(); ++k) {
+    size_t u = 0;
+    while (u < unique_firsts_.size() && !same(unique_firsts_[u], branch_firsts_[k])) ++u;
+    if (u == unique_firsts_.size()) unique_firsts_.push_back(branch_firsts_[k]);
+    branch_slot_[k] = u;
+  }
+  branch_values_.resize(unique_firsts_.size());
+  LookaheadQuery query;
+  query.firsts = unique_firsts_;
+  h.branches->Evaluate(query, branch_values_);
+  branch_all_same_ += unique_firsts_.size() == 1;
+  branch_compared_ += static_cast<int64_t>(branch_firsts_.size());
+  branch_forks_ += static_cast<int64_t>(unique_firsts_.size());
+  double others = 0;
+  for (size_t k = 1; k < branch_firsts_.size(); ++k) others += branch_values_[branch_slot_[k]];
+  return static_cast<float>(branch_values_[0] - others / double(branch_firsts_.size() - 1));
 }
 
 void HighTrainer::ReplaceAdvantages(std::vector<float>* advantages) {
@@ -365,10 +401,10 @@ void HighTrainer::ReplaceAdvantages(std::vector<float>* advantages) {
   if (branch_adv_.size() != advantages->size())
     throw std::logic_error("branch advantages: one per stored row");
   *advantages = branch_adv_;
-  log::Debug("branch advantages: {} decisions, {} branches played, {} with every draw the "
-             "sampled action (advantage 0)",
-             branch_adv_.size(), branch_forks_, branch_all_same_);
-  branch_forks_ = branch_all_same_ = 0;
+  log::Debug("branch advantages: {} decisions, {} branches compared, {} played, {} with every "
+             "compared action the sampled one (advantage 0)",
+             branch_adv_.size(), branch_compared_, branch_forks_, branch_all_same_);
+  branch_compared_ = branch_forks_ = branch_all_same_ = 0;
 }
 
 void HighTrainer::Sync() {
@@ -476,10 +512,13 @@ int HighTrainer::Collect() {
     for (size_t e = 0; e < envs_.size(); ++e) PlayMacroStep(static_cast<int>(e));
   }
   for (size_t e = 0; e < envs_.size(); ++e) Bootstrap(static_cast<int>(e));
-  // The statistics take this rollout's observations for the next one.
-  norm_uav_.Update(raw_uav_.data(), static_cast<int>(raw_uav_.size() / kFu));
-  norm_task_.Update(raw_task_.data(), static_cast<int>(raw_task_.size() / kFz));
-  norm_global_.Update(raw_global_.data(), static_cast<int>(raw_global_.size() / kFg));
+  // The statistics take this rollout's observations for the next one, except while only the
+  // critic is fitted: then the acting policy stays exactly the clone.
+  if (progress().updates >= spec_.ppo.critic_warmup_updates) {
+    norm_uav_.Update(raw_uav_.data(), static_cast<int>(raw_uav_.size() / kFu));
+    norm_task_.Update(raw_task_.data(), static_cast<int>(raw_task_.size() / kFz));
+    norm_global_.Update(raw_global_.data(), static_cast<int>(raw_global_.size() / kFg));
+  }
   return transitions().rows();
 }
 
@@ -511,6 +550,8 @@ void HighTrainer::Save(CheckpointWriter* ck) const {
     km.push_back(envs_[e].km);
   }
   if (branching()) ck->RngState("branch_rng", branch_rng_);
+  // The clone the updates are pulled towards (the network itself has moved on).
+  if (ppo().anchored()) ck->Tensor("anchor", ppo().anchor());
   SaveDoubles(ck, "episode_returns", returns);
   SaveDoubles(ck, "episode_km", km);
   SaveDoubles(ck, "day_sums",
@@ -523,6 +564,8 @@ void HighTrainer::Restore(CheckpointReader& ck) {
   ck.Normalizer("norm_task", &norm_task_);
   ck.Normalizer("norm_global", &norm_global_);
   if (branching()) ck.RngState("branch_rng", &branch_rng_);
+  if (config_.high.train.kl_to_clone > 0)
+    ppo().RestoreAnchor(ck.Tensor("anchor"), config_.high.train.kl_to_clone);
   std::vector<double> sums = RestoreDoubles(&ck, "day_sums", 5);
   day_return_sum_ = sums[0];
   day_profit_sum_ = sums[1];
@@ -746,6 +789,16 @@ std::vector<EpisodeMetrics> HighTrainer::PlayValidation() {
       source_, config_, val_episodes(),
       [&] {
         return Components{std::make_unique<LearnedDispatcher>(model_->Clone(), /*sample=*/false),
+                          std::make_unique<LearnedSpeedController>(low_)};
+      },
+      threads());
+}
+
+std::vector<EpisodeMetrics> HighTrainer::PlayReference() {
+  return PlayEpisodes(
+      source_, config_, val_episodes(),
+      [&] {
+        return Components{std::make_unique<SensingFirstGreedy>(),
                           std::make_unique<LearnedSpeedController>(low_)};
       },
       threads());

@@ -232,19 +232,28 @@ int InjectedUpdateInterrupt() {
   return update;
 }
 
-std::vector<std::string> ValColumns(const std::vector<std::string>& extra) {
+std::vector<std::string> ValColumns(const std::vector<std::string>& extra,
+                                    const std::string& reference) {
   std::vector<std::string> columns = {"update",        "step",         "profit",
                                       "delta_vs_best", "delta_ci_low", "delta_ci_high"};
   columns.insert(columns.end(), extra.begin(), extra.end());
+  columns.insert(columns.end(), {"delta_vs_start", "start_ci_low", "start_ci_high"});
+  if (!reference.empty())
+    columns.insert(columns.end(),
+                   {"delta_vs_" + reference, reference + "_ci_low", reference + "_ci_high"});
   columns.push_back("best");
   return columns;
+}
+
+void AddPairedDelta(const PairedDelta& d, CsvLine* row) {
+  row->AddFixed(d.relative(), 6).AddFixed(d.relative_low(), 6).AddFixed(d.relative_high(), 6);
 }
 
 CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& d, bool has_best) {
   CsvLine row;
   row.Add(update).Add(step).AddFixed(profit, 2);
   if (has_best)
-    row.AddFixed(d.relative(), 6).AddFixed(d.relative_low(), 6).AddFixed(d.relative_high(), 6);
+    AddPairedDelta(d, &row);
   else
     row.Add("").Add("").Add("");
   return row;
@@ -257,7 +266,7 @@ std::vector<std::string> CurveColumns(const std::vector<std::string>& extra) {
   columns.insert(columns.end(), extra.begin(), extra.end());
   columns.insert(columns.end(), {"grad_norm", "adv_mean", "adv_std", "return_mean", "return_std",
                                  "value_mean", "value_std", "reward_std", "lr", "ratio_dev0",
-                                 "grad_cosine"});
+                                 "grad_cosine", "epochs", "critic_only", "kl_anchor"});
   return columns;
 }
 
@@ -272,7 +281,10 @@ void AddDiagnostics(const PpoStats& st, double reward_std, CsvLine* row) {
       .AddFixed(reward_std, 5)
       .AddFixed(st.lr, 8)
       .AddFixed(st.first_ratio_max_deviation, 7)
-      .AddFixedOrEmpty(st.grad_cosine, 5);
+      .AddFixedOrEmpty(st.grad_cosine, 5)
+      .Add(st.epochs_run)
+      .Add(st.critic_only ? 1 : 0)
+      .AddFixedOrEmpty(st.kl_anchor, 7);
 }
 
 CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double energy_per_km,

@@ -89,7 +89,10 @@ int InjectedUpdateInterrupt();
 
 // val.csv: update, step, profit (mean J over the validation episodes), its paired Δ against the
 // best policy so far with the 95 % interval (fractions), the stage's `extra` columns, best.
-std::vector<std::string> ValColumns(const std::vector<std::string>& extra);
+// val.csv's header: the common columns, the stage's `extra`, the paired Δ against the starting
+// policy and (when `reference` is not empty) against that method, then `best`.
+std::vector<std::string> ValColumns(const std::vector<std::string>& extra,
+                                    const std::string& reference = "");
 // Whether a candidate with paired Δ `vs_kept` against the kept policy replaces it.
 inline bool Improves(const PairedDelta& vs_kept, SelectRule rule) {
   return rule == SelectRule::kMean ? vs_kept.delta > 0
@@ -109,6 +112,8 @@ SelectionStep SelectCandidate(const std::vector<double>& profits, double profit,
 
 // The first six columns of a val.csv row; the Δ columns are empty for the first candidate.
 CsvLine ValRow(int update, int64_t step, double profit, const PairedDelta& vs_best, bool has_best);
+// A paired Δ's three columns (relative mean and its 95 % interval).
+void AddPairedDelta(const PairedDelta& d, CsvLine* row);
 
 // curve.csv: the columns both stages write, then the stage's `extra` ones.
 std::vector<std::string> CurveColumns(const std::vector<std::string>& extra = {});

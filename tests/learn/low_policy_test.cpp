@@ -71,7 +71,7 @@ TEST(Checkpoint, SaveLoadReproducesActionsAndOptimiserBitForBit) {
     r->resize(v.size());
     for (size_t i = 0; i < v.size(); ++i) (*a)[i] = (*r)[i] = static_cast<float>(i % 3) - 1;
   };
-  ppo.Update(32, evaluate, adv, 0);
+  ppo.Update(32, evaluate, adv, {0.0});
   RunningMeanStd norm(4);
   norm.Update(obs.data_ptr<float>(), 32);
   Rng rng(9);
@@ -106,11 +106,11 @@ TEST(Checkpoint, SaveLoadReproducesActionsAndOptimiserBitForBit) {
   // Another identical update from both keeps them identical.
   ppo.shuffle_rng().Seed(5);
   restored_ppo.shuffle_rng().Seed(5);
-  ppo.Update(32, evaluate, adv, 0.1);
+  ppo.Update(32, evaluate, adv, {0.1});
   EvaluateFn evaluate2 = [&](const torch::Tensor& i) {
     return restored->Evaluate(obs.index_select(0, i), act.index_select(0, i));
   };
-  restored_ppo.Update(32, evaluate2, adv, 0.1);
+  restored_ppo.Update(32, evaluate2, adv, {0.1});
   EXPECT_TRUE(torch::equal(restored->Mean(obs), policy->Mean(obs)));
 }
 
@@ -190,7 +190,7 @@ TEST(PpoLearns, ToPaceItselfToATargetUnderAnEnergyPrice) {
         if (!term[i] && next[i] < 0) in.next_values[i] = values[i];
       ComputeGae(in, config.gamma, config.gae_lambda, adv, ret);
     };
-    ppo.Update(n, evaluate, advantages, double(update) / 150);
+    ppo.Update(n, evaluate, advantages, {double(update) / 150, update});
   }
   double recent = 0;
   const int k = 100;

@@ -124,14 +124,14 @@ TEST(Ppo, ImportanceRatioIsExactlyOneOnTheFirstMinibatchOfTheFirstEpoch) {
     }
   };
   auto before = policy->Mean(obs).detach().clone();
-  PpoStats s = ppo.Update(n, evaluate, advantages, 0.0);
+  PpoStats s = ppo.Update(n, evaluate, advantages, {0.0});
   EXPECT_EQ(s.first_ratio_max_deviation, 0.0);
   EXPECT_EQ(s.gradient_steps, 12);
   EXPECT_GT((policy->Mean(obs) - before).abs().max().item<double>(),
             0.0);  // it did learn something
   EXPECT_TRUE(std::isfinite(s.approx_kl));
   // A second update starts from new weights and is again exactly on-policy.
-  EXPECT_EQ(ppo.Update(n, evaluate, advantages, 0.5).first_ratio_max_deviation, 0.0);
+  EXPECT_EQ(ppo.Update(n, evaluate, advantages, {0.5}).first_ratio_max_deviation, 0.0);
 }
 
 TEST(Ppo, AnnealsTheLearningRate) {
@@ -151,7 +151,7 @@ TEST(Ppo, AnnealsTheLearningRate) {
     a->assign(v.size(), 1.f);
     *r = v;
   };
-  EXPECT_DOUBLE_EQ(ppo.Update(8, evaluate, adv, 0.25).lr, 0.75e-3);
+  EXPECT_DOUBLE_EQ(ppo.Update(8, evaluate, adv, {0.25}).lr, 0.75e-3);
 }
 
 // ppo.measure_snr: the cosine between the policy gradients of two halves of the rollout.
@@ -195,7 +195,7 @@ TEST(Ppo, GradientCosineIsOneWhenEveryRowAgreesAndNearZeroForNoise) {
       *a = signs;
       *r = v;
     };
-    return ppo.Update(n, evaluate, advantages, 0.0).grad_cosine;
+    return ppo.Update(n, evaluate, advantages, {0.0}).grad_cosine;
   };
   EXPECT_NEAR(cosine_with(true), 1.0, 1e-4);
   EXPECT_LT(std::abs(cosine_with(false)), 0.3);
@@ -227,7 +227,7 @@ TEST(Ppo, MeasuringTheGradientCosineLeavesTheUpdateAsItWas) {
         (*a)[k] = (*ret)[k] - v[k];
       }
     };
-    PpoStats stats = ppo.Update(64, evaluate, adv, 0.0);
+    PpoStats stats = ppo.Update(64, evaluate, adv, {0.0});
     EXPECT_EQ(std::isnan(stats.grad_cosine), !measure);
     std::vector<torch::Tensor> out;
     for (const auto& p : policy->parameters()) out.push_back(p.detach().clone());
@@ -236,6 +236,184 @@ TEST(Ppo, MeasuringTheGradientCosineLeavesTheUpdateAsItWas) {
   const auto with = weights_after(true), without = weights_after(false);
   ASSERT_EQ(with.size(), without.size());
   for (size_t k = 0; k < with.size(); ++k) EXPECT_TRUE(torch::equal(with[k], without[k])) << k;
+}
+
+// A policy and a critic on one shared layer, as the dispatchers' networks are built (their
+// encoders feed both heads): a Gaussian policy of one action, its log-std fixed.
+struct SharedTrunkImpl : torch::nn::Module {
+  SharedTrunkImpl() {
+    trunk = register_module("trunk", torch::nn::Linear(3, 8));
+    actor = register_module("actor", torch::nn::Linear(8, 1));
+    critic = register_module("critic", torch::nn::Linear(8, 1));
+  }
+  PolicyEval Evaluate(const torch::Tensor& obs, const torch::Tensor& act) {
+    auto h = torch::tanh(trunk(obs));
+    auto mean = actor(h);
+    PolicyEval e;
+    e.logp = GaussianLogProb(mean, torch::zeros({1}), act);
+    e.entropy = GaussianEntropy(torch::zeros({1}), obs.size(0));
+    e.value = critic(h).squeeze(-1);
+    return e;
+  }
+  torch::nn::Linear trunk{nullptr}, actor{nullptr}, critic{nullptr};
+};
+TORCH_MODULE(SharedTrunk);
+
+// A small PPO problem on SharedTrunk: random observations, actions and returns.
+struct SharedTrunkProblem {
+  // The seed first, so that the network's initial weights (built next) are the same each time.
+  explicit SharedTrunkProblem(int rows) : n((torch::manual_seed(21), rows)) {
+    obs = torch::randn({n, 3});
+    act = torch::randn({n, 1});
+    returns = torch::randn({n}) * 3 + 2;
+  }
+  EvaluateFn Evaluator() {
+    return [this](const torch::Tensor& i) {
+      return net->Evaluate(obs.index_select(0, i), act.index_select(0, i));
+    };
+  }
+  AdvantageFn Advantages() {
+    return [this](const std::vector<float>& v, std::vector<float>* a, std::vector<float>* r) {
+      a->resize(v.size());
+      r->resize(v.size());
+      for (size_t k = 0; k < v.size(); ++k) {
+        (*r)[k] = returns[k].item<float>();
+        (*a)[k] = (*r)[k] - v[k];
+      }
+    };
+  }
+  torch::Tensor LogProbs() {
+    torch::NoGradGuard no_grad;
+    return net->Evaluate(obs, act).logp.clone();
+  }
+  torch::Tensor Values() {
+    torch::NoGradGuard no_grad;
+    return net->Evaluate(obs, act).value.clone();
+  }
+  int n;
+  SharedTrunk net;
+  torch::Tensor obs, act, returns;
+};
+
+PpoConfig WarmStartConfig() {
+  PpoConfig config;
+  config.clip = 0.2;
+  config.lr = 1e-2;
+  config.minibatches = 2;
+  config.epochs = 4;
+  config.vf_coef = 0.5;
+  return config;
+}
+
+// ppo.critic_warmup_updates: the first updates fit the critic's own weights only, so the policy
+// (trunk included) is exactly as it started; the update after them moves it.
+TEST(Ppo, TheCriticsWarmUpFitsTheCriticAndLeavesThePolicyAsItWas) {
+  SharedTrunkProblem p(64);
+  PpoConfig config = WarmStartConfig();
+  config.critic_warmup_updates = 2;
+  Ppo ppo(config, p.net->parameters(), 3);
+  const torch::Tensor logp0 = p.LogProbs(), value0 = p.Values();
+  const torch::Tensor trunk0 = p.net->trunk->weight.detach().clone();
+  double value_loss_first = 0, value_loss_second = 0;
+  for (int u = 0; u < 2; ++u) {
+    PpoStats s = ppo.Update(p.n, p.Evaluator(), p.Advantages(), {0.0, u});
+    EXPECT_TRUE(s.critic_only);
+    (u == 0 ? value_loss_first : value_loss_second) = s.value_loss;
+  }
+  EXPECT_TRUE(torch::equal(p.LogProbs(), logp0));
+  EXPECT_TRUE(torch::equal(p.net->trunk->weight, trunk0));
+  EXPECT_GT((p.Values() - value0).abs().max().item<double>(), 1e-3);
+  EXPECT_LT(value_loss_second, value_loss_first);  // the critic is being fitted
+  PpoStats s = ppo.Update(p.n, p.Evaluator(), p.Advantages(), {0.0, 2});
+  EXPECT_FALSE(s.critic_only);
+  EXPECT_GT((p.LogProbs() - logp0).abs().max().item<double>(), 1e-4);
+}
+
+// ppo.lr_warmup_updates ramps the rate linearly from the first update that moves the policy:
+// with 2 critic updates and a warm-up of 4, updates 2..5 run at 1/4, 2/4, 3/4 and 4/4 of lr.
+TEST(Ppo, TheLearningRateWarmsUpAfterTheCriticsWarmUp) {
+  SharedTrunkProblem p(8);
+  PpoConfig config = WarmStartConfig();
+  config.lr = 1e-3;
+  config.critic_warmup_updates = 2;
+  config.lr_warmup_updates = 4;
+  Ppo ppo(config, p.net->parameters(), 0);
+  const double expected[] = {1e-3, 1e-3, 0.25e-3, 0.5e-3, 0.75e-3, 1e-3, 1e-3};
+  for (int u = 0; u < 7; ++u) EXPECT_DOUBLE_EQ(ppo.LearningRate({0.0, u}), expected[u]) << u;
+  config.anneal_lr = true;  // both: the annealed rate, warmed up
+  Ppo annealed(config, p.net->parameters(), 0);
+  EXPECT_DOUBLE_EQ(annealed.LearningRate({0.5, 3}), 0.5e-3 * 0.5);
+}
+
+// ppo.target_kl stops an update once an epoch's mean approx-KL exceeds it: a bound no epoch
+// stays under runs one epoch; none (0) runs them all.
+TEST(Ppo, TargetKlStopsTheEpochsOnceThePolicyHasMovedFarEnough) {
+  auto epochs_with = [](double target_kl) {
+    SharedTrunkProblem p(64);
+    PpoConfig config = WarmStartConfig();
+    config.epochs = 6;
+    config.lr = 5e-2;
+    config.target_kl = target_kl;
+    Ppo ppo(config, p.net->parameters(), 4);
+    PpoStats s = ppo.Update(p.n, p.Evaluator(), p.Advantages(), {0.0, 0});
+    EXPECT_EQ(s.gradient_steps, s.epochs_run * 2);
+    return s.epochs_run;
+  };
+  EXPECT_EQ(epochs_with(0), 6);
+  EXPECT_EQ(epochs_with(1e-12), 1);
+  EXPECT_EQ(epochs_with(1e6), 6);
+}
+
+// high.train.kl_to_clone: KL(policy || anchor) is 0 at the anchor, grows as the policy moves,
+// and a large weight keeps the policy near the anchor where none lets it drift.
+TEST(Ppo, AnAnchorPullsThePolicyBackTowardsIt) {
+  auto drift_with = [](double coef, double* kl_first) {
+    SharedTrunkProblem p(64);
+    PpoConfig config = WarmStartConfig();
+    Ppo ppo(config, p.net->parameters(), 5);
+    ppo.SetAnchor(coef);
+    const torch::Tensor logp0 = p.LogProbs();
+    double kl = 0;
+    for (int u = 0; u < 8; ++u) {
+      PpoStats s = ppo.Update(p.n, p.Evaluator(), p.Advantages(), {0.0, u});
+      if (u == 0) *kl_first = s.kl_anchor;
+      kl = s.kl_anchor;
+    }
+    EXPECT_GT(kl, 0);
+    return (p.LogProbs() - logp0).abs().mean().item<double>();
+  };
+  double kl_free = -1, kl_anchored = -1;
+  const double free = drift_with(0.0, &kl_free), anchored = drift_with(20.0, &kl_anchored);
+  EXPECT_EQ(kl_free, 0.0);  // the first update starts at the anchor
+  EXPECT_EQ(kl_anchored, 0.0);
+  EXPECT_LT(anchored, 0.5 * free);
+}
+
+// The anchor's KL estimate is Schulman's k3 on the rows' actions: for one row whose action is
+// 1 nat less likely under the anchor, (e^-1 - 1) + 1 = e^-1.
+TEST(Ppo, TheAnchorsKlEstimateIsK3OnTheRowsActions) {
+  SharedTrunkProblem p(1);
+  PpoConfig config = WarmStartConfig();
+  config.minibatches = 1;
+  config.epochs = 1;
+  config.lr = 0;
+  Ppo ppo(config, p.net->parameters(), 6);
+  ppo.SetAnchor(1.0);
+  // Move the mean by d so that the action's log-probability (-(a - m)^2 / 2 + c) rises by
+  // exactly 1 nat.
+  double m;
+  {
+    torch::NoGradGuard no_grad;
+    m = p.net->actor(torch::tanh(p.net->trunk(p.obs)))[0][0].item<double>();
+  }
+  p.act = torch::full({1, 1}, m + 2.0);  // 2 from the mean: logp = -2 + c
+  const double d = 2.0 - std::sqrt(2.0);  // then sqrt(2) from it: logp = -1 + c
+  {
+    torch::NoGradGuard no_grad;
+    p.net->actor->bias.add_(d);
+  }
+  PpoStats s = ppo.Update(1, p.Evaluator(), p.Advantages(), {0.0, 0});
+  EXPECT_NEAR(s.kl_anchor, std::exp(-1.0), 1e-4);
 }
 
 }  // namespace

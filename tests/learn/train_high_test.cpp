@@ -251,13 +251,17 @@ TEST_F(TinyWorld, BranchAdvantagesPlayEachDecisionAgainstThePolicysOtherDraws) {
   while (std::getline(in, line)) {
     const size_t at = line.find("branch advantages: ");
     if (at == std::string::npos) continue;
-    long long d = 0, b = 0, same = 0;
+    long long d = 0, compared = 0, played = 0, same = 0;
     ASSERT_EQ(std::sscanf(line.c_str() + at,
-                          "branch advantages: %lld decisions, %lld branches played, %lld with",
-                          &d, &b, &same),
-              3)
+                          "branch advantages: %lld decisions, %lld branches compared, %lld "
+                          "played, %lld with",
+                          &d, &compared, &played, &same),
+              4)
         << line;
-    EXPECT_EQ(b, 3 * d) << line;
+    EXPECT_EQ(compared, 3 * d) << line;
+    // Equal draws are played once: one fork where all three agree, at least two elsewhere.
+    EXPECT_LE(played, compared) << line;
+    EXPECT_GE(played, same + 2 * (d - same)) << line;
     EXPECT_LE(same, d) << line;
     decisions += d;
     ++lines;
@@ -280,6 +284,102 @@ TEST_F(TinyWorld, BranchAdvantagesPlayEachDecisionAgainstThePolicysOtherDraws) {
     ADD_FAILURE() << "D2SN trained with branch advantages";
   } catch (const UsageError& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("high.train.advantage = branch"));
+  }
+}
+
+// The anchored warm start: the critic's warm-up updates leave the policy exactly the clone (KL
+// to it 0, the same greedy decisions), the learning rate then ramps up, the anchor survives
+// --resume, and the branches compare the sampled action with holding and SFG's choice.
+TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverAResume) {
+  const std::vector<std::string> anchored = {
+      "high.train.kl_to_clone=0.5",          "high.ppo.critic_warmup_updates=2",
+      "high.ppo.lr_warmup_updates=2",        "high.ppo.target_kl=0.02",
+      "high.train.advantage=branch",         "high.train.branch_baseline=hold-and-sfg",
+      "high.train.bc_decisions=300",         "high.ppo.rollout=100",
+      "high.train.eval_every=1",             "high.train.checkpoint_every=1",
+      "high.ppo.anneal_lr=false"};
+  testing::TempDir straight, split;
+  TrainHighOptions whole = Options(straight.path(), 500, anchored);
+  RunTrainHigh(whole);
+  const std::string log = testing::ReadText(straight.File("log.txt"));
+  EXPECT_THAT(log, ::testing::HasSubstr("each decision against holding and SFG's choice"));
+  EXPECT_THAT(log, ::testing::HasSubstr("pulled towards the clone: 0.5 x KL(policy || clone)"));
+  const auto curve = testing::ReadCsvRows(straight.File("curve.csv"));
+  ASSERT_GE(curve.size(), 5u);
+  auto column = [&](const std::string& name) {
+    const auto& h = curve[0];
+    const size_t c = std::find(h.begin(), h.end(), name) - h.begin();
+    EXPECT_LT(c, h.size()) << name;
+    return c;
+  };
+  const size_t critic = column("critic_only"), kl = column("kl_anchor"), lr = column("lr"),
+               epochs = column("epochs");
+  const double base_lr = whole.config.high.ppo.lr;
+  for (size_t r = 1; r <= 3; ++r) EXPECT_EQ(std::stod(curve[r][kl]), 0.0) << "row " << r;
+  EXPECT_EQ(curve[1][critic], "1");
+  EXPECT_EQ(curve[2][critic], "1");
+  EXPECT_EQ(curve[3][critic], "0");
+  EXPECT_NEAR(std::stod(curve[3][lr]), base_lr / 2, 1e-9);
+  EXPECT_NEAR(std::stod(curve[4][lr]), base_lr, 1e-9);
+  for (size_t r = 1; r < curve.size(); ++r) {
+    const int e = std::stoi(curve[r][epochs]);
+    EXPECT_TRUE(e >= 1 && e <= whole.config.high.ppo.epochs) << "row " << r;
+  }
+  // The validations of the warm-up updates score the clone itself: Δ 0 against the start, and
+  // the same Δ against SFG as the start's.
+  const auto val = testing::ReadCsvRows(straight.File("val.csv"));
+  ASSERT_GE(val.size(), 4u);
+  const auto& vh = val[0];
+  const size_t vs_start = std::find(vh.begin(), vh.end(), "delta_vs_start") - vh.begin(),
+               vs_sfg = std::find(vh.begin(), vh.end(), "delta_vs_sfg") - vh.begin();
+  ASSERT_LT(vs_start, vh.size());
+  ASSERT_LT(vs_sfg, vh.size());
+  EXPECT_EQ(vh.back(), "best");
+  for (size_t r = 1; r <= 3; ++r) {
+    EXPECT_EQ(val[r][2], val[1][2]) << "row " << r;
+    EXPECT_EQ(std::stod(val[r][vs_start]), 0.0) << "row " << r;
+    EXPECT_EQ(val[r][vs_sfg], val[1][vs_sfg]) << "row " << r;
+  }
+  // delta_vs_sfg is against SFG itself: the start's J over (1 + Δ) is SFG's mean J on the same
+  // validation episodes as eval plays them (the first 3 val days, seeds 0-2).
+  testing::TempDir eval_dir;
+  EvalOptions e;
+  e.data_dir = city_->path();
+  e.baselines = {"SFG"};
+  e.speeds = {"learned"};
+  e.low_dir = low_->path();
+  e.split = DaySplit::kVal;
+  e.days = 3;
+  e.seeds = {0, 1, 2};
+  e.out_dir = eval_dir.path();
+  e.config = LoadConfigOver(city_->File("config.yaml"), {}, {});
+  e.run.command = "eval";
+  double sfg = 0;
+  for (const auto& s : RunEval(e).summary)
+    if (s.method == "SFG+learned") sfg = s.profit_mean;
+  ASSERT_NE(sfg, 0);
+  EXPECT_NEAR(std::stod(val[1][2]) / (1 + std::stod(val[1][vs_sfg])), sfg, 1.0);
+
+  // Stopped after 300 decisions and resumed: the anchor comes back from the checkpoint.
+  RunTrainHigh(Options(split.path(), 300, anchored));
+  TrainHighOptions resume = Options(split.path(), 500, anchored);
+  resume.resume = true;
+  RunTrainHigh(resume);
+  const auto resumed = testing::ReadCsvRows(split.File("curve.csv"));
+  ASSERT_EQ(resumed.size(), curve.size());
+  const size_t last = curve.size() - 1;
+  EXPECT_EQ(resumed[last][kl], curve[last][kl]);
+  EXPECT_TRUE(testing::ReadText(split.File("last_policy.bin")) ==
+              testing::ReadText(straight.File("last_policy.bin")));
+
+  testing::TempDir refused;
+  std::vector<std::string> random_start = anchored;
+  random_start.push_back("high.train.init=random");
+  try {
+    RunTrainHigh(Options(refused.path(), 300, random_start));
+    ADD_FAILURE() << "an anchor without a clone was accepted";
+  } catch (const UsageError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("high.train.kl_to_clone"));
   }
 }
 

@@ -52,7 +52,8 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
                                       "energy_per_km", "late_rate", "sps", "grad_norm",
                                       "adv_mean", "adv_std", "return_mean", "return_std",
                                       "value_mean", "value_std", "reward_std", "lr",
-                                      "ratio_dev0", "grad_cosine"}));
+                                      "ratio_dev0", "grad_cosine", "epochs", "critic_only",
+                                      "kl_anchor"}));
   EXPECT_EQ(static_cast<int>(curve.size()) - 1, first.updates);
 
   // The exported controller is what `eval --speed learned` flies.
@@ -70,8 +71,14 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
   EXPECT_DOUBLE_EQ(speed->planning_fraction(), std::stod(chosen));
   // Validation starts with the starting policy, the first candidate of model selection.
   auto val = testing::ReadCsvRows(out.File("val.csv"));
+  EXPECT_EQ(val[0], (std::vector<std::string>{
+                        "update", "step", "profit", "delta_vs_best", "delta_ci_low",
+                        "delta_ci_high", "energy_kwh", "orders_on_time", "orders_done",
+                        "forced_returns", "delta_vs_start", "start_ci_low", "start_ci_high",
+                        "best"}));
   EXPECT_EQ(val[1][0], "0");
   EXPECT_EQ(val[1].back(), "1");
+  EXPECT_EQ(std::stod(val[1][10]), 0.0);  // the start against itself
 
   // Without --resume an existing checkpoint is never overwritten.
   EXPECT_THROW(RunTrainLow(Options(out.path(), 6000)), UsageError);

@@ -125,6 +125,12 @@ struct PpoConfig {
   // Measure the policy gradient's signal-to-noise each update: the cosine between the gradients
   // of two random halves of the rollout (curve.csv's grad_cosine; one more pass of each).
   bool measure_snr = false;
+  // The anchored warm start (docs/methods.md §14). Stop an update's epochs once an epoch's mean
+  // approx-KL exceeds target_kl (0: never); fit only the critic's own weights for the first
+  // critic_warmup_updates updates (the policy is as it started); then ramp the learning rate
+  // linearly over lr_warmup_updates updates.
+  double target_kl = 0;
+  int critic_warmup_updates = 0, lr_warmup_updates = 0;
 };
 
 // The micro reward of the velocity controller, per UAV and micro step (docs/model.md §12.2),
@@ -228,6 +234,10 @@ enum class DayEnd { kTerminal, kBootstrap };
 // the policy, each played on by the greedy policy on the same day, seed and wind), the sampled
 // branch's J against the others' mean.
 enum class Advantage { kGae, kBranch };
+// What a branched decision's value is compared with: the mean of the policy's other draws
+// (leave-one-out), or the mean of holding and SFG's choice on the same observation (a baseline
+// that never depends on the sampled action either, so both are unbiased).
+enum class BranchBaseline { kDraws, kHoldAndSfg };
 
 struct HighTrainConfig {
   int64_t total_steps = 0;  // macro decisions
@@ -245,6 +255,9 @@ struct HighTrainConfig {
   Advantage advantage = Advantage::kGae;
   int branch_draws = 0;          // the policy's other draws a branched decision is compared with
   double branch_horizon_min = 0; // how far each branch is played; 0 = to the day's end
+  BranchBaseline branch_baseline = BranchBaseline::kDraws;
+  // init = sfg: the weight of KL(policy || clone) in every PPO update (0: no anchor).
+  double kl_to_clone = 0;
 };
 
 // Stage II: the TSRL dispatcher (docs/methods.md §5, §14).

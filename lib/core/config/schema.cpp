@@ -60,6 +60,15 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
        "each update, the cosine between the policy gradients of two random halves of the "
        "rollout (curve.csv's grad_cosine; costs one more pass)",
        &PpoConfig::measure_snr);
+  real("target_kl", 0, 100,
+       "stop an update's epochs once an epoch's mean approx-KL exceeds this (0: never)",
+       &PpoConfig::target_kl);
+  integer("critic_warmup_updates", 0, 1e6,
+          "first updates that fit only the critic's own weights (the policy stays as it started)",
+          &PpoConfig::critic_warmup_updates);
+  integer("lr_warmup_updates", 0, 1e6,
+          "updates over which the learning rate ramps linearly to lr, after the critic's warm-up",
+          &PpoConfig::lr_warmup_updates);
   return f;
 }
 
@@ -287,6 +296,14 @@ const std::vector<Field>& Schema() {
            Real(TSRL_KEY(high.train.branch_horizon_min), 0, 1440,
                 "advantage = branch: how far each branch is played, minutes (0 = to the day's "
                 "end)"),
+           Choice<BranchBaseline>(
+               TSRL_KEY(high.train.branch_baseline),
+               {{"draws", BranchBaseline::kDraws}, {"hold-and-sfg", BranchBaseline::kHoldAndSfg}},
+               "advantage = branch: the sampled branch's J against the mean of the policy's "
+               "other draws (draws) or of holding and SFG's choice (hold-and-sfg)"),
+           Real(TSRL_KEY(high.train.kl_to_clone), 0, 1e6,
+                "init = sfg: weight of KL(policy || clone) in every update, an anchor to the "
+                "warm start (0: none)"),
            Choice<DayEnd>(TSRL_KEY(high.train.day_end),
                           {{"terminal", DayEnd::kTerminal}, {"bootstrap", DayEnd::kBootstrap}},
                           "the critic's target at the day's end: 0 (terminal) or the critic "
