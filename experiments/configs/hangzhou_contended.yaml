@@ -175,6 +175,7 @@ low:
     target_kl: 0             # stop an update's epochs past this approx-KL (0: never)
     critic_warmup_updates: 0 # first updates fit only the critic (the policy as it started)
     lr_warmup_updates: 0     # then the learning rate ramps up over this many updates
+    center_advantages: true  # centre each minibatch's advantages (false: scale only)
 high:                        # Stage II: the TSRL sensing dispatcher
   embed: 128
   hidden: 256
@@ -220,6 +221,7 @@ high:                        # Stage II: the TSRL sensing dispatcher
     target_kl: 0             # stop an update's epochs past this approx-KL (0: never)
     critic_warmup_updates: 0 # first updates fit only the critic (the policy as it started)
     lr_warmup_updates: 0     # then the learning rate ramps up over this many updates
+    center_advantages: true  # centre each minibatch's advantages (false: scale only)
 rollout:                     # the Rollout planner (docs/methods.md §17), beyond the paper
   base: "SFG"                # the method whose dispatcher plays on in every fork
   candidates: 6              # first decisions tried: the base's best-ranked pairs, its own choice

@@ -40,7 +40,7 @@ torch::Tensor Ppo::PolicyGradient(const torch::Tensor& index, const EvaluateFn& 
                                   const torch::Tensor& adv_all, const torch::Tensor& old_logp_all) {
   PolicyEval e = evaluate(index);
   auto adv = adv_all.index_select(0, index);
-  if (adv.size(0) > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+  adv = NormalizeAdvantages(adv);
   auto ratio = (e.logp - old_logp_all.index_select(0, index)).exp();
   auto pg_loss =
       torch::max(-adv * ratio, -adv * torch::clamp(ratio, 1 - config_.clip, 1 + config_.clip))
@@ -50,6 +50,12 @@ torch::Tensor Ppo::PolicyGradient(const torch::Tensor& index, const EvaluateFn& 
   torch::Tensor gradient = optimizer_.GradientCopy();
   optimizer_.ZeroGrad();
   return gradient;
+}
+
+torch::Tensor Ppo::NormalizeAdvantages(const torch::Tensor& adv) const {
+  if (adv.size(0) <= 1) return adv;
+  if (!config_.center_advantages) return adv / (adv.pow(2).mean().sqrt() + 1e-8);
+  return (adv - adv.mean()) / (adv.std() + 1e-8);
 }
 
 void Ppo::Mark(std::string_view part) {
@@ -191,7 +197,7 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
       auto index = torch::tensor(batches[b], torch::kInt64);
       PolicyEval e = evaluate(index);
       auto mb_adv = adv_all.index_select(0, index);
-      if (mb_adv.size(0) > 1) mb_adv = (mb_adv - mb_adv.mean()) / (mb_adv.std() + 1e-8);
+      mb_adv = NormalizeAdvantages(mb_adv);
       auto log_ratio = e.logp - old_logp_all.index_select(0, index);
       auto ratio = log_ratio.exp();
       if (epoch == 0 && b == 0)

@@ -96,6 +96,9 @@ class Ppo {
   torch::Tensor PolicyGradient(const torch::Tensor& index, const EvaluateFn& evaluate,
                                const torch::Tensor& adv_all, const torch::Tensor& old_logp_all);
   void Mark(std::string_view part);
+  // A minibatch's advantages to unit scale: centred (mean 0, std 1), or with
+  // ppo.center_advantages false only scaled (root mean square 1), keeping a sign every row shares.
+  torch::Tensor NormalizeAdvantages(const torch::Tensor& adv) const;
   // The log-probabilities of the rows' actions under the anchor's weights.
   std::vector<float> AnchorLogProbs(const std::vector<std::vector<int64_t>>& batches, int n,
                                     const EvaluateFn& evaluate);

@@ -416,5 +416,28 @@ TEST(Ppo, TheAnchorsKlEstimateIsK3OnTheRowsActions) {
   EXPECT_NEAR(s.kl_anchor, std::exp(-1.0), 1e-4);
 }
 
+// ppo.center_advantages = false keeps a sign every row shares: advantages all -1 (every sampled
+// action worse than the baseline) lower every row's log-probability; centred, they are all 0
+// after the normalisation and the policy gets no gradient at all.
+TEST(Ppo, UncentredAdvantagesKeepTheSignEveryRowShares) {
+  auto logp_change = [](bool center) {
+    SharedTrunkProblem p(64);
+    PpoConfig config = WarmStartConfig();
+    config.vf_coef = 0;
+    config.center_advantages = center;
+    Ppo ppo(config, p.net->parameters(), 8);
+    const torch::Tensor before = p.LogProbs();
+    AdvantageFn minus_one = [](const std::vector<float>& v, std::vector<float>* a,
+                               std::vector<float>* r) {
+      a->assign(v.size(), -1.f);
+      *r = v;
+    };
+    ppo.Update(p.n, p.Evaluator(), minus_one, {0.0, 0});
+    return (p.LogProbs() - before).mean().item<double>();
+  };
+  EXPECT_EQ(logp_change(true), 0.0);
+  EXPECT_LT(logp_change(false), -1e-3);
+}
+
 }  // namespace
 }  // namespace tsrl

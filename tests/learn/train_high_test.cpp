@@ -383,6 +383,69 @@ TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverARes
   }
 }
 
+// The learnability test (issue 36): a world where SFG is provably not optimal. Sensing earns
+// nothing (objective.w_z = 0) and costs energy (w_e = 3e-4 cents per joule), so every task SFG
+// takes lowers J and holding is right; a task's window (0.8-1 h) outlasts a macro step, so holding
+// once only delays it. The clone never holds. Branch advantages against holding and SFG's choice
+// teach the policy to hold within a short run: it keeps an update and beats SFG significantly on
+// the test days. GAE, today's default, keeps nothing in the same run (measured: with branching
+// against the policy's own draws it learns too, more slowly; at lr 3e-4 branching needs
+// ppo.center_advantages = false, since every sampled decision is worse than holding by about the
+// same amount and centring removes that).
+TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
+  const std::vector<std::string> world = {
+      "objective.w_z=0", "objective.w_e=3e-4", "sensing.window_min_h=0.8",
+      "sensing.window_max_h=1.0"};
+  std::vector<std::string> training = world;
+  for (const char* s : {"high.train.bc_decisions=2000", "high.train.bc_epochs=8",
+                        "high.train.eval_every=2", "high.train.val_days=3",
+                        "high.ppo.rollout=128", "high.ppo.lr=1e-3"})
+    training.push_back(s);
+  auto null_rates = [](const std::string& dir) {
+    const auto curve = testing::ReadCsvRows(dir + "/curve.csv");
+    const size_t c = std::find(curve[0].begin(), curve[0].end(), "null_rate") - curve[0].begin();
+    std::vector<double> rates;
+    for (size_t r = 1; r < curve.size(); ++r) rates.push_back(std::stod(curve[r].at(c)));
+    return rates;
+  };
+
+  testing::TempDir taught, control;
+  std::vector<std::string> branch = training;
+  for (const char* s : {"high.train.advantage=branch", "high.train.branch_baseline=hold-and-sfg",
+                        "high.ppo.center_advantages=false"})
+    branch.push_back(s);
+  const TrainingResult result = RunTrainHigh(Options(taught.path(), 3000, branch));
+  EXPECT_GT(result.best_update, 0) << "no update kept";
+  EXPECT_GT(null_rates(taught.path()).back(), 0.5);
+
+  testing::TempDir eval_dir;
+  EvalOptions e;
+  e.data_dir = city_->path();
+  e.model_dirs = {taught.path()};
+  e.baselines = {"SFG"};
+  e.speeds = {"learned"};
+  e.low_dir = low_->path();
+  e.seeds = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+  e.out_dir = eval_dir.path();
+  e.config = LoadConfigOver(city_->File("config.yaml"), {}, world);
+  e.run.command = "eval";
+  bool found = false;
+  for (const auto& s : RunEval(e).summary) {
+    if (s.method != "TSRL") continue;
+    found = true;
+    ASSERT_TRUE(s.has_delta);
+    EXPECT_GT(s.delta_ci_low, 0) << "TSRL vs SFG: " << s.delta_vs_best_baseline << " ["
+                                 << s.delta_ci_low << ", " << s.delta_ci_high << "]";
+  }
+  EXPECT_TRUE(found);
+
+  // Today's defaults on the same world and budget: it starts to hold now and then, but no
+  // update is good enough to keep.
+  const TrainingResult plain = RunTrainHigh(Options(control.path(), 3000, training));
+  EXPECT_EQ(plain.best_update, 0);
+  EXPECT_LT(null_rates(control.path()).back(), 0.5);
+}
+
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
   testing::TempDir out;
   TrainingResult first = RunTrainHigh(Options(out.path(), 600));

@@ -131,6 +131,9 @@ struct PpoConfig {
   // linearly over lr_warmup_updates updates.
   double target_kl = 0;
   int critic_warmup_updates = 0, lr_warmup_updates = 0;
+  // Centre each minibatch's advantages before scaling them (true, CleanRL's default); false keeps
+  // their mean, for advantages that carry their own baseline (high.train.advantage = branch).
+  bool center_advantages = true;
 };
 
 // The micro reward of the velocity controller, per UAV and micro step (docs/model.md §12.2),

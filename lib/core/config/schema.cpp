@@ -69,6 +69,10 @@ std::vector<Field> PpoFieldList(const std::string& prefix, Get get) {
   integer("lr_warmup_updates", 0, 1e6,
           "updates over which the learning rate ramps linearly to lr, after the critic's warm-up",
           &PpoConfig::lr_warmup_updates);
+  flag("center_advantages",
+       "centre each minibatch's advantages before scaling them (false: only scale, keeping a "
+       "sign they share, for advantages with their own baseline)",
+       &PpoConfig::center_advantages);
   return f;
 }
 
