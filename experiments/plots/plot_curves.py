@@ -4,6 +4,11 @@
 entropy, explained variance and approximate KL, and with several runs also an overlay of all of
 them. Thin lines are the rows, thick ones a moving average.
 
+With --diagnostics, each run also gets <name>_diagnostics: the columns PPO users read to tell a
+learning run from a drifting one (docs/formats.md §8.3) that its curve.csv has and filled: the
+gradient norm, the advantages' spread, the learning rate, the epochs run, the gradient cosine of
+two halves, the KL to the clone, and for train-high the hold rate and the agreement with SFG.
+
 With --runs DIR, a method's training over seeds (DIR/seed-<s>/curve.csv, as table2.sh and
 paper.sh write them with TSRL_TRAIN_SEEDS): the mean over the seeds of their moving averages
 with a min–max band, and with --scratch DIR the same method trained from scratch beside it in
@@ -19,9 +24,11 @@ import tsrlplots as tp
 
 
 class Panel:
-    def __init__(self, column, label, scale=1.0, log_if_wide=False):
+    def __init__(self, column, label, scale=1.0, log_if_wide=False, optional=False):
         self.column, self.label, self.scale = column, label, scale
         self.log_if_wide = log_if_wide
+        # an empty field is "not measured" (ppo.measure_snr off, no anchor): left out
+        self.optional = optional
 
 
 PANELS = [
@@ -32,6 +39,16 @@ PANELS = [
     # runaway updates can sit orders of magnitude above the usual 1e-3..1e-2, and a zero
     # (an annealed-away learning rate) is no information on a log axis
     Panel("approx_kl", "approximate KL per update (nats)", log_if_wide=True),
+]
+DIAGNOSTIC_PANELS = [
+    Panel("grad_norm", "gradient norm before clipping", log_if_wide=True),
+    Panel("adv_std", "advantages' std before normalising", log_if_wide=True),
+    Panel("lr", "learning rate"),
+    Panel("epochs", "epochs run (ppo.target_kl)"),
+    Panel("grad_cosine", "gradient cosine of two halves", optional=True),
+    Panel("kl_anchor", "KL to the clone (nats)", optional=True),
+    Panel("null_rate", "share of decisions that hold"),
+    Panel("sfg_agreement", "share SFG would make too"),
 ]
 # Stage II writes 0 in these when no day finished since the previous row: not a measurement.
 ZERO_MEANS_NONE = {"episode_return", "profit"}
@@ -50,8 +67,20 @@ class Curve:
             raise tp.InputError(f"{path}: missing column '{PANELS[0].column}' (it has none of "
                                 f"{', '.join(panel.column for panel in PANELS)})")
         self.series = {panel.column: self.points(table.rows, panel) for panel in self.panels}
+        self.diagnostic_panels = []
+        for panel in DIAGNOSTIC_PANELS:
+            if panel.column not in table.columns:
+                continue
+            points = self.points(table.rows, panel)
+            if points.shape[1] > 0:
+                self.diagnostic_panels.append(panel)
+                self.series[panel.column] = points
 
     def points(self, rows, panel):
+        if panel.optional:
+            pairs = [(row.num("step"), value / panel.scale) for row in rows
+                     if (value := row.optional_num(panel.column)) is not None]
+            return np.array(pairs).reshape(-1, 2).T
         pairs = [(row.num("step"), row.num(panel.column) / panel.scale) for row in rows]
         if self.stage_two and panel.column in ZERO_MEANS_NONE:
             pairs = [(step, value) for step, value in pairs if value != 0]
@@ -99,17 +128,28 @@ def label_panel(ax, panel, values, x_label):
     ax.set_ylabel(panel.label + scale_note)
 
 
-def draw_run(curve):
-    fig, axes = panel_axes(curve.panels)
+def draw_run(curve, panels=None, title="training curve"):
+    panels = curve.panels if panels is None else panels
+    fig, axes = panel_axes(panels)
     style = tp.series_style(0)
-    for panel in curve.panels:
+    for panel in panels:
         ax, (steps, values) = axes[panel.column], curve.series[panel.column]
         ax.plot(steps, values, color=style["color"], linewidth=0.5, alpha=0.35)
         ax.plot(*moving_average(steps, values), color=style["color"], linewidth=1.6)
         label_panel(ax, panel, values, curve.x_label())
-    fig.suptitle(f"training curve: {curve.label} (thin: per update, thick: moving average)",
+    fig.suptitle(f"{title}: {curve.label} (thin: per update, thick: moving average)",
                  fontsize=9)
     return fig
+
+
+def save_diagnostics(curve, folder, name):
+    """The run's diagnostics figure, when its curve.csv has any of those columns."""
+    if not curve.diagnostic_panels:
+        print(f"{os.path.basename(sys.argv[0])}: note: {curve.path}: no diagnostics columns "
+              "(a curve.csv from before they were written)", file=sys.stderr)
+        return
+    tp.save(draw_run(curve, curve.diagnostic_panels, "PPO diagnostics"), folder,
+            f"{name}_diagnostics")
 
 
 def draw_overlay(curves):
@@ -237,6 +277,8 @@ def plot_runs(args, parser):
     if args.scratch is None and len(cloned.curves) == 1:
         curve = cloned.curves[0]
         tp.save(draw_run(curve), tp.output_dir(args, curve.path), name)
+        if args.diagnostics:
+            save_diagnostics(curve, tp.output_dir(args, curve.path), name)
         return
     method = os.path.basename(os.path.normpath(args.runs))
     groups = {runs_name(cloned, method, ", cloned" if args.scratch else ""): cloned}
@@ -261,6 +303,8 @@ def main():
                         "the differing part of the folder paths); with --runs one name")
     parser.add_argument("--name", default="training_curve", help="file name stem; with --out "
                         "the run's label is appended, the overlay gets _overlay")
+    parser.add_argument("--diagnostics", action="store_true", help="also each run's PPO "
+                        "diagnostics, as <name>_diagnostics")
     args = parser.parse_args()
     if args.runs is not None:
         plot_runs(args, parser)
@@ -276,6 +320,8 @@ def main():
     for curve in curves:
         name = f"{args.name}_{slug(curve.label)}" if args.out else args.name
         tp.save(draw_run(curve), tp.output_dir(args, curve.path), name)
+        if args.diagnostics:
+            save_diagnostics(curve, tp.output_dir(args, curve.path), name)
     if len(curves) > 1:
         folder = args.out or os.path.commonpath(
             [os.path.dirname(os.path.abspath(path)) for path in args.curve])

@@ -135,7 +135,8 @@ curve_figures() {
     fi
   done
   if [ ${#curves[@]} -gt 0 ]; then
-    draw plot_curves.py "${curves[@]}" "${labels[@]}" --out "$figures" --name "${run}_curve"
+    draw plot_curves.py "${curves[@]}" "${labels[@]}" --out "$figures" --name "${run}_curve" \
+      --diagnostics
   else
     note "training curves: no <city>/runs/$run/curve.csv"
   fi

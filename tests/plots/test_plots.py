@@ -560,6 +560,31 @@ class PlotScriptsTest(InputsTestCase):
         same_png(self, os.path.join(self.root, "as_file", "training_curve_tsrl.png"),
                  os.path.join(self.root, "as_folder", "training_curve_tsrl.png"))
 
+    def test_curves_draw_the_ppo_diagnostics_a_run_filled(self):
+        folder = os.path.join(self.root, "diagnostics")
+        header = (CURVE_HEADER + ",macro_reward,profit,null_rate,sfg_agreement,grad_norm,adv_mean,"
+                  "adv_std,lr,grad_cosine,epochs,critic_only,kl_anchor")
+        rows = [row + f",0.{update % 10},0.8,{2 + update % 3},0,{update},3e-4,,4,0,"
+                for update, row in enumerate(curve_rows(True), 1)]
+        write(os.path.join(folder, "curve.csv"), header, rows)
+        curves = plots_module("plot_curves")
+        curve = curves.Curve(os.path.join(folder, "curve.csv"), "run")
+        drawn = [panel.column for panel in curve.diagnostic_panels]
+        # grad_cosine and kl_anchor were not measured (empty): no panel of nothing
+        self.assertEqual(drawn, ["grad_norm", "adv_std", "lr", "epochs", "null_rate",
+                                 "sfg_agreement"])
+        self.assertEqual(list(curve.series["adv_std"][1][:3]), [1.0, 2.0, 3.0])
+        result = run_script("plot_curves.py", os.path.join(folder, "curve.csv"), "--diagnostics")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assert_figure(os.path.join(folder, "training_curve_diagnostics"))
+        # a curve.csv from before the columns: the curves, and a note instead of a figure
+        old = os.path.join(self.root, "old_curve")
+        write(os.path.join(old, "curve.csv"), CURVE_HEADER, curve_rows(False))
+        result = run_script("plot_curves.py", os.path.join(old, "curve.csv"), "--diagnostics")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("no diagnostics columns", result.stderr)
+        self.assertFalse(os.path.exists(os.path.join(old, "training_curve_diagnostics.png")))
+
     def test_curves_folder_errors(self):
         empty = os.path.join(self.root, "runs_empty", "deco")
         os.makedirs(empty, exist_ok=True)
