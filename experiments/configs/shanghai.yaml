@@ -175,6 +175,7 @@ high:                        # Stage II: the TSRL sensing dispatcher
     branch_horizon_min: 0    # branch: how far each branch is played (0 = to the day's end)
     branch_baseline: draws   # branch: compared with the other draws | hold-and-sfg
     kl_to_clone: 0           # weight of KL(policy || clone) in every update (0: none)
+    confirm_seeds: 0         # then kept vs start vs SFG on this many unseen val seeds
   ppo:
     gamma: 0.99              # per macro step
     gae_lambda: 0.95

@@ -118,7 +118,7 @@ torch::Tensor Ppo::CriticOnlyMask(const std::vector<std::vector<int64_t>>& batch
 }
 
 PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages_fn,
-                     UpdateSchedule when) {
+                     UpdateSchedule when, const BehaviourLogProbs* behaviour) {
   PpoStats stats;
   if (n <= 0) return stats;
   const double lr = LearningRate(when);
@@ -144,6 +144,13 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
     }
   }
   Mark("update: old values");
+  if (behaviour && !behaviour->empty()) {
+    stats.logp_dev = 0;
+    for (const auto& [row, logp] : *behaviour) {
+      if (row < 0 || row >= n) throw std::logic_error("Ppo::Update: a behaviour row out of range");
+      stats.logp_dev = std::max(stats.logp_dev, std::abs(double(old_logp[row]) - double(logp)));
+    }
+  }
   std::vector<float> adv, ret;
   advantages_fn(old_values, &adv, &ret);
   Mark("update: advantages");

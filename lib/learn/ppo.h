@@ -11,6 +11,7 @@
 #include <functional>
 #include <limits>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/config/config.h"
@@ -55,6 +56,9 @@ struct PpoStats {
   int epochs_run = 0;
   bool critic_only = false;
   double kl_anchor = std::numeric_limits<double>::quiet_NaN();
+  // max |log-probability at collection - recomputed| over the checked rows (0 up to float
+  // rounding; larger means the two forwards disagree); NaN when none were checked.
+  double logp_dev = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Where an update stands in the run: `progress` in [0, 1] anneals the learning rate
@@ -65,13 +69,17 @@ struct UpdateSchedule {
   int update = 0;
 };
 
+// Rows whose log-probability the acting (torch-free) policy gave when it drew them: the update
+// checks them against libtorch's recomputation (PpoStats::logp_dev).
+using BehaviourLogProbs = std::vector<std::pair<int, float>>;
+
 class Ppo {
  public:
   Ppo(const PpoConfig& config, std::vector<torch::Tensor> parameters, uint64_t seed);
 
   // One update over rows 0..n-1.
   PpoStats Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advantages,
-                  UpdateSchedule when);
+                  UpdateSchedule when, const BehaviourLogProbs* behaviour = nullptr);
 
   // The anchor of the warm start: the current weights, which every later update is pulled
   // towards with weight `coef` (coef x KL(policy || anchor), estimated on the rollout's rows).

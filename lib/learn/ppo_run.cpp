@@ -65,7 +65,8 @@ PpoStats PpoRun::Update(int rows) {
     ReplaceAdvantages(adv);
   };
   return ppo_->Update(rows, evaluate, advantages,
-                      {double(progress_.steps) / double(spec_.total_steps), progress_.updates});
+                      {double(progress_.steps) / double(spec_.total_steps), progress_.updates},
+                      CollectedLogProbs());
 }
 
 Validation PpoRun::Summarise(const std::vector<EpisodeMetrics>& metrics) const {
@@ -237,6 +238,8 @@ TrainingResult PpoRun::Run() {
   curve_.Write();
   val_.Write();
   ExportPolicy(JoinPath(place_.out_dir, "last_policy.bin"));
+  const std::map<std::string, std::string> confirmed = Confirm();
+  if (!confirmed.empty()) clock_.Mark("confirmation");
   TrainingResult result = FinishedRun(progress_, first_step, t_start);
   result.summary = Summary(result, resumed);
   clock_.Mark("summary");
@@ -244,6 +247,7 @@ TrainingResult PpoRun::Run() {
   log::Info("{} time: {}", spec_.command, clock_.Shares());
 
   std::map<std::string, std::string> facts = ManifestFacts();
+  facts.insert(confirmed.begin(), confirmed.end());
   facts["steps"] = std::to_string(progress_.steps);
   facts["updates"] = std::to_string(progress_.updates);
   facts["best_update"] = std::to_string(progress_.best_update);

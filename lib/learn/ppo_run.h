@@ -137,6 +137,9 @@ class PpoRun {
   // The policy gradient's credit of each row, given GAE's (the critic still fits GAE's
   // returns): train-high's branch advantages replace it; by default it stays.
   virtual void ReplaceAdvantages(std::vector<float>* advantages) {}
+  // Rows of this rollout with the log-probability the acting policy gave them (a sample), for
+  // the update's check against libtorch; none by default.
+  virtual const BehaviourLogProbs* CollectedLogProbs() const { return nullptr; }
   // Plays the validation episodes with the greedy acting copy.
   virtual std::vector<EpisodeMetrics> PlayValidation() = 0;
   // Plays them with StageSpec::reference (called once per process, when there is one).
@@ -146,6 +149,9 @@ class PpoRun {
   virtual void ExportPolicy(const std::string& path) = 0;
   // The curve's window since the last call, which starts a new one.
   virtual CurveWindow TakeCurveWindow() = 0;
+  // After the last update: the stage's check of the kept policy on episodes selection never
+  // saw, as facts for the manifest (none by default).
+  virtual std::map<std::string, std::string> Confirm() { return {}; }
   // The stdout summary of a finished run, and facts for the manifest.
   virtual std::string Summary(const TrainingResult& result, bool resumed) = 0;
   virtual std::map<std::string, std::string> ManifestFacts() const { return {}; }

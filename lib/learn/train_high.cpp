@@ -269,6 +269,10 @@ class HighTrainer : public PpoRun {
   std::vector<float> BootstrapValues() override;
   std::vector<EpisodeMetrics> PlayValidation() override;
   std::vector<EpisodeMetrics> PlayReference() override;
+  // high.train.confirm_seeds: policy.bin, start_policy.bin and SFG on unseen val episodes.
+  std::map<std::string, std::string> Confirm() override;
+  std::vector<EpisodeMetrics> PlayPolicyFile(const std::string& path,
+                                             const std::vector<EpisodeKey>& episodes);
   void KeepPolicy(const Validation& v) override;
   void ExportPolicy(const std::string& path) override;
   CurveWindow TakeCurveWindow() override;
@@ -338,6 +342,11 @@ class HighTrainer : public PpoRun {
   // baseline depends on the sampled action, so the estimate is unbiased.
   float BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled);
   void ReplaceAdvantages(std::vector<float>* advantages) override;
+  // Every 8th decision of a one-decision-per-step method, scored again by the acting copy
+  // (inner decisions such as DyPS's roles are not MacroActions, so those methods are not
+  // checked here; the conformance test holds every method's two forwards together).
+  const BehaviourLogProbs* CollectedLogProbs() const override { return &behaviour_logp_; }
+  BehaviourLogProbs behaviour_logp_;
   std::vector<float> branch_adv_;
   Rng branch_rng_;
   std::vector<MacroAction> branch_firsts_, unique_firsts_;
@@ -432,6 +441,10 @@ void HighTrainer::ExportPolicy(const std::string& path) {
 
 void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
                                  const std::vector<float>& context) {
+  if (method_.one_decision_per_step && act_uav_.size() % 8 == 0)
+    behaviour_logp_.emplace_back(
+        static_cast<int>(act_uav_.size()),
+        static_cast<float>(envs_[e].policy->LogProb(obs, {uav, int(key) - 1})));
   if (branching()) branch_adv_.push_back(BranchAdvantage(e, obs, {uav, int(key) - 1}));
   transitions().Open(e);
   obs_.Add(obs, snap_uav_, snap_task_, snap_global_, context);
@@ -503,6 +516,7 @@ int HighTrainer::Collect() {
   boot_.Clear();
   act_uav_.clear();
   act_key_.clear();
+  behaviour_logp_.clear();
   branch_adv_.clear();
   raw_uav_.clear();
   raw_task_.clear();
@@ -804,8 +818,58 @@ std::vector<EpisodeMetrics> HighTrainer::PlayReference() {
       threads());
 }
 
+std::vector<EpisodeMetrics> HighTrainer::PlayPolicyFile(const std::string& path,
+                                                         const std::vector<EpisodeKey>& episodes) {
+  const WeightFile weights = WeightFile::Load(path);
+  return PlayEpisodes(
+      source_, config_, episodes,
+      [&] {
+        return Components{std::make_unique<LearnedDispatcher>(method_.load(weights, card_),
+                                                              /*sample=*/false),
+                          std::make_unique<LearnedSpeedController>(low_)};
+      },
+      threads());
+}
+
+std::map<std::string, std::string> HighTrainer::Confirm() {
+  const int extra = config_.high.train.confirm_seeds;
+  if (extra <= 0) return {};
+  // The val days of selection, with seeds it never played.
+  std::vector<EpisodeKey> episodes;
+  std::vector<Date> days;
+  for (const EpisodeKey& k : val_episodes())
+    if (days.empty() || days.back() != k.date) days.push_back(k.date);
+  for (const Date& d : days)
+    for (int s = 0; s < extra; ++s)
+      episodes.push_back({d, static_cast<uint64_t>(config_.high.train.val_seeds + s)});
+  const std::vector<double> kept = Profits(PlayPolicyFile(JoinPath(out_dir(), "policy.bin"), episodes));
+  const std::vector<double> start =
+      Profits(PlayPolicyFile(JoinPath(out_dir(), "start_policy.bin"), episodes));
+  const std::vector<double> sfg = Profits(PlayEpisodes(
+      source_, config_, episodes,
+      [&] {
+        return Components{std::make_unique<SensingFirstGreedy>(),
+                          std::make_unique<LearnedSpeedController>(low_)};
+      },
+      threads()));
+  const PairedDelta vs_start = ComparePaired(start, kept), vs_sfg = ComparePaired(sfg, kept);
+  log::Info("confirmation on {} val episodes selection never saw: the kept policy (update {}) {} "
+            "vs the start, {} vs SFG",
+            episodes.size(), progress().best_update, FormatRelative(vs_start),
+            FormatRelative(vs_sfg));
+  auto text = [](const PairedDelta& d) {
+    return fmt::format("{:.6f} [{:.6f}, {:.6f}]", d.relative(), d.relative_low(),
+                       d.relative_high());
+  };
+  return {{"confirm_episodes", std::to_string(episodes.size())},
+          {"confirm_delta_vs_start", text(vs_start)},
+          {"confirm_delta_vs_sfg", text(vs_sfg)}};
+}
+
 void HighTrainer::KeepPolicy(const Validation& v) {
   ExportPolicy(JoinPath(out_dir(), "policy.bin"));
+  // The start's weights, which the confirmation compares the kept policy with.
+  if (progress().updates == 0) ExportPolicy(JoinPath(out_dir(), "start_policy.bin"));
   card_.selected_update = progress().updates;
   card_.selected_step = progress().steps;
   card_.val_profit = v.profit;

@@ -266,7 +266,7 @@ std::vector<std::string> CurveColumns(const std::vector<std::string>& extra) {
   columns.insert(columns.end(), extra.begin(), extra.end());
   columns.insert(columns.end(), {"grad_norm", "adv_mean", "adv_std", "return_mean", "return_std",
                                  "value_mean", "value_std", "reward_std", "lr", "ratio_dev0",
-                                 "grad_cosine", "epochs", "critic_only", "kl_anchor"});
+                                 "grad_cosine", "epochs", "critic_only", "kl_anchor", "logp_dev"});
   return columns;
 }
 
@@ -284,7 +284,8 @@ void AddDiagnostics(const PpoStats& st, double reward_std, CsvLine* row) {
       .AddFixedOrEmpty(st.grad_cosine, 5)
       .Add(st.epochs_run)
       .Add(st.critic_only ? 1 : 0)
-      .AddFixedOrEmpty(st.kl_anchor, 7);
+      .AddFixedOrEmpty(st.kl_anchor, 7)
+      .AddFixedOrEmpty(st.logp_dev, 7);
 }
 
 CsvLine CurveRow(int64_t step, double episode_return, const PpoStats& st, double energy_per_km,

@@ -321,9 +321,13 @@ TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverARes
   EXPECT_EQ(curve[3][critic], "0");
   EXPECT_NEAR(std::stod(curve[3][lr]), base_lr / 2, 1e-9);
   EXPECT_NEAR(std::stod(curve[4][lr]), base_lr, 1e-9);
+  // The acting copy's log-probabilities of the drawn decisions are libtorch's, update by update.
+  const size_t logp_dev = column("logp_dev");
   for (size_t r = 1; r < curve.size(); ++r) {
     const int e = std::stoi(curve[r][epochs]);
     EXPECT_TRUE(e >= 1 && e <= whole.config.high.ppo.epochs) << "row " << r;
+    ASSERT_FALSE(curve[r][logp_dev].empty()) << "row " << r;
+    EXPECT_LT(std::stod(curve[r][logp_dev]), 1e-4) << "row " << r;
   }
   // The validations of the warm-up updates score the clone itself: Δ 0 against the start, and
   // the same Δ against SFG as the start's.
@@ -412,11 +416,42 @@ TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
   testing::TempDir taught, control;
   std::vector<std::string> branch = training;
   for (const char* s : {"high.train.advantage=branch", "high.train.branch_baseline=hold-and-sfg",
-                        "high.ppo.center_advantages=false"})
+                        "high.ppo.center_advantages=false", "high.train.confirm_seeds=2"})
     branch.push_back(s);
   const TrainingResult result = RunTrainHigh(Options(taught.path(), 3000, branch));
   EXPECT_GT(result.best_update, 0) << "no update kept";
   EXPECT_GT(null_rates(taught.path()).back(), 0.5);
+
+  // The confirmation: the kept policy against SFG on the 3 val days with seeds 3 and 4, which
+  // selection (seeds 0-2) never played, is what eval finds on those episodes.
+  EXPECT_EQ(ManifestValue(taught.path(), "", "confirm_episodes"), "6");
+  double confirmed = 0, low = 0, high = 0;
+  ASSERT_EQ(std::sscanf(ManifestValue(taught.path(), "", "confirm_delta_vs_sfg").c_str(),
+                        "%lf [%lf, %lf]", &confirmed, &low, &high),
+            3);
+  double vs_start = 0;
+  ASSERT_EQ(std::sscanf(ManifestValue(taught.path(), "", "confirm_delta_vs_start").c_str(), "%lf",
+                        &vs_start),
+            1);
+  EXPECT_GT(vs_start, 0);
+  testing::TempDir confirm_dir;
+  EvalOptions c;
+  c.data_dir = city_->path();
+  c.model_dirs = {taught.path()};
+  c.baselines = {"SFG"};
+  c.speeds = {"learned"};
+  c.low_dir = low_->path();
+  c.split = DaySplit::kVal;
+  c.days = 3;
+  c.seeds = {3, 4};
+  c.out_dir = confirm_dir.path();
+  c.config = LoadConfigOver(city_->File("config.yaml"), {}, world);
+  c.run.command = "eval";
+  for (const auto& s : RunEval(c).summary)
+    if (s.method == "TSRL") {
+      EXPECT_NEAR(s.delta_vs_best_baseline, confirmed, 2e-6);
+      EXPECT_NEAR(s.delta_ci_low, low, 2e-6);
+    }
 
   testing::TempDir eval_dir;
   EvalOptions e;

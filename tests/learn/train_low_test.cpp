@@ -53,7 +53,7 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
                                       "adv_mean", "adv_std", "return_mean", "return_std",
                                       "value_mean", "value_std", "reward_std", "lr",
                                       "ratio_dev0", "grad_cosine", "epochs", "critic_only",
-                                      "kl_anchor"}));
+                                      "kl_anchor", "logp_dev"}));
   EXPECT_EQ(static_cast<int>(curve.size()) - 1, first.updates);
 
   // The exported controller is what `eval --speed learned` flies.

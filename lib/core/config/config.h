@@ -261,6 +261,9 @@ struct HighTrainConfig {
   BranchBaseline branch_baseline = BranchBaseline::kDraws;
   // init = sfg: the weight of KL(policy || clone) in every PPO update (0: no anchor).
   double kl_to_clone = 0;
+  // After training, the kept policy, the start and SFG play the val days with these many more
+  // seeds (val_seeds, val_seeds + 1, ...), episodes selection never saw (0: no confirmation).
+  int confirm_seeds = 0;
 };
 
 // Stage II: the TSRL dispatcher (docs/methods.md §5, §14).

@@ -305,6 +305,9 @@ const std::vector<Field>& Schema() {
                {{"draws", BranchBaseline::kDraws}, {"hold-and-sfg", BranchBaseline::kHoldAndSfg}},
                "advantage = branch: the sampled branch's J against the mean of the policy's "
                "other draws (draws) or of holding and SFG's choice (hold-and-sfg)"),
+           Int(TSRL_KEY(high.train.confirm_seeds), 0, 1000,
+               "after training: the kept policy, the start and SFG on the val days with this "
+               "many seeds past val_seeds, episodes selection never saw (0: none)"),
            Real(TSRL_KEY(high.train.kl_to_clone), 0, 1e6,
                 "init = sfg: weight of KL(policy || clone) in every update, an anchor to the "
                 "warm start (0: none)"),
