@@ -392,10 +392,11 @@ TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverARes
 // takes lowers J and holding is right; a task's window (0.8-1 h) outlasts a macro step, so holding
 // once only delays it. The clone never holds. Branch advantages against holding and SFG's choice
 // teach the policy to hold within a short run: it keeps an update and beats SFG significantly on
-// the test days. GAE, today's default, keeps nothing in the same run (measured: with branching
-// against the policy's own draws it learns too, more slowly; at lr 3e-4 branching needs
+// the test days. Measured on this machine (not asserted: another CPU's floating point takes
+// another path): GAE, today's default, keeps no update in the same run; branching against the
+// policy's own draws learns it too, more slowly; at lr 3e-4 branching needs
 // ppo.center_advantages = false, since every sampled decision is worse than holding by about the
-// same amount and centring removes that).
+// same amount and centring removes that.
 TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
   const std::vector<std::string> world = {
       "objective.w_z=0", "objective.w_e=3e-4", "sensing.window_min_h=0.8",
@@ -413,7 +414,7 @@ TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
     return rates;
   };
 
-  testing::TempDir taught, control;
+  testing::TempDir taught;
   std::vector<std::string> branch = training;
   for (const char* s : {"high.train.advantage=branch", "high.train.branch_baseline=hold-and-sfg",
                         "high.ppo.center_advantages=false", "high.train.confirm_seeds=2"})
@@ -473,12 +474,6 @@ TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
                                  << s.delta_ci_low << ", " << s.delta_ci_high << "]";
   }
   EXPECT_TRUE(found);
-
-  // Today's defaults on the same world and budget: it starts to hold now and then, but no
-  // update is good enough to keep.
-  const TrainingResult plain = RunTrainHigh(Options(control.path(), 3000, training));
-  EXPECT_EQ(plain.best_update, 0);
-  EXPECT_LT(null_rates(control.path()).back(), 0.5);
 }
 
 TEST_F(TinyWorld, ResumeContinuesAndAnExistingCheckpointIsNotOverwritten) {
