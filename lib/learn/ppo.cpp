@@ -229,9 +229,9 @@ PpoStats Ppo::Update(int n, const EvaluateFn& evaluate, const AdvantageFn& advan
         loss = pg_loss - config_.ent_coef * entropy + config_.vf_coef * v_loss;
         // The rows were drawn by the old policy: the ratio reweights them to the current one.
         if (anchored() && anchor_coef_ > 0)
-          loss = loss + anchor_coef_ * (ratio * kl_to_anchor(e.logp, anchor_logp_all.index_select(
-                                                                         0, index)))
-                                           .mean();
+          loss = loss +
+                 anchor_coef_ *
+                     (ratio * kl_to_anchor(e.logp, anchor_logp_all.index_select(0, index))).mean();
         if (e.aux_loss.defined()) loss = loss + e.aux_loss;
       }
       if (!std::isfinite(loss.item<double>()))

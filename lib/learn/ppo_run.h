@@ -200,8 +200,8 @@ class PpoRun {
   RewardScaler scaler_;
   Rng rng_;
   TrainingProgress progress_;
-  std::vector<double> best_profits_;  // the kept policy's validation profits, per episode
-  std::vector<double> start_profits_;  // the starting policy's
+  std::vector<double> best_profits_;       // the kept policy's validation profits, per episode
+  std::vector<double> start_profits_;      // the starting policy's
   std::vector<double> reference_profits_;  // StageSpec::reference's (played, never saved)
   TrainingTable curve_, val_;
   PhaseClock clock_;

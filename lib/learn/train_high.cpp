@@ -236,8 +236,7 @@ class HighTrainer : public PpoRun {
           "sfg (or high.train.kl_to_clone = 0)");
     if (branching() && !method_.one_decision_per_step)
       throw UsageError("high.train.advantage = branch credits the one decision of a macro step; " +
-                       method_.label +
-                       " makes several per step: use high.train.advantage = gae");
+                       method_.label + " makes several per step: use high.train.advantage = gae");
   }
 
  private:
@@ -251,14 +250,15 @@ class HighTrainer : public PpoRun {
                 FormatDouble(config_.high.train.kl_to_clone));
     }
     if (branching())
-      log::Info("advantages by branching: each decision against {}, every branch played by "
-                "the greedy policy to {} on the episode's own day",
-                hold_and_sfg() ? std::string("holding and SFG's choice")
-                               : std::to_string(config_.high.train.branch_draws) +
-                                     " other draws of the policy",
-                config_.high.train.branch_horizon_min > 0
-                    ? FormatDouble(config_.high.train.branch_horizon_min) + " min"
-                    : std::string("the day's end"));
+      log::Info(
+          "advantages by branching: each decision against {}, every branch played by "
+          "the greedy policy to {} on the episode's own day",
+          hold_and_sfg()
+              ? std::string("holding and SFG's choice")
+              : std::to_string(config_.high.train.branch_draws) + " other draws of the policy",
+          config_.high.train.branch_horizon_min > 0
+              ? FormatDouble(config_.high.train.branch_horizon_min) + " min"
+              : std::string("the day's end"));
   }
   void Restore(CheckpointReader& ck) override;
   void Save(CheckpointWriter* ck) const override;
@@ -268,9 +268,15 @@ class HighTrainer : public PpoRun {
   EvaluateFn Evaluator(int rows) override;
   std::vector<float> BootstrapValues() override;
   std::vector<EpisodeMetrics> PlayValidation() override;
-  std::vector<EpisodeMetrics> PlayReference() override;
+  std::vector<EpisodeMetrics> PlayReference() override { return PlaySfg(val_episodes()); }
   // high.train.confirm_seeds: policy.bin, start_policy.bin and SFG on unseen val episodes.
   std::map<std::string, std::string> Confirm() override;
+  // `episodes` with a dispatcher from `make_dispatcher` (one per worker) over the frozen
+  // velocity controller, as every validation, reference and confirmation plays them.
+  std::vector<EpisodeMetrics> PlayUnderController(
+      const std::vector<EpisodeKey>& episodes,
+      const std::function<std::unique_ptr<Dispatcher>()>& make_dispatcher);
+  std::vector<EpisodeMetrics> PlaySfg(const std::vector<EpisodeKey>& episodes);
   std::vector<EpisodeMetrics> PlayPolicyFile(const std::string& path,
                                              const std::vector<EpisodeKey>& episodes);
   void KeepPolicy(const Validation& v) override;
@@ -337,10 +343,11 @@ class HighTrainer : public PpoRun {
     return config_.high.train.branch_baseline == BranchBaseline::kHoldAndSfg;
   }
   // The rollout's sampled decision on obs of environment e against branch_draws other draws
-  // of the policy (a leave-one-out baseline) or against holding and SFG's choice, each branch
-  // played on by the greedy policy: the sampled one's J minus the others' mean. Neither
+  // of the policy (a leave-one-out baseline) or against holding and `sfg` (SFG's choice), each
+  // branch played on by the greedy policy: the sampled one's J minus the others' mean. Neither
   // baseline depends on the sampled action, so the estimate is unbiased.
-  float BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled);
+  float BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled,
+                        MacroAction sfg);
   void ReplaceAdvantages(std::vector<float>* advantages) override;
   // Every 8th decision of a one-decision-per-step method, scored again by the acting copy
   // (inner decisions such as DyPS's roles are not MacroActions, so those methods are not
@@ -365,14 +372,14 @@ void HighTrainer::ResetEnv(int e) {
   h.episode_return = 0;
 }
 
-float HighTrainer::BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled) {
+float HighTrainer::BranchAdvantage(int e, const DispatchObservation& obs, MacroAction sampled,
+                                   MacroAction sfg) {
   HighEnv& h = envs_[e];
   if (obs.decision != 0) throw std::logic_error("branch advantages: a second decision in a step");
   branch_firsts_.assign(1, sampled);
   if (hold_and_sfg()) {
     // Holding is the null action of any UAV (a no-op); SFG may hold too.
     const MacroAction hold{sampled.uav, MacroAction::kNoTask};
-    MacroAction sfg = sfg_.Decide(obs);
     if (sfg.uav < 0 || sfg.task == MacroAction::kNoTask) sfg = hold;
     branch_firsts_.push_back(hold);
     branch_firsts_.push_back(sfg);
@@ -410,9 +417,10 @@ void HighTrainer::ReplaceAdvantages(std::vector<float>* advantages) {
   if (branch_adv_.size() != advantages->size())
     throw std::logic_error("branch advantages: one per stored row");
   *advantages = branch_adv_;
-  log::Debug("branch advantages: {} decisions, {} branches compared, {} played, {} with every "
-             "compared action the sampled one (advantage 0)",
-             branch_adv_.size(), branch_compared_, branch_forks_, branch_all_same_);
+  log::Debug(
+      "branch advantages: {} decisions, {} branches compared, {} played, {} with every "
+      "compared action the sampled one (advantage 0)",
+      branch_adv_.size(), branch_compared_, branch_forks_, branch_all_same_);
   branch_compared_ = branch_forks_ = branch_all_same_ = 0;
 }
 
@@ -441,11 +449,12 @@ void HighTrainer::ExportPolicy(const std::string& path) {
 
 void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav, int64_t key,
                                  const std::vector<float>& context) {
+  const MacroAction sampled{uav, int(key) - 1};
+  const MacroAction sfg = sfg_.Decide(obs);  // for the branches and the agreement
   if (method_.one_decision_per_step && act_uav_.size() % 8 == 0)
-    behaviour_logp_.emplace_back(
-        static_cast<int>(act_uav_.size()),
-        static_cast<float>(envs_[e].policy->LogProb(obs, {uav, int(key) - 1})));
-  if (branching()) branch_adv_.push_back(BranchAdvantage(e, obs, {uav, int(key) - 1}));
+    behaviour_logp_.emplace_back(static_cast<int>(act_uav_.size()),
+                                 static_cast<float>(envs_[e].policy->LogProb(obs, sampled)));
+  if (branching()) branch_adv_.push_back(BranchAdvantage(e, obs, sampled, sfg));
   transitions().Open(e);
   obs_.Add(obs, snap_uav_, snap_task_, snap_global_, context);
   raw_uav_.insert(raw_uav_.end(), obs.uav.begin(), obs.uav.end());
@@ -455,7 +464,6 @@ void HighTrainer::RecordDecision(int e, const DispatchObservation& obs, int uav,
   act_key_.push_back(key);
   ++window_decisions_;
   window_nulls_ += key == 0;
-  const MacroAction sfg = sfg_.Decide(obs);
   window_sfg_agree_ += sfg.uav == uav && KeyOf(sfg) == key;
 }
 
@@ -798,37 +806,33 @@ void HighTrainer::CloneTeacher() {
   clock().Mark("start: cloning agreement");  // replaying the demonstrations greedily
 }
 
-std::vector<EpisodeMetrics> HighTrainer::PlayValidation() {
-  return PlayEpisodes(
-      source_, config_, val_episodes(),
-      [&] {
-        return Components{std::make_unique<LearnedDispatcher>(model_->Clone(), /*sample=*/false),
-                          std::make_unique<LearnedSpeedController>(low_)};
-      },
-      threads());
-}
-
-std::vector<EpisodeMetrics> HighTrainer::PlayReference() {
-  return PlayEpisodes(
-      source_, config_, val_episodes(),
-      [&] {
-        return Components{std::make_unique<SensingFirstGreedy>(),
-                          std::make_unique<LearnedSpeedController>(low_)};
-      },
-      threads());
-}
-
-std::vector<EpisodeMetrics> HighTrainer::PlayPolicyFile(const std::string& path,
-                                                         const std::vector<EpisodeKey>& episodes) {
-  const WeightFile weights = WeightFile::Load(path);
+std::vector<EpisodeMetrics> HighTrainer::PlayUnderController(
+    const std::vector<EpisodeKey>& episodes,
+    const std::function<std::unique_ptr<Dispatcher>()>& make_dispatcher) {
   return PlayEpisodes(
       source_, config_, episodes,
       [&] {
-        return Components{std::make_unique<LearnedDispatcher>(method_.load(weights, card_),
-                                                              /*sample=*/false),
-                          std::make_unique<LearnedSpeedController>(low_)};
+        return Components{make_dispatcher(), std::make_unique<LearnedSpeedController>(low_)};
       },
       threads());
+}
+
+std::vector<EpisodeMetrics> HighTrainer::PlayValidation() {
+  return PlayUnderController(val_episodes(), [&] {
+    return std::make_unique<LearnedDispatcher>(model_->Clone(), /*sample=*/false);
+  });
+}
+
+std::vector<EpisodeMetrics> HighTrainer::PlaySfg(const std::vector<EpisodeKey>& episodes) {
+  return PlayUnderController(episodes, [] { return std::make_unique<SensingFirstGreedy>(); });
+}
+
+std::vector<EpisodeMetrics> HighTrainer::PlayPolicyFile(const std::string& path,
+                                                        const std::vector<EpisodeKey>& episodes) {
+  const WeightFile weights = WeightFile::Load(path);
+  return PlayUnderController(episodes, [&] {
+    return std::make_unique<LearnedDispatcher>(method_.load(weights, card_), /*sample=*/false);
+  });
 }
 
 std::map<std::string, std::string> HighTrainer::Confirm() {
@@ -842,21 +846,16 @@ std::map<std::string, std::string> HighTrainer::Confirm() {
   for (const Date& d : days)
     for (int s = 0; s < extra; ++s)
       episodes.push_back({d, static_cast<uint64_t>(config_.high.train.val_seeds + s)});
-  const std::vector<double> kept = Profits(PlayPolicyFile(JoinPath(out_dir(), "policy.bin"), episodes));
+  const std::vector<double> kept =
+      Profits(PlayPolicyFile(JoinPath(out_dir(), "policy.bin"), episodes));
   const std::vector<double> start =
       Profits(PlayPolicyFile(JoinPath(out_dir(), "start_policy.bin"), episodes));
-  const std::vector<double> sfg = Profits(PlayEpisodes(
-      source_, config_, episodes,
-      [&] {
-        return Components{std::make_unique<SensingFirstGreedy>(),
-                          std::make_unique<LearnedSpeedController>(low_)};
-      },
-      threads()));
+  const std::vector<double> sfg = Profits(PlaySfg(episodes));
   const PairedDelta vs_start = ComparePaired(start, kept), vs_sfg = ComparePaired(sfg, kept);
-  log::Info("confirmation on {} val episodes selection never saw: the kept policy (update {}) {} "
-            "vs the start, {} vs SFG",
-            episodes.size(), progress().best_update, FormatRelative(vs_start),
-            FormatRelative(vs_sfg));
+  log::Info(
+      "confirmation on {} val episodes selection never saw: the kept policy (update {}) {} "
+      "vs the start, {} vs SFG",
+      episodes.size(), progress().best_update, FormatRelative(vs_start), FormatRelative(vs_sfg));
   auto text = [](const PairedDelta& d) {
     return fmt::format("{:.6f} [{:.6f}, {:.6f}]", d.relative(), d.relative_low(),
                        d.relative_high());

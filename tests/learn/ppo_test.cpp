@@ -406,7 +406,7 @@ TEST(Ppo, TheAnchorsKlEstimateIsK3OnTheRowsActions) {
     torch::NoGradGuard no_grad;
     m = p.net->actor(torch::tanh(p.net->trunk(p.obs)))[0][0].item<double>();
   }
-  p.act = torch::full({1, 1}, m + 2.0);  // 2 from the mean: logp = -2 + c
+  p.act = torch::full({1, 1}, m + 2.0);   // 2 from the mean: logp = -2 + c
   const double d = 2.0 - std::sqrt(2.0);  // then sqrt(2) from it: logp = -1 + c
   {
     torch::NoGradGuard no_grad;

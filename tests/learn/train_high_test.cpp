@@ -7,9 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <set>
 #include <sstream>
-#include <cstdio>
 
 #include "core/eval/eval.h"
 #include "core/policy/model_card.h"
@@ -66,6 +66,21 @@ class TinyWorld : public ::testing::Test {
     o.config = LoadConfigOver(city_->File("config.yaml"), {}, sets);
     o.run.command = "train-high";
     return o;
+  }
+  // eval of `models` against SFG under the fixture's learned controller, into `out`, with the
+  // city's config and `sets`; the caller picks the split, days and seeds.
+  EvalOptions SfgEval(const std::string& out, std::vector<std::string> models,
+                      const std::vector<std::string>& sets = {}) {
+    EvalOptions e;
+    e.data_dir = city_->path();
+    e.model_dirs = std::move(models);
+    e.baselines = {"SFG"};
+    e.speeds = {"learned"};
+    e.low_dir = low_->path();
+    e.out_dir = out;
+    e.config = LoadConfigOver(city_->File("config.yaml"), {}, sets);
+    e.run.command = "eval";
+    return e;
   }
   static testing::TempDir *city_, *low_;
 };
@@ -241,7 +256,8 @@ TEST_F(TinyWorld, BranchAdvantagesPlayEachDecisionAgainstThePolicysOtherDraws) {
   testing::TempDir first, second;
   RunTrainHigh(Options(first.path(), 200, branch));
   RunTrainHigh(Options(second.path(), 200, branch));
-  EXPECT_EQ(testing::ReadText(first.File("policy.bin")), testing::ReadText(second.File("policy.bin")));
+  EXPECT_EQ(testing::ReadText(first.File("policy.bin")),
+            testing::ReadText(second.File("policy.bin")));
   const std::string log = testing::ReadText(first.File("log.txt"));
   EXPECT_THAT(log, ::testing::HasSubstr("advantages by branching: each decision against 2 other "
                                         "draws of the policy"));
@@ -292,11 +308,11 @@ TEST_F(TinyWorld, BranchAdvantagesPlayEachDecisionAgainstThePolicysOtherDraws) {
 // --resume, and the branches compare the sampled action with holding and SFG's choice.
 TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverAResume) {
   const std::vector<std::string> anchored = {
-      "high.train.kl_to_clone=0.5",          "high.ppo.critic_warmup_updates=2",
-      "high.ppo.lr_warmup_updates=2",        "high.ppo.target_kl=0.02",
-      "high.train.advantage=branch",         "high.train.branch_baseline=hold-and-sfg",
-      "high.train.bc_decisions=300",         "high.ppo.rollout=100",
-      "high.train.eval_every=1",             "high.train.checkpoint_every=1",
+      "high.train.kl_to_clone=0.5",   "high.ppo.critic_warmup_updates=2",
+      "high.ppo.lr_warmup_updates=2", "high.ppo.target_kl=0.02",
+      "high.train.advantage=branch",  "high.train.branch_baseline=hold-and-sfg",
+      "high.train.bc_decisions=300",  "high.ppo.rollout=100",
+      "high.train.eval_every=1",      "high.train.checkpoint_every=1",
       "high.ppo.anneal_lr=false"};
   testing::TempDir straight, split;
   TrainHighOptions whole = Options(straight.path(), 500, anchored);
@@ -347,17 +363,10 @@ TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverARes
   // delta_vs_sfg is against SFG itself: the start's J over (1 + Δ) is SFG's mean J on the same
   // validation episodes as eval plays them (the first 3 val days, seeds 0-2).
   testing::TempDir eval_dir;
-  EvalOptions e;
-  e.data_dir = city_->path();
-  e.baselines = {"SFG"};
-  e.speeds = {"learned"};
-  e.low_dir = low_->path();
+  EvalOptions e = SfgEval(eval_dir.path(), {});
   e.split = DaySplit::kVal;
   e.days = 3;
   e.seeds = {0, 1, 2};
-  e.out_dir = eval_dir.path();
-  e.config = LoadConfigOver(city_->File("config.yaml"), {}, {});
-  e.run.command = "eval";
   double sfg = 0;
   for (const auto& s : RunEval(e).summary)
     if (s.method == "SFG+learned") sfg = s.profit_mean;
@@ -398,13 +407,12 @@ TEST_F(TinyWorld, AnAnchoredWarmStartFitsTheCriticFirstAndKeepsItsAnchorOverARes
 // ppo.center_advantages = false, since every sampled decision is worse than holding by about the
 // same amount and centring removes that.
 TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
-  const std::vector<std::string> world = {
-      "objective.w_z=0", "objective.w_e=3e-4", "sensing.window_min_h=0.8",
-      "sensing.window_max_h=1.0"};
+  const std::vector<std::string> world = {"objective.w_z=0", "objective.w_e=3e-4",
+                                          "sensing.window_min_h=0.8", "sensing.window_max_h=1.0"};
   std::vector<std::string> training = world;
-  for (const char* s : {"high.train.bc_decisions=2000", "high.train.bc_epochs=8",
-                        "high.train.eval_every=2", "high.train.val_days=3",
-                        "high.ppo.rollout=128", "high.ppo.lr=1e-3"})
+  for (const char* s :
+       {"high.train.bc_decisions=2000", "high.train.bc_epochs=8", "high.train.eval_every=2",
+        "high.train.val_days=3", "high.ppo.rollout=128", "high.ppo.lr=1e-3"})
     training.push_back(s);
   auto null_rates = [](const std::string& dir) {
     const auto curve = testing::ReadCsvRows(dir + "/curve.csv");
@@ -436,18 +444,10 @@ TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
             1);
   EXPECT_GT(vs_start, 0);
   testing::TempDir confirm_dir;
-  EvalOptions c;
-  c.data_dir = city_->path();
-  c.model_dirs = {taught.path()};
-  c.baselines = {"SFG"};
-  c.speeds = {"learned"};
-  c.low_dir = low_->path();
+  EvalOptions c = SfgEval(confirm_dir.path(), {taught.path()}, world);
   c.split = DaySplit::kVal;
   c.days = 3;
   c.seeds = {3, 4};
-  c.out_dir = confirm_dir.path();
-  c.config = LoadConfigOver(city_->File("config.yaml"), {}, world);
-  c.run.command = "eval";
   for (const auto& s : RunEval(c).summary)
     if (s.method == "TSRL") {
       EXPECT_NEAR(s.delta_vs_best_baseline, confirmed, 2e-6);
@@ -455,16 +455,8 @@ TEST_F(TinyWorld, LearnsToHoldWhereSensingOnlyCostsWhichSfgNeverDoes) {
     }
 
   testing::TempDir eval_dir;
-  EvalOptions e;
-  e.data_dir = city_->path();
-  e.model_dirs = {taught.path()};
-  e.baselines = {"SFG"};
-  e.speeds = {"learned"};
-  e.low_dir = low_->path();
+  EvalOptions e = SfgEval(eval_dir.path(), {taught.path()}, world);
   e.seeds = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
-  e.out_dir = eval_dir.path();
-  e.config = LoadConfigOver(city_->File("config.yaml"), {}, world);
-  e.run.command = "eval";
   bool found = false;
   for (const auto& s : RunEval(e).summary) {
     if (s.method != "TSRL") continue;

@@ -47,13 +47,13 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
     EXPECT_TRUE(FileExists(out.File(f))) << f;
   auto curve = testing::ReadCsvRows(out.File("curve.csv"));
   EXPECT_EQ(curve[0],
-            (std::vector<std::string>{"step", "episode_return", "policy_loss", "value_loss",
-                                      "entropy", "approx_kl", "clipfrac", "explained_var",
-                                      "energy_per_km", "late_rate", "sps", "grad_norm",
-                                      "adv_mean", "adv_std", "return_mean", "return_std",
-                                      "value_mean", "value_std", "reward_std", "lr",
-                                      "ratio_dev0", "grad_cosine", "epochs", "critic_only",
-                                      "kl_anchor", "logp_dev"}));
+            (std::vector<std::string>{
+                "step",       "episode_return", "policy_loss",   "value_loss",    "entropy",
+                "approx_kl",  "clipfrac",       "explained_var", "energy_per_km", "late_rate",
+                "sps",        "grad_norm",      "adv_mean",      "adv_std",       "return_mean",
+                "return_std", "value_mean",     "value_std",     "reward_std",    "lr",
+                "ratio_dev0", "grad_cosine",    "epochs",        "critic_only",   "kl_anchor",
+                "logp_dev"}));
   EXPECT_EQ(static_cast<int>(curve.size()) - 1, first.updates);
 
   // The exported controller is what `eval --speed learned` flies.
@@ -71,11 +71,11 @@ TEST_F(TrainLowSmall, WritesAControllerEvalCanFlyAndResumesWhereItStopped) {
   EXPECT_DOUBLE_EQ(speed->planning_fraction(), std::stod(chosen));
   // Validation starts with the starting policy, the first candidate of model selection.
   auto val = testing::ReadCsvRows(out.File("val.csv"));
-  EXPECT_EQ(val[0], (std::vector<std::string>{
-                        "update", "step", "profit", "delta_vs_best", "delta_ci_low",
-                        "delta_ci_high", "energy_kwh", "orders_on_time", "orders_done",
-                        "forced_returns", "delta_vs_start", "start_ci_low", "start_ci_high",
-                        "best"}));
+  EXPECT_EQ(val[0],
+            (std::vector<std::string>{"update", "step", "profit", "delta_vs_best", "delta_ci_low",
+                                      "delta_ci_high", "energy_kwh", "orders_on_time",
+                                      "orders_done", "forced_returns", "delta_vs_start",
+                                      "start_ci_low", "start_ci_high", "best"}));
   EXPECT_EQ(val[1][0], "0");
   EXPECT_EQ(val[1].back(), "1");
   EXPECT_EQ(std::stod(val[1][10]), 0.0);  // the start against itself

@@ -249,15 +249,15 @@ struct HighTrainConfig {
   int eval_every = 0, val_days = 0, val_seeds = 0, checkpoint_every = 0;
   HighInit init = HighInit::kSfg;
   Teacher teacher = Teacher::kSfg;
-  int dagger_rounds = 0;           // rounds of the clone's own states relabelled by the teacher
-  int64_t dagger_decisions = 0;    // decisions per round
+  int dagger_rounds = 0;         // rounds of the clone's own states relabelled by the teacher
+  int64_t dagger_decisions = 0;  // decisions per round
   SelectRule select = SelectRule::kSignificant;
   int64_t bc_decisions = 0;  // decisions of the cloned dispatcher to learn from
   int bc_epochs = 0;
   DayEnd day_end = DayEnd::kTerminal;
   Advantage advantage = Advantage::kGae;
-  int branch_draws = 0;          // the policy's other draws a branched decision is compared with
-  double branch_horizon_min = 0; // how far each branch is played; 0 = to the day's end
+  int branch_draws = 0;           // the policy's other draws a branched decision is compared with
+  double branch_horizon_min = 0;  // how far each branch is played; 0 = to the day's end
   BranchBaseline branch_baseline = BranchBaseline::kDraws;
   // init = sfg: the weight of KL(policy || clone) in every PPO update (0: no anchor).
   double kl_to_clone = 0;
